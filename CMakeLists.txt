@@ -1,0 +1,67 @@
+cmake_minimum_required(VERSION 3.25)
+project(trajpred VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(TRAJPRED_NATIVE "Optimise for the building machine's CPU (-march=native)" ON)
+option(TRAJPRED_BUILD_TESTS "Build the tests" ON)
+option(TRAJPRED_BUILD_BENCH "Build the benchmarks" ON)
+option(TRAJPRED_WITH_SERVER "Build the gRPC server and clients" ON)
+set(TRAJPRED_SANITIZE "" CACHE STRING "Sanitizers to build with: '', 'address,undefined' or 'thread'")
+
+# Our own code is warning-free; third-party headers are included as SYSTEM.
+# GCC 12 reports -Wmaybe-uninitialized inside its own AVX-512 intrinsics headers when Eigen's
+# vectorised tanh is inlined (a known false positive), so that one warning is not an error.
+set(TRAJPRED_WARNINGS -Wall -Wextra -Werror -Wno-maybe-uninitialized)
+if(TRAJPRED_NATIVE)
+  add_compile_options(-march=native)
+endif()
+if(TRAJPRED_SANITIZE)
+  add_compile_options(-fsanitize=${TRAJPRED_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${TRAJPRED_SANITIZE})
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(absl REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(OpenSSL REQUIRED)
+find_package(Threads REQUIRED)
+# The reference tests need Debian's python3-torch, which only Debian's interpreter sees (a
+# pyenv or venv python3 earlier on PATH would not).
+if(NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
+find_package(Python3 COMPONENTS Interpreter)
+
+# A helper that applies the project's warning flags to one of our targets.
+function(trajpred_target target)
+  target_compile_options(${target} PRIVATE ${TRAJPRED_WARNINGS})
+endfunction()
+
+add_subdirectory(model)
+add_subdirectory(train)
+if(TRAJPRED_WITH_SERVER)
+  add_subdirectory(proto)
+  foreach(dir server client)
+    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+      add_subdirectory(${dir})
+    endif()
+  endforeach()
+endif()
+if(TRAJPRED_BUILD_BENCH AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()
+if(TRAJPRED_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  add_subdirectory(tests)
+endif()

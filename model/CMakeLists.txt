@@ -1,0 +1,23 @@
+# The model core: layers, architectures, weights I/O. Depends on nothing of the server.
+add_library(trajpred_model
+  core/architecture.cc
+  core/constant_velocity.cc
+  core/neural_predictor.cc
+  core/predictor.cc
+  core/model_params.cc
+  weights/safetensors.cc
+  weights/model_file.cc
+  weights/sha256.cc
+)
+target_include_directories(trajpred_model PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(trajpred_model
+  PUBLIC Eigen3::Eigen absl::status absl::statusor absl::strings absl::str_format absl::span
+  PRIVATE nlohmann_json::nlohmann_json OpenSSL::Crypto)
+trajpred_target(trajpred_model)
+
+# Further parts of the core (NGSIM reading, scenes, training) live in their own folders.
+foreach(dir ngsim training)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()

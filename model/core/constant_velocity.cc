@@ -1,0 +1,35 @@
+// The constant-velocity baseline: the ego keeps the velocity of its last history step.
+#include "model/core/predictor.h"
+
+namespace trajpred {
+namespace {
+
+class ConstantVelocityPredictor final : public Predictor {
+ public:
+  Architecture architecture() const override { return Architecture::kConstantVelocity; }
+
+ protected:
+  void PredictBatch(const float* scenes, int n, float* futures) const override {
+    constexpr float kStepsPerFuturePoint =
+        static_cast<float>(kFutureStepSeconds / kHistoryStepSeconds);  // 2.5
+    for (int s = 0; s < n; ++s) {
+      const float* scene = scenes + static_cast<size_t>(s) * kSceneFloats;
+      float* future = futures + static_cast<size_t>(s) * kFutureFloats;
+      for (int c = 0; c < kCoords; ++c) {
+        const float last = scene[SceneIndex(kEgoSlot, kHistoryPoints - 1, c)];
+        const float step = last - scene[SceneIndex(kEgoSlot, kHistoryPoints - 2, c)];
+        for (int k = 0; k < kFuturePoints; ++k) {
+          future[FutureIndex(k, c)] = last + step * kStepsPerFuturePoint * static_cast<float>(k + 1);
+        }
+      }
+    }
+  }
+};
+
+}  // namespace
+
+std::unique_ptr<Predictor> MakeConstantVelocityPredictor() {
+  return std::make_unique<ConstantVelocityPredictor>();
+}
+
+}  // namespace trajpred

@@ -1,0 +1,54 @@
+// The parameters of one neural architecture, as the layers use them, and their conversion from
+// and to PyTorch-named tensors (the state_dict() of SPEC §1).
+#ifndef TRAJPRED_MODEL_CORE_MODEL_PARAMS_H_
+#define TRAJPRED_MODEL_CORE_MODEL_PARAMS_H_
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "model/core/architecture.h"
+#include "model/layers/conv2x2.h"
+#include "model/layers/linear.h"
+#include "model/layers/lstm.h"
+
+namespace trajpred {
+
+// A dense float tensor in row-major (PyTorch) order.
+struct Tensor {
+  std::vector<int64_t> shape;
+  std::vector<float> data;
+};
+using TensorMap = std::map<std::string, Tensor>;
+
+// Members an architecture does not have stay empty (see TraitsOf).
+template <typename T>
+struct ModelParams {
+  Architecture arch = Architecture::kCnnLstm;
+  LinearParams<T> emb;
+  LstmParams<T> enc;
+  LinearParams<T> fc_e;
+  Conv2x2Params<T> conv1;  // packed, see conv2x2.h
+  Conv2x2Params<T> conv2;
+  LinearParams<T> fc_i;
+  LinearParams<T> fc_n;
+  LstmParams<T> dec;
+  LinearParams<T> out;
+};
+
+// Checks that `tensors` is exactly ExpectedTensors(arch) (no missing, extra or misshapen
+// tensor, every value finite) and converts it. Errors name the offending tensor.
+absl::StatusOr<ModelParams<float>> ParamsFromTensors(Architecture arch, const TensorMap& tensors);
+
+// The inverse: PyTorch names and layouts.
+TensorMap TensorsFromParams(const ModelParams<float>& params);
+
+// PyTorch's default initialisation (uniform ±1/√fan_in for Linear and Conv2d, ±1/√hidden for
+// LSTM), deterministic for a seed.
+ModelParams<float> InitParams(Architecture arch, uint64_t seed);
+
+}  // namespace trajpred
+
+#endif  // TRAJPRED_MODEL_CORE_MODEL_PARAMS_H_

@@ -1,0 +1,36 @@
+// The fixed tensor shapes of SPEC §1: what a scene and a future are, in memory.
+//
+// A scene is 9 slots × 16 history points × (x, y), float, slot-major then time, ego-centred
+// (the ego's position at the current time is the origin), in feet. A future is the ego's
+// 10 points × (x, y) at t+0.5 s … t+5.0 s in the same frame. Batches are scenes back to back.
+#ifndef TRAJPRED_MODEL_CORE_SCENE_LAYOUT_H_
+#define TRAJPRED_MODEL_CORE_SCENE_LAYOUT_H_
+
+#include <cstddef>
+
+namespace trajpred {
+
+inline constexpr int kSlots = 9;
+inline constexpr int kEgoSlot = 4;  // 0-based: slot 5 of SPEC §1.
+inline constexpr int kHistoryPoints = 16;
+inline constexpr int kFuturePoints = 10;
+inline constexpr int kCoords = 2;  // x lateral, y longitudinal.
+inline constexpr double kHistoryStepSeconds = 0.2;
+inline constexpr double kFutureStepSeconds = 0.5;
+inline constexpr double kMetresPerFoot = 0.3048;
+
+inline constexpr std::size_t kSceneFloats = kSlots * kHistoryPoints * kCoords;  // 288
+inline constexpr std::size_t kFutureFloats = kFuturePoints * kCoords;            // 20
+
+// Index of (slot, point, coord) inside one scene.
+constexpr std::size_t SceneIndex(int slot, int point, int coord) {
+  return (static_cast<std::size_t>(slot) * kHistoryPoints + point) * kCoords + coord;
+}
+// Index of (point, coord) inside one future.
+constexpr std::size_t FutureIndex(int point, int coord) {
+  return static_cast<std::size_t>(point) * kCoords + coord;
+}
+
+}  // namespace trajpred
+
+#endif  // TRAJPRED_MODEL_CORE_SCENE_LAYOUT_H_

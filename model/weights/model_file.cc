@@ -1,0 +1,84 @@
+#include "model/weights/model_file.h"
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "model/weights/safetensors.h"
+#include "model/weights/sha256.h"
+
+namespace trajpred {
+
+std::vector<float> CanaryScene() {
+  std::vector<float> scene(kSceneFloats);
+  for (int slot = 0; slot < kSlots; ++slot) {
+    const float lane_x = 12.0f * static_cast<float>(slot / 3 - 1);
+    const float gap_y = 60.0f * static_cast<float>(slot % 3 - 1);
+    const float speed = 55.0f + 2.0f * static_cast<float>(slot);  // ft/s
+    for (int t = 0; t < kHistoryPoints; ++t) {
+      const float ago = static_cast<float>((kHistoryPoints - 1 - t) * kHistoryStepSeconds);
+      scene[SceneIndex(slot, t, 0)] = lane_x + 0.1f * ago;
+      scene[SceneIndex(slot, t, 1)] = gap_y - speed * ago;
+    }
+  }
+  return scene;
+}
+
+absl::StatusOr<LoadedModel> LoadModelFromBytes(absl::string_view bytes) {
+  absl::StatusOr<SafetensorsContents> contents = ParseSafetensors(bytes);
+  if (!contents.ok()) return contents.status();
+  auto arch_it = contents->metadata.find("architecture");
+  if (arch_it == contents->metadata.end()) {
+    return absl::InvalidArgumentError(
+        "model file: __metadata__ has no 'architecture' (cnn_lstm, fc_lstm, interaction_only, "
+        "vanilla_lstm or constant_velocity)");
+  }
+  absl::StatusOr<Architecture> arch = ParseArchitecture(arch_it->second);
+  if (!arch.ok()) return absl::InvalidArgumentError(absl::StrCat("model file: ", arch.status().message()));
+  auto units = contents->metadata.find("units");
+  if (units != contents->metadata.end() && units->second != "ft") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("model file: units are '", units->second, "', the model works in 'ft'"));
+  }
+  absl::StatusOr<ModelParams<float>> params = ParamsFromTensors(*arch, contents->tensors);
+  if (!params.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("model file: ", params.status().message()));
+  }
+  std::shared_ptr<const Predictor> predictor = MakePredictor(*std::move(params));
+
+  // Finite weights can still overflow; a model must answer a normal scene with finite numbers.
+  const std::vector<float> canary = CanaryScene();
+  std::vector<float> future(kFutureFloats);
+  if (absl::Status s = predictor->Predict(canary, absl::MakeSpan(future)); !s.ok()) return s;
+  for (float v : future) {
+    if (!std::isfinite(v)) {
+      return absl::InvalidArgumentError(
+          "model file: the canary scene's prediction is not finite (weights overflow)");
+    }
+  }
+  return LoadedModel{*arch, std::move(predictor), std::move(contents->metadata),
+                     Sha256Hex(bytes)};
+}
+
+absl::StatusOr<LoadedModel> LoadModelFile(const std::string& path) {
+  absl::StatusOr<std::string> bytes = ReadFileBytes(path);
+  if (!bytes.ok()) return bytes.status();
+  absl::StatusOr<LoadedModel> model = LoadModelFromBytes(*bytes);
+  if (!model.ok()) {
+    return absl::Status(model.status().code(), absl::StrCat(path, ": ", model.status().message()));
+  }
+  return model;
+}
+
+std::string SerializeModel(const ModelParams<float>& params,
+                           std::map<std::string, std::string> metadata) {
+  metadata["architecture"] = std::string(ArchitectureName(params.arch));
+  metadata["units"] = "ft";
+  return SerializeSafetensors({TensorsFromParams(params), std::move(metadata)});
+}
+
+absl::Status SaveModelFile(const std::string& path, const ModelParams<float>& params,
+                           std::map<std::string, std::string> metadata) {
+  return WriteFileAtomically(path, SerializeModel(params, std::move(metadata)));
+}
+
+}  // namespace trajpred

@@ -1,0 +1,43 @@
+// safetensors reading and writing (8-byte little-endian header length, JSON header, raw
+// little-endian data), the format PyTorch users write with safetensors.torch.save_file.
+//
+// The reader trusts nothing in the file: every length and offset is checked before use, and a
+// truncated or hostile file yields InvalidArgument naming what is wrong, never an out-of-bounds
+// read. F32 is read as is; F64, F16 and BF16 are converted to F32 (values that do not fit in
+// F32 become ±Inf and are refused later by the finiteness check of ParamsFromTensors).
+#ifndef TRAJPRED_MODEL_WEIGHTS_SAFETENSORS_H_
+#define TRAJPRED_MODEL_WEIGHTS_SAFETENSORS_H_
+
+#include <map>
+#include <string>
+#include "absl/strings/string_view.h"
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "model/core/model_params.h"
+
+namespace trajpred {
+
+struct SafetensorsContents {
+  TensorMap tensors;
+  std::map<std::string, std::string> metadata;  // "__metadata__": string → string
+};
+
+// Headers larger than this are refused before they are parsed.
+inline constexpr size_t kMaxSafetensorsHeaderBytes = 100 << 20;
+
+absl::StatusOr<SafetensorsContents> ParseSafetensors(absl::string_view bytes);
+
+// Serialises with the tensors in name order, the header padded with spaces to 8 bytes.
+std::string SerializeSafetensors(const SafetensorsContents& contents);
+
+// Reads a whole file (NotFound / PermissionDenied etc. from the OS, then ParseSafetensors).
+absl::StatusOr<std::string> ReadFileBytes(const std::string& path);
+
+// Writes through a temporary file in the same directory and a rename, so that a reader (or a
+// server watching the path) sees either the old file or the whole new one.
+absl::Status WriteFileAtomically(const std::string& path, absl::string_view bytes);
+
+}  // namespace trajpred
+
+#endif  // TRAJPRED_MODEL_WEIGHTS_SAFETENSORS_H_

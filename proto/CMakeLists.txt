@@ -1,0 +1,28 @@
+# The gRPC API (package trajpred.v1): one library with the generated messages and stubs.
+find_package(Protobuf REQUIRED)
+find_package(gRPC CONFIG REQUIRED)
+find_program(GRPC_CPP_PLUGIN grpc_cpp_plugin REQUIRED)
+
+file(GLOB TRAJPRED_PROTOS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/trajpred/v1/*.proto)
+set(generated_dir ${CMAKE_CURRENT_BINARY_DIR}/gen)
+file(MAKE_DIRECTORY ${generated_dir})
+set(generated_sources)
+foreach(proto ${TRAJPRED_PROTOS})
+  get_filename_component(stem ${proto} NAME_WE)
+  set(out ${generated_dir}/trajpred/v1/${stem})
+  add_custom_command(
+    OUTPUT ${out}.pb.cc ${out}.pb.h ${out}.grpc.pb.cc ${out}.grpc.pb.h
+    COMMAND protobuf::protoc
+      --proto_path=${CMAKE_CURRENT_SOURCE_DIR}
+      --cpp_out=${generated_dir}
+      --grpc_out=${generated_dir}
+      --plugin=protoc-gen-grpc=${GRPC_CPP_PLUGIN}
+      ${proto}
+    DEPENDS ${proto}
+    COMMENT "protoc ${stem}.proto")
+  list(APPEND generated_sources ${out}.pb.cc ${out}.grpc.pb.cc)
+endforeach()
+
+add_library(trajpred_proto ${generated_sources})
+target_include_directories(trajpred_proto SYSTEM PUBLIC ${generated_dir})
+target_link_libraries(trajpred_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)

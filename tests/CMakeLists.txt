@@ -1,0 +1,21 @@
+# Tests, one folder per part of the design. Labels choose what the sanitizer presets run:
+# "asan" (model, pipeline, end-to-end) and "tsan" (the concurrent core).
+set(TRAJPRED_SHARED_DATA_DIR ${PROJECT_SOURCE_DIR}/../shared/data CACHE PATH
+    "Where the shared NGSIM chunk lives (tests skip, saying so, when it is absent)")
+
+function(trajpred_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    TRAJPRED_SHARED_DATA_DIR="${TRAJPRED_SHARED_DATA_DIR}"
+    TRAJPRED_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  trajpred_target(${name})
+  gtest_discover_tests(${name} PROPERTIES LABELS "${ARG_LABELS}" DISCOVERY_TIMEOUT 60)
+endfunction()
+
+foreach(dir model reference ngsim training server client)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()

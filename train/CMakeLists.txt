@@ -1,0 +1,9 @@
+# The offline CLI `trajpred`: predict, and (as they land) dataset, train, evaluate, plot.
+add_library(trajpred_cli_args args.cc)
+target_include_directories(trajpred_cli_args PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(trajpred_cli_args PUBLIC absl::statusor absl::strings absl::str_format)
+trajpred_target(trajpred_cli_args)
+
+add_executable(trajpred main.cc predict_command.cc)
+target_link_libraries(trajpred PRIVATE trajpred_model trajpred_cli_args nlohmann_json::nlohmann_json)
+trajpred_target(trajpred)
