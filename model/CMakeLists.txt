@@ -16,7 +16,7 @@ target_link_libraries(trajpred_model
 trajpred_target(trajpred_model)
 
 # Further parts of the core (NGSIM reading, scenes, training) live in their own folders.
-foreach(dir ngsim training)
+foreach(dir dataset ngsim training)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

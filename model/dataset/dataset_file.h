@@ -1,0 +1,43 @@
+// The dataset file written by `trajpred dataset` and read by the trainer and the evaluator.
+//
+// Layout (version 1, little-endian):
+//   "TRAJPDS\n"  8 bytes magic
+//   u32 version, u32 zero
+//   u64 header length, then the JSON header: counts (pieces, train, test), tensor sizes
+//       (scene_floats 288, future_floats 20), sources (path, sha256), options (how it was
+//       built)
+//   pieces × 15 i32: source, period, vehicle_id, frame, lane_change_frame, split, 9 slot ids
+//   pieces × 288 f32 scenes, then pieces × 20 f32 futures (SPEC §1 layout, ego-centred feet)
+//   64 bytes: SHA-256 (lowercase hex) of everything before it
+//
+// The reader trusts nothing: lengths, counts, the checksum, every piece's source index and
+// split, the train/test counts and the finiteness of every float are checked, and a truncated or
+// corrupt file yields an error naming what is wrong, never a crash.
+#ifndef TRAJPRED_MODEL_DATASET_DATASET_FILE_H_
+#define TRAJPRED_MODEL_DATASET_DATASET_FILE_H_
+
+#include <cstdint>
+#include <string>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "model/dataset/dataset.h"
+
+namespace trajpred {
+
+inline constexpr uint32_t kDatasetFileVersion = 1;
+
+// Fails on an inconsistent Dataset (sizes of scenes/futures not matching the pieces, a source
+// index out of range, a non-finite value).
+absl::StatusOr<std::string> SerializeDataset(const Dataset& dataset);
+absl::StatusOr<Dataset> ParseDataset(absl::string_view bytes);
+
+// Writes atomically (temporary file + rename), after the checks of SerializeDataset.
+absl::Status WriteDatasetFile(const std::string& path, const Dataset& dataset);
+// Errors name the path.
+absl::StatusOr<Dataset> ReadDatasetFile(const std::string& path);
+
+}  // namespace trajpred
+
+#endif  // TRAJPRED_MODEL_DATASET_DATASET_FILE_H_
