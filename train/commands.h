@@ -6,6 +6,7 @@
 namespace trajpred {
 
 int PredictCommand(int argc, char** argv, int first);
+int DatasetCommand(int argc, char** argv, int first);
 
 }  // namespace trajpred
 

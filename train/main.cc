@@ -16,6 +16,8 @@ struct Command {
 constexpr Command kCommands[] = {
     {"predict", "predict one scene (an example scene or a JSON file) with a model file",
      trajpred::PredictCommand},
+    {"dataset", "build a dataset of pieces from NGSIM files (SPEC §2), with a JSON report",
+     trajpred::DatasetCommand},
 };
 
 void PrintUsage() {
