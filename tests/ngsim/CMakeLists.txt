@@ -1,4 +1,8 @@
+add_library(trajpred_ngsim_testing STATIC synthetic_ngsim.cc)
+target_link_libraries(trajpred_ngsim_testing PUBLIC trajpred_ngsim GTest::gtest absl::str_format PRIVATE ZLIB::ZLIB)
+trajpred_target(trajpred_ngsim_testing)
+
 trajpred_test(ngsim_tests
-  SOURCES dataset_file_test.cc
-  LIBS trajpred_dataset
+  SOURCES dataset_file_test.cc ngsim_reader_test.cc
+  LIBS trajpred_ngsim_testing trajpred_ngsim trajpred_dataset ZLIB::ZLIB
   LABELS "asan")
