@@ -21,19 +21,24 @@ using Json = nlohmann::ordered_json;
 
 const std::vector<FlagSpec>& Flags() {
   static const std::vector<FlagSpec> kFlags = {
-      {"ngsim", "NGSIM file (.txt, .csv, combined .csv; gzip allowed); more may follow as bare words", "", true},
+      {"ngsim",
+       "NGSIM file (.txt, .csv, combined .csv; gzip allowed); more may follow as bare words", "",
+       true},
       {"out", "dataset file to write", ""},
       {"report", "JSON report to write", ""},
       {"lanes", "lane set for egos, e.g. 1-4 (the paper's text) or 1-5 (the main lanes)", "1-4"},
       {"frames", "bounds A-B on the current frame of a piece (either side may be empty)", ""},
-      {"egos", "lane-change (the paper's protocol) or all (every vehicle, see --stride)", "lane-change"},
+      {"egos", "lane-change (the paper's protocol) or all (every vehicle, see --stride)",
+       "lane-change"},
       {"stride", "with --egos all: one current frame in N", "10"},
       {"split", "random (the paper's: pieces 70/30) or vehicle (no ego on both sides)", "random"},
       {"test-fraction", "share of pieces in the test split", "0.3"},
       {"seed", "seed of the split", "1"},
-      {"neighbours", "geometric (by Local_Y within lanes) or columns (NGSIM Preceding/Following)", "geometric"},
+      {"neighbours", "geometric (by Local_Y within lanes) or columns (NGSIM Preceding/Following)",
+       "geometric"},
       {"location", "for combined CSVs: the Location to keep", "us-101"},
-      {"strict", "stop at the first problem in the input instead of dropping the track", "", false, true},
+      {"strict", "stop at the first problem in the input instead of dropping the track", "", false,
+       true},
       {"help", "print this help", "", false, true},
   };
   return kFlags;
@@ -41,7 +46,8 @@ const std::vector<FlagSpec>& Flags() {
 
 absl::Status ParseFrames(absl::string_view text, PieceOptions* pieces) {
   if (text.empty()) return absl::OkStatus();
-  std::pair<absl::string_view, absl::string_view> ab = absl::StrSplit(text, absl::MaxSplits('-', 1));
+  std::pair<absl::string_view, absl::string_view> ab =
+      absl::StrSplit(text, absl::MaxSplits('-', 1));
   const bool has_dash = absl::StrContains(text, '-');
   if (!has_dash || (!ab.first.empty() && !absl::SimpleAtoi(ab.first, &pieces->first_frame)) ||
       (!ab.second.empty() && !absl::SimpleAtoi(ab.second, &pieces->last_frame)) ||
@@ -54,7 +60,8 @@ absl::Status ParseFrames(absl::string_view text, PieceOptions* pieces) {
 absl::StatusOr<DatasetBuildOptions> OptionsFromArgs(const Args& args) {
   DatasetBuildOptions o;
   absl::StatusOr<std::set<int32_t>> lanes = ParseIntSet(args.Get("lanes"));
-  if (!lanes.ok()) return absl::InvalidArgumentError(absl::StrCat("--lanes: ", lanes.status().message()));
+  if (!lanes.ok())
+    return absl::InvalidArgumentError(absl::StrCat("--lanes: ", lanes.status().message()));
   o.egos.lanes = *lanes;
   if (absl::Status s = ParseFrames(args.Get("frames"), &o.pieces); !s.ok()) return s;
   const std::string egos = args.Get("egos");
@@ -63,11 +70,13 @@ absl::StatusOr<DatasetBuildOptions> OptionsFromArgs(const Args& args) {
   } else if (egos == "all") {
     o.pieces.egos = EgoMode::kEveryVehicle;
   } else {
-    return absl::InvalidArgumentError(absl::StrCat("--egos must be lane-change or all, got '", egos, "'"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("--egos must be lane-change or all, got '", egos, "'"));
   }
   absl::StatusOr<int64_t> stride = args.GetInt("stride");
   if (!stride.ok()) return stride.status();
-  if (*stride < 1 || *stride > 100000) return absl::InvalidArgumentError("--stride must be 1 or more");
+  if (*stride < 1 || *stride > 100000)
+    return absl::InvalidArgumentError("--stride must be 1 or more");
   o.pieces.stride = static_cast<int32_t>(*stride);
   const std::string split = args.Get("split");
   if (split == "random") {
@@ -75,15 +84,18 @@ absl::StatusOr<DatasetBuildOptions> OptionsFromArgs(const Args& args) {
   } else if (split == "vehicle") {
     o.split = SplitMode::kVehicle;
   } else {
-    return absl::InvalidArgumentError(absl::StrCat("--split must be random or vehicle, got '", split, "'"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("--split must be random or vehicle, got '", split, "'"));
   }
   absl::StatusOr<double> fraction = args.GetDouble("test-fraction");
   if (!fraction.ok()) return fraction.status();
-  if (!(*fraction >= 0 && *fraction <= 1)) return absl::InvalidArgumentError("--test-fraction must be in [0, 1]");
+  if (!(*fraction >= 0 && *fraction <= 1))
+    return absl::InvalidArgumentError("--test-fraction must be in [0, 1]");
   o.test_fraction = *fraction;
   uint64_t seed;
   if (!absl::SimpleAtoi(args.Get("seed"), &seed)) {
-    return absl::InvalidArgumentError(absl::StrCat("--seed must be a non-negative integer, got '", args.Get("seed"), "'"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("--seed must be a non-negative integer, got '", args.Get("seed"), "'"));
   }
   o.seed = seed;
   const std::string neighbours = args.Get("neighbours");
@@ -92,7 +104,8 @@ absl::StatusOr<DatasetBuildOptions> OptionsFromArgs(const Args& args) {
   } else if (neighbours == "columns") {
     o.pieces.neighbours = NeighbourMode::kColumns;
   } else {
-    return absl::InvalidArgumentError(absl::StrCat("--neighbours must be geometric or columns, got '", neighbours, "'"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("--neighbours must be geometric or columns, got '", neighbours, "'"));
   }
   o.read.location = args.Get("location");
   o.read.strict = args.Get("strict") == "true";
@@ -118,14 +131,14 @@ Json CandidatesJson(const PieceStats& s) {
 
 Json DisagreementJson(const PieceStats& s) {
   static const char* kSlotNames[kSlots] = {
-      "1_left_following", "2_left_nearest", "3_left_preceding", "4_own_following", "5_ego",
-      "6_own_preceding",  "7_right_following", "8_right_nearest", "9_right_preceding"};
+      "1_left_following", "2_left_nearest",    "3_left_preceding", "4_own_following",  "5_ego",
+      "6_own_preceding",  "7_right_following", "8_right_nearest",  "9_right_preceding"};
   Json per_slot = Json::object();
   for (int i = 0; i < kSlots; ++i) {
     if (i != kEgoSlot) per_slot[kSlotNames[i]] = s.slot_differs[i];
   }
-  return Json{{"compared", s.compared}, {"any_slot_differs", s.any_slot_differs},
-              {"per_slot", per_slot}};
+  return Json{
+      {"compared", s.compared}, {"any_slot_differs", s.any_slot_differs}, {"per_slot", per_slot}};
 }
 
 Json ReportJson(const DatasetBuild& build, double seconds) {
@@ -138,8 +151,10 @@ Json ReportJson(const DatasetBuild& build, double seconds) {
     Json egos = Json::array();
     for (const EgoSummary& e : s.egos) {
       if (e.lane_change_frame >= 0 || e.pieces > 0) ids.push_back(e.vehicle_id);
-      egos.push_back({{"period", e.period}, {"vehicle_id", e.vehicle_id},
-                      {"lane_change_frame", e.lane_change_frame}, {"pieces", e.pieces}});
+      egos.push_back({{"period", e.period},
+                      {"vehicle_id", e.vehicle_id},
+                      {"lane_change_frame", e.lane_change_frame},
+                      {"pieces", e.pieces}});
     }
     selected[s.path] = ids;
     rejected += s.read.rows_rejected;
@@ -158,17 +173,18 @@ Json ReportJson(const DatasetBuild& build, double seconds) {
                        {"candidates", CandidatesJson(s.pieces)},
                        {"egos", egos}});
   }
-  return Json{{"selected_vehicles", selected},
-              {"funnel", FunnelJson(r.funnel)},
-              {"pieces", build.dataset.size()},
-              {"train", r.train},
-              {"test", r.test},
-              {"rejected_rows", rejected},
-              {"candidates", CandidatesJson(r.pieces)},
-              {"neighbour_disagreement", DisagreementJson(r.pieces)},
-              {"options", build.dataset.options},
-              {"seconds", {{"read", r.read_seconds}, {"extract", r.extract_seconds}, {"total", seconds}}},
-              {"sources", sources}};
+  return Json{
+      {"selected_vehicles", selected},
+      {"funnel", FunnelJson(r.funnel)},
+      {"pieces", build.dataset.size()},
+      {"train", r.train},
+      {"test", r.test},
+      {"rejected_rows", rejected},
+      {"candidates", CandidatesJson(r.pieces)},
+      {"neighbour_disagreement", DisagreementJson(r.pieces)},
+      {"options", build.dataset.options},
+      {"seconds", {{"read", r.read_seconds}, {"extract", r.extract_seconds}, {"total", seconds}}},
+      {"sources", sources}};
 }
 
 }  // namespace
@@ -193,7 +209,8 @@ int DatasetCommand(int argc, char** argv, int first) {
   if (!options.ok()) return usage(std::string(options.status().message()));
 
   auto progress = [&](absl::string_view message) {
-    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double t =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std::fprintf(stderr, "[%7.2f s] %s\n", t, std::string(message).c_str());
   };
   absl::StatusOr<DatasetBuild> build = BuildDataset(inputs, *options, progress);
@@ -205,11 +222,13 @@ int DatasetCommand(int argc, char** argv, int first) {
     std::fprintf(stderr, "trajpred dataset: %s\n", s.ToString().c_str());
     return 1;
   }
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const std::string report = ReportJson(*build, seconds).dump(1) + "\n";
   std::ofstream out(args->Get("report"), std::ios::binary);
   if (!(out << report) || !out.flush()) {
-    std::fprintf(stderr, "trajpred dataset: cannot write report '%s'\n", args->Get("report").c_str());
+    std::fprintf(stderr, "trajpred dataset: cannot write report '%s'\n",
+                 args->Get("report").c_str());
     return 1;
   }
   progress(absl::StrCat(build->dataset.size(), " pieces (train ", build->report.train, ", test ",

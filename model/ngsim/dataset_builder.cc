@@ -22,8 +22,9 @@ std::map<std::string, std::string> DescribeOptions(const DatasetBuildOptions& o)
   std::map<std::string, std::string> d;
   d["builder"] = "trajpred dataset";
   d["lanes"] = FormatIntSet(o.egos.lanes);
-  d["frames"] = absl::StrCat(o.pieces.first_frame == INT32_MIN ? "" : absl::StrCat(o.pieces.first_frame), "-",
-                             o.pieces.last_frame == INT32_MAX ? "" : absl::StrCat(o.pieces.last_frame));
+  d["frames"] =
+      absl::StrCat(o.pieces.first_frame == INT32_MIN ? "" : absl::StrCat(o.pieces.first_frame), "-",
+                   o.pieces.last_frame == INT32_MAX ? "" : absl::StrCat(o.pieces.last_frame));
   d["egos"] = o.pieces.egos == EgoMode::kLaneChange ? "lane-change" : "all";
   d["stride"] = absl::StrCat(o.pieces.stride);
   d["half_window_frames"] = absl::StrCat(o.pieces.half_window_frames);
@@ -42,12 +43,13 @@ std::map<std::string, std::string> DescribeOptions(const DatasetBuildOptions& o)
 absl::StatusOr<std::set<int32_t>> ParseIntSet(absl::string_view text) {
   std::set<int32_t> out;
   for (absl::string_view part : absl::StrSplit(text, ',')) {
-    std::pair<absl::string_view, absl::string_view> range = absl::StrSplit(part, absl::MaxSplits('-', 1));
+    std::pair<absl::string_view, absl::string_view> range =
+        absl::StrSplit(part, absl::MaxSplits('-', 1));
     int32_t lo, hi;
     if (!absl::SimpleAtoi(range.first, &lo) ||
-        !absl::SimpleAtoi(range.second.empty() && !absl::StrContains(part, '-') ? range.first
-                                                                               : range.second,
-                          &hi) ||
+        !absl::SimpleAtoi(
+            range.second.empty() && !absl::StrContains(part, '-') ? range.first : range.second,
+            &hi) ||
         lo <= 0 || hi < lo || hi - lo > 1000) {
       return absl::InvalidArgumentError(
           absl::StrCat("'", text, "' is not a set of positive integers like 1-4 or 1,2,5"));
@@ -119,8 +121,8 @@ absl::StatusOr<DatasetBuild> BuildDataset(const std::vector<std::string>& paths,
         summary.egos.push_back({static_cast<int32_t>(p), egos[e].track->vehicle_id,
                                 egos[e].lane_change_frame, per_ego[e]});
       }
-      say(absl::StrCat(paths[s], " period ", p + 1, "/", file->recordings.size(), ": ",
-                       egos.size(), " egos, ", dataset.size() - before, " pieces"));
+      say(absl::StrCat(paths[s], " period ", p + 1, "/", file->recordings.size(), ": ", egos.size(),
+                       " egos, ", dataset.size() - before, " pieces"));
     }
     report.extract_seconds += SecondsSince(extract_start);
     report.funnel += summary.funnel;
@@ -129,7 +131,8 @@ absl::StatusOr<DatasetBuild> BuildDataset(const std::vector<std::string>& paths,
     report.sources.push_back(std::move(summary));
   }
   AssignSplit(options.split, options.seed, options.test_fraction, &dataset.pieces);
-  for (const PieceInfo& p : dataset.pieces) (p.split == Split::kTrain ? report.train : report.test)++;
+  for (const PieceInfo& p : dataset.pieces)
+    (p.split == Split::kTrain ? report.train : report.test)++;
   return build;
 }
 

@@ -40,8 +40,8 @@ struct SourceSummary {
   std::string sha256;
   NgsimReadReport read;
   int periods = 0;
-  Funnel funnel;                    // lane-change mode
-  std::vector<EgoSummary> egos;     // selected egos (every vehicle in the every-vehicle mode)
+  Funnel funnel;                 // lane-change mode
+  std::vector<EgoSummary> egos;  // selected egos (every vehicle in the every-vehicle mode)
   PieceStats pieces;
 };
 

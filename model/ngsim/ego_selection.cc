@@ -5,7 +5,7 @@
 namespace trajpred {
 
 const std::array<const char*, kFunnelSteps> kFunnelStepNames = {
-    "vehicles",          "lanes_in_set",       "one_lane_change",
+    "vehicles",           "lanes_in_set",        "one_lane_change",
     "longer_than_1000ft", "change_y_300_1900ft", "divergence_over_10ft"};
 
 Funnel& Funnel::operator+=(const Funnel& other) {
@@ -23,8 +23,8 @@ std::vector<int32_t> LaneChangeFrames(const NgsimRecording& recording, const Ngs
   return changes;
 }
 
-std::vector<Ego> SelectLaneChangeEgos(const NgsimRecording& recording,
-                                      const EgoCriteria& criteria, Funnel* funnel) {
+std::vector<Ego> SelectLaneChangeEgos(const NgsimRecording& recording, const EgoCriteria& criteria,
+                                      Funnel* funnel) {
   std::vector<Ego> egos;
   for (const NgsimTrack& track : recording.tracks) {
     ++funnel->passed[0];
@@ -43,8 +43,10 @@ std::vector<Ego> SelectLaneChangeEgos(const NgsimRecording& recording,
     const double change_y = recording.row(track, change).y;
     if (change_y < criteria.change_y_min_ft || change_y > criteria.change_y_max_ft) continue;
     ++funnel->passed[4];
-    const int32_t from = std::max(track.first_frame, change - criteria.divergence_half_window_frames);
-    const int32_t to = std::min(track.last_frame(), change + criteria.divergence_half_window_frames);
+    const int32_t from =
+        std::max(track.first_frame, change - criteria.divergence_half_window_frames);
+    const int32_t to =
+        std::min(track.last_frame(), change + criteria.divergence_half_window_frames);
     double lo = recording.row(track, from).x;
     double hi = lo;
     for (int32_t f = from; f <= to; ++f) {

@@ -46,8 +46,8 @@ struct Ego {
 // The frames at which the lane changes: the first frame of each new lane.
 std::vector<int32_t> LaneChangeFrames(const NgsimRecording& recording, const NgsimTrack& track);
 
-std::vector<Ego> SelectLaneChangeEgos(const NgsimRecording& recording,
-                                      const EgoCriteria& criteria, Funnel* funnel);
+std::vector<Ego> SelectLaneChangeEgos(const NgsimRecording& recording, const EgoCriteria& criteria,
+                                      Funnel* funnel);
 
 }  // namespace trajpred
 

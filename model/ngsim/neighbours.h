@@ -25,8 +25,8 @@ namespace trajpred {
 struct VehicleState {
   int32_t id = 0;
   int32_t lane = 0;
-  double x = 0;  // lateral
-  double y = 0;  // longitudinal, direction of travel
+  double x = 0;           // lateral
+  double y = 0;           // longitudinal, direction of travel
   int32_t preceding = 0;  // only read in the columns mode; 0 when none
   int32_t following = 0;
 };

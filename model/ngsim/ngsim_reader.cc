@@ -27,9 +27,9 @@ constexpr size_t kMaxInflatedBytes = size_t{16} << 30;
 
 // The 18 columns of the original files, in their order.
 constexpr std::array<const char*, 18> kStandardColumns = {
-    "vehicle_id", "frame_id", "total_frames", "global_time",  "local_x",      "local_y",
-    "global_x",   "global_y", "v_length",     "v_width",      "v_class",      "v_vel",
-    "v_acc",      "lane_id",  "preceding",    "following",    "space_headway", "time_headway"};
+    "vehicle_id", "frame_id", "total_frames", "global_time", "local_x",       "local_y",
+    "global_x",   "global_y", "v_length",     "v_width",     "v_class",       "v_vel",
+    "v_acc",      "lane_id",  "preceding",    "following",   "space_headway", "time_headway"};
 
 std::string Canonical(absl::string_view header_name) {
   std::string name = absl::AsciiStrToLower(absl::StripAsciiWhitespace(header_name));
@@ -132,7 +132,8 @@ absl::StatusOr<Layout> LayoutFromHeader(absl::string_view name, absl::string_vie
   layout.delimiter = absl::StrContains(header, ',') ? ',' : 0;
   absl::string_view fields[kMaxFields + 2];
   const int n = SplitFields(header, layout.delimiter, fields);
-  if (n > kMaxFields) return absl::InvalidArgumentError(absl::StrCat(name, ":1: header has too many columns"));
+  if (n > kMaxFields)
+    return absl::InvalidArgumentError(absl::StrCat(name, ":1: header has too many columns"));
   layout.fields = n;
   std::map<std::string, int> index;
   for (int i = 0; i < n; ++i) {
@@ -151,15 +152,15 @@ absl::StatusOr<Layout> LayoutFromHeader(absl::string_view name, absl::string_vie
     *out = it->second;
     return absl::OkStatus();
   };
-  for (auto [column, out] : std::initializer_list<std::pair<const char*, int*>>{
-           {"vehicle_id", &layout.vehicle},
-           {"frame_id", &layout.frame},
-           {"global_time", &layout.time},
-           {"local_x", &layout.x},
-           {"local_y", &layout.y},
-           {"lane_id", &layout.lane},
-           {"preceding", &layout.preceding},
-           {"following", &layout.following}}) {
+  for (auto [column, out] :
+       std::initializer_list<std::pair<const char*, int*>>{{"vehicle_id", &layout.vehicle},
+                                                           {"frame_id", &layout.frame},
+                                                           {"global_time", &layout.time},
+                                                           {"local_x", &layout.x},
+                                                           {"local_y", &layout.y},
+                                                           {"lane_id", &layout.lane},
+                                                           {"preceding", &layout.preceding},
+                                                           {"following", &layout.following}}) {
     if (absl::Status s = need(column, out); !s.ok()) return s;
   }
   const std::set<int> used = {layout.vehicle, layout.frame, layout.time,      layout.x,
@@ -370,8 +371,8 @@ absl::StatusOr<NgsimFile> ParseNgsim(absl::string_view name, absl::string_view b
       ++broken_rows;
       if (absl::Status s = problems.Add(
               "malformed_line", line_no,
-              absl::StrCat("line has ", n > kMaxFields ? absl::StrCat("over ", kMaxFields)
-                                                       : absl::StrCat(n),
+              absl::StrCat("line has ",
+                           n > kMaxFields ? absl::StrCat("over ", kMaxFields) : absl::StrCat(n),
                            " fields, expected ", layout.fields));
           !s.ok()) {
         return s;
@@ -380,7 +381,8 @@ absl::StatusOr<NgsimFile> ParseNgsim(absl::string_view name, absl::string_view b
     }
     if (layout.location >= 0) {
       absl::string_view loc = Trim(fields[layout.location]);
-      if (loc.size() >= 2 && loc.front() == '"' && loc.back() == '"') loc = loc.substr(1, loc.size() - 2);
+      if (loc.size() >= 2 && loc.front() == '"' && loc.back() == '"')
+        loc = loc.substr(1, loc.size() - 2);
       if (!absl::EqualsIgnoreCase(loc, location)) {
         ++report.rows_other_location;
         continue;
@@ -416,9 +418,9 @@ absl::StatusOr<NgsimFile> ParseNgsim(absl::string_view name, absl::string_view b
     if (bad >= 0) {
       ++broken_rows;
       if (bad != layout.vehicle) tainted.insert(row.vehicle_id);
-      if (absl::Status s = problems.Add(
-              "bad_field", line_no,
-              absl::StrCat(layout.names[bad], " is not a valid number: '", Shown(fields[bad]), "'"));
+      if (absl::Status s = problems.Add("bad_field", line_no,
+                                        absl::StrCat(layout.names[bad], " is not a valid number: '",
+                                                     Shown(fields[bad]), "'"));
           !s.ok()) {
         return s;
       }
@@ -444,7 +446,8 @@ absl::StatusOr<NgsimFile> ParseNgsim(absl::string_view name, absl::string_view b
   }
   std::vector<uint32_t> order(starts.size());
   for (size_t k = 0; k < order.size(); ++k) order[k] = static_cast<uint32_t>(k);
-  std::sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return starts[a] < starts[b]; });
+  std::sort(order.begin(), order.end(),
+            [&](uint32_t a, uint32_t b) { return starts[a] < starts[b]; });
   std::vector<uint32_t> rank(starts.size());
   for (size_t k = 0; k < order.size(); ++k) rank[order[k]] = static_cast<uint32_t>(k);
 

@@ -71,7 +71,7 @@ struct NgsimReadReport {
   int64_t rows_accepted = 0;
   int64_t rows_rejected = 0;  // rows of dropped tracks and broken rows naming no vehicle
   int64_t tracks_dropped = 0;
-  std::vector<int32_t> dropped_vehicles;        // sorted
+  std::vector<int32_t> dropped_vehicles;          // sorted
   std::map<std::string, int64_t> problem_counts;  // kind → count
   std::vector<std::string> problems;              // "FILE:LINE: what", the first kMaxProblems
 };

@@ -81,7 +81,7 @@ void TryPiece(const NgsimRecording& rec, const FrameIndex& frames, const Ego& eg
     ++stats->outside_frames;
     return;
   }
-  if (t - kHistoryFrames < track.first_frame || t > track.last_frame()) {
+  if (t - kHistoryFrames < track.first_frame) {
     ++stats->ego_history_short;
     return;
   }
@@ -135,8 +135,7 @@ void TryPiece(const NgsimRecording& rec, const FrameIndex& frames, const Ego& eg
   float* scene = out->scenes.data() + scene_at;
   for (int s = 0; s < kSlots; ++s) {
     for (int k = 0; k < kHistoryPoints; ++k) {
-      const NgsimRow& r =
-          rec.row(*slot_tracks[s], t - kHistoryFrames + kHistoryStepFrames * k);
+      const NgsimRow& r = rec.row(*slot_tracks[s], t - kHistoryFrames + kHistoryStepFrames * k);
       scene[SceneIndex(s, k, 0)] = static_cast<float>(r.x - now.x);
       scene[SceneIndex(s, k, 1)] = static_cast<float>(r.y - now.y);
     }

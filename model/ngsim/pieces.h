@@ -3,9 +3,10 @@
 //
 // Candidates: in the lane-change mode, t from 13 s before to 13 s after the ego's change
 // (c−130 ≤ t < c+130, 260 frames); in the every-vehicle mode, every `stride`-th frame of every
-// track from its 31st frame (the first with a full history) while the full future remains. A candidate is kept when t is inside the frame bounds, the ego has its full history and
-// future, all eight neighbours exist at t (SPEC §1, see neighbours.h) and each has its full
-// history. The first failing check is counted, so the stats explain every dropped candidate.
+// track from its 31st frame (the first with a full history) while the full future remains. A
+// candidate is kept when t is inside the frame bounds, the ego has its full history and future, all
+// eight neighbours exist at t (SPEC §1, see neighbours.h) and each has its full history. The first
+// failing check is counted, so the stats explain every dropped candidate.
 #ifndef TRAJPRED_MODEL_NGSIM_PIECES_H_
 #define TRAJPRED_MODEL_NGSIM_PIECES_H_
 

@@ -5,8 +5,8 @@
 
 #include <random>
 
-#include "absl/strings/str_cat.h"
 #include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "tests/ngsim/synthetic_ngsim.h"
@@ -14,9 +14,9 @@
 namespace trajpred {
 namespace {
 
-using ::testing::HasSubstr;
 using testing::Changer;
 using testing::Convoy;
+using ::testing::HasSubstr;
 using testing::ParseOrDie;
 using testing::Render;
 using testing::RenderOptions;
@@ -87,7 +87,8 @@ TEST(NgsimReaderTest, ReadsGzipOfEveryShape) {
 TEST(NgsimReaderTest, ReadsConcatenatedGzipMembers) {
   const std::string text = Render(SmallTraffic(), {});
   const size_t cut = text.size() / 2;
-  ExpectSmallTraffic(ParseOrDie(testing::Gzip(text.substr(0, cut)) + testing::Gzip(text.substr(cut))));
+  ExpectSmallTraffic(
+      ParseOrDie(testing::Gzip(text.substr(0, cut)) + testing::Gzip(text.substr(cut))));
 }
 
 TEST(NgsimReaderTest, TruncatedOrCorruptGzipIsAnError) {
@@ -198,8 +199,8 @@ TEST(NgsimReaderTest, LongLineIsReportedWithItsLine) {
 TEST(NgsimReaderTest, NonNumericFieldIsReportedWithItsLineAndColumn) {
   const std::string text = Render(SmallTraffic(), {});
   const size_t line = LineOf(text, 5, 11);
-  std::vector<std::string> fields = absl::StrSplit(
-      std::vector<std::string>(absl::StrSplit(text, '\n'))[line - 1], ',');
+  std::vector<std::string> fields =
+      absl::StrSplit(std::vector<std::string>(absl::StrSplit(text, '\n'))[line - 1], ',');
   fields[4] = "6.0abc";
   ExpectProblem(ReplaceLine(text, line, absl::StrJoin(fields, ",")), "bad_field",
                 absl::StrCat("synthetic.csv:", line, ": Local_X is not a valid number: '6.0abc'"),
@@ -225,18 +226,18 @@ TEST(NgsimReaderTest, RepeatedRowIsReportedWithBothLines) {
 TEST(NgsimReaderTest, GapIsReportedWithItsLine) {
   const std::string text = Render(SmallTraffic(), {});
   const size_t line = LineOf(text, 5, 14);
-  ExpectProblem(DeleteLine(text, line), "track_gap",
-                absl::StrCat("synthetic.csv:", line,
-                             ": gap in the track of vehicle 5: frame 13 (line ", line - 1,
-                             ") is followed by frame 15"),
-                19);
+  ExpectProblem(
+      DeleteLine(text, line), "track_gap",
+      absl::StrCat("synthetic.csv:", line, ": gap in the track of vehicle 5: frame 13 (line ",
+                   line - 1, ") is followed by frame 15"),
+      19);
 }
 
 TEST(NgsimReaderTest, TimeStepOtherThan100MsIsReportedWithItsLine) {
   const std::string text = Render(SmallTraffic(), {});
   const size_t line = LineOf(text, 5, 16);
-  std::vector<std::string> fields = absl::StrSplit(
-      std::vector<std::string>(absl::StrSplit(text, '\n'))[line - 1], ',');
+  std::vector<std::string> fields =
+      absl::StrSplit(std::vector<std::string>(absl::StrSplit(text, '\n'))[line - 1], ',');
   fields[3] = "1118846981650";  // frame 16 should be ...981600
   ExpectProblem(ReplaceLine(text, line, absl::StrJoin(fields, ",")), "time_step",
                 absl::StrCat("synthetic.csv:", line,
@@ -274,7 +275,8 @@ TEST(NgsimReaderTest, ProblemsBeyondTheCapAreCountedNotListed) {
   std::string text = Render(Convoy(1, 1, 1, 0, 150, 30, 0, 1), {});
   std::vector<std::string> lines = absl::StrSplit(text, '\n', absl::SkipEmpty());
   // The first row of every vehicle cut short: every track is dropped.
-  for (size_t i = 1; i < lines.size(); i += 2) lines[i] = lines[i].substr(0, lines[i].find(',')) + ",2";
+  for (size_t i = 1; i < lines.size(); i += 2)
+    lines[i] = lines[i].substr(0, lines[i].find(',')) + ",2";
   NgsimFile file = ParseOrDie(absl::StrJoin(lines, "\n"));
   EXPECT_EQ(file.report.problem_counts["malformed_line"], 150);
   EXPECT_EQ(file.report.problems.size(), kMaxReportedProblems);
@@ -290,7 +292,9 @@ TEST(NgsimReaderPropertyTest, RandomGarbageNeverCrashes) {
   for (int trial = 0; trial < 300; ++trial) {
     std::string bytes(rng() % 400, '\0');
     for (char& c : bytes) c = alphabet[rng() % alphabet.size()];
-    if (trial % 3 == 0) bytes = "Vehicle_ID,Frame_ID,Global_Time,Local_X,Local_Y,Lane_ID,Preceding,Following\n" + bytes;
+    if (trial % 3 == 0)
+      bytes =
+          "Vehicle_ID,Frame_ID,Global_Time,Local_X,Local_Y,Lane_ID,Preceding,Following\n" + bytes;
     absl::StatusOr<NgsimFile> file = ParseNgsim("garbage", bytes, {});
     if (file.ok()) {
       EXPECT_LE(file->report.rows_accepted + file->report.rows_rejected, file->report.data_lines);

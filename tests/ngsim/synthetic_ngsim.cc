@@ -13,14 +13,20 @@ namespace trajpred::testing {
 
 SyntheticVehicle Straight(int32_t id, int lane, double y0, int32_t first, int32_t last,
                           double speed) {
-  return {id, first, last, [lane](int32_t) { return lane; },
+  return {id,
+          first,
+          last,
+          [lane](int32_t) { return lane; },
           [lane](int32_t) { return LaneCentre(lane); },
           [=](int32_t f) { return y0 + speed * (f - first); }};
 }
 
 SyntheticVehicle Changer(int32_t id, int from, int to, int32_t change, double y0, int32_t first,
                          int32_t last) {
-  return {id, first, last, [=](int32_t f) { return f < change ? from : to; },
+  return {id,
+          first,
+          last,
+          [=](int32_t f) { return f < change ? from : to; },
           [=](int32_t f) { return LaneCentre(f < change ? from : to); },
           [=](int32_t f) { return y0 + 4.0 * (f - first); }};
 }
@@ -30,33 +36,29 @@ std::vector<SyntheticVehicle> Convoy(int32_t first_id, int lane_lo, int lane_hi,
   std::vector<SyntheticVehicle> out;
   int32_t id = first_id;
   for (int lane = lane_lo; lane <= lane_hi; ++lane) {
-    for (int k = 0; k < count; ++k) out.push_back(Straight(id++, lane, y0 + spacing * k, first, last));
+    for (int k = 0; k < count; ++k)
+      out.push_back(Straight(id++, lane, y0 + spacing * k, first, last));
   }
   return out;
 }
 
 std::string Render(const std::vector<SyntheticVehicle>& vehicles, const RenderOptions& o) {
-  struct At {
-    int32_t id;
-    int lane;
-    double y;
-  };
-  std::map<int32_t, std::vector<At>> by_frame;
+  // Preceding/Following of each (vehicle, frame): the next vehicle by y within the lane.
+  std::map<std::pair<int32_t, int>, std::vector<std::pair<double, int32_t>>>
+      lanes;  // (frame, lane)
   for (const SyntheticVehicle& v : vehicles) {
-    for (int32_t f = v.first_frame; f <= v.last_frame; ++f) by_frame[f].push_back({v.id, v.lane(f), v.y(f)});
+    for (int32_t f = v.first_frame; f <= v.last_frame; ++f)
+      lanes[{f, v.lane(f)}].push_back({v.y(f), v.id});
   }
-  auto neighbour = [&](int32_t f, int32_t id, int lane, double y, bool ahead) {
-    int32_t best = 0;
-    double best_y = 0;
-    for (const At& a : by_frame[f]) {
-      if (a.id == id || a.lane != lane || (ahead ? a.y <= y : a.y >= y)) continue;
-      if (best == 0 || (ahead ? a.y < best_y : a.y > best_y)) {
-        best = a.id;
-        best_y = a.y;
-      }
+  std::map<std::pair<int32_t, int32_t>, std::pair<int32_t, int32_t>>
+      around;  // (id, frame) → (prec, foll)
+  for (auto& [key, in_lane] : lanes) {
+    std::sort(in_lane.begin(), in_lane.end());
+    for (size_t i = 0; i < in_lane.size(); ++i) {
+      around[{in_lane[i].second, key.first}] = {i + 1 < in_lane.size() ? in_lane[i + 1].second : 0,
+                                                i > 0 ? in_lane[i - 1].second : 0};
     }
-    return best;
-  };
+  }
   const char* eol = o.crlf ? "\r\n" : "\n";
   std::string out;
   switch (o.shape) {
@@ -80,35 +82,37 @@ std::string Render(const std::vector<SyntheticVehicle>& vehicles, const RenderOp
   }
   std::vector<const SyntheticVehicle*> sorted;
   for (const SyntheticVehicle& v : vehicles) sorted.push_back(&v);
-  std::stable_sort(sorted.begin(), sorted.end(),
-                   [](const SyntheticVehicle* a, const SyntheticVehicle* b) { return a->id < b->id; });
+  std::stable_sort(
+      sorted.begin(), sorted.end(),
+      [](const SyntheticVehicle* a, const SyntheticVehicle* b) { return a->id < b->id; });
   for (const SyntheticVehicle* v : sorted) {
     const int32_t total = v->last_frame - v->first_frame + 1;
     for (int32_t f = v->first_frame; f <= v->last_frame; ++f) {
       const int lane = v->lane(f);
       const double x = v->x(f), y = v->y(f);
-      const int32_t prec = neighbour(f, v->id, lane, y, true);
-      const int32_t foll = neighbour(f, v->id, lane, y, false);
+      const auto [prec, foll] = around[{v->id, f}];
       const int64_t time = o.start_time_ms + 100 * int64_t{f};
       const double gx = 6451000 + x, gy = 1873000 + y;
       switch (o.shape) {
         case Shape::kText:
-          absl::StrAppendFormat(&out,
-                                "%6d %6d %5d %d %8.3f %9.3f %12.3f %12.3f %5.1f %4.1f %d %6.2f %6.2f "
-                                "%2d %5d %5d %7.2f %6.2f%s",
-                                v->id, f, total, time, x, y, gx, gy, 15.0, 6.0, 2, 40.0, 0.0, lane,
-                                prec, foll, 50.0, 1.25, eol);
+          absl::StrAppendFormat(
+              &out,
+              "%6d %6d %5d %d %8.3f %9.3f %12.3f %12.3f %5.1f %4.1f %d %6.2f %6.2f "
+              "%2d %5d %5d %7.2f %6.2f%s",
+              v->id, f, total, time, x, y, gx, gy, 15.0, 6.0, 2, 40.0, 0.0, lane, prec, foll, 50.0,
+              1.25, eol);
           break;
         case Shape::kPeriodCsv:
-          absl::StrAppendFormat(&out, "%d,%d,%d,%d,%.3f,%.3f,%.3f,%.3f,15,6,2,40,0,%d,%d,%d,50,1.25%s",
+          absl::StrAppendFormat(&out,
+                                "%d,%d,%d,%d,%.3f,%.3f,%.3f,%.3f,15,6,2,40,0,%d,%d,%d,50,1.25%s",
                                 v->id, f, total, time, x, y, gx, gy, lane, prec, foll, eol);
           break;
         case Shape::kCombinedCsv:
-          absl::StrAppendFormat(&out,
-                                "%d,%d,%d,%d,%.3f,%.3f,%.3f,%.3f,15,6,2,40,0,%d,101,201,0,0,2,1,%d,%"
-                                "d,50,1.25,%s%s",
-                                v->id, f, total, time, x, y, gx, gy, lane, prec, foll, o.location,
-                                eol);
+          absl::StrAppendFormat(
+              &out,
+              "%d,%d,%d,%d,%.3f,%.3f,%.3f,%.3f,15,6,2,40,0,%d,101,201,0,0,2,1,%d,%"
+              "d,50,1.25,%s%s",
+              v->id, f, total, time, x, y, gx, gy, lane, prec, foll, o.location, eol);
           break;
       }
     }

@@ -1,0 +1,109 @@
+#include "model/ngsim/neighbours.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+
+namespace trajpred {
+namespace {
+
+using ::testing::ElementsAre;
+
+// Ego 50 in lane 2 at y 100. Lane 1: 11 (y 60), 12 (y 95), 13 (y 130), 14 (y 170).
+// Lane 2: 21 (y 40), 22 (y 80), 23 (y 140), 24 (y 200). Lane 3: 31 (y 90), 32 (y 108), 33 (y 150).
+// Lane 4: 41 (y 100), not a neighbour of a lane-2 ego.
+std::vector<VehicleState> Frame() {
+  return {{11, 1, 6, 60},   {12, 1, 6, 95},   {13, 1, 6, 130},  {14, 1, 6, 170}, {21, 2, 18, 40},
+          {22, 2, 18, 80},  {23, 2, 18, 140}, {24, 2, 18, 200}, {31, 3, 30, 90}, {32, 3, 30, 108},
+          {33, 3, 30, 150}, {41, 4, 42, 100}, {50, 2, 18, 100}};
+}
+
+TEST(NeighboursTest, FindsAllEightGeometrically) {
+  absl::StatusOr<Neighbours> n = FindNeighbours(Frame(), 50, NeighbourMode::kGeometric);
+  ASSERT_TRUE(n.ok());
+  // Left nearest 12 (|Δy| 5) with its follower 11 and leader 13; own 22 behind, 23 ahead;
+  // right nearest 32 (|Δy| 8) with 31 behind and 33 ahead.
+  EXPECT_THAT(n->ids, ElementsAre(11, 12, 13, 22, 50, 23, 31, 32, 33));
+  EXPECT_TRUE(n->complete());
+  const std::vector<VehicleState> f = Frame();
+  for (int s = 0; s < kSlots; ++s) EXPECT_EQ(f[n->index[s]].id, n->ids[s]);
+}
+
+TEST(NeighboursTest, ResultDoesNotDependOnOrder) {
+  std::vector<VehicleState> f = Frame();
+  std::mt19937 rng(1);
+  for (int trial = 0; trial < 20; ++trial) {
+    std::shuffle(f.begin(), f.end(), rng);
+    EXPECT_THAT(FindNeighbours(f, 50, NeighbourMode::kGeometric)->ids,
+                ElementsAre(11, 12, 13, 22, 50, 23, 31, 32, 33));
+  }
+}
+
+TEST(NeighboursTest, LeftmostLaneHasNoLeftNeighbours) {
+  absl::StatusOr<Neighbours> n = FindNeighbours(Frame(), 12, NeighbourMode::kGeometric);
+  ASSERT_TRUE(n.ok());
+  // Ego 12 (lane 1, y 95): own 11 behind, 13 ahead; right lane 2 nearest is 50 (y 100, |Δy| 5).
+  EXPECT_THAT(n->ids, ElementsAre(kNoVehicle, kNoVehicle, kNoVehicle, 11, 12, 13, 22, 50, 23));
+  EXPECT_EQ(n->missing(), 3);
+  EXPECT_FALSE(n->complete());
+}
+
+TEST(NeighboursTest, FrontAndBackOfALaneAreMissing) {
+  // 24 leads lane 2, 21 trails it.
+  EXPECT_EQ(FindNeighbours(Frame(), 24, NeighbourMode::kGeometric)->ids[5], kNoVehicle);
+  EXPECT_EQ(FindNeighbours(Frame(), 24, NeighbourMode::kGeometric)->ids[3], 23);
+  EXPECT_EQ(FindNeighbours(Frame(), 21, NeighbourMode::kGeometric)->ids[3], kNoVehicle);
+  // The right nearest of 50 without anyone behind it in lane 3.
+  std::vector<VehicleState> f = Frame();
+  f.erase(std::find_if(f.begin(), f.end(), [](const VehicleState& v) { return v.id == 31; }));
+  absl::StatusOr<Neighbours> n = FindNeighbours(f, 50, NeighbourMode::kGeometric);
+  EXPECT_THAT(n->ids, ElementsAre(11, 12, 13, 22, 50, 23, kNoVehicle, 32, 33));
+  EXPECT_EQ(n->index[6], kNoVehicle);
+}
+
+TEST(NeighboursTest, TiesGoToTheSmallerId) {
+  // Two left-lane vehicles equally far (5 ft behind and ahead), and two own-lane vehicles at
+  // the same y ahead.
+  std::vector<VehicleState> f = {
+      {7, 1, 6, 105}, {3, 1, 6, 95}, {9, 2, 18, 120}, {8, 2, 18, 120}, {5, 2, 18, 100}};
+  absl::StatusOr<Neighbours> n = FindNeighbours(f, 5, NeighbourMode::kGeometric);
+  EXPECT_EQ(n->ids[1], 3);
+  EXPECT_EQ(n->ids[2], 7);
+  EXPECT_EQ(n->ids[5], 8);
+  // A vehicle at the ego's very y counts as ahead when its id is larger, behind when smaller.
+  f = {{4, 2, 18, 100}, {6, 2, 18, 100}, {5, 2, 18, 100}};
+  n = FindNeighbours(f, 5, NeighbourMode::kGeometric);
+  EXPECT_EQ(n->ids[3], 4);
+  EXPECT_EQ(n->ids[5], 6);
+}
+
+TEST(NeighboursTest, ColumnsModeTakesPrecedingAndFollowingFields) {
+  std::vector<VehicleState> f = Frame();
+  for (VehicleState& v : f) {
+    if (v.id == 50) v.preceding = 24, v.following = 21;   // not the geometric ones
+    if (v.id == 12) v.preceding = 14, v.following = 0;    // none behind
+    if (v.id == 32) v.preceding = 33, v.following = 999;  // not in the frame
+  }
+  absl::StatusOr<Neighbours> n = FindNeighbours(f, 50, NeighbourMode::kColumns);
+  ASSERT_TRUE(n.ok());
+  EXPECT_THAT(n->ids, ElementsAre(kNoVehicle, 12, 14, 21, 50, 24, kNoVehicle, 32, 33));
+}
+
+TEST(NeighboursTest, UnknownEgoIsNotFound) {
+  absl::StatusOr<Neighbours> n = FindNeighbours(Frame(), 77, NeighbourMode::kGeometric);
+  ASSERT_FALSE(n.ok());
+  EXPECT_EQ(n.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_FALSE(FindNeighbours({}, 1, NeighbourMode::kGeometric).ok());
+}
+
+TEST(NeighboursTest, AloneOnTheRoad) {
+  std::vector<VehicleState> f = {{1, 3, 30, 0}};
+  absl::StatusOr<Neighbours> n = FindNeighbours(f, 1, NeighbourMode::kGeometric);
+  EXPECT_EQ(n->missing(), 8);
+  EXPECT_EQ(n->ids[kEgoSlot], 1);
+}
+
+}  // namespace
+}  // namespace trajpred
