@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "model/dataset/file_bytes.h"
 #include "model/weights/safetensors.h"
 #include "model/weights/sha256.h"
 
@@ -240,7 +241,7 @@ absl::Status WriteDatasetFile(const std::string& path, const Dataset& dataset) {
 }
 
 absl::StatusOr<Dataset> ReadDatasetFile(const std::string& path) {
-  absl::StatusOr<std::string> bytes = ReadFileBytes(path);
+  absl::StatusOr<std::string> bytes = ReadWholeFile(path);
   if (!bytes.ok()) return bytes.status();
   absl::StatusOr<Dataset> d = ParseDataset(*bytes);
   if (!d.ok())

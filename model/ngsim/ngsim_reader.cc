@@ -59,14 +59,17 @@ int SplitFields(absl::string_view line, char delimiter, absl::string_view* out) 
   const char* end = p + line.size();
   int n = 0;
   if (delimiter != 0) {
-    while (true) {
-      const char* q = static_cast<const char*>(std::memchr(p, delimiter, end - p));
-      const char* field_end = q == nullptr ? end : q;
+    // Fields are a few bytes long: a plain loop beats a memchr call per field.
+    const char* start = p;
+    for (; p != end; ++p) {
+      if (*p != delimiter) continue;
       if (n > kMaxFields) return n;
-      out[n++] = absl::string_view(p, field_end - p);
-      if (q == nullptr) return n;
-      p = q + 1;
+      out[n++] = absl::string_view(start, p - start);
+      start = p + 1;
     }
+    if (n > kMaxFields) return n;
+    out[n++] = absl::string_view(start, end - start);
+    return n;
   }
   while (true) {
     while (p < end && (*p == ' ' || *p == '\t')) ++p;
@@ -244,8 +247,15 @@ const NgsimTrack* NgsimRecording::FindTrack(int32_t vehicle_id) const {
 absl::StatusOr<std::string> Gunzip(absl::string_view name, absl::string_view gz) {
   z_stream zs{};
   if (inflateInit2(&zs, 15 + 16) != Z_OK) return absl::InternalError("zlib inflateInit2 failed");
+  // The gzip trailer holds the size mod 2^32 of the (last) member: a good first guess.
+  size_t guess = gz.size() * 4;
+  if (gz.size() >= 18) {
+    const auto* t = reinterpret_cast<const unsigned char*>(gz.data() + gz.size() - 4);
+    const size_t isize = t[0] | t[1] << 8 | t[2] << 16 | static_cast<size_t>(t[3]) << 24;
+    if (isize > guess && isize < gz.size() * size_t{1032}) guess = isize;
+  }
   std::string out;
-  out.resize(std::max<size_t>(gz.size() * 4, 1 << 16));
+  out.resize(std::max<size_t>(guess + (1 << 16), 1 << 16));
   size_t in_pos = 0;
   size_t out_pos = 0;
   absl::Status status;
@@ -470,7 +480,7 @@ absl::StatusOr<NgsimFile> ParseNgsim(absl::string_view name, absl::string_view b
     }
     NgsimRecording rec;
     rec.start_time_ms = starts[order[p]];
-    rec.rows.reserve(pr.size());
+    size_t kept = 0;  // rows of accepted tracks are compacted to the front of pr, in place
     for (size_t b = 0; b < pr.size();) {
       size_t e = b + 1;
       while (e < pr.size() && pr[e].vehicle_id == pr[b].vehicle_id) ++e;
@@ -500,15 +510,17 @@ absl::StatusOr<NgsimFile> ParseNgsim(absl::string_view name, absl::string_view b
         if (!s.ok()) return s;
       }
       if (ok) {
-        rec.tracks.push_back({v, pr[b].frame, rec.rows.size(), e - b});
-        rec.rows.insert(rec.rows.end(), pr.begin() + b, pr.begin() + e);
+        rec.tracks.push_back({v, pr[b].frame, kept, e - b});
+        if (kept != b) std::move(pr.begin() + b, pr.begin() + e, pr.begin() + kept);
+        kept += e - b;
       } else {
         dropped.insert(v);
         report.rows_rejected += static_cast<int64_t>(e - b);
       }
       b = e;
     }
-    std::vector<NgsimRow>().swap(pr);
+    pr.resize(kept);
+    rec.rows = std::move(pr);
     report.rows_accepted += static_cast<int64_t>(rec.rows.size());
     if (!rec.tracks.empty()) file.recordings.push_back(std::move(rec));
   }

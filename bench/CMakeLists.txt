@@ -1,0 +1,8 @@
+# Benchmarks (Google Benchmark); results and commands in docs/BENCHMARKS.md.
+set(TRAJPRED_SHARED_DATA_DIR ${PROJECT_SOURCE_DIR}/../shared/data CACHE PATH
+    "Where the shared NGSIM chunk lives (tests skip, saying so, when it is absent)")
+
+add_executable(ngsim_bench ngsim_bench.cc)
+target_link_libraries(ngsim_bench PRIVATE trajpred_ngsim benchmark::benchmark ZLIB::ZLIB absl::str_format)
+target_compile_definitions(ngsim_bench PRIVATE TRAJPRED_SHARED_DATA_DIR="${TRAJPRED_SHARED_DATA_DIR}")
+trajpred_target(ngsim_bench)
