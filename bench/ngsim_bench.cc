@@ -13,6 +13,7 @@
 #include <string>
 
 #include "absl/strings/str_format.h"
+#include "model/dataset/dataset_file.h"
 #include "model/dataset/file_bytes.h"
 #include "model/ngsim/dataset_builder.h"
 #include "model/ngsim/ngsim_reader.h"
@@ -193,6 +194,33 @@ void BM_BuildSharedChunk(benchmark::State& state) {
       benchmark::Counter(static_cast<double>(pieces), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_BuildSharedChunk)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Loading a dataset of the paper's size (48,150 pieces, 60 MB) with every check.
+void BM_ReadDatasetFile(benchmark::State& state) {
+  static const std::string path = [] {
+    Dataset d;
+    d.sources = {{"synthetic.csv", std::string(64, '0')}};
+    const size_t n = 48150;
+    d.pieces.resize(n);
+    d.scenes.resize(n * kSceneFloats);
+    d.futures.resize(n * kFutureFloats);
+    for (size_t i = 0; i < d.scenes.size(); ++i) d.scenes[i] = static_cast<float>(i % 1000) * 0.1f;
+    for (size_t i = 0; i < n; ++i) d.pieces[i].split = i % 10 < 3 ? Split::kTest : Split::kTrain;
+    const std::string p = (std::filesystem::temp_directory_path() / "trajpred_bench.tpds").string();
+    if (!WriteDatasetFile(p, d).ok()) std::abort();
+    return p;
+  }();
+  for (auto _ : state) {
+    absl::StatusOr<Dataset> d = ReadDatasetFile(path);
+    if (!d.ok()) {
+      state.SkipWithError(std::string(d.status().message()).c_str());
+      return;
+    }
+    benchmark::DoNotOptimize(d->scenes.data());
+  }
+  state.SetBytesProcessed(static_cast<int64_t>(std::filesystem::file_size(path)) * state.iterations());
+}
+BENCHMARK(BM_ReadDatasetFile)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace trajpred
