@@ -30,7 +30,8 @@ struct LstmParams {
 template <typename T>
 void LstmInputProjection(const LstmParams<T>& p, const ConstMatRef<T>& x, MatRef<T> gin) {
   gin.noalias() = p.w_ih * x;
-  gin.colwise() += p.b_ih + p.b_hh;
+  // Column by column, the bias sum stays a lazy expression (colwise() would allocate it).
+  for (Eigen::Index j = 0; j < gin.cols(); ++j) gin.col(j) += p.b_ih + p.b_hh;
 }
 
 // One step for n samples. `first` means a zero initial state: h_prev and c_prev are not read.

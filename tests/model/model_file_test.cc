@@ -1,0 +1,126 @@
+#include "model/weights/model_file.h"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "model/weights/safetensors.h"
+#include "model/weights/sha256.h"
+#include "tests/model/test_util.h"
+
+namespace trajpred {
+namespace {
+
+using ::testing::HasSubstr;
+
+std::string CnnLstmBytes(const TensorMap& tensors,
+                         std::map<std::string, std::string> metadata = {{"architecture",
+                                                                         "cnn_lstm"}}) {
+  return SerializeSafetensors({tensors, std::move(metadata)});
+}
+
+void ExpectRefused(const std::string& bytes, const std::string& message_part) {
+  absl::StatusOr<LoadedModel> model = LoadModelFromBytes(bytes);
+  ASSERT_FALSE(model.ok()) << "accepted a model that should fail with: " << message_part;
+  EXPECT_EQ(model.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(model.status().message(), HasSubstr(message_part));
+}
+
+TEST(ModelFileTest, SaveAndLoadGiveTheSamePredictions) {
+  const std::string path = ::testing::TempDir() + "/model_file_test_" + std::to_string(getpid()) + ".safetensors";
+  for (Architecture arch : AllArchitectures()) {
+    const ModelParams<float> params = InitParams(arch, 21);
+    ASSERT_TRUE(SaveModelFile(path, params, {{"seed", "21"}}).ok());
+    absl::StatusOr<LoadedModel> model = LoadModelFile(path);
+    ASSERT_TRUE(model.ok()) << model.status();
+    EXPECT_EQ(model->architecture, arch);
+    EXPECT_EQ(model->metadata.at("seed"), "21");
+    EXPECT_EQ(model->metadata.at("units"), "ft");
+    EXPECT_EQ(model->version, Sha256Hex(*ReadFileBytes(path)));
+    const std::vector<float> scenes = testing::RandomScenes(3, 1);
+    std::vector<float> a(3 * kFutureFloats), b(3 * kFutureFloats);
+    ASSERT_TRUE(MakePredictor(params)->Predict(scenes, absl::MakeSpan(a)).ok());
+    ASSERT_TRUE(model->predictor->Predict(scenes, absl::MakeSpan(b)).ok());
+    EXPECT_EQ(a, b) << ArchitectureName(arch);
+  }
+  std::filesystem::remove(path);
+}
+
+TEST(ModelFileTest, VersionChangesWithTheContents) {
+  const std::string a = SerializeModel(InitParams(Architecture::kCnnLstm, 1), {});
+  const std::string b = SerializeModel(InitParams(Architecture::kCnnLstm, 2), {});
+  EXPECT_NE(LoadModelFromBytes(a)->version, LoadModelFromBytes(b)->version);
+  EXPECT_EQ(LoadModelFromBytes(a)->version.size(), 64u);
+}
+
+TEST(ModelFileTest, RefusesMissingTensor) {
+  TensorMap tensors = TensorsFromParams(InitParams(Architecture::kCnnLstm, 1));
+  tensors.erase("conv2.weight");
+  ExpectRefused(CnnLstmBytes(tensors), "tensor 'conv2.weight' is missing");
+}
+
+TEST(ModelFileTest, RefusesExtraTensor) {
+  TensorMap tensors = TensorsFromParams(InitParams(Architecture::kCnnLstm, 1));
+  tensors["fc_i.weight"] = Tensor{{128, 288}, std::vector<float>(128 * 288)};
+  ExpectRefused(CnnLstmBytes(tensors), "tensor 'fc_i.weight' is not part of cnn_lstm");
+}
+
+TEST(ModelFileTest, RefusesMisshapenTensor) {
+  TensorMap tensors = TensorsFromParams(InitParams(Architecture::kCnnLstm, 1));
+  tensors["emb.weight"] = Tensor{{2, 16}, std::vector<float>(32)};
+  ExpectRefused(CnnLstmBytes(tensors), "tensor 'emb.weight' has shape [2, 16], cnn_lstm needs [16, 2]");
+}
+
+TEST(ModelFileTest, RefusesNanAndInfValues) {
+  TensorMap tensors = TensorsFromParams(InitParams(Architecture::kCnnLstm, 1));
+  tensors["dec.weight_hh_l0"].data[17] = std::numeric_limits<float>::quiet_NaN();
+  ExpectRefused(CnnLstmBytes(tensors), "tensor 'dec.weight_hh_l0' element 17 is not finite");
+  tensors = TensorsFromParams(InitParams(Architecture::kCnnLstm, 1));
+  tensors["out.bias"].data[1] = std::numeric_limits<float>::infinity();
+  ExpectRefused(CnnLstmBytes(tensors), "tensor 'out.bias' element 1 is not finite");
+}
+
+TEST(ModelFileTest, RefusesWeightsWhoseCanaryPredictionOverflows) {
+  // Decoder gates saturated open so that every hidden unit is tanh(≥1) > 0.76, then an output
+  // layer of finite but huge weights: each value is finite, the prediction is +Inf.
+  TensorMap tensors = TensorsFromParams(InitParams(Architecture::kCnnLstm, 1));
+  for (const char* name : {"dec.weight_ih_l0", "dec.weight_hh_l0", "dec.bias_hh_l0"}) {
+    for (float& w : tensors[name].data) w = 0.0f;
+  }
+  for (float& b : tensors["dec.bias_ih_l0"].data) b = 100.0f;
+  for (float& w : tensors["out.weight"].data) w = 3e38f;
+  ExpectRefused(CnnLstmBytes(tensors), "canary");
+}
+
+TEST(ModelFileTest, RefusesMissingOrUnknownArchitectureAndWrongUnits) {
+  const TensorMap tensors = TensorsFromParams(InitParams(Architecture::kCnnLstm, 1));
+  ExpectRefused(CnnLstmBytes(tensors, {}), "no 'architecture'");
+  ExpectRefused(CnnLstmBytes(tensors, {{"architecture", "transformer"}}), "'transformer'");
+  ExpectRefused(CnnLstmBytes(tensors, {{"architecture", "cnn_lstm"}, {"units", "m"}}),
+                "units are 'm'");
+  // The tensors of one architecture under the name of another.
+  ExpectRefused(CnnLstmBytes(tensors, {{"architecture", "fc_lstm"}}), "fc_lstm");
+}
+
+TEST(ModelFileTest, MissingFileIsNotFoundAndNamesThePath) {
+  absl::StatusOr<LoadedModel> model = LoadModelFile("/nonexistent/dir/m.safetensors");
+  EXPECT_EQ(model.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_THAT(model.status().message(), HasSubstr("/nonexistent/dir/m.safetensors"));
+}
+
+TEST(ModelFileTest, ErrorsArePrefixedWithThePath) {
+  const std::string path = ::testing::TempDir() + "/truncated_" + std::to_string(getpid()) + ".safetensors";
+  const std::string bytes = SerializeModel(InitParams(Architecture::kFcLstm, 1), {});
+  ASSERT_TRUE(WriteFileAtomically(path, bytes.substr(0, bytes.size() / 2)).ok());
+  absl::StatusOr<LoadedModel> model = LoadModelFile(path);
+  EXPECT_EQ(model.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(model.status().message(), HasSubstr(path + ": safetensors:"));
+  std::filesystem::remove(path);
+}
+
+}  // namespace
+}  // namespace trajpred

@@ -1,0 +1,255 @@
+#include "model/core/predictor.h"
+
+#include <cmath>
+#include <thread>
+#include <vector>
+
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "model/core/model_params.h"
+#include "tests/model/test_util.h"
+
+namespace trajpred {
+namespace {
+
+using ::testing::HasSubstr;
+using ::trajpred::testing::RandomScenes;
+
+// SPEC §1 written out literally for one scene, in double, without the core's batching.
+std::vector<double> NaiveForward(const ModelParams<float>& pf, const float* scene) {
+  const ArchitectureTraits traits = TraitsOf(pf.arch);
+  using M = Eigen::MatrixXd;
+  using V = Eigen::VectorXd;
+  auto leaky = [](V v) { return V(v.array().max(0.1 * v.array())); };
+  auto linear = [](const LinearParams<float>& p, const V& x) {
+    return V(p.weight.cast<double>() * x + p.bias.cast<double>());
+  };
+  auto sigmoid = [](const V& v) { return V(1.0 / (1.0 + (-v.array()).exp())); };
+  auto lstm_step = [&](const LstmParams<float>& p, const V& x, V& h, V& c) {
+    const int hid = p.hidden();
+    V g = p.w_ih.cast<double>() * x + p.b_ih.cast<double>() + p.b_hh.cast<double>() +
+          p.w_hh.cast<double>() * h;
+    V i = sigmoid(g.segment(0, hid)), f = sigmoid(g.segment(hid, hid));
+    V gg = g.segment(2 * hid, hid).array().tanh(), o = sigmoid(g.segment(3 * hid, hid));
+    c = f.cwiseProduct(c) + i.cwiseProduct(gg);
+    h = o.cwiseProduct(V(c.array().tanh()));
+  };
+  std::vector<V> enc(kSlots);
+  for (int slot = 0; slot < kSlots; ++slot) {
+    if (!traits.encodes_all_slots && slot != kEgoSlot) continue;
+    V h = V::Zero(kEncoderHidden), c = V::Zero(kEncoderHidden);
+    for (int t = 0; t < kHistoryPoints; ++t) {
+      V x(2);
+      x << scene[SceneIndex(slot, t, 0)], scene[SceneIndex(slot, t, 1)];
+      lstm_step(pf.enc, leaky(linear(pf.emb, x)), h, c);
+    }
+    enc[slot] = h;
+  }
+  V z(traits.decoder_input);
+  int row = 0;
+  if (traits.has_cnn || traits.has_fc_interaction) {
+    V hidden;
+    if (traits.has_cnn) {
+      // conv1 on the 3×3 grid: output (r, c) sums the 2×2 cells below and right of it.
+      const M w1 = pf.conv1.weight.cast<double>();  // packed: (kh, kw, in)
+      V conv1_out(4 * kConv1Channels);
+      for (int r = 0; r < 2; ++r) {
+        for (int cc = 0; cc < 2; ++cc) {
+          V acc = pf.conv1.bias.cast<double>();
+          for (int kh = 0; kh < 2; ++kh) {
+            for (int kw = 0; kw < 2; ++kw) {
+              const int k = kh * 2 + kw;
+              acc += w1.middleCols(k * kEncoderHidden, kEncoderHidden) *
+                     leaky(enc[(r + kh) * 3 + cc + kw]);
+            }
+          }
+          conv1_out.segment((r * 2 + cc) * kConv1Channels, kConv1Channels) = leaky(acc);
+        }
+      }
+      hidden = leaky(linear(pf.conv2, conv1_out));
+    } else {
+      V flat(kSlots * kEncoderHidden);
+      for (int slot = 0; slot < kSlots; ++slot) {
+        flat.segment(slot * kEncoderHidden, kEncoderHidden) = leaky(enc[slot]);
+      }
+      hidden = leaky(linear(pf.fc_i, flat));
+    }
+    z.segment(0, kInteractionFeatures) = leaky(linear(pf.fc_n, hidden));
+    row = kInteractionFeatures;
+  }
+  if (traits.has_ego_channel) z.segment(row, kEgoFeatures) = leaky(linear(pf.fc_e, enc[kEgoSlot]));
+  std::vector<double> future;
+  V h = V::Zero(kDecoderHidden), c = V::Zero(kDecoderHidden);
+  for (int t = 0; t < kFuturePoints; ++t) {
+    lstm_step(pf.dec, z, h, c);
+    V point = linear(pf.out, h);
+    future.push_back(point(0));
+    future.push_back(point(1));
+  }
+  return future;
+}
+
+class NeuralPredictorTest : public ::testing::TestWithParam<Architecture> {};
+
+TEST_P(NeuralPredictorTest, MatchesLiteralForwardPass) {
+  const ModelParams<float> params = InitParams(GetParam(), 7);
+  std::unique_ptr<Predictor> predictor = MakePredictor(params);
+  ASSERT_EQ(predictor->architecture(), GetParam());
+  const int n = 5;
+  const std::vector<float> scenes = RandomScenes(n, 11);
+  std::vector<float> futures(n * kFutureFloats);
+  ASSERT_TRUE(predictor->Predict(scenes, absl::MakeSpan(futures)).ok());
+  for (int s = 0; s < n; ++s) {
+    const std::vector<double> expected = NaiveForward(params, scenes.data() + s * kSceneFloats);
+    for (size_t i = 0; i < kFutureFloats; ++i) {
+      EXPECT_NEAR(futures[s * kFutureFloats + i], expected[i], 1e-4 + 1e-5 * std::abs(expected[i]))
+          << "scene " << s << " value " << i;
+    }
+  }
+}
+
+TEST_P(NeuralPredictorTest, BatchEqualsSingleScenesAcrossChunks) {
+  std::unique_ptr<Predictor> predictor = MakePredictor(InitParams(GetParam(), 3));
+  const int n = 150;  // more than one chunk, and a partial last chunk
+  const std::vector<float> scenes = RandomScenes(n, 5);
+  std::vector<float> batch(n * kFutureFloats);
+  ASSERT_TRUE(predictor->Predict(scenes, absl::MakeSpan(batch)).ok());
+  for (int s = 0; s < n; ++s) {
+    std::vector<float> single(kFutureFloats);
+    ASSERT_TRUE(predictor
+                    ->Predict(absl::MakeConstSpan(scenes.data() + s * kSceneFloats, kSceneFloats),
+                              absl::MakeSpan(single))
+                    .ok());
+    for (size_t i = 0; i < kFutureFloats; ++i) {
+      EXPECT_NEAR(batch[s * kFutureFloats + i], single[i], 1e-4 + 1e-5 * std::abs(single[i]));
+    }
+  }
+}
+
+TEST_P(NeuralPredictorTest, ConcurrentCallsAgreeWithSerialOnes) {
+  std::shared_ptr<const Predictor> predictor = MakePredictor(InitParams(GetParam(), 9));
+  const int n = 70;
+  const std::vector<float> scenes = RandomScenes(n, 13);
+  std::vector<float> serial(n * kFutureFloats);
+  ASSERT_TRUE(predictor->Predict(scenes, absl::MakeSpan(serial)).ok());
+  std::vector<std::vector<float>> results(4, std::vector<float>(n * kFutureFloats));
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([&, t] {
+      for (int repeat = 0; repeat < 3; ++repeat) {
+        // Alternate batch and single calls so that per-thread scratch space changes size.
+        if ((repeat + t) % 2 == 0) {
+          (void)predictor->Predict(scenes, absl::MakeSpan(results[t]));
+        } else {
+          for (int s = 0; s < n; ++s) {
+            (void)predictor->Predict(
+                absl::MakeConstSpan(scenes.data() + s * kSceneFloats, kSceneFloats),
+                absl::MakeSpan(results[t].data() + s * kFutureFloats, kFutureFloats));
+          }
+        }
+      }
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  for (int t = 0; t < 4; ++t) {
+    for (size_t i = 0; i < serial.size(); ++i) {
+      EXPECT_NEAR(results[t][i], serial[i], 1e-4 + 1e-5 * std::abs(serial[i]));
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(AllNeural, NeuralPredictorTest,
+                         ::testing::Values(Architecture::kCnnLstm, Architecture::kFcLstm,
+                                           Architecture::kInteractionOnly,
+                                           Architecture::kVanillaLstm),
+                         [](const auto& info) { return std::string(ArchitectureName(info.param)); });
+
+TEST(PredictorTest, VanillaLstmIgnoresNeighboursAndCnnLstmDoesNot) {
+  std::vector<float> scenes = RandomScenes(2, 17);
+  // Scene 1: same ego, neighbours moved.
+  std::copy_n(scenes.begin(), kSceneFloats, scenes.begin() + kSceneFloats);
+  for (int slot = 0; slot < kSlots; ++slot) {
+    if (slot == kEgoSlot) continue;
+    for (int t = 0; t < kHistoryPoints; ++t) scenes[kSceneFloats + SceneIndex(slot, t, 1)] += 25.0f;
+  }
+  std::vector<float> out(2 * kFutureFloats);
+  ASSERT_TRUE(MakePredictor(InitParams(Architecture::kVanillaLstm, 1))->Predict(scenes, absl::MakeSpan(out)).ok());
+  for (size_t i = 0; i < kFutureFloats; ++i) EXPECT_EQ(out[i], out[kFutureFloats + i]);
+  ASSERT_TRUE(MakePredictor(InitParams(Architecture::kCnnLstm, 1))->Predict(scenes, absl::MakeSpan(out)).ok());
+  double difference = 0;
+  for (size_t i = 0; i < kFutureFloats; ++i) difference += std::abs(out[i] - out[kFutureFloats + i]);
+  EXPECT_GT(difference, 1e-4);
+}
+
+TEST(PredictorTest, ConstantVelocityHoldsTheLastStep) {
+  std::vector<float> scene(kSceneFloats, 0.0f);
+  for (int t = 0; t < kHistoryPoints; ++t) {
+    scene[SceneIndex(kEgoSlot, t, 0)] = 0.1f * static_cast<float>(t - 15);  // 0.5 ft/s lateral
+    scene[SceneIndex(kEgoSlot, t, 1)] = 12.0f * static_cast<float>(t - 15);  // 60 ft/s
+  }
+  std::vector<float> future(kFutureFloats);
+  std::unique_ptr<Predictor> cv = MakePredictor(InitParams(Architecture::kConstantVelocity, 0));
+  EXPECT_EQ(cv->architecture(), Architecture::kConstantVelocity);
+  ASSERT_TRUE(cv->Predict(scene, absl::MakeSpan(future)).ok());
+  for (int k = 0; k < kFuturePoints; ++k) {
+    EXPECT_NEAR(future[FutureIndex(k, 0)], 0.25f * (k + 1), 1e-5);
+    EXPECT_NEAR(future[FutureIndex(k, 1)], 30.0f * (k + 1), 1e-4);
+  }
+}
+
+TEST(PredictorTest, RejectsMismatchedSizes) {
+  std::unique_ptr<Predictor> predictor = MakePredictor(InitParams(Architecture::kCnnLstm, 1));
+  std::vector<float> scenes(kSceneFloats * 2), futures(kFutureFloats);
+  absl::Status s = predictor->Predict(scenes, absl::MakeSpan(futures));
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(s.message(), HasSubstr("expected 40"));
+  scenes.resize(kSceneFloats + 1);
+  s = predictor->Predict(scenes, absl::MakeSpan(futures));
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(s.message(), HasSubstr("not a multiple of 288"));
+}
+
+TEST(PredictorTest, EmptyBatchIsFine) {
+  std::unique_ptr<Predictor> predictor = MakePredictor(InitParams(Architecture::kFcLstm, 1));
+  EXPECT_TRUE(predictor->Predict({}, {}).ok());
+}
+
+TEST(PredictorTest, NonFiniteInputGivesNonFiniteOutputNotACrash) {
+  std::vector<float> scene = RandomScenes(1, 2);
+  scene[SceneIndex(3, 7, 1)] = std::nanf("");
+  std::vector<float> future(kFutureFloats);
+  ASSERT_TRUE(MakePredictor(InitParams(Architecture::kCnnLstm, 1))->Predict(scene, absl::MakeSpan(future)).ok());
+  EXPECT_TRUE(std::isnan(future[0]));
+}
+
+TEST(ArchitectureTest, NamesRoundTripAndUnknownIsNamed) {
+  for (Architecture arch : AllArchitectures()) {
+    absl::StatusOr<Architecture> parsed = ParseArchitecture(ArchitectureName(arch));
+    ASSERT_TRUE(parsed.ok());
+    EXPECT_EQ(*parsed, arch);
+  }
+  absl::StatusOr<Architecture> bad = ParseArchitecture("cnn-lstm");
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(bad.status().message(), HasSubstr("'cnn-lstm'"));
+}
+
+TEST(ArchitectureTest, ParameterCountsMatchThePyTorchModules) {
+  // Counted from tests/reference/trajpred_ref.py's modules (sum of p.numel()).
+  auto count = [](Architecture arch) {
+    int64_t total = 0;
+    for (const TensorSpec& spec : ExpectedTensors(arch)) {
+      int64_t n = 1;
+      for (int64_t d : spec.shape) n *= d;
+      total += n;
+    }
+    return total;
+  };
+  EXPECT_EQ(count(Architecture::kVanillaLstm), 32722);
+  EXPECT_EQ(count(Architecture::kFcLstm), 94354);
+  EXPECT_EQ(count(Architecture::kInteractionOnly), 89266);
+  EXPECT_EQ(count(Architecture::kCnnLstm), 98514);
+  EXPECT_EQ(count(Architecture::kConstantVelocity), 0);
+}
+
+}  // namespace
+}  // namespace trajpred
