@@ -23,6 +23,9 @@ if(TRAJPRED_NATIVE)
   add_compile_options(-march=native)
 endif()
 if(TRAJPRED_SANITIZE)
+  # Under the sanitizers GCC 12 also reports -Wuninitialized inside those intrinsics headers;
+  # the release build keeps the warning as an error for our code.
+  list(APPEND TRAJPRED_WARNINGS -Wno-uninitialized)
   add_compile_options(-fsanitize=${TRAJPRED_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${TRAJPRED_SANITIZE})
 endif()
