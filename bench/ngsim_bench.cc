@@ -218,7 +218,8 @@ void BM_ReadDatasetFile(benchmark::State& state) {
     }
     benchmark::DoNotOptimize(d->scenes.data());
   }
-  state.SetBytesProcessed(static_cast<int64_t>(std::filesystem::file_size(path)) * state.iterations());
+  state.SetBytesProcessed(static_cast<int64_t>(std::filesystem::file_size(path)) *
+                          state.iterations());
 }
 BENCHMARK(BM_ReadDatasetFile)->Unit(benchmark::kMillisecond)->UseRealTime();
 

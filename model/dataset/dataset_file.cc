@@ -221,10 +221,12 @@ absl::StatusOr<Dataset> ParseDataset(absl::string_view file) {
         absl::StrCat("header says ", *train, " train pieces, the table has ", train_seen));
   }
   d.scenes.resize(*n * kSceneFloats);
-  std::memcpy(d.scenes.data(), p, d.scenes.size() * sizeof(float));
-  p += d.scenes.size() * sizeof(float);
   d.futures.resize(*n * kFutureFloats);
-  std::memcpy(d.futures.data(), p, d.futures.size() * sizeof(float));
+  if (*n > 0) {  // memcpy from or to the null data() of an empty vector is undefined
+    std::memcpy(d.scenes.data(), p, d.scenes.size() * sizeof(float));
+    p += d.scenes.size() * sizeof(float);
+    std::memcpy(d.futures.data(), p, d.futures.size() * sizeof(float));
+  }
   if (int64_t bad = FirstNonFinite(d.scenes); bad >= 0) {
     return Invalid(absl::StrCat("piece ", bad / kSceneFloats, " has a non-finite scene value"));
   }

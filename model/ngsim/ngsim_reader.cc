@@ -22,6 +22,12 @@ namespace {
 constexpr int64_t kFrameMs = 100;
 constexpr int64_t kPeriodToleranceMs = 60'000;
 constexpr int kMaxFields = 32;
+// Bounds that no real recording comes near, so that later arithmetic (frame ± 50, lane ± 1,
+// per-frame tables, float coordinates) can neither overflow nor exhaust memory on hostile input.
+constexpr int32_t kMaxFrame = 1'000'000;                // 27 hours at 10 Hz
+constexpr int64_t kMaxGlobalTimeMs = int64_t{1} << 50;  // year 37648
+constexpr double kMaxCoordinateFt = 1e7;
+constexpr int32_t kMaxLane = 10'000;
 // Output beyond this is refused rather than exhausting memory on a hostile gzip stream.
 constexpr size_t kMaxInflatedBytes = size_t{16} << 30;
 
@@ -401,36 +407,42 @@ absl::StatusOr<NgsimFile> ParseNgsim(absl::string_view name, absl::string_view b
     NgsimRow row;
     row.line = line_no;
     int bad = -1;
-    if (!ParseInt(fields[layout.vehicle], &row.vehicle_id) || row.vehicle_id <= 0) {
-      bad = layout.vehicle;
-    } else if (!ParseInt(fields[layout.frame], &row.frame) || row.frame < 0) {
-      bad = layout.frame;
-    } else if (!ParseInt(fields[layout.time], &row.global_time_ms)) {
-      bad = layout.time;
-    } else if (!ParseDouble(fields[layout.x], &row.x)) {
-      bad = layout.x;
-    } else if (!ParseDouble(fields[layout.y], &row.y)) {
-      bad = layout.y;
-    } else if (!ParseInt(fields[layout.lane], &row.lane)) {
-      bad = layout.lane;
-    } else if (!ParseInt(fields[layout.preceding], &row.preceding) || row.preceding < 0) {
-      bad = layout.preceding;
-    } else if (!ParseInt(fields[layout.following], &row.following) || row.following < 0) {
-      bad = layout.following;
-    } else {
-      for (int c : layout.other_numeric) {
-        if (!LooksNumeric(fields[c])) {
-          bad = c;
-          break;
-        }
+    const char* why = "";
+    // Records the first failing column; returns whether all is well so far. The range test is
+    // a callable so that it runs after the parse has stored the value.
+    auto check = [&](int column, bool parsed, auto in_range) {
+      if (bad >= 0) return false;
+      if (!parsed || !in_range()) {
+        bad = column;
+        why = parsed ? "is out of range" : "is not a number";
       }
+      return bad < 0;
+    };
+    check(layout.vehicle, ParseInt(fields[layout.vehicle], &row.vehicle_id),
+          [&] { return row.vehicle_id > 0; });
+    check(layout.frame, ParseInt(fields[layout.frame], &row.frame),
+          [&] { return row.frame >= 0 && row.frame <= kMaxFrame; });
+    check(layout.time, ParseInt(fields[layout.time], &row.global_time_ms),
+          [&] { return row.global_time_ms >= 0 && row.global_time_ms <= kMaxGlobalTimeMs; });
+    check(layout.x, ParseDouble(fields[layout.x], &row.x),
+          [&] { return std::abs(row.x) <= kMaxCoordinateFt; });
+    check(layout.y, ParseDouble(fields[layout.y], &row.y),
+          [&] { return std::abs(row.y) <= kMaxCoordinateFt; });
+    check(layout.lane, ParseInt(fields[layout.lane], &row.lane),
+          [&] { return std::abs(row.lane) <= kMaxLane; });
+    check(layout.preceding, ParseInt(fields[layout.preceding], &row.preceding),
+          [&] { return row.preceding >= 0; });
+    check(layout.following, ParseInt(fields[layout.following], &row.following),
+          [&] { return row.following >= 0; });
+    for (int c : layout.other_numeric) {
+      if (!check(c, LooksNumeric(fields[c]), [] { return true; })) break;
     }
     if (bad >= 0) {
       ++broken_rows;
       if (bad != layout.vehicle) tainted.insert(row.vehicle_id);
-      if (absl::Status s = problems.Add("bad_field", line_no,
-                                        absl::StrCat(layout.names[bad], " is not a valid number: '",
-                                                     Shown(fields[bad]), "'"));
+      if (absl::Status s = problems.Add(
+              "bad_field", line_no,
+              absl::StrCat(layout.names[bad], " ", why, ": '", Shown(fields[bad]), "'"));
           !s.ok()) {
         return s;
       }

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <tuple>
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
@@ -203,13 +204,35 @@ TEST(NgsimReaderTest, NonNumericFieldIsReportedWithItsLineAndColumn) {
       absl::StrSplit(std::vector<std::string>(absl::StrSplit(text, '\n'))[line - 1], ',');
   fields[4] = "6.0abc";
   ExpectProblem(ReplaceLine(text, line, absl::StrJoin(fields, ",")), "bad_field",
-                absl::StrCat("synthetic.csv:", line, ": Local_X is not a valid number: '6.0abc'"),
-                20);
+                absl::StrCat("synthetic.csv:", line, ": Local_X is not a number: '6.0abc'"), 20);
   fields[4] = "6.000";
   fields[9] = "wide";  // v_Width: not used, still checked
   ExpectProblem(ReplaceLine(text, line, absl::StrJoin(fields, ",")), "bad_field",
-                absl::StrCat("synthetic.csv:", line, ": v_Width is not a valid number: 'wide'"),
-                20);
+                absl::StrCat("synthetic.csv:", line, ": v_Width is not a number: 'wide'"), 20);
+}
+
+TEST(NgsimReaderTest, OutOfRangeFieldIsReportedWithItsLineAndColumn) {
+  const std::string text = Render(SmallTraffic(), {});
+  const size_t line = LineOf(text, 5, 11);
+  const std::vector<std::string> good =
+      absl::StrSplit(std::vector<std::string>(absl::StrSplit(text, '\n'))[line - 1], ',');
+  for (auto [column, value, name] :
+       std::initializer_list<std::tuple<int, const char*, const char*>>{
+           {1, "-11", "Frame_ID"},
+           {1, "99999999", "Frame_ID"},
+           {3, "-1", "Global_Time"},
+           {5, "1e300", "Local_Y"},
+           {5, "inf", "Local_Y"},
+           {13, "2147483647", "Lane_ID"},
+           {14, "-3", "Preceeding"}}) {
+    std::vector<std::string> fields = good;
+    fields[column] = value;
+    const bool parses = std::string(value) != "inf";
+    ExpectProblem(ReplaceLine(text, line, absl::StrJoin(fields, ",")), "bad_field",
+                  absl::StrCat("synthetic.csv:", line, ": ", name,
+                               parses ? " is out of range: '" : " is not a number: '", value, "'"),
+                  20);
+  }
 }
 
 TEST(NgsimReaderTest, RepeatedRowIsReportedWithBothLines) {
