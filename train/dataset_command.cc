@@ -112,9 +112,11 @@ absl::StatusOr<DatasetBuildOptions> OptionsFromArgs(const Args& args) {
   return o;
 }
 
-Json FunnelJson(const Funnel& f) {
+// The every-vehicle mode applies no criteria: its funnel is the vehicle count alone.
+Json FunnelJson(const Funnel& f, EgoMode mode) {
   Json j = Json::object();
-  for (int i = 0; i < kFunnelSteps; ++i) j[kFunnelStepNames[i]] = f.passed[i];
+  const int steps = mode == EgoMode::kLaneChange ? kFunnelSteps : 1;
+  for (int i = 0; i < steps; ++i) j[kFunnelStepNames[i]] = f.passed[i];
   return j;
 }
 
@@ -141,7 +143,7 @@ Json DisagreementJson(const PieceStats& s) {
       {"compared", s.compared}, {"any_slot_differs", s.any_slot_differs}, {"per_slot", per_slot}};
 }
 
-Json ReportJson(const DatasetBuild& build, double seconds) {
+Json ReportJson(const DatasetBuild& build, EgoMode mode, double seconds) {
   const DatasetBuildReport& r = build.report;
   Json selected = Json::object();
   Json sources = Json::array();
@@ -169,13 +171,13 @@ Json ReportJson(const DatasetBuild& build, double seconds) {
                        {"dropped_vehicles", s.read.dropped_vehicles},
                        {"problem_counts", s.read.problem_counts},
                        {"problems", s.read.problems},
-                       {"funnel", FunnelJson(s.funnel)},
+                       {"funnel", FunnelJson(s.funnel, mode)},
                        {"candidates", CandidatesJson(s.pieces)},
                        {"egos", egos}});
   }
   return Json{
       {"selected_vehicles", selected},
-      {"funnel", FunnelJson(r.funnel)},
+      {"funnel", FunnelJson(r.funnel, mode)},
       {"pieces", build.dataset.size()},
       {"train", r.train},
       {"test", r.test},
@@ -224,7 +226,7 @@ int DatasetCommand(int argc, char** argv, int first) {
   }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  const std::string report = ReportJson(*build, seconds).dump(1) + "\n";
+  const std::string report = ReportJson(*build, options->pieces.egos, seconds).dump(1) + "\n";
   std::ofstream out(args->Get("report"), std::ios::binary);
   if (!(out << report) || !out.flush()) {
     std::fprintf(stderr, "trajpred dataset: cannot write report '%s'\n",

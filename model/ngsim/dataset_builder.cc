@@ -111,6 +111,7 @@ absl::StatusOr<DatasetBuild> BuildDataset(const std::vector<std::string>& paths,
         egos = SelectLaneChangeEgos(rec, options.egos, &summary.funnel);
       } else {
         for (const NgsimTrack& t : rec.tracks) egos.push_back({&t, -1});
+        summary.funnel.passed[0] += static_cast<int64_t>(rec.tracks.size());  // no criteria
       }
       const FrameIndex frames(rec);
       std::vector<int64_t> per_ego;

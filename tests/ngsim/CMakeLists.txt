@@ -7,3 +7,11 @@ trajpred_test(ngsim_tests
           pieces_test.cc split_test.cc dataset_builder_test.cc shared_chunk_test.cc
   LIBS trajpred_ngsim_testing trajpred_ngsim trajpred_dataset ZLIB::ZLIB
   LABELS "asan")
+
+# The CLI end to end (runs the trajpred binary).
+trajpred_test(ngsim_cli_tests
+  SOURCES dataset_command_test.cc
+  LIBS trajpred_ngsim_testing trajpred_dataset nlohmann_json::nlohmann_json
+  LABELS "asan")
+add_dependencies(ngsim_cli_tests trajpred)
+target_compile_definitions(ngsim_cli_tests PRIVATE TRAJPRED_CLI="$<TARGET_FILE:trajpred>")
