@@ -2,10 +2,12 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 
+#include "absl/strings/str_cat.h"
 #include "model/dataset/dataset_file.h"
 #include "model/weights/sha256.h"
 #include "tests/ngsim/synthetic_ngsim.h"
@@ -15,8 +17,13 @@ namespace {
 
 using ::testing::HasSubstr;
 
+// Names carry the pid: the release and sanitizer runs of this test may overlap.
+std::string TempPath(const std::string& name) {
+  return (std::filesystem::temp_directory_path() / absl::StrCat(::getpid(), "_", name)).string();
+}
+
 std::string WriteTemp(const std::string& name, const std::string& bytes) {
-  const std::string path = (std::filesystem::temp_directory_path() / name).string();
+  const std::string path = TempPath(name);
   std::ofstream(path, std::ios::binary) << bytes;
   return path;
 }
@@ -68,8 +75,7 @@ TEST(DatasetBuilderTest, BuildsFromSeveralFilesAndShapes) {
   EXPECT_FALSE(progress.empty());
 
   // Through the file and back.
-  const std::string out =
-      (std::filesystem::temp_directory_path() / "trajpred_builder.tpds").string();
+  const std::string out = TempPath("trajpred_builder.tpds");
   ASSERT_TRUE(WriteDatasetFile(out, d).ok());
   absl::StatusOr<Dataset> back = ReadDatasetFile(out);
   ASSERT_TRUE(back.ok()) << back.status();

@@ -1,6 +1,7 @@
 // `trajpred dataset` end to end: flags, exit codes, the report's keys, the file it writes.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -14,7 +15,8 @@
 namespace trajpred {
 namespace {
 
-const std::filesystem::path kDir = std::filesystem::temp_directory_path() / "trajpred_cli_test";
+// One directory per test and process: ctest runs tests of this file in parallel.
+std::filesystem::path kDir;
 
 int RunCli(const std::string& args) {
   const std::string command =
@@ -32,6 +34,10 @@ std::string Slurp(const std::filesystem::path& p) {
 class DatasetCommandTest : public ::testing::Test {
  protected:
   void SetUp() override {
+    kDir = std::filesystem::temp_directory_path() /
+           absl::StrCat("trajpred_cli_test_",
+                        ::testing::UnitTest::GetInstance()->current_test_info()->name(), "_",
+                        ::getpid());
     std::filesystem::create_directories(kDir);
     std::vector<testing::SyntheticVehicle> vs = testing::Convoy(1, 1, 4, 0, 20, 50, 0, 599);
     vs.push_back(testing::Changer(500, 2, 3, 300, 120, 0, 599));

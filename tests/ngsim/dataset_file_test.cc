@@ -1,6 +1,7 @@
 #include "model/dataset/dataset_file.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -68,8 +69,9 @@ TEST(DatasetFileTest, EmptyDatasetRoundTrips) {
 }
 
 TEST(DatasetFileTest, WritesAndReadsAFile) {
-  const std::string path =
-      (std::filesystem::temp_directory_path() / "trajpred_dataset_file_test.tpds").string();
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("trajpred_dataset_file_test_" + std::to_string(::getpid()) + ".tpds"))
+                               .string();
   ASSERT_TRUE(WriteDatasetFile(path, MakeDataset(3)).ok());
   absl::StatusOr<Dataset> back = ReadDatasetFile(path);
   ASSERT_TRUE(back.ok()) << back.status();
