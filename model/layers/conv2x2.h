@@ -68,6 +68,30 @@ void Conv2x2Im2Col(const ConstMatRef<T>& grid, int height, int width, MatRef<T> 
   }
 }
 
+// The adjoint of Conv2x2Im2Col: adds each patch column's four cell gradients back onto the
+// cells they were copied from. dgrid (C × n·H·W) must be zeroed (or hold gradients to add to).
+// The convolution's own backward is LinearBackward on (patches, dy) with the packed kernel.
+template <typename T>
+void Conv2x2Col2ImAdd(const ConstMatRef<T>& dpatches, int height, int width, MatRef<T> dgrid) {
+  const int channels = static_cast<int>(dgrid.rows());
+  const int cells = height * width;
+  const int samples = static_cast<int>(dgrid.cols()) / cells;
+  int column = 0;
+  for (int s = 0; s < samples; ++s) {
+    const int base = s * cells;
+    for (int r = 0; r + 1 < height; ++r) {
+      for (int c = 0; c + 1 < width; ++c, ++column) {
+        dgrid.col(base + r * width + c) += dpatches.col(column).segment(0, channels);
+        dgrid.col(base + r * width + c + 1) += dpatches.col(column).segment(channels, channels);
+        dgrid.col(base + (r + 1) * width + c) +=
+            dpatches.col(column).segment(2 * channels, channels);
+        dgrid.col(base + (r + 1) * width + c + 1) +=
+            dpatches.col(column).segment(3 * channels, channels);
+      }
+    }
+  }
+}
+
 }  // namespace trajpred
 
 #endif  // TRAJPRED_MODEL_LAYERS_CONV2X2_H_

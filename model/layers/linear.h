@@ -22,6 +22,23 @@ void LinearForward(const LinearParams<T>& p, const ConstMatRef<T>& x, MatRef<T> 
   y.colwise() += p.bias;
 }
 
+// The gradients of LinearForward for the y = W x + b it computed from x: accumulates
+// dW += dy xᵀ and db += Σ_columns dy into `grad` (which the caller zeroes once per batch).
+template <typename T>
+void LinearBackwardParams(const ConstMatRef<T>& x, const ConstMatRef<T>& dy,
+                          LinearParams<T>& grad) {
+  grad.weight.noalias() += dy * x.transpose();
+  grad.bias += dy.rowwise().sum();
+}
+
+// LinearBackwardParams, and the input gradient dx (in × n) = Wᵀ dy, overwritten.
+template <typename T>
+void LinearBackward(const LinearParams<T>& p, const ConstMatRef<T>& x, const ConstMatRef<T>& dy,
+                    LinearParams<T>& grad, MatRef<T> dx) {
+  LinearBackwardParams<T>(x, dy, grad);
+  dx.noalias() = p.weight.transpose() * dy;
+}
+
 }  // namespace trajpred
 
 #endif  // TRAJPRED_MODEL_LAYERS_LINEAR_H_

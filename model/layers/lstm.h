@@ -62,6 +62,53 @@ void LstmStep(const LstmParams<T>& p, const ConstMatRef<T>& gin, const ConstMatR
   h.array() = o * c.array().tanh();
 }
 
+// Backward through one LstmStep, given what that step read and kept (its activated gates, its
+// c, and the h_prev/c_prev it was given; not read when `first`). On entry dh is ∂L/∂h_t (from
+// the step's output and the next step) and dc is ∂L/∂c_t from the next step (zero at the
+// last step). On return dgates is ∂L/∂(pre-activation gates) = ∂L/∂gin of this step, dc is
+// ∂L/∂c_{t-1}, dh_prev = W_hhᵀ dgates is ∂L/∂h_{t-1} from the recurrence (left untouched when
+// `first`), and grad.w_hh has accumulated dgates h_prevᵀ. The biases and W_ih get their
+// gradients in LstmInputProjectionBackward from the dgates of all steps. dh_prev must not
+// alias dh.
+template <typename T>
+void LstmStepBackward(const LstmParams<T>& p, const ConstMatRef<T>& gates,
+                      const ConstMatRef<T>& h_prev, const ConstMatRef<T>& c_prev,
+                      const ConstMatRef<T>& c, bool first, const ConstMatRef<T>& dh, MatRef<T> dc,
+                      MatRef<T> dgates, MatRef<T> dh_prev, LstmParams<T>& grad) {
+  const int hid = p.hidden();
+  const auto i = gates.topRows(hid).array();
+  const auto f = gates.middleRows(hid, hid).array();
+  const auto g = gates.middleRows(2 * hid, hid).array();
+  const auto o = gates.bottomRows(hid).array();
+  const auto tanh_c = c.array().tanh();
+  dgates.bottomRows(hid).array() = dh.array() * tanh_c * o * (T(1) - o);
+  dc.array() += dh.array() * o * (T(1) - tanh_c * tanh_c);
+  dgates.topRows(hid).array() = dc.array() * g * i * (T(1) - i);
+  dgates.middleRows(2 * hid, hid).array() = dc.array() * i * (T(1) - g * g);
+  if (first) {
+    dgates.middleRows(hid, hid).setZero();
+    dc.setZero();
+    return;
+  }
+  dgates.middleRows(hid, hid).array() = dc.array() * c_prev.array() * f * (T(1) - f);
+  dc.array() *= f;
+  grad.w_hh.noalias() += dgates * h_prev.transpose();
+  dh_prev.noalias() = p.w_hh.transpose() * dgates;
+}
+
+// Backward through LstmInputProjection for the dgin (4H × n) of all its columns: accumulates
+// dW_ih += dgin xᵀ and both biases += Σ dgin into grad, and writes dx = W_ihᵀ dgin unless
+// dx is empty (0 columns: the input needs no gradient).
+template <typename T>
+void LstmInputProjectionBackward(const LstmParams<T>& p, const ConstMatRef<T>& x,
+                                 const ConstMatRef<T>& dgin, LstmParams<T>& grad, MatRef<T> dx) {
+  grad.w_ih.noalias() += dgin * x.transpose();
+  const VectorT<T> db = dgin.rowwise().sum();
+  grad.b_ih += db;
+  grad.b_hh += db;
+  if (dx.cols() > 0) dx.noalias() = p.w_ih.transpose() * dgin;
+}
+
 }  // namespace trajpred
 
 #endif  // TRAJPRED_MODEL_LAYERS_LSTM_H_

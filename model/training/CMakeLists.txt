@@ -1,0 +1,8 @@
+# Training and evaluation of the neural architectures, on the layers the server runs.
+add_library(trajpred_training
+  model_gradients.cc
+  synthetic_dataset.cc
+)
+target_include_directories(trajpred_training PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(trajpred_training PUBLIC trajpred_model)
+trajpred_target(trajpred_training)
