@@ -1,8 +1,12 @@
 # Training and evaluation of the neural architectures, on the layers the server runs.
 add_library(trajpred_training
+  adam.cc
+  checkpoint.cc
+  evaluation.cc
   model_gradients.cc
   synthetic_dataset.cc
+  trainer.cc
 )
 target_include_directories(trajpred_training PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(trajpred_training PUBLIC trajpred_model)
+target_link_libraries(trajpred_training PUBLIC trajpred_model absl::statusor absl::strings)
 trajpred_target(trajpred_training)

@@ -34,27 +34,36 @@ void AddLstm(std::vector<ParamTensor<T>>& out, const std::string& name, P& p) {
   out.push_back({name + ".bias_ih_l0", p.b_ih.data(), p.b_ih.size()});
   out.push_back({name + ".bias_hh_l0", p.b_hh.data(), p.b_hh.size()});
 }
+
+template <typename T, typename P>
+std::vector<ParamTensor<T>> TensorsOf(P& p) {
+  const ArchitectureTraits traits = TraitsOf(p.arch);
+  std::vector<ParamTensor<T>> out;
+  if (!traits.has_weights) return out;
+  AddLinear(out, "emb", p.emb);
+  AddLstm(out, "enc", p.enc);
+  if (traits.has_ego_channel) AddLinear(out, "fc_e", p.fc_e);
+  if (traits.has_cnn) {
+    AddLinear(out, "conv1", p.conv1);
+    AddLinear(out, "conv2", p.conv2);
+  }
+  if (traits.has_fc_interaction) AddLinear(out, "fc_i", p.fc_i);
+  if (traits.has_cnn || traits.has_fc_interaction) AddLinear(out, "fc_n", p.fc_n);
+  AddLstm(out, "dec", p.dec);
+  AddLinear(out, "out", p.out);
+  return out;
+}
 }  // namespace internal
 
 // The tensors the architecture has, in a fixed order. The pointers stay valid while `p` is
 // not resized.
 template <typename T>
 std::vector<ParamTensor<T>> ParamTensorsOf(ModelParams<T>& p) {
-  const ArchitectureTraits traits = TraitsOf(p.arch);
-  std::vector<ParamTensor<T>> out;
-  if (!traits.has_weights) return out;
-  internal::AddLinear(out, "emb", p.emb);
-  internal::AddLstm(out, "enc", p.enc);
-  if (traits.has_ego_channel) internal::AddLinear(out, "fc_e", p.fc_e);
-  if (traits.has_cnn) {
-    internal::AddLinear(out, "conv1", p.conv1);
-    internal::AddLinear(out, "conv2", p.conv2);
-  }
-  if (traits.has_fc_interaction) internal::AddLinear(out, "fc_i", p.fc_i);
-  if (traits.has_cnn || traits.has_fc_interaction) internal::AddLinear(out, "fc_n", p.fc_n);
-  internal::AddLstm(out, "dec", p.dec);
-  internal::AddLinear(out, "out", p.out);
-  return out;
+  return internal::TensorsOf<T>(p);
+}
+template <typename T>
+std::vector<ParamTensor<const T>> ParamTensorsOf(const ModelParams<T>& p) {
+  return internal::TensorsOf<const T>(p);
 }
 
 // The same parameters in another scalar type.

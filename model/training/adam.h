@@ -1,0 +1,42 @@
+// Adam (Kingma & Ba) exactly as PyTorch 1.13's torch.optim.Adam computes it without weight
+// decay or amsgrad: bias corrections in double, the element-wise update in float.
+#ifndef TRAJPRED_MODEL_TRAINING_ADAM_H_
+#define TRAJPRED_MODEL_TRAINING_ADAM_H_
+
+#include <cstdint>
+
+#include "model/core/model_params.h"
+
+namespace trajpred {
+
+struct AdamOptions {
+  double lr = 1e-3;
+  double beta1 = 0.9;
+  double beta2 = 0.999;
+  double eps = 1e-8;
+};
+
+class Adam {
+ public:
+  // Moments start at zero, shaped like `params`.
+  Adam(const ModelParams<float>& params, AdamOptions options);
+
+  // One update of `params` with `grads` (same architecture and shapes).
+  void Step(ModelParams<float>& params, const ModelParams<float>& grads);
+
+  // The state, for checkpoints: steps taken and the two moment estimates.
+  int64_t steps() const { return steps_; }
+  ModelParams<float>& first_moment() { return m_; }
+  ModelParams<float>& second_moment() { return v_; }
+  void set_steps(int64_t steps) { steps_ = steps; }
+
+ private:
+  AdamOptions options_;
+  int64_t steps_ = 0;
+  ModelParams<float> m_;
+  ModelParams<float> v_;
+};
+
+}  // namespace trajpred
+
+#endif  // TRAJPRED_MODEL_TRAINING_ADAM_H_

@@ -1,0 +1,116 @@
+#include "model/training/checkpoint.h"
+
+#include <cmath>
+#include <limits>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
+#include "model/training/param_tensors.h"
+#include "model/weights/safetensors.h"
+
+namespace trajpred {
+namespace {
+
+constexpr const char* kKind = "trajpred training checkpoint";
+
+void PutAll(TensorMap& out, const std::string& prefix, const ModelParams<float>& p) {
+  for (const ParamTensor<const float>& t : ParamTensorsOf(p)) {
+    out[prefix + t.name] = Tensor{{t.size}, std::vector<float>(t.data, t.data + t.size)};
+  }
+}
+
+absl::Status GetAll(const TensorMap& in, const std::string& prefix, ModelParams<float>& p) {
+  for (ParamTensor<float>& t : ParamTensorsOf(p)) {
+    auto it = in.find(prefix + t.name);
+    if (it == in.end())
+      return absl::InvalidArgumentError(absl::StrCat("no tensor ", prefix, t.name));
+    if (static_cast<Eigen::Index>(it->second.data.size()) != t.size) {
+      return absl::InvalidArgumentError(absl::StrCat("tensor ", prefix, t.name, " has ",
+                                                     it->second.data.size(), " values, expected ",
+                                                     t.size));
+    }
+    std::copy(it->second.data.begin(), it->second.data.end(), t.data);
+  }
+  return absl::OkStatus();
+}
+
+// One line per epoch: "epoch,loss,seconds[,rmse1..rmse5]", doubles printed to round-trip.
+std::string HistoryText(const std::vector<EpochRecord>& history) {
+  std::vector<std::string> lines;
+  for (const EpochRecord& r : history) {
+    std::string line = absl::StrFormat("%d,%.17g,%.17g", r.epoch, r.train_loss, r.seconds);
+    if (r.test_rmse) {
+      for (double v : *r.test_rmse) absl::StrAppendFormat(&line, ",%.17g", v);
+    }
+    lines.push_back(line);
+  }
+  return absl::StrJoin(lines, ";");
+}
+
+absl::StatusOr<std::vector<EpochRecord>> ParseHistory(const std::string& text) {
+  std::vector<EpochRecord> out;
+  if (text.empty()) return out;
+  for (absl::string_view line : absl::StrSplit(text, ';')) {
+    std::vector<std::string> f = absl::StrSplit(line, ',');
+    EpochRecord r;
+    bool ok = (f.size() == 3 || f.size() == 3 + kHorizons) && absl::SimpleAtoi(f[0], &r.epoch) &&
+              absl::SimpleAtod(f[1], &r.train_loss) && absl::SimpleAtod(f[2], &r.seconds);
+    if (ok && f.size() > 3) {
+      r.test_rmse.emplace();
+      for (int h = 0; h < kHorizons; ++h) ok = ok && absl::SimpleAtod(f[3 + h], &(*r.test_rmse)[h]);
+    }
+    if (!ok) return absl::InvalidArgumentError(absl::StrCat("bad history line '", line, "'"));
+    out.push_back(r);
+  }
+  return out;
+}
+
+}  // namespace
+
+absl::Status SaveCheckpoint(const std::string& path, const Checkpoint& c) {
+  SafetensorsContents contents;
+  PutAll(contents.tensors, "param/", c.params);
+  PutAll(contents.tensors, "adam_m/", c.adam_m);
+  PutAll(contents.tensors, "adam_v/", c.adam_v);
+  contents.metadata = c.run;
+  contents.metadata["kind"] = kKind;
+  contents.metadata["adam_steps"] = absl::StrCat(c.adam_steps);
+  contents.metadata["history"] = HistoryText(c.history);
+  return WriteFileAtomically(path, SerializeSafetensors(contents));
+}
+
+absl::StatusOr<Checkpoint> LoadCheckpoint(const std::string& path, const ModelParams<float>& like) {
+  auto fail = [&](const absl::Status& s) {
+    return absl::InvalidArgumentError(absl::StrCat("checkpoint '", path, "': ", s.message()));
+  };
+  absl::StatusOr<std::string> bytes = ReadFileBytes(path);
+  if (!bytes.ok()) return bytes.status();
+  absl::StatusOr<SafetensorsContents> contents = ParseSafetensors(*bytes);
+  if (!contents.ok()) return fail(contents.status());
+  std::map<std::string, std::string>& meta = contents->metadata;
+  if (meta["kind"] != kKind) return fail(absl::InvalidArgumentError("not a training checkpoint"));
+  Checkpoint c;
+  c.params = like;
+  c.adam_m = like;
+  c.adam_v = like;
+  for (auto [prefix, target] : {std::pair{"param/", &c.params}, std::pair{"adam_m/", &c.adam_m},
+                                std::pair{"adam_v/", &c.adam_v}}) {
+    if (absl::Status s = GetAll(contents->tensors, prefix, *target); !s.ok()) return fail(s);
+  }
+  if (!absl::SimpleAtoi(meta["adam_steps"], &c.adam_steps) || c.adam_steps < 0) {
+    return fail(absl::InvalidArgumentError("bad adam_steps"));
+  }
+  absl::StatusOr<std::vector<EpochRecord>> history = ParseHistory(meta["history"]);
+  if (!history.ok()) return fail(history.status());
+  c.history = *std::move(history);
+  meta.erase("kind");
+  meta.erase("adam_steps");
+  meta.erase("history");
+  c.run = std::move(meta);
+  return c;
+}
+
+}  // namespace trajpred

@@ -1,0 +1,91 @@
+#include "model/training/evaluation.h"
+
+#include <cmath>
+#include <limits>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "absl/types/span.h"
+
+namespace trajpred {
+
+const char* PhaseName(Phase phase) {
+  switch (phase) {
+    case Phase::kBefore:
+      return "before";
+    case Phase::kDuring:
+      return "during";
+    case Phase::kAfter:
+      return "after";
+  }
+  return "?";
+}
+
+std::optional<Phase> PhaseOf(const PieceInfo& piece) {
+  if (piece.lane_change_frame < 0) return std::nullopt;
+  const int c = piece.lane_change_frame, t = piece.frame;
+  if (c > t + 50) return Phase::kBefore;
+  if (c < t - 30) return Phase::kAfter;
+  return Phase::kDuring;
+}
+
+Rmse RmseOf(const Dataset& data, const std::vector<size_t>& indices, const float* predicted) {
+  Rmse r;
+  r.pieces = static_cast<int64_t>(indices.size());
+  std::array<double, kHorizons> sums = {};
+  for (size_t k = 0; k < indices.size(); ++k) {
+    const float* truth = data.future(indices[k]);
+    const float* pred = predicted + k * kFutureFloats;
+    for (int h = 0; h < kHorizons; ++h) {
+      const double dx =
+          pred[FutureIndex(kHorizonIndex[h], 0)] - truth[FutureIndex(kHorizonIndex[h], 0)];
+      const double dy =
+          pred[FutureIndex(kHorizonIndex[h], 1)] - truth[FutureIndex(kHorizonIndex[h], 1)];
+      sums[h] += dx * dx + dy * dy;
+    }
+  }
+  for (int h = 0; h < kHorizons; ++h) {
+    r.metres[h] = indices.empty() ? std::numeric_limits<double>::quiet_NaN()
+                                  : std::sqrt(sums[h] / indices.size()) * kMetresPerFoot;
+  }
+  return r;
+}
+
+std::vector<size_t> PiecesOf(const Dataset& data, Split split) {
+  std::vector<size_t> out;
+  for (size_t i = 0; i < data.size(); ++i) {
+    if (data.pieces[i].split == split) out.push_back(i);
+  }
+  return out;
+}
+
+absl::StatusOr<Evaluation> Evaluate(const Predictor& predictor, const Dataset& data, Split split) {
+  const std::vector<size_t> indices = PiecesOf(data, split);
+  if (indices.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "the dataset has no ", split == Split::kTest ? "test" : "training", " pieces"));
+  }
+  std::vector<float> scenes(indices.size() * kSceneFloats);
+  for (size_t k = 0; k < indices.size(); ++k) {
+    std::copy_n(data.scene(indices[k]), kSceneFloats, scenes.data() + k * kSceneFloats);
+  }
+  std::vector<float> predicted(indices.size() * kFutureFloats);
+  if (absl::Status s = predictor.Predict(scenes, absl::MakeSpan(predicted)); !s.ok()) return s;
+  Evaluation e;
+  e.all = RmseOf(data, indices, predicted.data());
+  for (int ph = 0; ph < kPhases; ++ph) {
+    std::vector<size_t> subset;
+    std::vector<float> subset_pred;
+    for (size_t k = 0; k < indices.size(); ++k) {
+      const std::optional<Phase> phase = PhaseOf(data.pieces[indices[k]]);
+      if (!phase || static_cast<int>(*phase) != ph) continue;
+      subset.push_back(indices[k]);
+      subset_pred.insert(subset_pred.end(), predicted.begin() + k * kFutureFloats,
+                         predicted.begin() + (k + 1) * kFutureFloats);
+    }
+    e.by_phase[ph] = RmseOf(data, subset, subset_pred.data());
+  }
+  return e;
+}
+
+}  // namespace trajpred

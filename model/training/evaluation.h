@@ -1,0 +1,56 @@
+// The paper's metric: RMSE(t) = sqrt(mean over pieces of (x̂−x)² + (ŷ−y)²), in metres, at
+// t = 1..5 s (future indices 1, 3, 5, 7, 9), over all test pieces and by lane-change phase.
+//
+// Phases, relative to the ego's lane-change frame c (PieceInfo::lane_change_frame) and the
+// piece's current frame t, i.e. to where the crossing lies in the piece's 8 s window of 3 s
+// history (t−30 … t) and 5 s future (t … t+50):
+//   before: c > t + 50       the crossing is beyond the predicted horizon (lane keeping, so far)
+//   during: t − 30 ≤ c ≤ t + 50   the crossing is inside the history or the predicted future
+//   after:  c < t − 30       the crossing is older than the history (lane keeping again)
+// Pieces without a lane change (every-vehicle datasets, c = −1) belong to no phase.
+#ifndef TRAJPRED_MODEL_TRAINING_EVALUATION_H_
+#define TRAJPRED_MODEL_TRAINING_EVALUATION_H_
+
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "model/core/predictor.h"
+#include "model/dataset/dataset.h"
+
+namespace trajpred {
+
+inline constexpr int kHorizons = 5;
+inline constexpr int kHorizonIndex[kHorizons] = {1, 3, 5, 7, 9};  // 1, 2, 3, 4, 5 s
+
+enum class Phase { kBefore = 0, kDuring = 1, kAfter = 2 };
+inline constexpr int kPhases = 3;
+const char* PhaseName(Phase phase);  // "before", "during", "after"
+std::optional<Phase> PhaseOf(const PieceInfo& piece);
+
+struct Rmse {
+  int64_t pieces = 0;
+  std::array<double, kHorizons> metres = {};  // NaN when pieces == 0
+};
+
+// RMSE of `predicted` (pieces × kFutureFloats, feet) against the dataset's futures, over the
+// pieces listed in `indices` (predicted[k] belongs to dataset piece indices[k]).
+Rmse RmseOf(const Dataset& data, const std::vector<size_t>& indices, const float* predicted);
+
+struct Evaluation {
+  Rmse all;
+  std::array<Rmse, kPhases> by_phase;
+};
+
+// Indices of the pieces on one side of the split.
+std::vector<size_t> PiecesOf(const Dataset& data, Split split);
+
+// Predicts every piece of `split` with `predictor` and evaluates it. InvalidArgument when that
+// side of the split is empty.
+absl::StatusOr<Evaluation> Evaluate(const Predictor& predictor, const Dataset& data, Split split);
+
+}  // namespace trajpred
+
+#endif  // TRAJPRED_MODEL_TRAINING_EVALUATION_H_
