@@ -7,6 +7,9 @@ namespace trajpred {
 
 int PredictCommand(int argc, char** argv, int first);
 int DatasetCommand(int argc, char** argv, int first);
+int TrainCommand(int argc, char** argv, int first);
+int EvaluateCommand(int argc, char** argv, int first);
+int PlotCommand(int argc, char** argv, int first);
 
 }  // namespace trajpred
 

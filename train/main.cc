@@ -18,6 +18,11 @@ constexpr Command kCommands[] = {
      trajpred::PredictCommand},
     {"dataset", "build a dataset of pieces from NGSIM files (SPEC §2), with a JSON report",
      trajpred::DatasetCommand},
+    {"train", "train one architecture on a dataset file and write its weights", trajpred::TrainCommand},
+    {"evaluate", "RMSE table (1-5 s, by lane-change phase) of weights files and the baseline",
+     trajpred::EvaluateCommand},
+    {"plot", "figures (SVG) of a lane change: histories, truth, each model's prediction",
+     trajpred::PlotCommand},
 };
 
 void PrintUsage() {
