@@ -2,3 +2,9 @@ trajpred_test(training_tests
   SOURCES gradient_check_test.cc trainer_test.cc
   LIBS trajpred_training
   LABELS "asan")
+
+trajpred_test(training_parity_tests
+  SOURCES pytorch_parity_test.cc
+  LIBS trajpred_training
+  LABELS "asan")
+target_compile_definitions(training_parity_tests PRIVATE TRAJPRED_PYTHON="${Python3_EXECUTABLE}")

@@ -1,0 +1,191 @@
+// Parity with PyTorch 1.13 (tests/reference/trajpred_ref.py): from the same initial weights and
+// the same batch, the loss and every gradient agree; after 50 Adam steps on the same batches
+// the weights still agree. The Python side is generated into a temporary directory and run
+// with the interpreter CMake found (Debian's, which has python3-torch); the test skips, saying
+// so, when that interpreter or torch is missing.
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "gtest/gtest.h"
+#include "model/core/model_params.h"
+#include "model/training/adam.h"
+#include "model/training/model_gradients.h"
+#include "model/training/param_tensors.h"
+#include "model/training/synthetic_dataset.h"
+#include "model/weights/model_file.h"
+#include "model/weights/safetensors.h"
+
+namespace trajpred {
+namespace {
+
+constexpr int kBatch = 8;
+constexpr int kSteps = 50;
+
+constexpr const char* kScript = R"PY(
+import struct, sys
+sys.path.insert(0, sys.argv[1])
+import torch
+from trajpred_ref import TrajPred, paper_loss, load_safetensors, save_safetensors
+torch.set_num_threads(1)
+base, archs, batch, steps = sys.argv[2], sys.argv[3].split(","), int(sys.argv[4]), int(sys.argv[5])
+raw = open(base + "/batches.bin", "rb").read()
+data = torch.frombuffer(bytearray(raw), dtype=torch.float32)
+per = batch * (288 + 20)
+def batch_at(k):
+    chunk = data[k * per:(k + 1) * per]
+    return chunk[:batch * 288].reshape(batch, 9, 16, 2), chunk[batch * 288:].reshape(batch, 10, 2)
+for arch in archs:
+    work = base + "/" + arch
+    init, _ = load_safetensors(work + "/init.safetensors")
+    model = TrajPred(arch)
+    model.load_state_dict(init)
+    scenes, futures = batch_at(0)
+    loss = paper_loss(model(scenes), futures)
+    loss.backward()
+    save_safetensors(work + "/grads.safetensors", {n: p.grad for n, p in model.named_parameters()},
+                     {"loss": repr(loss.item())})
+    model.zero_grad()
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3, betas=(0.9, 0.999), eps=1e-8)
+    for k in range(steps):
+        scenes, futures = batch_at(k)
+        opt.zero_grad()
+        paper_loss(model(scenes), futures).backward()
+        opt.step()
+    save_safetensors(work + "/trained.safetensors", model.state_dict())
+)PY";
+
+struct Diff {
+  double max_abs = 0;  // max |ours − torch|
+  double max_rel = 0;  // max |ours − torch| / max |torch| over the tensor
+};
+
+Diff Compare(const Tensor& ours, const Tensor& torch) {
+  Diff d;
+  double scale = 0;
+  for (float v : torch.data) scale = std::max(scale, std::abs(static_cast<double>(v)));
+  for (size_t i = 0; i < ours.data.size(); ++i) {
+    d.max_abs = std::max(d.max_abs, std::abs(static_cast<double>(ours.data[i]) - torch.data[i]));
+  }
+  d.max_rel = scale > 0 ? d.max_abs / scale : d.max_abs;
+  return d;
+}
+
+const std::vector<Architecture> kNeural = {Architecture::kCnnLstm, Architecture::kFcLstm,
+                                           Architecture::kInteractionOnly,
+                                           Architecture::kVanillaLstm};
+
+// PyTorch runs once for all four architectures (importing torch dominates its time).
+class PyTorchParityTest : public ::testing::TestWithParam<Architecture> {
+ protected:
+  static void SetUpTestSuite() {
+    const std::string python = TRAJPRED_PYTHON;
+    if (python.empty() ||
+        std::system((python + " -c 'import torch' > /dev/null 2>&1").c_str()) != 0) {
+      skip_reason_ = "no Python interpreter with torch ('" + python + "')";
+      return;
+    }
+    base_ = (std::filesystem::path(::testing::TempDir()) / "trajpred_parity").string();
+    std::string archs;
+    for (Architecture arch : kNeural) {
+      const std::string name(ArchitectureName(arch));
+      std::filesystem::create_directories(std::filesystem::path(base_) / name);
+      if (!SaveModelFile(base_ + "/" + name + "/init.safetensors", InitParams(arch, 21), {}).ok()) {
+        skip_reason_ = "cannot write to " + base_;  // turned into a failure in the test
+        return;
+      }
+      archs += (archs.empty() ? "" : ",") + name;
+    }
+    const Dataset& d = data();
+    {
+      std::ofstream out(base_ + "/batches.bin", std::ios::binary);
+      for (int k = 0; k < kSteps; ++k) {
+        out.write(reinterpret_cast<const char*>(d.scene(k * kBatch)),
+                  sizeof(float) * kSceneFloats * kBatch);
+        out.write(reinterpret_cast<const char*>(d.future(k * kBatch)),
+                  sizeof(float) * kFutureFloats * kBatch);
+      }
+    }
+    { std::ofstream(base_ + "/parity.py") << kScript; }
+    const std::string cmd =
+        absl::StrCat(python, " ", base_, "/parity.py ", TRAJPRED_SOURCE_DIR, "/tests/reference ",
+                     base_, " ", archs, " ", kBatch, " ", kSteps);
+    python_status_ = std::system(cmd.c_str());
+  }
+  static const Dataset& data() {
+    static const Dataset* d = new Dataset(SyntheticDataset(kBatch * kSteps, 4, 0.0));
+    return *d;
+  }
+  static std::string base_, skip_reason_;
+  static int python_status_;
+};
+std::string PyTorchParityTest::base_, PyTorchParityTest::skip_reason_;
+int PyTorchParityTest::python_status_ = -1;
+
+TEST_P(PyTorchParityTest, LossGradientsAndFiftyAdamSteps) {
+  if (!skip_reason_.empty()) GTEST_SKIP() << skip_reason_;
+  ASSERT_EQ(python_status_, 0) << "the PyTorch side failed (see its output above)";
+  const Architecture arch = GetParam();
+  const std::string name(ArchitectureName(arch));
+  const std::filesystem::path work = std::filesystem::path(base_) / name;
+  const Dataset& data = PyTorchParityTest::data();
+  const ModelParams<float> init = InitParams(arch, 21);
+
+  // Loss and gradients of the first batch.
+  TrainingWorkspace<float> ws;
+  ModelParams<float> grads;
+  const float loss =
+      LossAndGradients<float>(init, data.scene(0), data.future(0), kBatch, ws, &grads);
+  absl::StatusOr<std::string> bytes = ReadFileBytes((work / "grads.safetensors").string());
+  ASSERT_TRUE(bytes.ok());
+  absl::StatusOr<SafetensorsContents> torch_grads = ParseSafetensors(*bytes);
+  ASSERT_TRUE(torch_grads.ok());
+  const double torch_loss = std::stod(torch_grads->metadata.at("loss"));
+  EXPECT_NEAR(loss, torch_loss, 1e-4 * torch_loss);
+  const TensorMap ours = TensorsFromParams(grads);
+  ASSERT_EQ(ours.size(), torch_grads->tensors.size());
+  for (const auto& [tensor, theirs] : torch_grads->tensors) {
+    ASSERT_TRUE(ours.count(tensor)) << tensor;
+    const Diff d = Compare(ours.at(tensor), theirs);
+    EXPECT_LT(d.max_rel, 1e-4) << name << " gradient " << tensor << ": max |diff| " << d.max_abs;
+    std::printf("%s grad %-18s max|diff| %.3g  relative to max|grad| %.3g\n", name.c_str(),
+                tensor.c_str(), d.max_abs, d.max_rel);
+  }
+
+  // 50 Adam steps, batch k on step k.
+  ModelParams<float> params = init;
+  Adam adam(params, AdamOptions{});
+  for (int k = 0; k < kSteps; ++k) {
+    LossAndGradients<float>(params, data.scene(k * kBatch), data.future(k * kBatch), kBatch, ws,
+                            &grads);
+    adam.Step(params, grads);
+  }
+  bytes = ReadFileBytes((work / "trained.safetensors").string());
+  ASSERT_TRUE(bytes.ok());
+  absl::StatusOr<SafetensorsContents> torch_trained = ParseSafetensors(*bytes);
+  ASSERT_TRUE(torch_trained.ok());
+  const TensorMap trained = TensorsFromParams(params);
+  const TensorMap initial = TensorsFromParams(init);
+  for (const auto& [tensor, theirs] : torch_trained->tensors) {
+    const Diff d = Compare(trained.at(tensor), theirs);
+    const Diff moved = Compare(trained.at(tensor), initial.at(tensor));
+    // See docs/BENCHMARKS.md (Training): Adam's normalised step makes the weights' difference
+    // a fraction of lr per step wherever float32 rounding flips a tiny gradient's sign.
+    EXPECT_LT(d.max_abs, 1e-3) << name << " weights " << tensor;
+    std::printf("%s after %d steps %-18s max|diff| %.3g  (moved up to %.3g)\n", name.c_str(),
+                kSteps, tensor.c_str(), d.max_abs, moved.max_abs);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(AllNeural, PyTorchParityTest, ::testing::ValuesIn(kNeural),
+                         [](const auto& info) {
+                           return std::string(ArchitectureName(info.param));
+                         });
+
+}  // namespace
+}  // namespace trajpred
