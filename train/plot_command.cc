@@ -71,7 +71,7 @@ std::string Figure(const Dataset& data, size_t piece, Phase phase, const std::ve
   }
   ymin = std::floor(ymin / 50 - 0.2) * 50, ymax = std::ceil(ymax / 50 + 0.2) * 50;
   xmin = std::floor(xmin / 6 - 0.3) * 6, xmax = std::ceil(xmax / 6 + 0.3) * 6;
-  const double w = 1000, h = 420, left = 70, right = 20, top = 50, bottom = 60;
+  const double w = 1200, h = 420, left = 70, right = 240, top = 50, bottom = 60;
   auto sx = [&](double y) { return left + (y - ymin) / (ymax - ymin) * (w - left - right); };
   auto sy = [&](double x) { return top + (x - xmin) / (xmax - xmin) * (h - top - bottom); };
   std::string svg = absl::StrFormat(
@@ -83,7 +83,7 @@ std::string Figure(const Dataset& data, size_t piece, Phase phase, const std::ve
   absl::StrAppendFormat(
       &svg,
       "<text x=\"%.0f\" y=\"22\" font-size=\"15\">%s the lane change: vehicle %d, "
-      "frame %d, change at frame %d (%+.1f s)</text>\n",
+      "frame t = %d, lane change at frame %d (t − change = %+.1f s)</text>\n",
       left,
       phase == Phase::kBefore   ? "Before"
       : phase == Phase::kDuring ? "During"
@@ -149,7 +149,7 @@ std::string Figure(const Dataset& data, size_t piece, Phase phase, const std::ve
       {"ego history", "#1f77b4"},
       {"ground truth", "black"}};
   for (const Model& m : models) legend.push_back({m.name, ColourOf(m.name)});
-  double lx = w - right - 210, ly = top + 10;
+  double lx = w - right + 20, ly = top + 10;
   absl::StrAppendFormat(&svg,
                         "<rect x=\"%.1f\" y=\"%.1f\" width=\"200\" height=\"%.1f\" fill=\"white\" "
                         "stroke=\"#aaa\"/>\n",

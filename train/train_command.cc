@@ -165,6 +165,11 @@ int TrainCommand(int argc, char** argv, int first) {
       {"loss", "20*dx^2 + 0.5*dy^2 (feet), mean"},
       {"final_train_loss", absl::StrFormat("%.6g", result->history.back().train_loss)},
   };
+  nlohmann::json sources = nlohmann::json::array();
+  for (const DatasetSource& src : data->sources) {
+    sources.push_back({{"path", src.path}, {"sha256", src.sha256}});
+  }
+  metadata["dataset_sources"] = sources.dump();
   double seconds = 0;
   for (const EpochRecord& r : result->history) seconds += r.seconds;
   metadata["training_seconds"] = absl::StrFormat("%.1f", seconds);
