@@ -49,6 +49,7 @@ def main():
     ap.add_argument("--batches", type=int, default=1000)
     ap.add_argument("--build", default="build/release")
     ap.add_argument("--batch", type=int, default=8)
+    ap.add_argument("--threads", type=int, default=1, help="PyTorch intra-op threads")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         dump = os.path.join(tmp, "pieces.bin")
@@ -64,15 +65,14 @@ def main():
     per_epoch = (PIECES + args.batch - 1) // args.batch
     print(f"{args.batches} timed batches of {args.batch} (after 20 warm-up), {PIECES} pieces "
           f"= {per_epoch} batches per epoch; epoch and 20-epoch times extrapolated from them.\n")
-    print("| model | trajpred ms/batch (1 thread) | PyTorch ms/batch (1 thread) | PyTorch ms/batch "
-          "(2 threads) | trajpred 20 epochs | PyTorch 20 epochs (1 thread) | speed-up |")
-    print("|---|---|---|---|---|---|---|")
+    print(f"| model | trajpred ms/batch (1 thread) | PyTorch ms/batch ({args.threads} thread(s)) | "
+          "trajpred 20 epochs | PyTorch 20 epochs | speed-up |")
+    print("|---|---|---|---|---|---|")
     for arch in ARCHS:
-        t1 = torch_ms_per_batch(arch, scenes, futures, order, args.batch, args.batches, 1)
-        t2 = torch_ms_per_batch(arch, scenes, futures, order, args.batch, args.batches, 2)
+        t = torch_ms_per_batch(arch, scenes, futures, order, args.batch, args.batches, args.threads)
         o = ours[arch]["ms_per_batch"]
-        print(f"| {arch} | {o:.3f} | {t1:.2f} | {t2:.2f} | {o * per_epoch * 20 / 1e3:.0f} s | "
-              f"{t1 * per_epoch * 20 / 60e3:.1f} min | {t1 / o:.1f}× |")
+        print(f"| {arch} | {o:.3f} | {t:.2f} | {o * per_epoch * 20 / 1e3:.0f} s | "
+              f"{t * per_epoch * 20 / 60e3:.1f} min | {t / o:.1f}× |")
         sys.stdout.flush()
 
 
