@@ -27,9 +27,9 @@ constexpr size_t kMaxInflatedBytes = size_t{16} << 30;
 
 // The 18 columns of the original files, in their order.
 constexpr std::array<const char*, 18> kStandardColumns = {
-    "vehicle_id", "frame_id", "total_frames", "global_time",  "local_x",      "local_y",
-    "global_x",   "global_y", "v_length",     "v_width",      "v_class",      "v_vel",
-    "v_acc",      "lane_id",  "preceding",    "following",    "space_headway", "time_headway"};
+    "vehicle_id", "frame_id", "total_frames", "global_time", "local_x",       "local_y",
+    "global_x",   "global_y", "v_length",     "v_width",     "v_class",       "v_vel",
+    "v_acc",      "lane_id",  "preceding",    "following",   "space_headway", "time_headway"};
 
 std::string Canonical(absl::string_view header_name) {
   std::string name = absl::AsciiStrToLower(absl::StripAsciiWhitespace(header_name));
@@ -59,14 +59,17 @@ int SplitFields(absl::string_view line, char delimiter, absl::string_view* out) 
   const char* end = p + line.size();
   int n = 0;
   if (delimiter != 0) {
-    while (true) {
-      const char* q = static_cast<const char*>(std::memchr(p, delimiter, end - p));
-      const char* field_end = q == nullptr ? end : q;
+    // Fields are a few bytes long: a plain loop beats a memchr call per field.
+    const char* start = p;
+    for (; p != end; ++p) {
+      if (*p != delimiter) continue;
       if (n > kMaxFields) return n;
-      out[n++] = absl::string_view(p, field_end - p);
-      if (q == nullptr) return n;
-      p = q + 1;
+      out[n++] = absl::string_view(start, p - start);
+      start = p + 1;
     }
+    if (n > kMaxFields) return n;
+    out[n++] = absl::string_view(start, end - start);
+    return n;
   }
   while (true) {
     while (p < end && (*p == ' ' || *p == '\t')) ++p;
@@ -132,7 +135,8 @@ absl::StatusOr<Layout> LayoutFromHeader(absl::string_view name, absl::string_vie
   layout.delimiter = absl::StrContains(header, ',') ? ',' : 0;
   absl::string_view fields[kMaxFields + 2];
   const int n = SplitFields(header, layout.delimiter, fields);
-  if (n > kMaxFields) return absl::InvalidArgumentError(absl::StrCat(name, ":1: header has too many columns"));
+  if (n > kMaxFields)
+    return absl::InvalidArgumentError(absl::StrCat(name, ":1: header has too many columns"));
   layout.fields = n;
   std::map<std::string, int> index;
   for (int i = 0; i < n; ++i) {
@@ -151,15 +155,15 @@ absl::StatusOr<Layout> LayoutFromHeader(absl::string_view name, absl::string_vie
     *out = it->second;
     return absl::OkStatus();
   };
-  for (auto [column, out] : std::initializer_list<std::pair<const char*, int*>>{
-           {"vehicle_id", &layout.vehicle},
-           {"frame_id", &layout.frame},
-           {"global_time", &layout.time},
-           {"local_x", &layout.x},
-           {"local_y", &layout.y},
-           {"lane_id", &layout.lane},
-           {"preceding", &layout.preceding},
-           {"following", &layout.following}}) {
+  for (auto [column, out] :
+       std::initializer_list<std::pair<const char*, int*>>{{"vehicle_id", &layout.vehicle},
+                                                           {"frame_id", &layout.frame},
+                                                           {"global_time", &layout.time},
+                                                           {"local_x", &layout.x},
+                                                           {"local_y", &layout.y},
+                                                           {"lane_id", &layout.lane},
+                                                           {"preceding", &layout.preceding},
+                                                           {"following", &layout.following}}) {
     if (absl::Status s = need(column, out); !s.ok()) return s;
   }
   const std::set<int> used = {layout.vehicle, layout.frame, layout.time,      layout.x,
@@ -243,8 +247,15 @@ const NgsimTrack* NgsimRecording::FindTrack(int32_t vehicle_id) const {
 absl::StatusOr<std::string> Gunzip(absl::string_view name, absl::string_view gz) {
   z_stream zs{};
   if (inflateInit2(&zs, 15 + 16) != Z_OK) return absl::InternalError("zlib inflateInit2 failed");
+  // The gzip trailer holds the size mod 2^32 of the (last) member: a good first guess.
+  size_t guess = gz.size() * 4;
+  if (gz.size() >= 18) {
+    const auto* t = reinterpret_cast<const unsigned char*>(gz.data() + gz.size() - 4);
+    const size_t isize = t[0] | t[1] << 8 | t[2] << 16 | static_cast<size_t>(t[3]) << 24;
+    if (isize > guess && isize < gz.size() * size_t{1032}) guess = isize;
+  }
   std::string out;
-  out.resize(std::max<size_t>(gz.size() * 4, 1 << 16));
+  out.resize(std::max<size_t>(guess + (1 << 16), 1 << 16));
   size_t in_pos = 0;
   size_t out_pos = 0;
   absl::Status status;
@@ -370,8 +381,8 @@ absl::StatusOr<NgsimFile> ParseNgsim(absl::string_view name, absl::string_view b
       ++broken_rows;
       if (absl::Status s = problems.Add(
               "malformed_line", line_no,
-              absl::StrCat("line has ", n > kMaxFields ? absl::StrCat("over ", kMaxFields)
-                                                       : absl::StrCat(n),
+              absl::StrCat("line has ",
+                           n > kMaxFields ? absl::StrCat("over ", kMaxFields) : absl::StrCat(n),
                            " fields, expected ", layout.fields));
           !s.ok()) {
         return s;
@@ -380,7 +391,8 @@ absl::StatusOr<NgsimFile> ParseNgsim(absl::string_view name, absl::string_view b
     }
     if (layout.location >= 0) {
       absl::string_view loc = Trim(fields[layout.location]);
-      if (loc.size() >= 2 && loc.front() == '"' && loc.back() == '"') loc = loc.substr(1, loc.size() - 2);
+      if (loc.size() >= 2 && loc.front() == '"' && loc.back() == '"')
+        loc = loc.substr(1, loc.size() - 2);
       if (!absl::EqualsIgnoreCase(loc, location)) {
         ++report.rows_other_location;
         continue;
@@ -416,9 +428,9 @@ absl::StatusOr<NgsimFile> ParseNgsim(absl::string_view name, absl::string_view b
     if (bad >= 0) {
       ++broken_rows;
       if (bad != layout.vehicle) tainted.insert(row.vehicle_id);
-      if (absl::Status s = problems.Add(
-              "bad_field", line_no,
-              absl::StrCat(layout.names[bad], " is not a valid number: '", Shown(fields[bad]), "'"));
+      if (absl::Status s = problems.Add("bad_field", line_no,
+                                        absl::StrCat(layout.names[bad], " is not a valid number: '",
+                                                     Shown(fields[bad]), "'"));
           !s.ok()) {
         return s;
       }
@@ -444,7 +456,8 @@ absl::StatusOr<NgsimFile> ParseNgsim(absl::string_view name, absl::string_view b
   }
   std::vector<uint32_t> order(starts.size());
   for (size_t k = 0; k < order.size(); ++k) order[k] = static_cast<uint32_t>(k);
-  std::sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return starts[a] < starts[b]; });
+  std::sort(order.begin(), order.end(),
+            [&](uint32_t a, uint32_t b) { return starts[a] < starts[b]; });
   std::vector<uint32_t> rank(starts.size());
   for (size_t k = 0; k < order.size(); ++k) rank[order[k]] = static_cast<uint32_t>(k);
 
@@ -467,7 +480,7 @@ absl::StatusOr<NgsimFile> ParseNgsim(absl::string_view name, absl::string_view b
     }
     NgsimRecording rec;
     rec.start_time_ms = starts[order[p]];
-    rec.rows.reserve(pr.size());
+    size_t kept = 0;  // rows of accepted tracks are compacted to the front of pr, in place
     for (size_t b = 0; b < pr.size();) {
       size_t e = b + 1;
       while (e < pr.size() && pr[e].vehicle_id == pr[b].vehicle_id) ++e;
@@ -497,15 +510,17 @@ absl::StatusOr<NgsimFile> ParseNgsim(absl::string_view name, absl::string_view b
         if (!s.ok()) return s;
       }
       if (ok) {
-        rec.tracks.push_back({v, pr[b].frame, rec.rows.size(), e - b});
-        rec.rows.insert(rec.rows.end(), pr.begin() + b, pr.begin() + e);
+        rec.tracks.push_back({v, pr[b].frame, kept, e - b});
+        if (kept != b) std::move(pr.begin() + b, pr.begin() + e, pr.begin() + kept);
+        kept += e - b;
       } else {
         dropped.insert(v);
         report.rows_rejected += static_cast<int64_t>(e - b);
       }
       b = e;
     }
-    std::vector<NgsimRow>().swap(pr);
+    pr.resize(kept);
+    rec.rows = std::move(pr);
     report.rows_accepted += static_cast<int64_t>(rec.rows.size());
     if (!rec.tracks.empty()) file.recordings.push_back(std::move(rec));
   }
