@@ -80,8 +80,9 @@ const std::vector<Architecture> kNeural = {Architecture::kCnnLstm, Architecture:
                                            Architecture::kInteractionOnly,
                                            Architecture::kVanillaLstm};
 
-// PyTorch runs once for all four architectures (importing torch dominates its time).
-class PyTorchParityTest : public ::testing::TestWithParam<Architecture> {
+// PyTorch runs once for all four architectures (importing torch dominates its time), and one
+// test covers them all, so that ctest's one-process-per-test runs Python only once.
+class PyTorchParityTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     const std::string python = TRAJPRED_PYTHON;
@@ -127,13 +128,10 @@ class PyTorchParityTest : public ::testing::TestWithParam<Architecture> {
 std::string PyTorchParityTest::base_, PyTorchParityTest::skip_reason_;
 int PyTorchParityTest::python_status_ = -1;
 
-TEST_P(PyTorchParityTest, LossGradientsAndFiftyAdamSteps) {
-  if (!skip_reason_.empty()) GTEST_SKIP() << skip_reason_;
-  ASSERT_EQ(python_status_, 0) << "the PyTorch side failed (see its output above)";
-  const Architecture arch = GetParam();
+void ExpectParity(const std::string& base, Architecture arch, const Dataset& data) {
   const std::string name(ArchitectureName(arch));
-  const std::filesystem::path work = std::filesystem::path(base_) / name;
-  const Dataset& data = PyTorchParityTest::data();
+  SCOPED_TRACE(name);
+  const std::filesystem::path work = std::filesystem::path(base) / name;
   const ModelParams<float> init = InitParams(arch, 21);
 
   // Loss and gradients of the first batch.
@@ -182,10 +180,11 @@ TEST_P(PyTorchParityTest, LossGradientsAndFiftyAdamSteps) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(AllNeural, PyTorchParityTest, ::testing::ValuesIn(kNeural),
-                         [](const auto& info) {
-                           return std::string(ArchitectureName(info.param));
-                         });
+TEST_F(PyTorchParityTest, LossGradientsAndFiftyAdamSteps) {
+  if (!skip_reason_.empty()) GTEST_SKIP() << skip_reason_;
+  ASSERT_EQ(python_status_, 0) << "the PyTorch side failed (see its output above)";
+  for (Architecture arch : kNeural) ExpectParity(base_, arch, data());
+}
 
 }  // namespace
 }  // namespace trajpred
