@@ -3,7 +3,6 @@
 // as Markdown on stdout and as JSON.
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>

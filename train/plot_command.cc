@@ -2,10 +2,12 @@
 // changer of the test pieces before, during and after its change (phases as in
 // model/training/evaluation.h), with the nine histories, the ground truth and each model's
 // prediction.
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <tuple>

@@ -2,7 +2,6 @@
 // servable weights file whose metadata records where it came from and how well it does.
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>

@@ -1,5 +1,6 @@
 #include "model/training/evaluation.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 

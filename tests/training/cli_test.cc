@@ -1,5 +1,7 @@
 // End to end through the `trajpred` binary: train → evaluate → plot on a small synthetic
 // dataset file, and the errors a user gets for bad flags.
+#include <unistd.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -26,7 +28,11 @@ std::string Slurp(const std::string& path) {
 class CliTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = (std::filesystem::path(::testing::TempDir()) / "trajpred_cli").string();
+    // One directory per test: ctest runs the tests of this file in parallel processes.
+    dir_ = (std::filesystem::path(::testing::TempDir()) /
+            absl::StrCat("trajpred_cli_", getpid(), "_",
+                         ::testing::UnitTest::GetInstance()->current_test_info()->name()))
+               .string();
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
     ASSERT_TRUE(WriteDatasetFile(dir_ + "/d.tpds", SyntheticDataset(120, 3, 0.3, 6)).ok());

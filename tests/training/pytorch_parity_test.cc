@@ -3,6 +3,8 @@
 // the weights still agree. The Python side is generated into a temporary directory and run
 // with the interpreter CMake found (Debian's, which has python3-torch); the test skips, saying
 // so, when that interpreter or torch is missing.
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -91,7 +93,9 @@ class PyTorchParityTest : public ::testing::Test {
       skip_reason_ = "no Python interpreter with torch ('" + python + "')";
       return;
     }
-    base_ = (std::filesystem::path(::testing::TempDir()) / "trajpred_parity").string();
+    base_ =
+        (std::filesystem::path(::testing::TempDir()) / absl::StrCat("trajpred_parity_", getpid()))
+            .string();
     std::string archs;
     for (Architecture arch : kNeural) {
       const std::string name(ArchitectureName(arch));

@@ -2,12 +2,15 @@
 // resumable, training learns, and the evaluation computes the paper's metric.
 #include "model/training/trainer.h"
 
+#include <unistd.h>
+
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <string>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "gtest/gtest.h"
 #include "model/core/predictor.h"
 #include "model/training/evaluation.h"
@@ -31,7 +34,7 @@ bool BitIdentical(const ModelParams<float>& a, const ModelParams<float>& b) {
 }
 
 std::string TempPath(const std::string& name) {
-  return (std::filesystem::path(::testing::TempDir()) / name).string();
+  return (std::filesystem::path(::testing::TempDir()) / absl::StrCat(getpid(), "_", name)).string();
 }
 
 TrainOptions Options(Architecture arch, int epochs, uint64_t seed) {
