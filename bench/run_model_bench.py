@@ -1,0 +1,144 @@
+#!/usr/bin/python3
+"""Runs model_bench and PyTorch 1.13 on the same weights and scenes, in one run, side by side.
+
+  /usr/bin/python3 bench/run_model_bench.py [--bench build/release/bench/model_bench]
+                                            [--min-time 0.5] [--arch cnn_lstm ...]
+
+Weights are PyTorch-default random (tests/reference/make_parity_case.py, "default" variant),
+1,024 plausible scenes; batches take consecutive scenes. Both sides run on one thread:
+  single scene  median wall-clock time of one call (trajpred: p50 of the calls in model_bench);
+  batch B       thread CPU time per call, and scenes/s from it (Google Benchmark's default).
+PyTorch also runs the largest batches on 2 threads (wall clock), the anchor of SPEC's figures.
+Prints a Markdown table for docs/BENCHMARKS.md.
+"""
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "tests", "reference"))
+
+import torch  # noqa: E402
+
+import make_parity_case  # noqa: E402
+import trajpred_ref as ref  # noqa: E402
+
+BATCHES = [1, 8, 64, 256, 1024]
+POOL = 1024
+
+
+def run_cpp(bench, inputs, min_time, archs):
+    pattern = "/(" + "|".join(archs) + ")"
+    out = subprocess.run(
+        [bench, f"--trajpred_inputs={inputs}", f"--benchmark_min_time={min_time}",
+         f"--benchmark_filter={pattern}", "--benchmark_format=json"],
+        check=True, stdout=subprocess.PIPE).stdout
+    results = {}
+    for b in json.loads(out)["benchmarks"]:
+        kind, arch, *rest = b["name"].split("/")
+        scale = {"ns": 1e-3, "us": 1.0, "ms": 1e3}[b["time_unit"]]
+        if kind == "single":
+            results[(arch, "single")] = b["p50_us"]
+        else:
+            results[(arch, int(rest[0]))] = b["cpu_time"] * scale
+    return results
+
+
+def torch_model(arch, inputs):
+    if arch == "constant_velocity":
+        return ref.constant_velocity
+    tensors, _ = ref.load_safetensors(os.path.join(inputs, f"{arch}.default.safetensors"))
+    model = ref.TrajPred(arch).eval()
+    model.load_state_dict(tensors, strict=True)
+    return model
+
+
+def time_calls(fn, min_time, clock):
+    """Per-call times (µs) of fn() until min_time seconds of calls (at least 5) have run."""
+    for _ in range(3):
+        fn()
+    times = []
+    total = 0.0
+    while total < min_time or len(times) < 5:
+        start = clock()
+        fn()
+        t = clock() - start
+        times.append(t * 1e6)
+        total += t
+    return times
+
+
+def run_torch(inputs, min_time, archs):
+    results = {}
+    with torch.inference_mode():
+        for arch in archs:
+            model = torch_model(arch, inputs)
+            raw = bytearray(open(os.path.join(inputs, f"{arch}.scenes.f32"), "rb").read())
+            scenes = torch.frombuffer(raw, dtype=torch.float32).reshape(POOL, 9, 16, 2)
+            torch.set_num_threads(1)
+            singles = iter(range(10 ** 9))
+            results[(arch, "single")] = statistics.median(time_calls(
+                lambda: model(scenes[[next(singles) % POOL]]), min_time, time.perf_counter))
+            for batch in BATCHES:
+                x = scenes[:batch].contiguous()
+                results[(arch, batch)] = statistics.mean(
+                    time_calls(lambda: model(x), min_time, time.thread_time))
+            torch.set_num_threads(2)
+            for batch in (256, 1024):
+                x = scenes[:batch].contiguous()
+                results[(arch, batch, 2)] = statistics.median(
+                    time_calls(lambda: model(x), min_time, time.perf_counter))
+    return results
+
+
+def fmt_us(us):
+    return f"{us:,.3f}" if us < 10 else f"{us:,.1f}"
+
+
+def fmt_rate(us_per_call, batch):
+    return f"{batch / us_per_call * 1e6:,.0f}"
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--bench", default=os.path.join(HERE, "..", "build", "release", "bench",
+                                                        "model_bench"))
+    parser.add_argument("--min-time", type=float, default=0.5)
+    parser.add_argument("--arch", nargs="*", default=["cnn_lstm", "fc_lstm", "interaction_only",
+                                                      "vanilla_lstm", "constant_velocity"])
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as inputs:
+        for k, arch in enumerate(args.arch):
+            make_parity_case.torch_model(arch, POOL, 20201001 + 1000 * k, inputs)
+        load_before = os.getloadavg()
+        cpp = run_cpp(args.bench, inputs, args.min_time, args.arch)
+        py = run_torch(inputs, args.min_time, args.arch)
+        load_after = os.getloadavg()
+
+    print(f"PyTorch {torch.__version__}, {os.cpu_count()} CPUs, load average "
+          f"{load_before[0]:.2f} before / {load_after[0]:.2f} after, "
+          f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}\n")
+    print("| architecture | call | trajpred µs/call | trajpred scenes/s | PyTorch µs/call "
+          "| PyTorch scenes/s | speed-up |")
+    print("|---|---|---:|---:|---:|---:|---:|")
+    for arch in args.arch:
+        for key in ["single"] + BATCHES:
+            c, p = cpp[(arch, key)], py[(arch, key)]
+            batch = 1 if key == "single" else key
+            label = "single (median)" if key == "single" else f"batch {key}"
+            print(f"| {arch} | {label} | {fmt_us(c)} | {fmt_rate(c, batch)} | {fmt_us(p)} | "
+                  f"{fmt_rate(p, batch)} | {p / c:,.1f}× |")
+        for batch in (256, 1024):
+            p = py[(arch, batch, 2)]
+            c = cpp[(arch, batch)]
+            print(f"| {arch} | batch {batch}, PyTorch on 2 threads | {fmt_us(c)} | "
+                  f"{fmt_rate(c, batch)} | {fmt_us(p)} | {fmt_rate(p, batch)} | {p / c:,.1f}× |")
+
+
+if __name__ == "__main__":
+    main()
