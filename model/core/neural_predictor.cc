@@ -1,6 +1,7 @@
 // The four neural architectures of SPEC §1 as one forward pass with the optional parts
 // switched by ArchitectureTraits, over chunks of scenes, in per-thread scratch space.
 #include <algorithm>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <vector>
@@ -18,6 +19,12 @@ namespace {
 // chunk's activations stay in cache (see docs/BENCHMARKS.md for the measurement).
 constexpr int kChunkScenes = 64;
 
+// Every scratch view starts on a cache line. Measured: with views at arbitrary 16-byte offsets,
+// which depend on the allocator's state, the same batch ran up to 1.8 times slower.
+constexpr size_t kAlignFloats = 64 / sizeof(float);
+// More than the Take calls of one chunk (plus one for the start), so that rounding up fits.
+constexpr size_t kMaxTakes = 16;
+
 // Scratch space of the calling thread, grown on demand and then reused by every call.
 float* ThreadScratch(size_t floats) {
   thread_local std::vector<float> scratch;
@@ -25,12 +32,21 @@ float* ThreadScratch(size_t floats) {
   return scratch.data();
 }
 
-// Hands out consecutive views of one scratch block.
+// Hands out consecutive views of one scratch block, each on a cache line.
 class ScratchCursor {
  public:
-  explicit ScratchCursor(size_t floats) : next_(ThreadScratch(floats)), left_(floats) {}
+  explicit ScratchCursor(size_t floats)
+      : next_(ThreadScratch(floats + kMaxTakes * kAlignFloats)),
+        left_(floats + kMaxTakes * kAlignFloats) {
+    const size_t skip =
+        (kAlignFloats - reinterpret_cast<uintptr_t>(next_) / sizeof(float) % kAlignFloats) %
+        kAlignFloats;
+    next_ += skip;
+    left_ -= skip;
+  }
   StridedMap<float> Take(int rows, int cols) {
-    const size_t size = static_cast<size_t>(rows) * cols;
+    const size_t size =
+        (static_cast<size_t>(rows) * cols + kAlignFloats - 1) / kAlignFloats * kAlignFloats;
     if (size > left_) {  // ScratchFloatsFor disagrees with the Take calls: a bug, not an input.
       std::fprintf(stderr, "trajpred: scratch space exhausted\n");
       std::abort();
@@ -67,9 +83,8 @@ class NeuralPredictor final : public Predictor {
   size_t ScratchFloatsFor(int n) const {
     const size_t slots = traits_.encodes_all_slots ? kSlots : 1;
     const size_t seqs = slots * n;
-    const size_t steps = seqs * kHistoryPoints;
-    size_t total = (slots == 1 ? kCoords * steps : 0) + kEmbedding * steps +
-                   4 * kEncoderHidden * steps + (4 + 2) * kEncoderHidden * seqs;
+    size_t total = (slots == 1 ? kCoords * kHistoryPoints * seqs : 0) +
+                   (kEmbedding + (4 + 2) * kEncoderHidden) * seqs;
     if (traits_.has_cnn) {
       total += static_cast<size_t>(4 * kEncoderHidden) * 4 * n +
                static_cast<size_t>(kConv1Channels) * 4 * n + kConv2Channels * n;
@@ -97,22 +112,22 @@ class NeuralPredictor final : public Predictor {
       }
       history = ego.data();
     }
-    ConstStridedMap<float> x(history, kCoords, steps, Eigen::OuterStride<>(kCoords));
 
-    // emb + LeakyReLU and the encoder's input projection, for all steps of all sequences.
-    StridedMap<float> embedded = scratch.Take(kEmbedding, steps);
-    LinearForward<float>(p_.emb, x, embedded);
-    LeakyReluInPlace<float>(embedded, kLeakySlope);
-    StridedMap<float> enc_in = scratch.Take(4 * kEncoderHidden, steps);
-    LstmInputProjection<float>(p_.enc, embedded, enc_in);
-
+    // The encoder one time step at a time: emb + LeakyReLU, the input projection and the
+    // recurrent step of all sequences, so that a step's activations stay in L1/L2. (Measured:
+    // projecting all 16 steps at once takes 4.7 MB for 64 scenes, beyond L2, and ran at half
+    // the throughput; with chunks small enough for L2 the products were too narrow.)
+    StridedMap<float> embedded = scratch.Take(kEmbedding, seqs);
     StridedMap<float> gates = scratch.Take(4 * kEncoderHidden, seqs);
     StridedMap<float> c = scratch.Take(kEncoderHidden, seqs);
     StridedMap<float> h = scratch.Take(kEncoderHidden, seqs);
     for (int t = 0; t < kHistoryPoints; ++t) {
-      ConstStridedMap<float> step_in(enc_in.data() + t * 4 * kEncoderHidden, 4 * kEncoderHidden,
-                                     seqs, Eigen::OuterStride<>(4 * kEncoderHidden * kHistoryPoints));
-      LstmStep<float>(p_.enc, step_in, h, c, t == 0, gates, c, h);
+      ConstStridedMap<float> x(history + t * kCoords, kCoords, seqs,
+                               Eigen::OuterStride<>(kHistoryPoints * kCoords));
+      LinearForward<float>(p_.emb, x, embedded);
+      LeakyReluInPlace<float>(embedded, kLeakySlope);
+      LstmInputProjection<float>(p_.enc, embedded, gates);
+      LstmStep<float>(p_.enc, gates, h, c, t == 0, gates, c, h);
     }
 
     // Decoder input z = [N; E] (interaction features first), written in place by the layers.
