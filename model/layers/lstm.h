@@ -39,8 +39,7 @@ void LstmInputProjection(const LstmParams<T>& p, const ConstMatRef<T>& x, MatRef
 // written); gates must alias neither.
 template <typename T>
 void LstmStep(const LstmParams<T>& p, const ConstMatRef<T>& gin, const ConstMatRef<T>& h_prev,
-              const ConstMatRef<T>& c_prev, bool first, MatRef<T> gates, MatRef<T> c,
-              MatRef<T> h) {
+              const ConstMatRef<T>& c_prev, bool first, MatRef<T> gates, MatRef<T> c, MatRef<T> h) {
   const int hid = p.hidden();
   if (first) {
     gates = gin;
@@ -48,9 +47,12 @@ void LstmStep(const LstmParams<T>& p, const ConstMatRef<T>& gin, const ConstMatR
     gates = gin;
     gates.noalias() += p.w_hh * h_prev;
   }
-  gates.topRows(2 * hid).array() = gates.topRows(2 * hid).array().logistic();
+  // σ(x) = (1 + tanh(x/2)) / 2: Eigen's vectorised tanh is a rational function, cheaper than
+  // its logistic, which falls back to exp wherever a gate is below −9 (saturated gates are common).
+  const T half(0.5);
+  gates.topRows(2 * hid).array() = half + half * (half * gates.topRows(2 * hid).array()).tanh();
   gates.middleRows(2 * hid, hid).array() = gates.middleRows(2 * hid, hid).array().tanh();
-  gates.bottomRows(hid).array() = gates.bottomRows(hid).array().logistic();
+  gates.bottomRows(hid).array() = half + half * (half * gates.bottomRows(hid).array()).tanh();
   const auto i = gates.topRows(hid).array();
   const auto f = gates.middleRows(hid, hid).array();
   const auto g = gates.middleRows(2 * hid, hid).array();
