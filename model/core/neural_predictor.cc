@@ -19,6 +19,9 @@ namespace {
 // chunk's activations stay in cache (see docs/BENCHMARKS.md for the measurement).
 constexpr int kChunkScenes = 64;
 
+// Up to this many scenes, the encoder's input projection is one product over all steps.
+constexpr int kWholeHistoryScenes = 1;
+
 // Every scratch view starts on a cache line. Measured: with views at arbitrary 16-byte offsets,
 // which depend on the allocator's state, the same batch ran up to 1.8 times slower.
 constexpr size_t kAlignFloats = 64 / sizeof(float);
@@ -85,6 +88,8 @@ class NeuralPredictor final : public Predictor {
     const size_t seqs = slots * n;
     size_t total = (slots == 1 ? kCoords * kHistoryPoints * seqs : 0) +
                    (kEmbedding + (4 + 2) * kEncoderHidden) * seqs;
+    if (n <= kWholeHistoryScenes)
+      total += (kEmbedding + 4 * kEncoderHidden) * kHistoryPoints * seqs;
     if (traits_.has_cnn) {
       total += static_cast<size_t>(4 * kEncoderHidden) * 4 * n +
                static_cast<size_t>(kConv1Channels) * 4 * n + kConv2Channels * n;
@@ -113,15 +118,32 @@ class NeuralPredictor final : public Predictor {
       history = ego.data();
     }
 
-    // The encoder one time step at a time: emb + LeakyReLU, the input projection and the
-    // recurrent step of all sequences, so that a step's activations stay in L1/L2. (Measured:
-    // projecting all 16 steps at once takes 4.7 MB for 64 scenes, beyond L2, and ran at half
-    // the throughput; with chunks small enough for L2 the products were too narrow.)
-    StridedMap<float> embedded = scratch.Take(kEmbedding, seqs);
+    // The encoder's input projection (emb, LeakyReLU, W_ih): for a few scenes, one product over
+    // all 16 steps (the weights are packed once, not 16 times); for more, one step at a time
+    // just before the recurrent step, so that a step's activations stay in L1/L2. (Measured:
+    // projecting all steps at once takes 4.7 MB for 64 scenes, beyond L2, and ran at half the
+    // throughput; with chunks small enough for L2 the recurrent products were too narrow.)
+    const bool whole_history = n <= kWholeHistoryScenes;
+    StridedMap<float> projected = scratch.Take(4 * kEncoderHidden, whole_history ? steps : 0);
+    if (whole_history) {
+      ConstStridedMap<float> x(history, kCoords, steps, Eigen::OuterStride<>(kCoords));
+      StridedMap<float> embedded = scratch.Take(kEmbedding, steps);
+      LinearForward<float>(p_.emb, x, embedded);
+      LeakyReluInPlace<float>(embedded, kLeakySlope);
+      LstmInputProjection<float>(p_.enc, embedded, projected);
+    }
+    StridedMap<float> embedded = scratch.Take(kEmbedding, whole_history ? 0 : seqs);
     StridedMap<float> gates = scratch.Take(4 * kEncoderHidden, seqs);
     StridedMap<float> c = scratch.Take(kEncoderHidden, seqs);
     StridedMap<float> h = scratch.Take(kEncoderHidden, seqs);
     for (int t = 0; t < kHistoryPoints; ++t) {
+      if (whole_history) {
+        ConstStridedMap<float> step_in(projected.data() + t * 4 * kEncoderHidden,
+                                       4 * kEncoderHidden, seqs,
+                                       Eigen::OuterStride<>(4 * kEncoderHidden * kHistoryPoints));
+        LstmStep<float>(p_.enc, step_in, h, c, t == 0, gates, c, h);
+        continue;
+      }
       ConstStridedMap<float> x(history + t * kCoords, kCoords, seqs,
                                Eigen::OuterStride<>(kHistoryPoints * kCoords));
       LinearForward<float>(p_.emb, x, embedded);
