@@ -23,7 +23,7 @@ constexpr int kChunkScenes = 64;
 constexpr int kWholeHistoryScenes = 1;
 
 // Every scratch view starts on a cache line. Measured: with views at arbitrary 16-byte offsets,
-// which depend on the allocator's state, the same batch ran up to 1.8 times slower.
+// which depend on the allocator's state, the same batch ran up to 1.7 times slower.
 constexpr size_t kAlignFloats = 64 / sizeof(float);
 // More than the Take calls of one chunk (plus one for the start), so that rounding up fits.
 constexpr size_t kMaxTakes = 16;
