@@ -3,13 +3,17 @@ find_package(Protobuf REQUIRED)
 find_package(gRPC CONFIG REQUIRED)
 find_program(GRPC_CPP_PLUGIN grpc_cpp_plugin REQUIRED)
 
-file(GLOB TRAJPRED_PROTOS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/trajpred/v1/*.proto)
+# Our API, plus the standard grpc.health.v1 messages for clients (Debian ships no C++ stubs).
+file(GLOB TRAJPRED_PROTOS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/trajpred/v1/*.proto
+     ${CMAKE_CURRENT_SOURCE_DIR}/grpc/health/v1/*.proto)
 set(generated_dir ${CMAKE_CURRENT_BINARY_DIR}/gen)
 file(MAKE_DIRECTORY ${generated_dir})
 set(generated_sources)
 foreach(proto ${TRAJPRED_PROTOS})
   get_filename_component(stem ${proto} NAME_WE)
-  set(out ${generated_dir}/trajpred/v1/${stem})
+  get_filename_component(dir ${proto} DIRECTORY)
+  file(RELATIVE_PATH rel_dir ${CMAKE_CURRENT_SOURCE_DIR} ${dir})
+  set(out ${generated_dir}/${rel_dir}/${stem})
   add_custom_command(
     OUTPUT ${out}.pb.cc ${out}.pb.h ${out}.grpc.pb.cc ${out}.grpc.pb.h
     COMMAND protobuf::protoc

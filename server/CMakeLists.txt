@@ -1,0 +1,30 @@
+# The prediction server. The registry, reload and batching core is a library without gRPC
+# services (tested in-process under TSan); the gRPC service and main sit on top.
+find_package(prometheus-cpp CONFIG REQUIRED)
+find_package(gRPC CONFIG REQUIRED)
+
+add_library(trajpred_server_core
+  inference_queue.cc
+  model_registry.cc
+  model_watcher.cc
+)
+target_include_directories(trajpred_server_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(trajpred_server_core PUBLIC trajpred_model absl::synchronization absl::time)
+trajpred_target(trajpred_server_core)
+
+add_library(trajpred_server_lib
+  event_log.cc
+  metrics.cc
+  prediction_service.cc
+  scene_codec.cc
+)
+target_include_directories(trajpred_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(trajpred_server_lib
+  PUBLIC trajpred_server_core trajpred_proto prometheus-cpp::core
+  PRIVATE nlohmann_json::nlohmann_json)
+trajpred_target(trajpred_server_lib)
+
+add_executable(trajpred-server main.cc)
+target_link_libraries(trajpred-server PRIVATE
+  trajpred_server_lib trajpred_cli_args prometheus-cpp::pull gRPC::grpc++_reflection)
+trajpred_target(trajpred-server)

@@ -1,0 +1,149 @@
+#include "server/inference_queue.h"
+
+#include <algorithm>
+#include <cstring>
+
+#include "absl/strings/str_cat.h"
+#include "model/core/scene_layout.h"
+
+namespace trajpred::server {
+
+InferenceQueue::InferenceQueue(Options options, BatchObserver observer)
+    : options_(options), observer_(std::move(observer)) {
+  const int workers = std::max(1, options_.workers);
+  for (int i = 0; i < workers; ++i) workers_.emplace_back([this] { Work(); });
+}
+
+InferenceQueue::~InferenceQueue() { Stop(); }
+
+absl::Status InferenceQueue::Submit(InferenceJob job) {
+  absl::MutexLock lock(&mu_);
+  if (stopping_) return absl::UnavailableError("the server is shutting down");
+  // One job larger than the whole queue is still accepted into an empty queue, so a limit
+  // below --max_batch_scenes cannot make a legal request impossible.
+  if (queued_scenes_ > 0 && queued_scenes_ + job.n > options_.max_queued_scenes) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("the server's queue is full (", queued_scenes_, " scenes waiting, limit ",
+                     options_.max_queued_scenes, "); retry with backoff"));
+  }
+  queued_scenes_ += job.n;
+  queue_.push_back(Queued{std::move(job), absl::Now()});
+  return absl::OkStatus();
+}
+
+void InferenceQueue::Stop() {
+  {
+    absl::MutexLock lock(&mu_);
+    stopping_ = true;
+  }
+  for (std::thread& t : workers_) {
+    if (t.joinable()) t.join();
+  }
+}
+
+int64_t InferenceQueue::queued_scenes() const {
+  absl::MutexLock lock(&mu_);
+  return queued_scenes_;
+}
+
+bool InferenceQueue::TakeBatch(std::vector<Queued>* batch) {
+  auto ready = [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return !queue_.empty() || stopping_; };
+  mu_.Await(absl::Condition(&ready));
+  if (queue_.empty()) return false;  // stopping
+  const absl::Time first_enqueued = queue_.front().enqueued;
+  const ServedModel* model = queue_.front().job.model.get();
+  int scenes = 0;
+  auto gather = [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    for (auto it = queue_.begin(); it != queue_.end() && scenes < options_.max_batch;) {
+      const bool fits = scenes == 0 || scenes + it->job.n <= options_.max_batch;
+      if (it->job.model.get() == model && fits) {
+        scenes += it->job.n;
+        queued_scenes_ -= it->job.n;
+        batch->push_back(std::move(*it));
+        it = queue_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+  };
+  gather();
+  if (options_.max_delay > absl::ZeroDuration() && scenes < options_.max_batch && !stopping_) {
+    const absl::Time until = first_enqueued + options_.max_delay;
+    auto more = [this]()
+                    ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return !queue_.empty() || stopping_; };
+    while (scenes < options_.max_batch && absl::Now() < until) {
+      if (!mu_.AwaitWithDeadline(absl::Condition(&more), until)) break;
+      if (stopping_) break;
+      gather();
+      // Jobs for other models stay queued for another worker; do not spin on them.
+      if (!queue_.empty()) break;
+    }
+  }
+  return true;
+}
+
+void InferenceQueue::Work() {
+  std::vector<Queued> batch;
+  std::vector<float> scenes;
+  std::vector<float> futures;
+  for (;;) {
+    batch.clear();
+    {
+      absl::MutexLock lock(&mu_);
+      if (!TakeBatch(&batch)) return;
+    }
+    RunBatch(batch, scenes, futures);
+  }
+}
+
+void InferenceQueue::RunBatch(std::vector<Queued>& batch, std::vector<float>& scenes,
+                              std::vector<float>& futures) {
+  const absl::Time start = absl::Now();
+  // Expired and cancelled jobs are answered without work.
+  std::vector<Queued*> live;
+  live.reserve(batch.size());
+  int n = 0;
+  for (Queued& q : batch) {
+    JobTiming timing{start - q.enqueued, absl::ZeroDuration(), 0};
+    if (q.job.deadline <= start) {
+      q.job.done(absl::DeadlineExceededError("the deadline passed while the call was queued"),
+                 timing);
+    } else if (q.job.cancelled && q.job.cancelled()) {
+      q.job.done(absl::CancelledError("the call was cancelled"), timing);
+    } else {
+      live.push_back(&q);
+      n += q.job.n;
+    }
+  }
+  if (live.empty()) return;
+  const Predictor& predictor = *live.front()->job.model->model.predictor;
+  absl::Status status;
+  if (live.size() == 1) {
+    const InferenceJob& job = live.front()->job;
+    status = predictor.Predict(absl::MakeConstSpan(job.scenes, job.n * kSceneFloats),
+                               absl::MakeSpan(job.futures, job.n * kFutureFloats));
+  } else {
+    scenes.resize(static_cast<size_t>(n) * kSceneFloats);
+    futures.resize(static_cast<size_t>(n) * kFutureFloats);
+    size_t at = 0;
+    for (Queued* q : live) {
+      std::memcpy(scenes.data() + at * kSceneFloats, q->job.scenes,
+                  q->job.n * kSceneFloats * sizeof(float));
+      at += q->job.n;
+    }
+    status = predictor.Predict(scenes, absl::MakeSpan(futures));
+    at = 0;
+    for (Queued* q : live) {
+      std::memcpy(q->job.futures, futures.data() + at * kFutureFloats,
+                  q->job.n * kFutureFloats * sizeof(float));
+      at += q->job.n;
+    }
+  }
+  const absl::Time end = absl::Now();
+  if (observer_) observer_(n);
+  for (Queued* q : live) {
+    q->job.done(status, JobTiming{start - q->enqueued, end - start, n});
+  }
+}
+
+}  // namespace trajpred::server

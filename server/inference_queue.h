@@ -1,0 +1,94 @@
+// The server's inference workers: a bounded queue of prediction jobs and a pool of threads that
+// coalesce concurrent jobs for the same weights into one batched forward pass.
+//
+// A worker takes the oldest job and every queued job on the same ServedModel up to max_batch
+// scenes (waiting up to max_delay for more when the batch is not full), drops jobs whose
+// deadline has passed or that were cancelled (no work is done for them), runs one Predict and
+// completes each job. Submit never blocks: a full queue is RESOURCE_EXHAUSTED. Thread-safe;
+// no gRPC here, so it is tested in-process under TSan.
+#ifndef TRAJPRED_SERVER_INFERENCE_QUEUE_H_
+#define TRAJPRED_SERVER_INFERENCE_QUEUE_H_
+
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <thread>
+#include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/status/status.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+#include "server/model_registry.h"
+
+namespace trajpred::server {
+
+// How one job went, for metrics.
+struct JobTiming {
+  absl::Duration queued;   // Submit → the worker took it
+  absl::Duration compute;  // the forward pass that included it
+  int batch_scenes = 0;    // scenes in that forward pass
+};
+
+struct InferenceJob {
+  std::shared_ptr<const ServedModel> model;  // the weights this job finishes on
+  const float* scenes = nullptr;             // n · kSceneFloats, owned by the caller
+  float* futures = nullptr;                  // n · kFutureFloats, owned by the caller
+  int n = 0;
+  absl::Time deadline = absl::InfiniteFuture();
+  std::function<bool()> cancelled;  // may be empty
+  // Called exactly once from a worker (or from Stop), with OK, DEADLINE_EXCEEDED, CANCELLED,
+  // or the predictor's error. The buffers must live until then.
+  std::function<void(const absl::Status&, const JobTiming&)> done;
+};
+
+class InferenceQueue {
+ public:
+  struct Options {
+    int workers = 2;
+    int max_batch = 64;                               // scenes coalesced into one forward pass
+    absl::Duration max_delay = absl::ZeroDuration();  // wait for a fuller batch, at most
+    int64_t max_queued_scenes = 16384;                // beyond this Submit sheds load
+  };
+  // Told the size of every forward pass.
+  using BatchObserver = std::function<void(int scenes)>;
+
+  explicit InferenceQueue(Options options, BatchObserver observer = nullptr);
+  ~InferenceQueue();  // Stop()
+  InferenceQueue(const InferenceQueue&) = delete;
+  InferenceQueue& operator=(const InferenceQueue&) = delete;
+
+  // ResourceExhausted when the queue is full, Unavailable after Stop. On error `done` is not
+  // called.
+  absl::Status Submit(InferenceJob job);
+
+  // Finishes every queued job, then joins the workers.
+  void Stop();
+
+  int64_t queued_scenes() const;
+  const Options& options() const { return options_; }
+
+ private:
+  struct Queued {
+    InferenceJob job;
+    absl::Time enqueued;
+  };
+  void Work();
+  // Takes the next batch off the queue; false when stopping and empty.
+  bool TakeBatch(std::vector<Queued>* batch) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void RunBatch(std::vector<Queued>& batch, std::vector<float>& scenes,
+                std::vector<float>& futures);
+
+  const Options options_;
+  const BatchObserver observer_;
+  mutable absl::Mutex mu_;
+  std::deque<Queued> queue_ ABSL_GUARDED_BY(mu_);
+  int64_t queued_scenes_ ABSL_GUARDED_BY(mu_) = 0;
+  bool stopping_ ABSL_GUARDED_BY(mu_) = false;
+  std::vector<std::thread> workers_;
+};
+
+}  // namespace trajpred::server
+
+#endif  // TRAJPRED_SERVER_INFERENCE_QUEUE_H_

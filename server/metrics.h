@@ -1,0 +1,64 @@
+// The server's Prometheus metrics (served on their own port by main): requests by method and
+// status code, latency histograms for queue / compute / total, forward-pass batch sizes, reloads
+// and refusals by model, and the version each model serves. Thread-safe.
+#ifndef TRAJPRED_SERVER_METRICS_H_
+#define TRAJPRED_SERVER_METRICS_H_
+
+#include <array>
+#include <map>
+#include <memory>
+#include <string>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/strings/string_view.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+#include "prometheus/counter.h"
+#include "prometheus/family.h"
+#include "prometheus/gauge.h"
+#include "prometheus/histogram.h"
+#include "prometheus/registry.h"
+
+namespace trajpred::server {
+
+enum class Method { kPredict, kBatchPredict, kGetModelInfo, kListModels };
+inline constexpr int kMethods = 4;
+inline constexpr int kStatusCodes = 17;  // grpc::StatusCode 0..16
+
+class Metrics {
+ public:
+  Metrics();
+  Metrics(const Metrics&) = delete;
+  Metrics& operator=(const Metrics&) = delete;
+
+  std::shared_ptr<prometheus::Registry> registry() const { return registry_; }
+
+  // code is a grpc::StatusCode value.
+  void RecordRequest(Method method, int code, absl::Duration total);
+  void RecordQueue(Method method, absl::Duration queued);
+  void RecordCompute(Method method, absl::Duration compute);
+  void RecordBatch(int scenes);
+  void RecordReload(absl::string_view model, bool ok);
+  // Sets trajpred_model_version{model, version, architecture} = 1, removing the model's old one.
+  void SetModelVersion(absl::string_view model, absl::string_view version,
+                       absl::string_view architecture);
+  void SetQueuedScenes(double scenes);
+
+ private:
+  std::shared_ptr<prometheus::Registry> registry_;
+  prometheus::Family<prometheus::Counter>& requests_;
+  prometheus::Family<prometheus::Histogram>& latency_;
+  prometheus::Family<prometheus::Histogram>& batch_;
+  prometheus::Family<prometheus::Counter>& reloads_;
+  prometheus::Family<prometheus::Gauge>& versions_;
+  prometheus::Gauge* queued_;
+  std::array<std::array<prometheus::Counter*, kStatusCodes>, kMethods> request_counters_{};
+  std::array<std::array<prometheus::Histogram*, 3>, kMethods> latency_histograms_{};
+  prometheus::Histogram* batch_histogram_;
+  absl::Mutex mu_;
+  std::map<std::string, prometheus::Gauge*, std::less<>> version_gauges_ ABSL_GUARDED_BY(mu_);
+};
+
+}  // namespace trajpred::server
+
+#endif  // TRAJPRED_SERVER_METRICS_H_

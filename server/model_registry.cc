@@ -1,0 +1,194 @@
+#include "server/model_registry.h"
+
+#include <sys/stat.h>
+
+#include <cerrno>
+#include <cstring>
+
+#include "absl/strings/str_cat.h"
+#include "model/weights/safetensors.h"
+#include "model/weights/sha256.h"
+
+namespace trajpred::server {
+namespace {
+
+// A file modified less than this before it was read may have been read half-written with a
+// timestamp that will not change again (file timestamps tick at a few milliseconds).
+constexpr absl::Duration kSettleTime = absl::Seconds(1);
+
+int64_t Nanos(const struct timespec& ts) {
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+
+}  // namespace
+
+absl::Status ModelRegistry::Add(absl::string_view name, absl::string_view path) {
+  if (name.empty()) return absl::InvalidArgumentError("a model needs a name (NAME=PATH)");
+  if (path.empty())
+    return absl::InvalidArgumentError(absl::StrCat("model '", name, "' has no path"));
+  absl::MutexLock lock(&mu_);
+  if (entries_.count(name) > 0) {
+    return absl::InvalidArgumentError(absl::StrCat("model '", name, "' is given twice"));
+  }
+  auto entry = std::make_unique<Entry>();
+  entry->name = std::string(name);
+  entry->path = std::string(path);
+  entries_.emplace(entry->name, std::move(entry));
+  if (default_name_.empty()) default_name_ = std::string(name);
+  return absl::OkStatus();
+}
+
+absl::Status ModelRegistry::SetDefault(absl::string_view name) {
+  absl::MutexLock lock(&mu_);
+  if (entries_.count(name) == 0) {
+    return absl::InvalidArgumentError(absl::StrCat("default model '", name, "' is not a --model"));
+  }
+  default_name_ = std::string(name);
+  return absl::OkStatus();
+}
+
+std::string ModelRegistry::default_name() const {
+  absl::MutexLock lock(&mu_);
+  return default_name_;
+}
+
+absl::StatusOr<std::shared_ptr<const ServedModel>> ModelRegistry::Get(
+    absl::string_view name) const {
+  absl::MutexLock lock(&mu_);
+  const absl::string_view key = name.empty() ? absl::string_view(default_name_) : name;
+  auto it = entries_.find(key);
+  if (it == entries_.end()) {
+    if (entries_.empty()) return absl::UnavailableError("the server has no models configured");
+    std::string names;
+    for (const auto& [n, e] : entries_) absl::StrAppend(&names, names.empty() ? "" : ", ", n);
+    return absl::NotFoundError(absl::StrCat("no model named '", name, "' (serving: ", names, ")"));
+  }
+  if (it->second->current == nullptr) {
+    return absl::UnavailableError(absl::StrCat("model '", key, "' has no weights loaded yet",
+                                               it->second->last_error.empty() ? "" : ": ",
+                                               it->second->last_error));
+  }
+  return it->second->current;
+}
+
+int ModelRegistry::Poll() {
+  absl::MutexLock poll_lock(&poll_mu_);
+  std::vector<Entry*> entries;
+  {
+    absl::MutexLock lock(&mu_);
+    for (auto& [name, entry] : entries_) entries.push_back(entry.get());
+  }
+  int swapped = 0;
+  for (Entry* entry : entries) swapped += PollEntry(*entry) ? 1 : 0;
+  return swapped;
+}
+
+bool ModelRegistry::PollEntry(Entry& entry) {
+  struct stat st;
+  if (stat(entry.path.c_str(), &st) != 0) {
+    const std::string why = absl::StrCat(entry.path, ": ", std::strerror(errno));
+    if (entry.last_bytes_hash != why) {  // report a missing file once, not every poll
+      entry.last_bytes_hash = why;
+      entry.seen = false;
+      Refuse(entry, absl::NotFoundError(why));
+    }
+    return false;
+  }
+  const FileIdentity identity{static_cast<uint64_t>(st.st_dev), static_cast<uint64_t>(st.st_ino),
+                              static_cast<int64_t>(st.st_size), Nanos(st.st_mtim),
+                              Nanos(st.st_ctim)};
+  if (entry.seen && entry.settled && identity == entry.identity) return false;
+
+  const absl::Time read_at = absl::Now();
+  absl::StatusOr<std::string> bytes = ReadFileBytes(entry.path);
+  if (!bytes.ok()) {
+    const std::string why(bytes.status().message());
+    if (entry.last_bytes_hash != why) {
+      entry.last_bytes_hash = why;
+      Refuse(entry, bytes.status());
+    }
+    entry.seen = false;
+    return false;
+  }
+  entry.seen = true;
+  entry.identity = identity;
+  entry.settled = read_at - absl::FromUnixNanos(identity.mtime_ns) > kSettleTime;
+  const std::string hash = Sha256Hex(*bytes);
+  if (hash == entry.last_bytes_hash) return false;  // these bytes were already judged
+  entry.last_bytes_hash = hash;
+  std::shared_ptr<const ServedModel> previous;
+  {
+    absl::MutexLock lock(&mu_);
+    previous = entry.current;
+  }
+  if (previous != nullptr && previous->model.version == hash) return false;
+
+  absl::StatusOr<LoadedModel> loaded = LoadModelFromBytes(*bytes);
+  if (!loaded.ok()) {
+    Refuse(entry, absl::Status(loaded.status().code(),
+                               absl::StrCat(entry.path, ": ", loaded.status().message())));
+    return false;
+  }
+  if (previous != nullptr && loaded->architecture != previous->model.architecture) {
+    Refuse(entry, absl::InvalidArgumentError(absl::StrCat(
+                      entry.path, ": architecture ", ArchitectureName(loaded->architecture),
+                      " differs from the served ", ArchitectureName(previous->model.architecture),
+                      "; a model name keeps its architecture (serve it under another name)")));
+    return false;
+  }
+  auto next = std::make_shared<ServedModel>(
+      ServedModel{entry.name, entry.path, absl::Now(), *std::move(loaded)});
+  {
+    absl::MutexLock lock(&mu_);
+    entry.current = next;
+    ++entry.reloads;
+  }
+  if (listener_ != nullptr) listener_->OnLoaded(*next, previous.get());
+  return true;
+}
+
+void ModelRegistry::Refuse(Entry& entry, const absl::Status& why) {
+  {
+    absl::MutexLock lock(&mu_);
+    ++entry.reload_failures;
+    entry.last_error = std::string(why.message());
+    entry.last_error_at = absl::Now();
+  }
+  if (listener_ != nullptr) listener_->OnRefused(entry.name, entry.path, why);
+}
+
+ModelStatus ModelRegistry::StatusOf(const Entry& entry) const {
+  ModelStatus s;
+  s.name = entry.name;
+  s.source_path = entry.path;
+  s.is_default = entry.name == default_name_;
+  s.current = entry.current;
+  s.reloads = entry.reloads;
+  s.reload_failures = entry.reload_failures;
+  s.last_error = entry.last_error;
+  s.last_error_at = entry.last_error_at;
+  return s;
+}
+
+std::vector<ModelStatus> ModelRegistry::List() const {
+  absl::MutexLock lock(&mu_);
+  std::vector<ModelStatus> out;
+  for (const auto& [name, entry] : entries_) out.push_back(StatusOf(*entry));
+  return out;
+}
+
+absl::StatusOr<ModelStatus> ModelRegistry::Status(absl::string_view name) const {
+  absl::MutexLock lock(&mu_);
+  const absl::string_view key = name.empty() ? absl::string_view(default_name_) : name;
+  auto it = entries_.find(key);
+  if (it == entries_.end()) return absl::NotFoundError(absl::StrCat("no model named '", name, "'"));
+  return StatusOf(*it->second);
+}
+
+bool ModelRegistry::DefaultReady() const {
+  absl::MutexLock lock(&mu_);
+  auto it = entries_.find(default_name_);
+  return it != entries_.end() && it->second->current != nullptr;
+}
+
+}  // namespace trajpred::server

@@ -1,0 +1,126 @@
+// The named models a server serves, each watched on disk and hot-swapped (SPEC §3).
+//
+// Every entry holds an immutable ServedModel behind a shared_ptr: a request takes a snapshot with
+// Get() and finishes on those weights however many swaps happen meanwhile. Poll() looks at every
+// entry's file (a symlink is followed, so a Kubernetes ConfigMap swap is seen); a changed file is
+// read, checked in full by LoadModelFromBytes beside the serving model and swapped in only if it
+// passes. A refused file leaves the old model serving, is reported to the listener and shown in
+// the entry's status; the same bytes are not retried, but any later change is. Thread-safe.
+#ifndef TRAJPRED_SERVER_MODEL_REGISTRY_H_
+#define TRAJPRED_SERVER_MODEL_REGISTRY_H_
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+#include "model/weights/model_file.h"
+
+namespace trajpred::server {
+
+// One loaded, checked version of a named model. Immutable.
+struct ServedModel {
+  std::string name;
+  std::string source_path;
+  absl::Time loaded_at;
+  LoadedModel model;
+};
+
+// A snapshot of an entry for model info and metrics.
+struct ModelStatus {
+  std::string name;
+  std::string source_path;
+  bool is_default = false;
+  std::shared_ptr<const ServedModel> current;  // null until a file passed
+  int64_t reloads = 0;
+  int64_t reload_failures = 0;
+  std::string last_error;
+  absl::Time last_error_at = absl::InfinitePast();
+};
+
+// Told about every load and refusal, from the thread that called Poll().
+class ReloadListener {
+ public:
+  virtual ~ReloadListener() = default;
+  // `previous` is null on the first load.
+  virtual void OnLoaded(const ServedModel& model, const ServedModel* previous) = 0;
+  virtual void OnRefused(absl::string_view name, absl::string_view path,
+                         const absl::Status& why) = 0;
+};
+
+class ModelRegistry {
+ public:
+  explicit ModelRegistry(ReloadListener* listener = nullptr) : listener_(listener) {}
+  ModelRegistry(const ModelRegistry&) = delete;
+  ModelRegistry& operator=(const ModelRegistry&) = delete;
+
+  // Adds an entry (nothing is read until Poll). The first entry added is the default until
+  // SetDefault. InvalidArgument for an empty or duplicate name.
+  absl::Status Add(absl::string_view name, absl::string_view path);
+  absl::Status SetDefault(absl::string_view name);
+  std::string default_name() const;
+
+  // The serving snapshot of `name` ("" = default). NotFound for an unknown name, Unavailable
+  // while the entry has no weights that passed the checks.
+  absl::StatusOr<std::shared_ptr<const ServedModel>> Get(absl::string_view name) const;
+
+  // Checks every entry's file and swaps in those that changed and pass. Returns how many were
+  // swapped in. Calls are serialised; requests are never blocked by a load.
+  int Poll();
+
+  std::vector<ModelStatus> List() const;  // sorted by name
+  absl::StatusOr<ModelStatus> Status(absl::string_view name) const;
+  // True when the default entry serves weights.
+  bool DefaultReady() const;
+
+ private:
+  // What the file looked like when last read: the resolved target's identity and when it was
+  // read. A file whose mtime is close to the read time may still have been being written
+  // (timestamps are coarse), so it is read again on the next poll even if nothing else changed.
+  struct FileIdentity {
+    uint64_t device = 0;
+    uint64_t inode = 0;
+    int64_t size = -1;
+    int64_t mtime_ns = 0;
+    int64_t ctime_ns = 0;
+    bool operator==(const FileIdentity&) const = default;
+  };
+  struct Entry {
+    std::string name;
+    std::string path;
+    std::shared_ptr<const ServedModel> current;
+    // Poll-thread state (guarded by poll_mu_).
+    bool seen = false;
+    FileIdentity identity;
+    bool settled = false;
+    std::string last_bytes_hash;  // of the last bytes read, loaded or refused
+    // Guarded by mu_.
+    int64_t reloads = 0;
+    int64_t reload_failures = 0;
+    std::string last_error;
+    absl::Time last_error_at = absl::InfinitePast();
+  };
+
+  // Returns true when the entry was swapped.
+  bool PollEntry(Entry& entry) ABSL_EXCLUSIVE_LOCKS_REQUIRED(poll_mu_);
+  void Refuse(Entry& entry, const absl::Status& why);
+  ModelStatus StatusOf(const Entry& entry) const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+
+  ReloadListener* const listener_;
+  absl::Mutex poll_mu_ ABSL_ACQUIRED_BEFORE(mu_);
+  mutable absl::Mutex mu_;
+  // Entries are never removed, so references stay valid; the map itself changes only in Add.
+  std::map<std::string, std::unique_ptr<Entry>, std::less<>> entries_ ABSL_GUARDED_BY(mu_);
+  std::string default_name_ ABSL_GUARDED_BY(mu_);
+};
+
+}  // namespace trajpred::server
+
+#endif  // TRAJPRED_SERVER_MODEL_REGISTRY_H_

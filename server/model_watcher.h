@@ -1,0 +1,40 @@
+// Runs ModelRegistry::Poll every interval on its own thread, and at once when asked (SIGHUP).
+// A failed poll never stops the watching.
+#ifndef TRAJPRED_SERVER_MODEL_WATCHER_H_
+#define TRAJPRED_SERVER_MODEL_WATCHER_H_
+
+#include <thread>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+#include "server/model_registry.h"
+
+namespace trajpred::server {
+
+class ModelWatcher {
+ public:
+  // interval ≤ 0 polls only when triggered.
+  ModelWatcher(ModelRegistry* registry, absl::Duration interval);
+  ~ModelWatcher();  // Stop()
+  ModelWatcher(const ModelWatcher&) = delete;
+  ModelWatcher& operator=(const ModelWatcher&) = delete;
+
+  // Polls as soon as the watcher thread is free. Async-signal-unsafe: call from a normal thread.
+  void TriggerNow();
+  void Stop();
+
+ private:
+  void Run();
+
+  ModelRegistry* const registry_;
+  const absl::Duration interval_;
+  absl::Mutex mu_;
+  bool triggered_ ABSL_GUARDED_BY(mu_) = false;
+  bool stopping_ ABSL_GUARDED_BY(mu_) = false;
+  std::thread thread_;
+};
+
+}  // namespace trajpred::server
+
+#endif  // TRAJPRED_SERVER_MODEL_WATCHER_H_

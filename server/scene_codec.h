@@ -1,0 +1,47 @@
+// The wire ↔ model conversion of SPEC §3: a Scene in metres in the caller's road frame becomes
+// the model's ego-centred scene in feet, and a future in feet goes back to the caller's frame.
+//
+// EncodeScene also validates: a scene with the wrong number of tracks or points, a NaN/Inf or an
+// absurd coordinate is reported with the slot (1–9) and point (0–15) that is wrong, and nothing
+// is written. The conversion runs in double so that a frame far from its origin loses nothing.
+#ifndef TRAJPRED_SERVER_SCENE_CODEC_H_
+#define TRAJPRED_SERVER_SCENE_CODEC_H_
+
+#include <optional>
+#include <string>
+
+#include "absl/strings/string_view.h"
+#include "trajpred/v1/trajpred.pb.h"
+
+namespace trajpred::server {
+
+// Coordinates further than this from the frame's origin are not road coordinates.
+inline constexpr double kMaxAbsCoordinateMetres = 1e7;
+// No track of a nine-vehicle neighbourhood lies this far from the ego now (3 s at 100 m/s is
+// 300 m); further means mixed frames or units.
+inline constexpr double kMaxDistanceFromEgoMetres = 1000.0;
+
+// The ego's position now (slot 5, last point) in the caller's frame, metres.
+struct EgoOrigin {
+  double x = 0;
+  double y = 0;
+};
+
+// What is wrong with one scene. slot is 1–9 or 0, point 0–15 or -1 (see SceneError in the proto).
+struct SceneProblem {
+  int slot = 0;
+  int point = -1;
+  std::string message;
+};
+
+// Checks `scene` and writes its kSceneFloats model floats to `out`. `label` prefixes messages,
+// e.g. "scene" or "scenes[3]".
+std::optional<SceneProblem> EncodeScene(const trajpred::v1::Scene& scene, absl::string_view label,
+                                        float* out, EgoOrigin* origin);
+
+// Writes the kFutureFloats model floats of `future` into `out` in the caller's frame, metres.
+void DecodeFuture(const float* future, const EgoOrigin& origin, trajpred::v1::Trajectory* out);
+
+}  // namespace trajpred::server
+
+#endif  // TRAJPRED_SERVER_SCENE_CODEC_H_

@@ -1,0 +1,13 @@
+# The server's tests: the concurrent core in-process (TSan), the real binary end to end
+# (ASan+UBSan; gRPC from Debian is not TSan-instrumented), and a Python client.
+add_library(trajpred_server_testing server_process.cc)
+target_link_libraries(trajpred_server_testing PUBLIC trajpred_model trajpred_proto GTest::gtest)
+target_compile_definitions(trajpred_server_testing PRIVATE
+  TRAJPRED_SERVER_BINARY="$<TARGET_FILE:trajpred-server>")
+trajpred_target(trajpred_server_testing)
+
+trajpred_test(server_e2e_tests
+  SOURCES e2e_test.cc
+  LIBS trajpred_server_testing trajpred_server_lib trajpred_client_lib
+  LABELS "asan")
+add_dependencies(server_e2e_tests trajpred-server)

@@ -1,0 +1,361 @@
+// End to end: the real trajpred-server on a loopback port, called through the generated stubs.
+// Answers must equal the in-process model after the wire conversion; every bad input gets its
+// status code and a message naming the field.
+#include <signal.h>
+
+#include <atomic>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <thread>
+
+#include "client/generated_scenes.h"
+#include "gmock/gmock.h"
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "gtest/gtest.h"
+#include "model/core/scene_layout.h"
+#include "model/weights/model_file.h"
+#include "model/weights/sha256.h"
+#include "server/scene_codec.h"
+#include "tests/server/server_process.h"
+
+namespace trajpred::testing {
+namespace {
+
+namespace v1 = trajpred::v1;
+using ::testing::HasSubstr;
+
+// What the in-process model answers for a wire scene, through the server's own conversion.
+v1::Trajectory Expected(const LoadedModel& model, const v1::Scene& scene) {
+  std::vector<float> in(kSceneFloats), out(kFutureFloats);
+  server::EgoOrigin origin;
+  EXPECT_FALSE(server::EncodeScene(scene, "scene", in.data(), &origin).has_value());
+  EXPECT_TRUE(model.predictor->Predict(in, absl::MakeSpan(out)).ok());
+  v1::Trajectory t;
+  server::DecodeFuture(out.data(), origin, &t);
+  return t;
+}
+
+void ExpectSameTrajectory(const v1::Trajectory& got, const v1::Trajectory& want) {
+  ASSERT_EQ(got.points_size(), kFuturePoints);
+  ASSERT_EQ(want.points_size(), kFuturePoints);
+  for (int i = 0; i < kFuturePoints; ++i) {
+    // Batched and single forward passes may round differently in the last float bits.
+    EXPECT_NEAR(got.points(i).x(), want.points(i).x(), 1e-4 + 1e-6 * std::fabs(want.points(i).x()));
+    EXPECT_NEAR(got.points(i).y(), want.points(i).y(), 1e-4 + 1e-6 * std::fabs(want.points(i).y()));
+  }
+}
+
+class E2eTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = MakeTempDir("e2e");
+    cnn_bytes_ = ModelBytes(Architecture::kCnnLstm, 11);
+    fc_bytes_ = ModelBytes(Architecture::kFcLstm, 12);
+    WriteFile(dir_ + "/cnn.safetensors", cnn_bytes_);
+    WriteFile(dir_ + "/fc.safetensors", fc_bytes_);
+    cnn_ = *LoadModelFromBytes(cnn_bytes_);
+    fc_ = *LoadModelFromBytes(fc_bytes_);
+  }
+  std::vector<std::string> ModelArgs() const {
+    return {"--model",
+            "cnn=" + dir_ + "/cnn.safetensors",
+            "--model",
+            "fc=" + dir_ + "/fc.safetensors",
+            "--max_batch_scenes",
+            "300"};
+  }
+
+  std::string dir_;
+  std::string cnn_bytes_, fc_bytes_;
+  LoadedModel cnn_, fc_;
+};
+
+TEST_F(E2eTest, PredictEqualsTheInProcessModelInTheCallersFrame) {
+  ServerProcess server(ModelArgs());
+  auto stub = server.Stub();
+  std::mt19937_64 rng(5);
+  for (int i = 0; i < 20; ++i) {
+    // Far from the frame's origin, so that the ego-centring is exercised.
+    const v1::Scene scene = client::GenerateScene(rng, 1234.5 + i, 98765.4 + 50 * i);
+    for (const char* name : {"", "cnn", "fc"}) {
+      v1::PredictRequest request;
+      request.set_model(name);
+      *request.mutable_scene() = scene;
+      v1::PredictResponse response;
+      grpc::ClientContext ctx;
+      ASSERT_TRUE(stub->Predict(&ctx, request, &response).ok());
+      const bool is_fc = std::string(name) == "fc";
+      const LoadedModel& model = is_fc ? fc_ : cnn_;
+      EXPECT_EQ(response.model().name(), is_fc ? "fc" : "cnn");
+      EXPECT_EQ(response.model().version(), Sha256Hex(is_fc ? fc_bytes_ : cnn_bytes_));
+      EXPECT_EQ(response.model().architecture(), is_fc ? "fc_lstm" : "cnn_lstm");
+      ExpectSameTrajectory(response.trajectory(), Expected(model, scene));
+    }
+  }
+}
+
+TEST_F(E2eTest, BatchPredictAnswersEverySceneAndNamesTheBadOne) {
+  ServerProcess server(ModelArgs());
+  auto stub = server.Stub();
+  std::mt19937_64 rng(6);
+  v1::BatchPredictRequest request;
+  for (int i = 0; i < 257; ++i) *request.add_scenes() = client::GenerateScene(rng, 3.0, 500.0 + i);
+  request.mutable_scenes(100)->mutable_tracks(2)->mutable_points(7)->set_y(
+      std::numeric_limits<double>::quiet_NaN());
+  v1::BatchPredictResponse response;
+  grpc::ClientContext ctx;
+  ASSERT_TRUE(stub->BatchPredict(&ctx, request, &response).ok());
+  EXPECT_EQ(response.model().name(), "cnn");
+  ASSERT_EQ(response.results_size(), 257);
+  for (int i = 0; i < 257; ++i) {
+    if (i == 100) {
+      ASSERT_TRUE(response.results(i).has_error());
+      EXPECT_EQ(response.results(i).error().code(), 3);
+      EXPECT_EQ(response.results(i).error().slot(), 3);
+      EXPECT_EQ(response.results(i).error().point(), 7);
+      EXPECT_THAT(response.results(i).error().message(),
+                  HasSubstr("scenes[100] slot 3 (left-lane preceding) point 7: y is NaN"));
+      continue;
+    }
+    ASSERT_TRUE(response.results(i).has_trajectory()) << i;
+    ExpectSameTrajectory(response.results(i).trajectory(), Expected(cnn_, request.scenes(i)));
+  }
+}
+
+struct BadInput {
+  const char* what;
+  std::function<void(v1::Scene&)> spoil;
+  const char* message;
+};
+
+TEST_F(E2eTest, EveryBadInputIsInvalidArgumentNamingTheField) {
+  ServerProcess server(ModelArgs());
+  auto stub = server.Stub();
+  std::mt19937_64 rng(7);
+  const v1::Scene good = client::GenerateScene(rng);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  const std::vector<BadInput> cases = {
+      {"no tracks", [](v1::Scene& s) { s.clear_tracks(); }, "scene has 0 tracks, expected 9"},
+      {"ten tracks", [](v1::Scene& s) { *s.add_tracks() = s.tracks(0); }, "has 10 tracks"},
+      {"short track", [](v1::Scene& s) { s.mutable_tracks(6)->mutable_points()->RemoveLast(); },
+       "slot 7 (right-lane following) has 15 points, expected 16"},
+      {"NaN", [nan](v1::Scene& s) { s.mutable_tracks(8)->mutable_points(3)->set_x(nan); },
+       "slot 9 (right-lane preceding) point 3: x is NaN"},
+      {"Inf", [inf](v1::Scene& s) { s.mutable_tracks(0)->mutable_points(0)->set_y(-inf); },
+       "slot 1 (left-lane following) point 0: y is infinite"},
+      {"ego NaN now", [nan](v1::Scene& s) { s.mutable_tracks(4)->mutable_points(15)->set_x(nan); },
+       "slot 5 (ego) point 15: x is NaN"},
+      {"absurd magnitude",
+       [](v1::Scene& s) { s.mutable_tracks(5)->mutable_points(9)->set_y(3e12); },
+       "slot 6 (own-lane preceding) point 9: y = 3e+12 m is beyond"},
+      {"far from the ego",
+       [](v1::Scene& s) { s.mutable_tracks(1)->mutable_points(15)->set_x(5000.0); },
+       "slot 2 (left-lane nearest) point 15: x = 5000 m is"},
+  };
+  for (const BadInput& c : cases) {
+    v1::PredictRequest request;
+    *request.mutable_scene() = good;
+    c.spoil(*request.mutable_scene());
+    v1::PredictResponse response;
+    grpc::ClientContext ctx;
+    grpc::Status status = stub->Predict(&ctx, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.what;
+    EXPECT_THAT(status.error_message(), HasSubstr(c.message)) << c.what;
+  }
+  {
+    v1::PredictRequest request;
+    request.set_model("nope");
+    *request.mutable_scene() = good;
+    v1::PredictResponse response;
+    grpc::ClientContext ctx;
+    grpc::Status status = stub->Predict(&ctx, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::NOT_FOUND);
+    EXPECT_THAT(status.error_message(), HasSubstr("no model named 'nope' (serving: cnn, fc)"));
+  }
+  {
+    v1::BatchPredictRequest request;
+    for (int i = 0; i < 301; ++i) *request.add_scenes() = good;
+    v1::BatchPredictResponse response;
+    grpc::ClientContext ctx;
+    grpc::Status status = stub->BatchPredict(&ctx, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(),
+                HasSubstr("301 scenes is more than this server's limit of 300"));
+  }
+  {
+    v1::PredictRequest request;
+    *request.mutable_scene() = good;
+    v1::PredictResponse response;
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() - std::chrono::seconds(1));
+    EXPECT_EQ(stub->Predict(&ctx, request, &response).error_code(),
+              grpc::StatusCode::DEADLINE_EXCEEDED);
+  }
+  // The server is unchanged by all of this: a good call still gets the right answer.
+  v1::PredictRequest request;
+  *request.mutable_scene() = good;
+  v1::PredictResponse response;
+  grpc::ClientContext ctx;
+  ASSERT_TRUE(stub->Predict(&ctx, request, &response).ok());
+  ExpectSameTrajectory(response.trajectory(), Expected(cnn_, good));
+}
+
+TEST_F(E2eTest, MessagesOverTheLimitAreRefused) {
+  std::vector<std::string> args = ModelArgs();
+  args.insert(args.end(), {"--max_message_bytes", "65536"});
+  ServerProcess server(args);
+  auto stub = server.Stub();
+  std::mt19937_64 rng(8);
+  v1::BatchPredictRequest request;
+  for (int i = 0; i < 100; ++i) *request.add_scenes() = client::GenerateScene(rng);
+  ASSERT_GT(request.ByteSizeLong(), 65536u);
+  v1::BatchPredictResponse response;
+  grpc::ClientContext ctx;
+  EXPECT_EQ(stub->BatchPredict(&ctx, request, &response).error_code(),
+            grpc::StatusCode::RESOURCE_EXHAUSTED);
+}
+
+TEST_F(E2eTest, NoWeightsYetIsUnavailableAndNotServingUntilTheFileArrives) {
+  const std::string path = dir_ + "/later.safetensors";
+  ServerProcess server({"--model", "later=" + path, "--reload_interval", "0.05"});
+  auto stub = server.Stub();
+  auto health = grpc::health::v1::Health::NewStub(server.Channel());
+  auto health_status = [&] {
+    grpc::health::v1::HealthCheckRequest request;
+    grpc::health::v1::HealthCheckResponse response;
+    grpc::ClientContext ctx;
+    EXPECT_TRUE(health->Check(&ctx, request, &response).ok());
+    return response.status();
+  };
+  EXPECT_EQ(health_status(), grpc::health::v1::HealthCheckResponse::NOT_SERVING);
+  std::mt19937_64 rng(9);
+  v1::PredictRequest request;
+  *request.mutable_scene() = client::GenerateScene(rng);
+  v1::PredictResponse response;
+  {
+    grpc::ClientContext ctx;
+    grpc::Status status = stub->Predict(&ctx, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::UNAVAILABLE);
+    EXPECT_THAT(status.error_message(), HasSubstr("model 'later' has no weights loaded yet"));
+  }
+  WriteFile(dir_ + "/tmp", cnn_bytes_);
+  std::rename((dir_ + "/tmp").c_str(), path.c_str());
+  for (int i = 0; i < 400 && health_status() != grpc::health::v1::HealthCheckResponse::SERVING;
+       ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(25));
+  }
+  EXPECT_EQ(health_status(), grpc::health::v1::HealthCheckResponse::SERVING);
+  grpc::ClientContext ctx;
+  ASSERT_TRUE(stub->Predict(&ctx, request, &response).ok());
+  ExpectSameTrajectory(response.trajectory(), Expected(cnn_, request.scene()));
+}
+
+TEST_F(E2eTest, ModelInfoAndMetricsDescribeWhatIsServed) {
+  ServerProcess server(ModelArgs());
+  auto stub = server.Stub();
+  v1::ListModelsResponse list;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->ListModels(&ctx, v1::ListModelsRequest(), &list).ok());
+  }
+  EXPECT_EQ(list.default_model(), "cnn");
+  ASSERT_EQ(list.models_size(), 2);
+  EXPECT_EQ(list.models(0).name(), "cnn");
+  EXPECT_TRUE(list.models(0).is_default());
+  EXPECT_TRUE(list.models(0).loaded());
+  EXPECT_EQ(list.models(0).version(), Sha256Hex(cnn_bytes_));
+  EXPECT_EQ(list.models(0).metadata().at("seed"), "11");
+  EXPECT_EQ(list.models(1).architecture(), "fc_lstm");
+  EXPECT_EQ(list.models(1).source_path(), dir_ + "/fc.safetensors");
+  v1::GetModelInfoRequest info_request;
+  info_request.set_model("missing");
+  v1::GetModelInfoResponse info;
+  grpc::ClientContext ctx;
+  EXPECT_EQ(stub->GetModelInfo(&ctx, info_request, &info).error_code(),
+            grpc::StatusCode::NOT_FOUND);
+
+  std::mt19937_64 rng(10);
+  v1::PredictRequest request;
+  *request.mutable_scene() = client::GenerateScene(rng);
+  for (int i = 0; i < 3; ++i) {
+    v1::PredictResponse response;
+    grpc::ClientContext c;
+    ASSERT_TRUE(stub->Predict(&c, request, &response).ok());
+  }
+  const std::string metrics = HttpGet(server.metrics_port(), "/metrics");
+  EXPECT_THAT(metrics, HasSubstr("trajpred_requests_total{code=\"OK\",method=\"Predict\"} 3"));
+  EXPECT_THAT(
+      metrics,
+      HasSubstr("trajpred_request_latency_seconds_count{method=\"Predict\",stage=\"compute\"} 3"));
+  EXPECT_THAT(metrics, HasSubstr("trajpred_batch_scenes_count"));
+  EXPECT_THAT(
+      metrics,
+      HasSubstr("trajpred_model_version{architecture=\"cnn_lstm\",model=\"cnn\",version=\"" +
+                Sha256Hex(cnn_bytes_) + "\"} 1"));
+  EXPECT_THAT(metrics, HasSubstr("trajpred_model_reloads_total{model=\"fc\",result=\"ok\"} 1"));
+}
+
+TEST_F(E2eTest, BearerTokenIsRequiredWhenConfigured) {
+  WriteFile(dir_ + "/token", "s3cret\n");
+  std::vector<std::string> args = ModelArgs();
+  args.insert(args.end(), {"--auth_token_file", dir_ + "/token"});
+  ServerProcess server(args);
+  auto stub = server.Stub();
+  std::mt19937_64 rng(11);
+  v1::PredictRequest request;
+  *request.mutable_scene() = client::GenerateScene(rng);
+  for (const char* header : {"", "Bearer wrong!", "Bearer s3cret"}) {
+    v1::PredictResponse response;
+    grpc::ClientContext ctx;
+    if (*header) ctx.AddMetadata("authorization", header);
+    grpc::Status status = stub->Predict(&ctx, request, &response);
+    if (std::string(header) == "Bearer s3cret") {
+      EXPECT_TRUE(status.ok()) << status.error_message();
+    } else {
+      EXPECT_EQ(status.error_code(), grpc::StatusCode::UNAUTHENTICATED) << header;
+    }
+  }
+}
+
+TEST_F(E2eTest, SigtermUnderLoadCompletesAcceptedCallsAndExitsZero) {
+  ServerProcess server(ModelArgs());
+  std::atomic<bool> stop{false};
+  std::atomic<int> ok{0}, refused{0}, broken{0};
+  std::vector<std::thread> clients;
+  for (int c = 0; c < 4; ++c) {
+    clients.emplace_back([&, c] {
+      auto stub = server.Stub();
+      std::mt19937_64 rng(100 + c);
+      v1::BatchPredictRequest request;
+      for (int i = 0; i < 64; ++i) *request.add_scenes() = client::GenerateScene(rng);
+      while (!stop.load()) {
+        v1::BatchPredictResponse response;
+        grpc::ClientContext ctx;
+        ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+        grpc::Status status = stub->BatchPredict(&ctx, request, &response);
+        if (status.ok()) {
+          ok += response.results_size() == 64 ? 1 : 0;
+        } else if (status.error_code() == grpc::StatusCode::UNAVAILABLE) {
+          refused++;  // not accepted: the server had stopped listening
+          std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        } else {
+          broken++;
+          ADD_FAILURE() << status.error_code() << " " << status.error_message();
+        }
+      }
+    });
+  }
+  while (ok.load() < 20) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  server.Signal(SIGTERM);
+  EXPECT_EQ(server.Wait(20), 0) << server.Log();
+  stop = true;
+  for (std::thread& t : clients) t.join();
+  EXPECT_EQ(broken.load(), 0);
+  EXPECT_THAT(server.Log(), HasSubstr("drain_started"));
+  EXPECT_THAT(server.Log(), HasSubstr("drained"));
+}
+
+}  // namespace
+}  // namespace trajpred::testing

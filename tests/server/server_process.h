@@ -1,0 +1,60 @@
+// Test support: weights files made with InitParams, and the real trajpred-server binary run as a
+// child process on a free loopback port, stopped by signal.
+#ifndef TRAJPRED_TESTS_SERVER_SERVER_PROCESS_H_
+#define TRAJPRED_TESTS_SERVER_SERVER_PROCESS_H_
+
+#include <sys/types.h>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "grpcpp/grpcpp.h"
+#include "model/core/architecture.h"
+#include "trajpred/v1/trajpred.grpc.pb.h"
+
+namespace trajpred::testing {
+
+// A fresh directory under the test's temporary directory.
+std::string MakeTempDir(const std::string& name);
+
+// The bytes of a servable model file with PyTorch-default weights for `seed`.
+std::string ModelBytes(Architecture arch, uint64_t seed);
+// Writes `bytes` to `path` (plain write, truncating).
+void WriteFile(const std::string& path, const std::string& bytes);
+
+class ServerProcess {
+ public:
+  // Starts the server with `args` plus --address/--metrics_address on free loopback ports and
+  // waits (≤ 20 s) until it serves. Fails the test otherwise.
+  explicit ServerProcess(const std::vector<std::string>& args);
+  ~ServerProcess();  // SIGKILL if still running
+
+  int port() const { return port_; }
+  int metrics_port() const { return metrics_port_; }
+  std::string target() const { return "127.0.0.1:" + std::to_string(port_); }
+  std::shared_ptr<grpc::Channel> Channel() const;
+  std::unique_ptr<trajpred::v1::TrajectoryPredictor::Stub> Stub() const;
+
+  void Signal(int sig) const;
+  // Waits ≤ timeout_s for the exit; returns the exit code, or -1 on timeout / killed by signal.
+  int Wait(double timeout_s);
+  // What the server logged so far.
+  std::string Log() const;
+
+ private:
+  void Start(const std::vector<std::string>& args);  // gtest assertions need a void function
+
+  pid_t pid_ = -1;
+  int port_ = 0;
+  int metrics_port_ = 0;
+  std::string dir_;
+};
+
+// One HTTP GET on 127.0.0.1:port; the body, or "" on failure.
+std::string HttpGet(int port, const std::string& path);
+
+}  // namespace trajpred::testing
+
+#endif  // TRAJPRED_TESTS_SERVER_SERVER_PROCESS_H_
