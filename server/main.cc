@@ -43,6 +43,10 @@ const std::vector<FlagSpec>& Flags() {
       {"metrics_address", "HOST:PORT for Prometheus /metrics over HTTP; empty turns it off",
        "127.0.0.1:9464"},
       {"reload_interval", "seconds between checks of the weights files; 0: only on SIGHUP", "1"},
+      {"reload_settle_ms",
+       "a weights file modified less than this long ago is left for the next poll (it may be "
+       "half-written); SIGHUP skips the wait",
+       "100"},
       {"workers", "inference threads (default: the number of cores)", ""},
       {"max_batch", "most scenes one forward pass takes when batching concurrent Predict calls",
        "64"},
@@ -148,6 +152,7 @@ int Run(int argc, char** argv) {
   auto number = [&](const char* flag) -> absl::StatusOr<double> { return args->GetDouble(flag); };
   absl::StatusOr<double> reload_interval = number("reload_interval");
   absl::StatusOr<double> grace = number("grace_period");
+  absl::StatusOr<int64_t> settle_ms = args->GetInt("reload_settle_ms");
   absl::StatusOr<int64_t> max_batch = args->GetInt("max_batch");
   absl::StatusOr<int64_t> max_delay_us = args->GetInt("max_delay_us");
   absl::StatusOr<int64_t> max_queued = args->GetInt("max_queued_scenes");
@@ -164,7 +169,7 @@ int Run(int argc, char** argv) {
     if (!w.ok()) return Fail(std::string(w.status().message()));
     workers = *w;
   }
-  if (*reload_interval < 0 || *grace < 0 || *max_batch < 1 || *max_delay_us < 0 ||
+  if (*reload_interval < 0 || *grace < 0 || *settle_ms < 0 || *max_batch < 1 || *max_delay_us < 0 ||
       *max_queued < 1 || *max_batch_scenes < 1 || *max_message < 1024 ||
       *max_message > (int64_t{1} << 31) - 1 || workers < 1 || workers > 256) {
     return Fail("a numeric flag is out of range (see --help)");
@@ -172,7 +177,9 @@ int Run(int argc, char** argv) {
 
   Metrics metrics;
   HealthAndLog listener(&metrics);
-  ModelRegistry registry(&listener);
+  ModelRegistry::Options registry_options;
+  registry_options.settle = absl::Milliseconds(*settle_ms);
+  ModelRegistry registry(registry_options, &listener);
   for (const std::string& spec : args->GetAll("model")) {
     std::vector<std::string> parts = absl::StrSplit(spec, absl::MaxSplits('=', 1));
     if (parts.size() != 2) return Fail(absl::StrCat("--model '", spec, "' is not NAME=PATH"));
@@ -219,7 +226,7 @@ int Run(int argc, char** argv) {
   sigaddset(&signals, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
-  registry.Poll();  // the first load, before the port opens
+  registry.Poll(/*ignore_settle=*/true);  // the first load, before the port opens
   InferenceQueue::Options queue_options;
   queue_options.workers = static_cast<int>(workers);
   queue_options.max_batch = static_cast<int>(*max_batch);

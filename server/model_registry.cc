@@ -2,6 +2,7 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 
@@ -11,10 +12,6 @@
 
 namespace trajpred::server {
 namespace {
-
-// A file modified less than this before it was read may have been read half-written with a
-// timestamp that will not change again (file timestamps tick at a few milliseconds).
-constexpr absl::Duration kSettleTime = absl::Seconds(1);
 
 int64_t Nanos(const struct timespec& ts) {
   return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
@@ -71,7 +68,7 @@ absl::StatusOr<std::shared_ptr<const ServedModel>> ModelRegistry::Get(
   return it->second->current;
 }
 
-int ModelRegistry::Poll() {
+int ModelRegistry::Poll(bool ignore_settle) {
   absl::MutexLock poll_lock(&poll_mu_);
   std::vector<Entry*> entries;
   {
@@ -79,11 +76,11 @@ int ModelRegistry::Poll() {
     for (auto& [name, entry] : entries_) entries.push_back(entry.get());
   }
   int swapped = 0;
-  for (Entry* entry : entries) swapped += PollEntry(*entry) ? 1 : 0;
+  for (Entry* entry : entries) swapped += PollEntry(*entry, ignore_settle) ? 1 : 0;
   return swapped;
 }
 
-bool ModelRegistry::PollEntry(Entry& entry) {
+bool ModelRegistry::PollEntry(Entry& entry, bool ignore_settle) {
   struct stat st;
   if (stat(entry.path.c_str(), &st) != 0) {
     const std::string why = absl::StrCat(entry.path, ": ", std::strerror(errno));
@@ -97,9 +94,12 @@ bool ModelRegistry::PollEntry(Entry& entry) {
   const FileIdentity identity{static_cast<uint64_t>(st.st_dev), static_cast<uint64_t>(st.st_ino),
                               static_cast<int64_t>(st.st_size), Nanos(st.st_mtim),
                               Nanos(st.st_ctim)};
-  if (entry.seen && entry.settled && identity == entry.identity) return false;
-
-  const absl::Time read_at = absl::Now();
+  if (entry.seen && identity == entry.identity) return false;
+  if (!ignore_settle &&
+      absl::Now() - absl::FromUnixNanos(std::max(identity.mtime_ns, identity.ctime_ns)) <
+          options_.settle) {
+    return false;  // still being written, perhaps: the next poll looks again
+  }
   absl::StatusOr<std::string> bytes = ReadFileBytes(entry.path);
   if (!bytes.ok()) {
     const std::string why(bytes.status().message());
@@ -110,9 +110,14 @@ bool ModelRegistry::PollEntry(Entry& entry) {
     entry.seen = false;
     return false;
   }
+  // A write during the read: judge the file when it is quiet again.
+  struct stat after;
+  if (stat(entry.path.c_str(), &after) != 0 || after.st_ino != st.st_ino ||
+      after.st_size != st.st_size || Nanos(after.st_mtim) != identity.mtime_ns) {
+    return false;
+  }
   entry.seen = true;
   entry.identity = identity;
-  entry.settled = read_at - absl::FromUnixNanos(identity.mtime_ns) > kSettleTime;
   const std::string hash = Sha256Hex(*bytes);
   if (hash == entry.last_bytes_hash) return false;  // these bytes were already judged
   entry.last_bytes_hash = hash;

@@ -57,7 +57,15 @@ class ReloadListener {
 
 class ModelRegistry {
  public:
-  explicit ModelRegistry(ReloadListener* listener = nullptr) : listener_(listener) {}
+  struct Options {
+    // A file modified less than this long ago is left for a later poll: it may still be being
+    // written (cp, an editor), and a half-written file would only be refused. Also covers
+    // coarse file timestamps (a few ms).
+    absl::Duration settle = absl::Milliseconds(100);
+  };
+  explicit ModelRegistry(ReloadListener* listener = nullptr) : ModelRegistry(Options(), listener) {}
+  ModelRegistry(Options options, ReloadListener* listener)
+      : options_(options), listener_(listener) {}
   ModelRegistry(const ModelRegistry&) = delete;
   ModelRegistry& operator=(const ModelRegistry&) = delete;
 
@@ -71,9 +79,10 @@ class ModelRegistry {
   // while the entry has no weights that passed the checks.
   absl::StatusOr<std::shared_ptr<const ServedModel>> Get(absl::string_view name) const;
 
-  // Checks every entry's file and swaps in those that changed and pass. Returns how many were
-  // swapped in. Calls are serialised; requests are never blocked by a load.
-  int Poll();
+  // Checks every entry's file and swaps in those that changed, have settled (unless
+  // `ignore_settle`: at start and on an operator's SIGHUP the files are taken as complete) and
+  // pass. Returns how many were swapped in. Calls are serialised; requests never wait for a load.
+  int Poll(bool ignore_settle = false);
 
   std::vector<ModelStatus> List() const;  // sorted by name
   absl::StatusOr<ModelStatus> Status(absl::string_view name) const;
@@ -81,9 +90,7 @@ class ModelRegistry {
   bool DefaultReady() const;
 
  private:
-  // What the file looked like when last read: the resolved target's identity and when it was
-  // read. A file whose mtime is close to the read time may still have been being written
-  // (timestamps are coarse), so it is read again on the next poll even if nothing else changed.
+  // What the resolved target looked like when last read; unchanged means not read again.
   struct FileIdentity {
     uint64_t device = 0;
     uint64_t inode = 0;
@@ -99,7 +106,6 @@ class ModelRegistry {
     // Poll-thread state (guarded by poll_mu_).
     bool seen = false;
     FileIdentity identity;
-    bool settled = false;
     std::string last_bytes_hash;  // of the last bytes read, loaded or refused
     // Guarded by mu_.
     int64_t reloads = 0;
@@ -109,10 +115,11 @@ class ModelRegistry {
   };
 
   // Returns true when the entry was swapped.
-  bool PollEntry(Entry& entry) ABSL_EXCLUSIVE_LOCKS_REQUIRED(poll_mu_);
+  bool PollEntry(Entry& entry, bool ignore_settle) ABSL_EXCLUSIVE_LOCKS_REQUIRED(poll_mu_);
   void Refuse(Entry& entry, const absl::Status& why);
   ModelStatus StatusOf(const Entry& entry) const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
+  const Options options_;
   ReloadListener* const listener_;
   absl::Mutex poll_mu_ ABSL_ACQUIRED_BEFORE(mu_);
   mutable absl::Mutex mu_;

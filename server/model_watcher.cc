@@ -22,15 +22,17 @@ void ModelWatcher::Stop() {
 
 void ModelWatcher::Run() {
   for (;;) {
+    bool now;
     {
       absl::MutexLock lock(&mu_);
       auto woken = [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return triggered_ || stopping_; };
       const absl::Duration wait = interval_ > absl::ZeroDuration() ? interval_ : absl::Hours(24);
       mu_.AwaitWithTimeout(absl::Condition(&woken), wait);
       if (stopping_) return;
+      now = triggered_;
       triggered_ = false;
     }
-    registry_->Poll();
+    registry_->Poll(/*ignore_settle=*/now);
   }
 }
 

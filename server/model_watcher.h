@@ -20,7 +20,8 @@ class ModelWatcher {
   ModelWatcher(const ModelWatcher&) = delete;
   ModelWatcher& operator=(const ModelWatcher&) = delete;
 
-  // Polls as soon as the watcher thread is free. Async-signal-unsafe: call from a normal thread.
+  // Polls as soon as the watcher thread is free, taking files as complete (no settle wait).
+  // Async-signal-unsafe: call from a normal thread.
   void TriggerNow();
   void Stop();
 

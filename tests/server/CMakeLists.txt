@@ -11,3 +11,14 @@ trajpred_test(server_e2e_tests
   LIBS trajpred_server_testing trajpred_server_lib trajpred_client_lib
   LABELS "asan")
 add_dependencies(server_e2e_tests trajpred-server)
+
+trajpred_test(server_core_tests
+  SOURCES model_registry_test.cc inference_queue_test.cc
+  LIBS trajpred_server_core
+  LABELS "asan;tsan")
+
+trajpred_test(server_reload_tests
+  SOURCES reload_test.cc
+  LIBS trajpred_server_testing trajpred_server_lib trajpred_client_lib
+  LABELS "asan")
+add_dependencies(server_reload_tests trajpred-server)

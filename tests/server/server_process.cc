@@ -22,27 +22,6 @@
 
 namespace trajpred::testing {
 
-std::string MakeTempDir(const std::string& name) {
-  static std::atomic<int> counter{0};
-  const char* base = std::getenv("TEST_TMPDIR");
-  std::filesystem::path dir =
-      std::filesystem::path(base ? base : std::filesystem::temp_directory_path()) /
-      ("trajpred_" + name + "_" + std::to_string(getpid()) + "_" + std::to_string(counter++));
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir.string();
-}
-
-std::string ModelBytes(Architecture arch, uint64_t seed) {
-  return SerializeModel(InitParams(arch, seed), {{"seed", std::to_string(seed)}});
-}
-
-void WriteFile(const std::string& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  ASSERT_TRUE(out.good()) << path;
-}
-
 ServerProcess::ServerProcess(const std::vector<std::string>& args) { Start(args); }
 
 void ServerProcess::Start(const std::vector<std::string>& args) {

@@ -11,18 +11,10 @@
 #include <vector>
 
 #include "grpcpp/grpcpp.h"
-#include "model/core/architecture.h"
+#include "tests/server/test_models.h"
 #include "trajpred/v1/trajpred.grpc.pb.h"
 
 namespace trajpred::testing {
-
-// A fresh directory under the test's temporary directory.
-std::string MakeTempDir(const std::string& name);
-
-// The bytes of a servable model file with PyTorch-default weights for `seed`.
-std::string ModelBytes(Architecture arch, uint64_t seed);
-// Writes `bytes` to `path` (plain write, truncating).
-void WriteFile(const std::string& path, const std::string& bytes);
 
 class ServerProcess {
  public:

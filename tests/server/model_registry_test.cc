@@ -1,0 +1,203 @@
+// The registry in-process (runs under TSan): loads, swaps, refusals, and readers racing reloads.
+#include "server/model_registry.h"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <thread>
+
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "model/weights/sha256.h"
+#include "tests/server/test_models.h"
+
+namespace trajpred::server {
+namespace {
+
+using ::testing::HasSubstr;
+using trajpred::testing::CanaryFuture;
+using trajpred::testing::MakeTempDir;
+using trajpred::testing::ModelBytes;
+using trajpred::testing::NanModelBytes;
+using trajpred::testing::WriteFile;
+
+class Recorder : public ReloadListener {
+ public:
+  void OnLoaded(const ServedModel& model, const ServedModel*) override {
+    absl::MutexLock lock(&mu_);
+    loaded.push_back(model.model.version);
+  }
+  void OnRefused(absl::string_view, absl::string_view, const absl::Status& why) override {
+    absl::MutexLock lock(&mu_);
+    refused.push_back(std::string(why.message()));
+  }
+  absl::Mutex mu_;
+  std::vector<std::string> loaded;
+  std::vector<std::string> refused;
+};
+
+ModelRegistry::Options NoSettle() {
+  ModelRegistry::Options o;
+  o.settle = absl::ZeroDuration();
+  return o;
+}
+
+void AtomicWrite(const std::string& path, const std::string& bytes) {
+  WriteFile(path + ".tmp", bytes);
+  ASSERT_EQ(std::rename((path + ".tmp").c_str(), path.c_str()), 0);
+}
+
+TEST(ModelRegistryTest, UnknownUnloadedAndLoadedModels) {
+  const std::string dir = MakeTempDir("registry");
+  Recorder recorder;
+  ModelRegistry registry(NoSettle(), &recorder);
+  EXPECT_EQ(registry.Get("").status().code(), absl::StatusCode::kUnavailable);
+  ASSERT_TRUE(registry.Add("a", dir + "/a.safetensors").ok());
+  ASSERT_TRUE(registry.Add("b", dir + "/b.safetensors").ok());
+  EXPECT_FALSE(registry.Add("a", dir + "/x").ok());
+  EXPECT_FALSE(registry.SetDefault("zzz").ok());
+  EXPECT_EQ(registry.Get("zzz").status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(registry.Get("").status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_FALSE(registry.DefaultReady());
+
+  registry.Poll();  // both missing: reported once each
+  registry.Poll();
+  EXPECT_EQ(recorder.refused.size(), 2u);
+  EXPECT_THAT(registry.Get("a").status().message(), HasSubstr("No such file"));
+
+  const std::string bytes = ModelBytes(Architecture::kVanillaLstm, 3);
+  WriteFile(dir + "/a.safetensors", bytes);
+  EXPECT_EQ(registry.Poll(), 1);
+  EXPECT_TRUE(registry.DefaultReady());
+  absl::StatusOr<std::shared_ptr<const ServedModel>> a = registry.Get("");
+  ASSERT_TRUE(a.ok());
+  EXPECT_EQ((*a)->name, "a");
+  EXPECT_EQ((*a)->model.version, Sha256Hex(bytes));
+  EXPECT_EQ(registry.Poll(), 0);  // nothing changed
+  ASSERT_TRUE(registry.SetDefault("b").ok());
+  EXPECT_FALSE(registry.DefaultReady());
+}
+
+TEST(ModelRegistryTest, RefusedFilesKeepTheOldModelAndAreNotRejudged) {
+  const std::string dir = MakeTempDir("registry");
+  const std::string path = dir + "/m.safetensors";
+  Recorder recorder;
+  ModelRegistry registry(NoSettle(), &recorder);
+  ASSERT_TRUE(registry.Add("m", path).ok());
+  const std::string good = ModelBytes(Architecture::kCnnLstm, 1);
+  AtomicWrite(path, good);
+  ASSERT_EQ(registry.Poll(), 1);
+
+  struct Bad {
+    std::string bytes;
+    std::string why;
+  };
+  const std::vector<Bad> bad = {
+      {good.substr(0, good.size() / 2), "m.safetensors"},
+      {NanModelBytes(2), "not finite"},
+      {ModelBytes(Architecture::kFcLstm, 3),
+       "architecture fc_lstm differs from the served cnn_lstm"},
+      {"not a model at all", "m.safetensors"},
+  };
+  int64_t failures = 0;
+  for (const Bad& b : bad) {
+    AtomicWrite(path, b.bytes);
+    EXPECT_EQ(registry.Poll(), 0);
+    EXPECT_EQ(registry.Poll(), 0);  // the same bytes are not judged twice
+    absl::StatusOr<ModelStatus> status = registry.Status("m");
+    ASSERT_TRUE(status.ok());
+    EXPECT_EQ(status->reload_failures, ++failures);
+    EXPECT_THAT(status->last_error, HasSubstr(b.why));
+    EXPECT_EQ(status->current->model.version, Sha256Hex(good)) << "the old model keeps serving";
+  }
+  const std::string next = ModelBytes(Architecture::kCnnLstm, 4);
+  AtomicWrite(path, next);
+  EXPECT_EQ(registry.Poll(), 1) << "watching goes on after refusals";
+  EXPECT_EQ((*registry.Get("m"))->model.version, Sha256Hex(next));
+  EXPECT_EQ(recorder.loaded.size(), 2u);
+  EXPECT_EQ(recorder.refused.size(), bad.size());
+}
+
+TEST(ModelRegistryTest, AFreshlyWrittenFileWaitsToSettle) {
+  const std::string dir = MakeTempDir("registry");
+  const std::string path = dir + "/m.safetensors";
+  ModelRegistry::Options options;
+  options.settle = absl::Hours(1);
+  ModelRegistry registry(options, nullptr);
+  ASSERT_TRUE(registry.Add("m", path).ok());
+  WriteFile(path, ModelBytes(Architecture::kCnnLstm, 1));
+  EXPECT_EQ(registry.Poll(), 0);
+  EXPECT_EQ(registry.Get("m").status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_EQ(registry.Poll(/*ignore_settle=*/true), 1);
+}
+
+TEST(ModelRegistryTest, ConfigMapSymlinkSwapIsFollowed) {
+  const std::string dir = MakeTempDir("registry");
+  namespace fs = std::filesystem;
+  fs::create_directories(dir + "/v1");
+  fs::create_directories(dir + "/v2");
+  const std::string one = ModelBytes(Architecture::kCnnLstm, 1);
+  const std::string two = ModelBytes(Architecture::kCnnLstm, 2);
+  WriteFile(dir + "/v1/model.safetensors", one);
+  WriteFile(dir + "/v2/model.safetensors", two);
+  fs::create_directory_symlink("v1", dir + "/..data");
+  fs::create_symlink("..data/model.safetensors", dir + "/model.safetensors");
+  ModelRegistry registry(NoSettle(), nullptr);
+  ASSERT_TRUE(registry.Add("m", dir + "/model.safetensors").ok());
+  ASSERT_EQ(registry.Poll(), 1);
+  EXPECT_EQ((*registry.Get("m"))->model.version, Sha256Hex(one));
+  fs::create_directory_symlink("v2", dir + "/..data_tmp");
+  fs::rename(dir + "/..data_tmp", dir + "/..data");
+  ASSERT_EQ(registry.Poll(), 1);
+  EXPECT_EQ((*registry.Get("m"))->model.version, Sha256Hex(two));
+}
+
+// Readers predict with whatever snapshot they get while a writer keeps replacing the file:
+// every answer matches the version it came from.
+TEST(ModelRegistryTest, ReadersRacingReloadsAlwaysSeeAConsistentModel) {
+  const std::string dir = MakeTempDir("registry");
+  const std::string path = dir + "/m.safetensors";
+  constexpr int kVersions = 4;
+  std::vector<std::string> bytes;
+  std::map<std::string, std::vector<float>> expected;
+  for (int v = 0; v < kVersions; ++v) {
+    bytes.push_back(ModelBytes(Architecture::kCnnLstm, 10 + v));
+    expected[Sha256Hex(bytes.back())] = CanaryFuture(*LoadModelFromBytes(bytes.back()));
+  }
+  AtomicWrite(path, bytes[0]);
+  ModelRegistry registry(NoSettle(), nullptr);
+  ASSERT_TRUE(registry.Add("m", path).ok());
+  ASSERT_EQ(registry.Poll(), 1);
+  std::atomic<bool> stop{false};
+  std::atomic<int> bad{0}, calls{0};
+  std::vector<std::thread> readers;
+  for (int r = 0; r < 3; ++r) {
+    readers.emplace_back([&] {
+      const std::vector<float> canary = CanaryScene();
+      std::vector<float> future(kFutureFloats);
+      while (!stop.load()) {
+        absl::StatusOr<std::shared_ptr<const ServedModel>> m = registry.Get("m");
+        if (!m.ok() || !(*m)->model.predictor->Predict(canary, absl::MakeSpan(future)).ok() ||
+            future != expected.at((*m)->model.version)) {
+          bad++;
+        }
+        calls++;
+      }
+    });
+  }
+  for (int round = 1; round <= 12; ++round) {
+    AtomicWrite(path, bytes[round % kVersions]);
+    registry.Poll();
+  }
+  stop = true;
+  for (std::thread& t : readers) t.join();
+  EXPECT_EQ(bad.load(), 0);
+  EXPECT_GT(calls.load(), 0);
+  EXPECT_EQ((*registry.Get("m"))->model.version, Sha256Hex(bytes[12 % kVersions]));
+}
+
+}  // namespace
+}  // namespace trajpred::server
