@@ -296,8 +296,10 @@ int Run(int argc, char** argv) {
       watcher.TriggerNow();
       continue;
     }
-    LogEvent("drain_started", {{"signal", sig == SIGTERM ? "SIGTERM" : "SIGINT"},
-                               {"grace_period_s", absl::StrCat(*grace)}});
+    LogEvent("drain_started",
+             {{"signal", sig == SIGTERM ? "SIGTERM" : "SIGINT"},
+              {"in_flight", absl::StrCat(service.calls_started() - service.calls_finished())},
+              {"grace_period_s", absl::StrCat(*grace)}});
     break;
   }
   listener.Drain();
@@ -305,7 +307,8 @@ int Run(int argc, char** argv) {
                    std::chrono::milliseconds(static_cast<int64_t>(*grace * 1000)));
   watcher.Stop();
   queue.Stop();
-  LogEvent("drained", {});
+  LogEvent("drained", {{"calls_started", absl::StrCat(service.calls_started())},
+                       {"calls_finished", absl::StrCat(service.calls_finished())}});
   return 0;
 }
 

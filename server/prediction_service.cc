@@ -85,6 +85,7 @@ grpc::Status PredictionService::Authorize(const grpc::CallbackServerContext& ctx
 void PredictionService::Finish(grpc::ServerUnaryReactor* reactor, Method method, absl::Time start,
                                const grpc::Status& status) {
   metrics_->RecordRequest(method, status.error_code(), absl::Now() - start);
+  finished_.fetch_add(1);
   reactor->Finish(status);
 }
 
@@ -94,6 +95,7 @@ grpc::ServerUnaryReactor* PredictionService::Predict(grpc::CallbackServerContext
   auto call = std::make_shared<PredictCall>();
   call->start = absl::Now();
   grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
+  started_.fetch_add(1);
   if (grpc::Status auth = Authorize(*ctx); !auth.ok()) {
     Finish(reactor, Method::kPredict, call->start, auth);
     return reactor;
@@ -143,6 +145,7 @@ grpc::ServerUnaryReactor* PredictionService::BatchPredict(grpc::CallbackServerCo
   auto call = std::make_shared<BatchCall>();
   call->start = absl::Now();
   grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
+  started_.fetch_add(1);
   if (grpc::Status auth = Authorize(*ctx); !auth.ok()) {
     Finish(reactor, Method::kBatchPredict, call->start, auth);
     return reactor;
@@ -249,6 +252,7 @@ grpc::ServerUnaryReactor* PredictionService::GetModelInfo(grpc::CallbackServerCo
                                                           v1::GetModelInfoResponse* response) {
   const absl::Time start = absl::Now();
   grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
+  started_.fetch_add(1);
   if (grpc::Status auth = Authorize(*ctx); !auth.ok()) {
     Finish(reactor, Method::kGetModelInfo, start, auth);
     return reactor;
@@ -264,6 +268,7 @@ grpc::ServerUnaryReactor* PredictionService::ListModels(grpc::CallbackServerCont
                                                         v1::ListModelsResponse* response) {
   const absl::Time start = absl::Now();
   grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
+  started_.fetch_add(1);
   if (grpc::Status auth = Authorize(*ctx); !auth.ok()) {
     Finish(reactor, Method::kListModels, start, auth);
     return reactor;

@@ -4,6 +4,8 @@
 #ifndef TRAJPRED_SERVER_PREDICTION_SERVICE_H_
 #define TRAJPRED_SERVER_PREDICTION_SERVICE_H_
 
+#include <atomic>
+#include <cstdint>
 #include <string>
 
 #include "grpcpp/grpcpp.h"
@@ -38,6 +40,10 @@ class PredictionService final : public trajpred::v1::TrajectoryPredictor::Callba
                                        const trajpred::v1::ListModelsRequest* request,
                                        trajpred::v1::ListModelsResponse* response) override;
 
+  // Calls whose handler ran, and those answered: equal once drained.
+  int64_t calls_started() const { return started_.load(); }
+  int64_t calls_finished() const { return finished_.load(); }
+
  private:
   // Empty status when the call may proceed.
   grpc::Status Authorize(const grpc::CallbackServerContext& ctx) const;
@@ -48,6 +54,8 @@ class PredictionService final : public trajpred::v1::TrajectoryPredictor::Callba
   InferenceQueue* const queue_;
   Metrics* const metrics_;
   const Options options_;
+  std::atomic<int64_t> started_{0};
+  std::atomic<int64_t> finished_{0};
 };
 
 // The wire form of a registry entry.

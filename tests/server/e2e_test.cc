@@ -319,10 +319,13 @@ TEST_F(E2eTest, BearerTokenIsRequiredWhenConfigured) {
   }
 }
 
+// "Accepted" is a call whose handler ran: the server logs how many it started and finished.
+// Calls racing the shutdown that the handler never saw fail with UNAVAILABLE or CANCELLED at the
+// client; every other one must come back OK.
 TEST_F(E2eTest, SigtermUnderLoadCompletesAcceptedCallsAndExitsZero) {
   ServerProcess server(ModelArgs());
   std::atomic<bool> stop{false};
-  std::atomic<int> ok{0}, refused{0}, broken{0};
+  std::atomic<int> ok{0}, not_accepted{0}, broken{0};
   std::vector<std::thread> clients;
   for (int c = 0; c < 4; ++c) {
     clients.emplace_back([&, c] {
@@ -335,10 +338,11 @@ TEST_F(E2eTest, SigtermUnderLoadCompletesAcceptedCallsAndExitsZero) {
         grpc::ClientContext ctx;
         ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
         grpc::Status status = stub->BatchPredict(&ctx, request, &response);
-        if (status.ok()) {
-          ok += response.results_size() == 64 ? 1 : 0;
-        } else if (status.error_code() == grpc::StatusCode::UNAVAILABLE) {
-          refused++;  // not accepted: the server had stopped listening
+        if (status.ok() && response.results_size() == 64) {
+          ok++;
+        } else if (status.error_code() == grpc::StatusCode::UNAVAILABLE ||
+                   status.error_code() == grpc::StatusCode::CANCELLED) {
+          not_accepted++;
           std::this_thread::sleep_for(std::chrono::milliseconds(5));
         } else {
           broken++;
@@ -353,8 +357,11 @@ TEST_F(E2eTest, SigtermUnderLoadCompletesAcceptedCallsAndExitsZero) {
   stop = true;
   for (std::thread& t : clients) t.join();
   EXPECT_EQ(broken.load(), 0);
-  EXPECT_THAT(server.Log(), HasSubstr("drain_started"));
-  EXPECT_THAT(server.Log(), HasSubstr("drained"));
+  const std::string log = server.Log();
+  EXPECT_THAT(log, HasSubstr("drain_started"));
+  // The calls before the load (none) plus the load's: every started call finished and was OK.
+  EXPECT_THAT(log, HasSubstr("drained calls_started=" + std::to_string(ok.load()) +
+                             " calls_finished=" + std::to_string(ok.load())));
 }
 
 }  // namespace
