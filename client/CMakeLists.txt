@@ -5,3 +5,15 @@ add_library(trajpred_client_lib
 target_include_directories(trajpred_client_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(trajpred_client_lib PUBLIC trajpred_model trajpred_proto)
 trajpred_target(trajpred_client_lib)
+
+add_library(trajpred_client_connection connection.cc scene_json.cc)
+target_include_directories(trajpred_client_connection PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(trajpred_client_connection
+  PUBLIC trajpred_proto trajpred_cli_args trajpred_model
+  PRIVATE nlohmann_json::nlohmann_json)
+trajpred_target(trajpred_client_connection)
+
+add_executable(trajpred-client client_main.cc)
+target_link_libraries(trajpred-client PRIVATE trajpred_client_connection trajpred_client_lib
+  nlohmann_json::nlohmann_json)
+trajpred_target(trajpred-client)

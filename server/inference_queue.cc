@@ -1,6 +1,7 @@
 #include "server/inference_queue.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cstring>
 
 #include "absl/strings/str_cat.h"
@@ -17,7 +18,7 @@ InferenceQueue::InferenceQueue(Options options, BatchObserver observer)
 InferenceQueue::~InferenceQueue() { Stop(); }
 
 absl::Status InferenceQueue::Submit(InferenceJob job) {
-  absl::MutexLock lock(&mu_);
+  std::unique_lock<std::mutex> lock(mu_);
   if (stopping_) return absl::UnavailableError("the server is shutting down");
   // One job larger than the whole queue is still accepted into an empty queue, so a limit
   // below --max_batch_scenes cannot make a legal request impossible.
@@ -28,32 +29,34 @@ absl::Status InferenceQueue::Submit(InferenceJob job) {
   }
   queued_scenes_ += job.n;
   queue_.push_back(Queued{std::move(job), absl::Now()});
+  lock.unlock();
+  wake_.notify_one();
   return absl::OkStatus();
 }
 
 void InferenceQueue::Stop() {
   {
-    absl::MutexLock lock(&mu_);
+    std::lock_guard<std::mutex> lock(mu_);
     stopping_ = true;
   }
+  wake_.notify_all();
   for (std::thread& t : workers_) {
     if (t.joinable()) t.join();
   }
 }
 
 int64_t InferenceQueue::queued_scenes() const {
-  absl::MutexLock lock(&mu_);
+  std::lock_guard<std::mutex> lock(mu_);
   return queued_scenes_;
 }
 
-bool InferenceQueue::TakeBatch(std::vector<Queued>* batch) {
-  auto ready = [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return !queue_.empty() || stopping_; };
-  mu_.Await(absl::Condition(&ready));
+bool InferenceQueue::TakeBatch(std::unique_lock<std::mutex>& lock, std::vector<Queued>* batch) {
+  wake_.wait(lock, [this] { return !queue_.empty() || stopping_; });
   if (queue_.empty()) return false;  // stopping
   const absl::Time first_enqueued = queue_.front().enqueued;
   const ServedModel* model = queue_.front().job.model.get();
   int scenes = 0;
-  auto gather = [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+  auto gather = [&] {
     for (auto it = queue_.begin(); it != queue_.end() && scenes < options_.max_batch;) {
       const bool fits = scenes == 0 || scenes + it->job.n <= options_.max_batch;
       if (it->job.model.get() == model && fits) {
@@ -67,16 +70,19 @@ bool InferenceQueue::TakeBatch(std::vector<Queued>* batch) {
     }
   };
   gather();
-  if (options_.max_delay > absl::ZeroDuration() && scenes < options_.max_batch && !stopping_) {
-    const absl::Time until = first_enqueued + options_.max_delay;
-    auto more = [this]()
-                    ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return !queue_.empty() || stopping_; };
-    while (scenes < options_.max_batch && absl::Now() < until) {
-      if (!mu_.AwaitWithDeadline(absl::Condition(&more), until)) break;
+  if (options_.max_delay > absl::ZeroDuration()) {
+    const auto until =
+        std::chrono::steady_clock::now() +
+        absl::ToChronoMicroseconds(first_enqueued + options_.max_delay - absl::Now());
+    while (scenes < options_.max_batch && !stopping_) {
+      if (!wake_.wait_until(lock, until, [this] { return !queue_.empty() || stopping_; })) break;
       if (stopping_) break;
       gather();
       // Jobs for other models stay queued for another worker; do not spin on them.
-      if (!queue_.empty()) break;
+      if (!queue_.empty()) {
+        wake_.notify_one();
+        break;
+      }
     }
   }
   return true;
@@ -89,8 +95,8 @@ void InferenceQueue::Work() {
   for (;;) {
     batch.clear();
     {
-      absl::MutexLock lock(&mu_);
-      if (!TakeBatch(&batch)) return;
+      std::unique_lock<std::mutex> lock(mu_);
+      if (!TakeBatch(lock, &batch)) return;
     }
     RunBatch(batch, scenes, futures);
   }

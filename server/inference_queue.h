@@ -9,16 +9,16 @@
 #ifndef TRAJPRED_SERVER_INFERENCE_QUEUE_H_
 #define TRAJPRED_SERVER_INFERENCE_QUEUE_H_
 
+#include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <thread>
 #include <vector>
 
-#include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
-#include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "server/model_registry.h"
 
@@ -76,16 +76,18 @@ class InferenceQueue {
   };
   void Work();
   // Takes the next batch off the queue; false when stopping and empty.
-  bool TakeBatch(std::vector<Queued>* batch) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  bool TakeBatch(std::unique_lock<std::mutex>& lock, std::vector<Queued>* batch);
   void RunBatch(std::vector<Queued>& batch, std::vector<float>& scenes,
                 std::vector<float>& futures);
 
   const Options options_;
   const BatchObserver observer_;
-  mutable absl::Mutex mu_;
-  std::deque<Queued> queue_ ABSL_GUARDED_BY(mu_);
-  int64_t queued_scenes_ ABSL_GUARDED_BY(mu_) = 0;
-  bool stopping_ ABSL_GUARDED_BY(mu_) = false;
+  // std::mutex rather than absl::Mutex: Debian's Abseil is not built for TSan.
+  mutable std::mutex mu_;
+  std::condition_variable wake_;
+  std::deque<Queued> queue_;   // guarded by mu_
+  int64_t queued_scenes_ = 0;  // guarded by mu_
+  bool stopping_ = false;      // guarded by mu_
   std::vector<std::thread> workers_;
 };
 

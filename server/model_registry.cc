@@ -23,7 +23,7 @@ absl::Status ModelRegistry::Add(absl::string_view name, absl::string_view path) 
   if (name.empty()) return absl::InvalidArgumentError("a model needs a name (NAME=PATH)");
   if (path.empty())
     return absl::InvalidArgumentError(absl::StrCat("model '", name, "' has no path"));
-  absl::MutexLock lock(&mu_);
+  std::lock_guard<std::mutex> lock(mu_);
   if (entries_.count(name) > 0) {
     return absl::InvalidArgumentError(absl::StrCat("model '", name, "' is given twice"));
   }
@@ -36,7 +36,7 @@ absl::Status ModelRegistry::Add(absl::string_view name, absl::string_view path) 
 }
 
 absl::Status ModelRegistry::SetDefault(absl::string_view name) {
-  absl::MutexLock lock(&mu_);
+  std::lock_guard<std::mutex> lock(mu_);
   if (entries_.count(name) == 0) {
     return absl::InvalidArgumentError(absl::StrCat("default model '", name, "' is not a --model"));
   }
@@ -45,13 +45,13 @@ absl::Status ModelRegistry::SetDefault(absl::string_view name) {
 }
 
 std::string ModelRegistry::default_name() const {
-  absl::MutexLock lock(&mu_);
+  std::lock_guard<std::mutex> lock(mu_);
   return default_name_;
 }
 
 absl::StatusOr<std::shared_ptr<const ServedModel>> ModelRegistry::Get(
     absl::string_view name) const {
-  absl::MutexLock lock(&mu_);
+  std::lock_guard<std::mutex> lock(mu_);
   const absl::string_view key = name.empty() ? absl::string_view(default_name_) : name;
   auto it = entries_.find(key);
   if (it == entries_.end()) {
@@ -69,10 +69,10 @@ absl::StatusOr<std::shared_ptr<const ServedModel>> ModelRegistry::Get(
 }
 
 int ModelRegistry::Poll(bool ignore_settle) {
-  absl::MutexLock poll_lock(&poll_mu_);
+  std::lock_guard<std::mutex> poll_lock(poll_mu_);
   std::vector<Entry*> entries;
   {
-    absl::MutexLock lock(&mu_);
+    std::lock_guard<std::mutex> lock(mu_);
     for (auto& [name, entry] : entries_) entries.push_back(entry.get());
   }
   int swapped = 0;
@@ -123,7 +123,7 @@ bool ModelRegistry::PollEntry(Entry& entry, bool ignore_settle) {
   entry.last_bytes_hash = hash;
   std::shared_ptr<const ServedModel> previous;
   {
-    absl::MutexLock lock(&mu_);
+    std::lock_guard<std::mutex> lock(mu_);
     previous = entry.current;
   }
   if (previous != nullptr && previous->model.version == hash) return false;
@@ -144,7 +144,7 @@ bool ModelRegistry::PollEntry(Entry& entry, bool ignore_settle) {
   auto next = std::make_shared<ServedModel>(
       ServedModel{entry.name, entry.path, absl::Now(), *std::move(loaded)});
   {
-    absl::MutexLock lock(&mu_);
+    std::lock_guard<std::mutex> lock(mu_);
     entry.current = next;
     ++entry.reloads;
   }
@@ -154,7 +154,7 @@ bool ModelRegistry::PollEntry(Entry& entry, bool ignore_settle) {
 
 void ModelRegistry::Refuse(Entry& entry, const absl::Status& why) {
   {
-    absl::MutexLock lock(&mu_);
+    std::lock_guard<std::mutex> lock(mu_);
     ++entry.reload_failures;
     entry.last_error = std::string(why.message());
     entry.last_error_at = absl::Now();
@@ -176,14 +176,14 @@ ModelStatus ModelRegistry::StatusOf(const Entry& entry) const {
 }
 
 std::vector<ModelStatus> ModelRegistry::List() const {
-  absl::MutexLock lock(&mu_);
+  std::lock_guard<std::mutex> lock(mu_);
   std::vector<ModelStatus> out;
   for (const auto& [name, entry] : entries_) out.push_back(StatusOf(*entry));
   return out;
 }
 
 absl::StatusOr<ModelStatus> ModelRegistry::Status(absl::string_view name) const {
-  absl::MutexLock lock(&mu_);
+  std::lock_guard<std::mutex> lock(mu_);
   const absl::string_view key = name.empty() ? absl::string_view(default_name_) : name;
   auto it = entries_.find(key);
   if (it == entries_.end()) return absl::NotFoundError(absl::StrCat("no model named '", name, "'"));
@@ -191,7 +191,7 @@ absl::StatusOr<ModelStatus> ModelRegistry::Status(absl::string_view name) const 
 }
 
 bool ModelRegistry::DefaultReady() const {
-  absl::MutexLock lock(&mu_);
+  std::lock_guard<std::mutex> lock(mu_);
   auto it = entries_.find(default_name_);
   return it != entries_.end() && it->second->current != nullptr;
 }

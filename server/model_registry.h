@@ -12,14 +12,13 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
-#include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
-#include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "model/weights/model_file.h"
 
@@ -102,7 +101,7 @@ class ModelRegistry {
   struct Entry {
     std::string name;
     std::string path;
-    std::shared_ptr<const ServedModel> current;
+    std::shared_ptr<const ServedModel> current;  // guarded by mu_
     // Poll-thread state (guarded by poll_mu_).
     bool seen = false;
     FileIdentity identity;
@@ -115,17 +114,19 @@ class ModelRegistry {
   };
 
   // Returns true when the entry was swapped.
-  bool PollEntry(Entry& entry, bool ignore_settle) ABSL_EXCLUSIVE_LOCKS_REQUIRED(poll_mu_);
+  bool PollEntry(Entry& entry, bool ignore_settle);  // with poll_mu_ held
   void Refuse(Entry& entry, const absl::Status& why);
-  ModelStatus StatusOf(const Entry& entry) const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  ModelStatus StatusOf(const Entry& entry) const;  // with mu_ held
 
   const Options options_;
   ReloadListener* const listener_;
-  absl::Mutex poll_mu_ ABSL_ACQUIRED_BEFORE(mu_);
-  mutable absl::Mutex mu_;
-  // Entries are never removed, so references stay valid; the map itself changes only in Add.
-  std::map<std::string, std::unique_ptr<Entry>, std::less<>> entries_ ABSL_GUARDED_BY(mu_);
-  std::string default_name_ ABSL_GUARDED_BY(mu_);
+  // std::mutex rather than absl::Mutex: Debian's Abseil is not built for TSan, which would
+  // then not see these locks. poll_mu_ is taken before mu_.
+  std::mutex poll_mu_;
+  mutable std::mutex mu_;
+  // Guarded by mu_. Entries are never removed, so references stay valid.
+  std::map<std::string, std::unique_ptr<Entry>, std::less<>> entries_;
+  std::string default_name_;  // guarded by mu_
 };
 
 }  // namespace trajpred::server

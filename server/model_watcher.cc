@@ -8,15 +8,19 @@ ModelWatcher::ModelWatcher(ModelRegistry* registry, absl::Duration interval)
 ModelWatcher::~ModelWatcher() { Stop(); }
 
 void ModelWatcher::TriggerNow() {
-  absl::MutexLock lock(&mu_);
-  triggered_ = true;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    triggered_ = true;
+  }
+  wake_.notify_one();
 }
 
 void ModelWatcher::Stop() {
   {
-    absl::MutexLock lock(&mu_);
+    std::lock_guard<std::mutex> lock(mu_);
     stopping_ = true;
   }
+  wake_.notify_one();
   if (thread_.joinable()) thread_.join();
 }
 
@@ -24,10 +28,10 @@ void ModelWatcher::Run() {
   for (;;) {
     bool now;
     {
-      absl::MutexLock lock(&mu_);
-      auto woken = [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return triggered_ || stopping_; };
+      std::unique_lock<std::mutex> lock(mu_);
       const absl::Duration wait = interval_ > absl::ZeroDuration() ? interval_ : absl::Hours(24);
-      mu_.AwaitWithTimeout(absl::Condition(&woken), wait);
+      wake_.wait_for(lock, absl::ToChronoMicroseconds(wait),
+                     [this] { return triggered_ || stopping_; });
       if (stopping_) return;
       now = triggered_;
       triggered_ = false;

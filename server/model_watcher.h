@@ -3,10 +3,10 @@
 #ifndef TRAJPRED_SERVER_MODEL_WATCHER_H_
 #define TRAJPRED_SERVER_MODEL_WATCHER_H_
 
+#include <condition_variable>
+#include <mutex>
 #include <thread>
 
-#include "absl/base/thread_annotations.h"
-#include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "server/model_registry.h"
 
@@ -30,9 +30,10 @@ class ModelWatcher {
 
   ModelRegistry* const registry_;
   const absl::Duration interval_;
-  absl::Mutex mu_;
-  bool triggered_ ABSL_GUARDED_BY(mu_) = false;
-  bool stopping_ ABSL_GUARDED_BY(mu_) = false;
+  std::mutex mu_;
+  std::condition_variable wake_;
+  bool triggered_ = false;  // guarded by mu_
+  bool stopping_ = false;   // guarded by mu_
   std::thread thread_;
 };
 

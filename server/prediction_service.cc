@@ -3,11 +3,11 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <mutex>
 #include <vector>
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
-#include "absl/synchronization/mutex.h"
 #include "model/core/scene_layout.h"
 #include "server/scene_codec.h"
 
@@ -57,8 +57,8 @@ struct BatchCall {
   std::vector<EgoOrigin> origins;
   std::vector<int> index;  // request index of each packed scene
   std::atomic<int> pending{0};
-  absl::Mutex mu;
-  absl::Status error ABSL_GUARDED_BY(mu);
+  std::mutex mu;
+  absl::Status error;  // guarded by mu
 };
 
 }  // namespace
@@ -206,13 +206,13 @@ grpc::ServerUnaryReactor* PredictionService::BatchPredict(grpc::CallbackServerCo
   call->pending.store(chunks);
   auto chunk_done = [this, call, reactor, response](const absl::Status& s) {
     if (!s.ok()) {
-      absl::MutexLock lock(&call->mu);
+      std::lock_guard<std::mutex> lock(call->mu);
       if (call->error.ok()) call->error = s;
     }
     if (call->pending.fetch_sub(1) != 1) return;
     absl::Status error;
     {
-      absl::MutexLock lock(&call->mu);
+      std::lock_guard<std::mutex> lock(call->mu);
       error = call->error;
     }
     if (error.ok()) {

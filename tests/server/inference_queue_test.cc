@@ -3,6 +3,8 @@
 #include "server/inference_queue.h"
 
 #include <atomic>
+#include <condition_variable>
+#include <mutex>
 #include <thread>
 
 #include "gtest/gtest.h"
@@ -17,26 +19,28 @@ class GatePredictor : public Predictor {
  public:
   Architecture architecture() const override { return Architecture::kConstantVelocity; }
   void Open() {
-    absl::MutexLock lock(&mu_);
-    open_ = true;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      open_ = true;
+    }
+    cv_.notify_all();
   }
   void WaitUntilEntered(int calls) const {
-    absl::MutexLock lock(&mu_);
-    auto entered = [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return calls_ >= calls; };
-    mu_.Await(absl::Condition(&entered));
+    std::unique_lock<std::mutex> lock(mu_);
+    cv_.wait(lock, [&] { return calls_ >= calls; });
   }
   std::vector<int> batches() const {
-    absl::MutexLock lock(&mu_);
+    std::lock_guard<std::mutex> lock(mu_);
     return batches_;
   }
 
  protected:
   void PredictBatch(const float* scenes, int n, float* futures) const override {
-    absl::MutexLock lock(&mu_);
+    std::unique_lock<std::mutex> lock(mu_);
     ++calls_;
     batches_.push_back(n);
-    auto open = [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return open_; };
-    mu_.Await(absl::Condition(&open));
+    cv_.notify_all();
+    cv_.wait(lock, [this] { return open_; });
     for (int i = 0; i < n; ++i) {
       for (size_t k = 0; k < kFutureFloats; ++k) {
         futures[i * kFutureFloats + k] = scenes[i * kSceneFloats] + 1.0f;
@@ -45,8 +49,9 @@ class GatePredictor : public Predictor {
   }
 
  private:
-  mutable absl::Mutex mu_;
-  mutable bool open_ = false;
+  mutable std::mutex mu_;
+  mutable std::condition_variable cv_;
+  bool open_ = false;
   mutable int calls_ = 0;
   mutable std::vector<int> batches_;
 };
@@ -59,7 +64,8 @@ std::shared_ptr<const ServedModel> Serve(std::shared_ptr<const Predictor> p, con
 struct Slot {
   std::vector<float> scene = std::vector<float>(kSceneFloats);
   std::vector<float> future = std::vector<float>(kFutureFloats);
-  absl::Mutex mu;
+  std::mutex mu;
+  std::condition_variable cv;
   bool done = false;
   absl::Status status;
   JobTiming timing;
@@ -73,17 +79,20 @@ InferenceJob JobFor(std::shared_ptr<const ServedModel> model, Slot& slot, float 
   job.futures = slot.future.data();
   job.n = 1;
   job.done = [&slot](const absl::Status& s, const JobTiming& t) {
-    absl::MutexLock lock(&slot.mu);
-    slot.done = true;
-    slot.status = s;
-    slot.timing = t;
+    {
+      std::lock_guard<std::mutex> lock(slot.mu);
+      slot.done = true;
+      slot.status = s;
+      slot.timing = t;
+    }
+    slot.cv.notify_all();
   };
   return job;
 }
 
 void WaitDone(Slot& slot) {
-  absl::MutexLock lock(&slot.mu);
-  slot.mu.Await(absl::Condition(&slot.done));
+  std::unique_lock<std::mutex> lock(slot.mu);
+  slot.cv.wait(lock, [&] { return slot.done; });
 }
 
 InferenceQueue::Options OneWorker(int max_batch = 64, int64_t max_queued = 1000) {
@@ -98,9 +107,9 @@ TEST(InferenceQueueTest, QueuedCallsForTheSameWeightsShareOneForwardPass) {
   auto gate = std::make_shared<GatePredictor>();
   auto model = Serve(gate, "g");
   std::vector<int> observed;
-  absl::Mutex observed_mu;
+  std::mutex observed_mu;
   InferenceQueue queue(OneWorker(4), [&](int n) {
-    absl::MutexLock lock(&observed_mu);
+    std::lock_guard<std::mutex> lock(observed_mu);
     observed.push_back(n);
   });
   std::vector<Slot> slots(7);

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <mutex>
 #include <thread>
 
 #include "gmock/gmock.h"
@@ -27,14 +28,14 @@ using trajpred::testing::WriteFile;
 class Recorder : public ReloadListener {
  public:
   void OnLoaded(const ServedModel& model, const ServedModel*) override {
-    absl::MutexLock lock(&mu_);
+    std::lock_guard<std::mutex> lock(mu_);
     loaded.push_back(model.model.version);
   }
   void OnRefused(absl::string_view, absl::string_view, const absl::Status& why) override {
-    absl::MutexLock lock(&mu_);
+    std::lock_guard<std::mutex> lock(mu_);
     refused.push_back(std::string(why.message()));
   }
-  absl::Mutex mu_;
+  std::mutex mu_;
   std::vector<std::string> loaded;
   std::vector<std::string> refused;
 };

@@ -8,6 +8,7 @@
 #include <atomic>
 #include <filesystem>
 #include <map>
+#include <mutex>
 #include <random>
 #include <thread>
 
@@ -40,13 +41,13 @@ class Versions {
       EXPECT_TRUE(model.predictor->Predict(in, absl::MakeSpan(out)).ok());
       server::DecodeFuture(out.data(), origin, &answers.emplace_back());
     }
-    absl::MutexLock lock(&mu_);
+    std::lock_guard<std::mutex> lock(mu_);
     answers_[model.version] = std::move(answers);
     return model.version;
   }
   // "" when consistent, else what is wrong.
   std::string Check(const std::string& version, int scene, const v1::Trajectory& got) const {
-    absl::MutexLock lock(&mu_);
+    std::lock_guard<std::mutex> lock(mu_);
     auto it = answers_.find(version);
     if (it == answers_.end()) return "unknown version " + version;
     const v1::Trajectory& want = it->second[scene];
@@ -63,7 +64,7 @@ class Versions {
 
  private:
   const std::vector<v1::Scene> scenes_;
-  mutable absl::Mutex mu_;
+  mutable std::mutex mu_;
   std::map<std::string, std::vector<v1::Trajectory>> answers_;
 };
 
@@ -111,7 +112,7 @@ class Load {
   }
   int calls() const { return calls_.load(); }
   std::vector<std::string> problems() const {
-    absl::MutexLock lock(&mu_);
+    std::lock_guard<std::mutex> lock(mu_);
     return problems_;
   }
 
@@ -119,7 +120,7 @@ class Load {
   void Record(const grpc::Status& s, const std::string& wrong) {
     calls_++;
     if (s.ok() && wrong.empty()) return;
-    absl::MutexLock lock(&mu_);
+    std::lock_guard<std::mutex> lock(mu_);
     if (problems_.size() < 20) {
       problems_.push_back(s.ok() ? wrong
                                  : std::to_string(s.error_code()) + " " + s.error_message());
@@ -127,7 +128,7 @@ class Load {
   }
   std::atomic<bool> stop_{false};
   std::atomic<int> calls_{0};
-  mutable absl::Mutex mu_;
+  mutable std::mutex mu_;
   std::vector<std::string> problems_;
   std::vector<std::thread> threads_;
 };

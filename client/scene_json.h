@@ -1,0 +1,23 @@
+// Scenes as JSON files, in metres in any fixed road frame (the wire's units, see the proto):
+//   {"tracks": [[[x, y], … 16 points, oldest first], … 9 tracks in slot order]}
+// and batches as {"scenes": [scene, …]}. Errors name the scene, slot and point.
+#ifndef TRAJPRED_CLIENT_SCENE_JSON_H_
+#define TRAJPRED_CLIENT_SCENE_JSON_H_
+
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "trajpred/v1/trajpred.pb.h"
+
+namespace trajpred::client {
+
+// A file holding one scene, or a batch (then every scene is returned).
+absl::StatusOr<std::vector<trajpred::v1::Scene>> ReadScenesJson(const std::string& path);
+
+// The JSON form of a scene (the inverse of the reader).
+std::string SceneToJson(const trajpred::v1::Scene& scene);
+
+}  // namespace trajpred::client
+
+#endif  // TRAJPRED_CLIENT_SCENE_JSON_H_
