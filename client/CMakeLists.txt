@@ -17,3 +17,8 @@ add_executable(trajpred-client client_main.cc)
 target_link_libraries(trajpred-client PRIVATE trajpred_client_connection trajpred_client_lib
   nlohmann_json::nlohmann_json)
 trajpred_target(trajpred-client)
+
+add_executable(trajpred-load load_main.cc)
+target_link_libraries(trajpred-load PRIVATE trajpred_client_connection trajpred_client_lib
+  trajpred_server_lib nlohmann_json::nlohmann_json)
+trajpred_target(trajpred-load)

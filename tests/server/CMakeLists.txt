@@ -22,3 +22,13 @@ trajpred_test(server_reload_tests
   LIBS trajpred_server_testing trajpred_server_lib trajpred_client_lib
   LABELS "asan")
 add_dependencies(server_reload_tests trajpred-server)
+
+# A client in another language: Python's gRPC with stubs from our proto, answers checked against
+# the PyTorch reference (skipped, exit 77, without python3-grpcio or python3-torch).
+if(Python3_EXECUTABLE)
+  add_test(NAME server_python_client
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python_client_test.py
+            $<TARGET_FILE:trajpred-server>)
+  set_tests_properties(server_python_client PROPERTIES
+    LABELS "asan" SKIP_RETURN_CODE 77 TIMEOUT 120)
+endif()

@@ -79,12 +79,11 @@ InferenceJob JobFor(std::shared_ptr<const ServedModel> model, Slot& slot, float 
   job.futures = slot.future.data();
   job.n = 1;
   job.done = [&slot](const absl::Status& s, const JobTiming& t) {
-    {
-      std::lock_guard<std::mutex> lock(slot.mu);
-      slot.done = true;
-      slot.status = s;
-      slot.timing = t;
-    }
+    // Notified under the lock: the waiter may destroy the slot as soon as it sees done.
+    std::lock_guard<std::mutex> lock(slot.mu);
+    slot.done = true;
+    slot.status = s;
+    slot.timing = t;
     slot.cv.notify_all();
   };
   return job;
