@@ -27,6 +27,18 @@ absl::Status InferenceQueue::Submit(InferenceJob job) {
         absl::StrCat("the server's queue is full (", queued_scenes_, " scenes waiting, limit ",
                      options_.max_queued_scenes, "); retry with backoff"));
   }
+  if (job.may_run_inline && options_.inline_when_idle && queue_.empty() &&
+      running_ < static_cast<int>(workers_.size()) && job.n <= options_.max_batch) {
+    ++running_;
+    lock.unlock();
+    std::vector<Queued> batch;
+    batch.push_back(Queued{std::move(job), absl::Now()});
+    thread_local std::vector<float> scenes, futures;
+    RunBatch(batch, scenes, futures);
+    lock.lock();
+    --running_;
+    return absl::OkStatus();
+  }
   queued_scenes_ += job.n;
   queue_.push_back(Queued{std::move(job), absl::Now()});
   lock.unlock();
@@ -97,8 +109,11 @@ void InferenceQueue::Work() {
     {
       std::unique_lock<std::mutex> lock(mu_);
       if (!TakeBatch(lock, &batch)) return;
+      ++running_;
     }
     RunBatch(batch, scenes, futures);
+    std::lock_guard<std::mutex> lock(mu_);
+    --running_;
   }
 }
 

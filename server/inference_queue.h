@@ -38,8 +38,11 @@ struct InferenceJob {
   int n = 0;
   absl::Time deadline = absl::InfiniteFuture();
   std::function<bool()> cancelled;  // may be empty
-  // Called exactly once from a worker (or from Stop), with OK, DEADLINE_EXCEEDED, CANCELLED,
-  // or the predictor's error. The buffers must live until then.
+  // With Options::inline_when_idle, a job that finds the queue empty and a core free is
+  // computed on the submitting thread, inside Submit (no hand-off to a worker).
+  bool may_run_inline = false;
+  // Called exactly once, from a worker or (may_run_inline) inside Submit, with OK,
+  // DEADLINE_EXCEEDED, CANCELLED, or the predictor's error. The buffers must live until then.
   std::function<void(const absl::Status&, const JobTiming&)> done;
 };
 
@@ -50,6 +53,10 @@ class InferenceQueue {
     int max_batch = 64;                               // scenes coalesced into one forward pass
     absl::Duration max_delay = absl::ZeroDuration();  // wait for a fuller batch, at most
     int64_t max_queued_scenes = 16384;                // beyond this Submit sheds load
+    // Fewer forward passes than `workers` running and nothing queued: compute may_run_inline
+    // jobs on the caller's thread. Saves a thread hand-off per call at low load; under load
+    // jobs queue and batch as usual.
+    bool inline_when_idle = true;
   };
   // Told the size of every forward pass.
   using BatchObserver = std::function<void(int scenes)>;
@@ -87,6 +94,7 @@ class InferenceQueue {
   std::condition_variable wake_;
   std::deque<Queued> queue_;   // guarded by mu_
   int64_t queued_scenes_ = 0;  // guarded by mu_
+  int running_ = 0;            // forward passes in progress, guarded by mu_
   bool stopping_ = false;      // guarded by mu_
   std::vector<std::thread> workers_;
 };

@@ -52,6 +52,10 @@ const std::vector<FlagSpec>& Flags() {
        "64"},
       {"max_delay_us", "longest a Predict waits for others to batch with (µs; 0: never waits)",
        "0"},
+      {"inline_when_idle",
+       "true: a Predict that finds the queue empty and a core free is computed on the gRPC "
+       "thread that received it (no hand-off); false: always via the workers",
+       "true"},
       {"max_queued_scenes", "scenes waiting for a worker beyond which calls get RESOURCE_EXHAUSTED",
        "16384"},
       {"max_batch_scenes", "most scenes one BatchPredict may carry", "4096"},
@@ -232,6 +236,10 @@ int Run(int argc, char** argv) {
   queue_options.max_batch = static_cast<int>(*max_batch);
   queue_options.max_delay = absl::Microseconds(*max_delay_us);
   queue_options.max_queued_scenes = *max_queued;
+  if (args->Get("inline_when_idle") != "true" && args->Get("inline_when_idle") != "false") {
+    return Fail("--inline_when_idle is true or false");
+  }
+  queue_options.inline_when_idle = args->Get("inline_when_idle") == "true";
   InferenceQueue queue(queue_options, [&metrics](int scenes) { metrics.RecordBatch(scenes); });
   PredictionService::Options service_options;
   service_options.max_batch_scenes = static_cast<int>(*max_batch_scenes);

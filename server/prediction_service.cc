@@ -117,6 +117,7 @@ grpc::ServerUnaryReactor* PredictionService::Predict(grpc::CallbackServerContext
   job.scenes = call->scene;
   job.futures = call->future;
   job.n = 1;
+  job.may_run_inline = true;
   job.deadline = DeadlineOf(*ctx);
   if (job.deadline <= call->start) {
     Finish(reactor, Method::kPredict, call->start,

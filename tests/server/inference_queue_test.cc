@@ -191,6 +191,26 @@ TEST(InferenceQueueTest, AFullQueueShedsLoadAndStopFinishesWhatWasAccepted) {
   EXPECT_EQ(queue.Submit(JobFor(model, slots[4], 4)).code(), absl::StatusCode::kUnavailable);
 }
 
+TEST(InferenceQueueTest, AnIdleQueueComputesInlineJobsOnTheCallersThread) {
+  auto gate = std::make_shared<GatePredictor>();
+  gate->Open();
+  auto model = Serve(gate, "g");
+  InferenceQueue queue(OneWorker());
+  Slot slot;
+  std::thread::id ran_on;
+  InferenceJob job = JobFor(model, slot, 4);
+  job.may_run_inline = true;
+  auto done = job.done;
+  job.done = [&ran_on, done](const absl::Status& s, const JobTiming& t) {
+    ran_on = std::this_thread::get_id();
+    done(s, t);
+  };
+  ASSERT_TRUE(queue.Submit(std::move(job)).ok());
+  EXPECT_TRUE(slot.done) << "finished inside Submit";
+  EXPECT_EQ(ran_on, std::this_thread::get_id());
+  EXPECT_EQ(slot.future[0], 5.0f);
+}
+
 // Many threads, real weights, two workers, a batching delay: every answer equals the direct one.
 TEST(InferenceQueueTest, ConcurrentSubmittersGetTheDirectAnswers) {
   LoadedModel loaded =
