@@ -65,7 +65,10 @@ struct BatchCall {
 
 PredictionService::PredictionService(ModelRegistry* registry, InferenceQueue* queue,
                                      Metrics* metrics, Options options)
-    : registry_(registry), queue_(queue), metrics_(metrics), options_(std::move(options)) {}
+    : registry_(registry), queue_(queue), metrics_(metrics), options_(std::move(options)) {
+  SetMessageAllocatorFor_Predict(&predict_arena_);
+  SetMessageAllocatorFor_BatchPredict(&batch_arena_);
+}
 
 grpc::Status PredictionService::Authorize(const grpc::CallbackServerContext& ctx) const {
   if (options_.bearer_token.empty()) return grpc::Status::OK;

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "grpcpp/grpcpp.h"
+#include "server/arena_allocator.h"
 #include "server/inference_queue.h"
 #include "server/metrics.h"
 #include "server/model_registry.h"
@@ -54,6 +55,9 @@ class PredictionService final : public trajpred::v1::TrajectoryPredictor::Callba
   InferenceQueue* const queue_;
   Metrics* const metrics_;
   const Options options_;
+  ArenaAllocator<trajpred::v1::PredictRequest, trajpred::v1::PredictResponse> predict_arena_;
+  ArenaAllocator<trajpred::v1::BatchPredictRequest, trajpred::v1::BatchPredictResponse>
+      batch_arena_;
   std::atomic<int64_t> started_{0};
   std::atomic<int64_t> finished_{0};
 };
