@@ -27,8 +27,8 @@ absl::Status InferenceQueue::Submit(InferenceJob job) {
         absl::StrCat("the server's queue is full (", queued_scenes_, " scenes waiting, limit ",
                      options_.max_queued_scenes, "); retry with backoff"));
   }
-  if (job.may_run_inline && options_.inline_when_idle && queue_.empty() &&
-      running_ < static_cast<int>(workers_.size()) && job.n <= options_.max_batch) {
+  if (job.may_run_inline && options_.inline_when_idle && queue_.empty() && running_ == 0 &&
+      job.n <= options_.max_batch) {
     ++running_;
     lock.unlock();
     std::vector<Queued> batch;

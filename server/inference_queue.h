@@ -38,8 +38,8 @@ struct InferenceJob {
   int n = 0;
   absl::Time deadline = absl::InfiniteFuture();
   std::function<bool()> cancelled;  // may be empty
-  // With Options::inline_when_idle, a job that finds the queue empty and a core free is
-  // computed on the submitting thread, inside Submit (no hand-off to a worker).
+  // With Options::inline_when_idle, a job that finds the server idle is computed on the
+  // submitting thread, inside Submit (no hand-off to a worker).
   bool may_run_inline = false;
   // Called exactly once, from a worker or (may_run_inline) inside Submit, with OK,
   // DEADLINE_EXCEEDED, CANCELLED, or the predictor's error. The buffers must live until then.
@@ -53,10 +53,10 @@ class InferenceQueue {
     int max_batch = 64;                               // scenes coalesced into one forward pass
     absl::Duration max_delay = absl::ZeroDuration();  // wait for a fuller batch, at most
     int64_t max_queued_scenes = 16384;                // beyond this Submit sheds load
-    // Fewer forward passes than `workers` running and nothing queued: compute may_run_inline
-    // jobs on the caller's thread. Saves a thread hand-off per call at low load; under load
-    // jobs queue and batch as usual.
-    bool inline_when_idle = true;
+    // No forward pass running and nothing queued: compute may_run_inline jobs on the caller's
+    // thread, saving a thread hand-off. Off by default: the caller is a gRPC thread, and while
+    // it computes, requests wait in gRPC instead of reaching the queue to be batched.
+    bool inline_when_idle = false;
   };
   // Told the size of every forward pass.
   using BatchObserver = std::function<void(int scenes)>;

@@ -53,9 +53,9 @@ const std::vector<FlagSpec>& Flags() {
       {"max_delay_us", "longest a Predict waits for others to batch with (µs; 0: never waits)",
        "0"},
       {"inline_when_idle",
-       "true: a Predict that finds the queue empty and a core free is computed on the gRPC "
-       "thread that received it (no hand-off); false: always via the workers",
-       "true"},
+       "true: a Predict that finds the server idle is computed on the gRPC thread that "
+       "received it (no thread hand-off); false: always via the workers (batches better)",
+       "false"},
       {"max_queued_scenes", "scenes waiting for a worker beyond which calls get RESOURCE_EXHAUSTED",
        "16384"},
       {"max_batch_scenes", "most scenes one BatchPredict may carry", "4096"},

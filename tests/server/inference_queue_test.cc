@@ -195,7 +195,9 @@ TEST(InferenceQueueTest, AnIdleQueueComputesInlineJobsOnTheCallersThread) {
   auto gate = std::make_shared<GatePredictor>();
   gate->Open();
   auto model = Serve(gate, "g");
-  InferenceQueue queue(OneWorker());
+  InferenceQueue::Options options = OneWorker();
+  options.inline_when_idle = true;
+  InferenceQueue queue(options);
   Slot slot;
   std::thread::id ran_on;
   InferenceJob job = JobFor(model, slot, 4);
