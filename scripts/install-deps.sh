@@ -8,7 +8,7 @@ packages=(
   libeigen3-dev libabsl-dev
   libgrpc++-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc
   libgtest-dev libgmock-dev googletest libbenchmark-dev
-  nlohmann-json3-dev zlib1g-dev libssl-dev prometheus-cpp-dev
+  nlohmann-json3-dev zlib1g-dev libssl-dev openssl prometheus-cpp-dev
   python3 python3-torch python3-numpy python3-grpcio python3-protobuf
 )
 

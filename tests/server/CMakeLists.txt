@@ -32,3 +32,9 @@ if(Python3_EXECUTABLE)
   set_tests_properties(server_python_client PROPERTIES
     LABELS "asan" SKIP_RETURN_CODE 77 TIMEOUT 120)
 endif()
+
+trajpred_test(server_security_tests
+  SOURCES security_test.cc
+  LIBS trajpred_server_testing trajpred_client_lib
+  LABELS "asan")
+add_dependencies(server_security_tests trajpred-server)
