@@ -1,0 +1,85 @@
+// The real trajpred-client binary against the real server: predict from the example scene (its
+// JSON answer equals the in-process model), batch, info, health and its exit codes.
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <random>
+
+#include "client/scene_json.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "model/weights/model_file.h"
+#include "model/weights/sha256.h"
+#include "server/scene_codec.h"
+#include "tests/server/server_process.h"
+
+namespace trajpred::testing {
+namespace {
+
+using ::testing::HasSubstr;
+
+// Runs the client; its stdout, and its exit code in *code.
+std::string RunClient(const std::string& args, int* code) {
+  const std::string command = std::string(TRAJPRED_CLIENT_BINARY) + " " + args + " 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  for (size_t n; (n = fread(buf, 1, sizeof buf, pipe)) > 0;) out.append(buf, n);
+  const int status = pclose(pipe);
+  *code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return out;
+}
+
+TEST(ClientCliTest, PredictInfoBatchAndHealth) {
+  const std::string dir = MakeTempDir("client");
+  const std::string bytes = ModelBytes(Architecture::kCnnLstm, 9);
+  WriteFile(dir + "/m.safetensors", bytes);
+  ServerProcess server({"--model", "m=" + dir + "/m.safetensors"});
+  const std::string target = " --target " + server.target();
+  const std::string example = std::string(TRAJPRED_SOURCE_DIR) + "/examples/scene.json";
+  int code = -1;
+
+  const std::string predicted = RunClient("predict --json --scene " + example + target, &code);
+  ASSERT_EQ(code, 0) << predicted;
+  nlohmann::json j = nlohmann::json::parse(predicted);
+  EXPECT_EQ(j["version"], Sha256Hex(bytes));
+  // The same scene through the model in this process.
+  absl::StatusOr<std::vector<trajpred::v1::Scene>> scenes = client::ReadScenesJson(example);
+  ASSERT_TRUE(scenes.ok());
+  std::vector<float> in(kSceneFloats), out(kFutureFloats);
+  server::EgoOrigin origin;
+  ASSERT_FALSE(server::EncodeScene(scenes->front(), "scene", in.data(), &origin).has_value());
+  ASSERT_TRUE(LoadModelFromBytes(bytes)->predictor->Predict(in, absl::MakeSpan(out)).ok());
+  trajpred::v1::Trajectory want;
+  server::DecodeFuture(out.data(), origin, &want);
+  ASSERT_EQ(j["trajectory"].size(), 10u);
+  for (int i = 0; i < 10; ++i) {
+    EXPECT_NEAR(j["trajectory"][i][0].get<double>(), want.points(i).x(), 1e-3);
+    EXPECT_NEAR(j["trajectory"][i][1].get<double>(), want.points(i).y(), 1e-3);
+  }
+
+  EXPECT_THAT(RunClient("info" + target, &code), HasSubstr("m (default): loaded"));
+  EXPECT_EQ(code, 0);
+  EXPECT_THAT(RunClient("batch --generate 20" + target, &code),
+              HasSubstr("20 scenes, 20 predicted, 0 with errors"));
+  EXPECT_EQ(code, 0);
+  EXPECT_EQ(RunClient("health" + target, &code), "SERVING\n");
+  EXPECT_EQ(code, 0);
+  EXPECT_THAT(RunClient("predict --model nope --scene " + example + target, &code),
+              HasSubstr("NOT_FOUND: no model named 'nope'"));
+  EXPECT_EQ(code, 1);
+  WriteFile(dir + "/bad.json", "{\"tracks\": [[[1, 2], [3]]]}");
+  EXPECT_THAT(RunClient("predict --scene " + dir + "/bad.json" + target, &code),
+              HasSubstr("slot 1 point 1: not [x, y] in metres"));
+  EXPECT_EQ(code, 1);
+}
+
+TEST(ClientCliTest, HealthIsNotServingWithoutWeights) {
+  const std::string dir = MakeTempDir("client");
+  ServerProcess server({"--model", "m=" + dir + "/absent.safetensors"});
+  int code = -1;
+  EXPECT_EQ(RunClient("health --target " + server.target(), &code), "NOT_SERVING\n");
+  EXPECT_EQ(code, 1);
+}
+
+}  // namespace
+}  // namespace trajpred::testing
