@@ -63,9 +63,10 @@ def main():
                                    "--reload_interval", "0.2"],
                                   stderr=open(os.path.join(work, "server.log"), "w")))
     cpp = f"127.0.0.1:{wait_port(ports, procs[-1], 'trajpred-server')}"
-    # Two variants for the defaults' measurements: inline compute when idle, and a batching delay.
+    # Two variants for the defaults' measurements: no inline compute, and a batching delay.
     variants = {}
-    for name, flags in (("inline", ["--inline_when_idle", "true"]), ("delay200", ["--max_delay_us", "200"])):
+    for name, flags in (("noinline", ["--inline_when_idle", "false"]),
+                        ("delay200", ["--max_delay_us", "200"])):
         vports = os.path.join(work, f"ports_{name}")
         procs.append(subprocess.Popen([server_bin, "--model", f"m={weights}", "--address", "127.0.0.1:0",
                                        "--metrics_address", "", "--port_file", vports, *flags],
@@ -102,10 +103,10 @@ def main():
     run("in-process batch(256) c=2", "--inprocess", weights, "--mode", "batch", "--batch", "256",
         "--concurrency", "2")
     run("trajpred-server Predict c=1", "--target", cpp, "--concurrency", "1")
-    run("trajpred-server --inline_when_idle true, Predict c=1", "--target", variants["inline"],
+    run("trajpred-server --inline_when_idle false, Predict c=1", "--target", variants["noinline"],
         "--concurrency", "1")
     run("trajpred-server Predict c=32", "--target", cpp, "--concurrency", "32")
-    run("trajpred-server --inline_when_idle true, Predict c=32", "--target", variants["inline"],
+    run("trajpred-server --inline_when_idle false, Predict c=32", "--target", variants["noinline"],
         "--concurrency", "32")
     run("trajpred-server --max_delay_us 200, Predict c=32", "--target", variants["delay200"],
         "--concurrency", "32")

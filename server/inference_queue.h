@@ -54,9 +54,9 @@ class InferenceQueue {
     absl::Duration max_delay = absl::ZeroDuration();  // wait for a fuller batch, at most
     int64_t max_queued_scenes = 16384;                // beyond this Submit sheds load
     // No forward pass running and nothing queued: compute may_run_inline jobs on the caller's
-    // thread, saving a thread hand-off. Off by default: the caller is a gRPC thread, and while
-    // it computes, requests wait in gRPC instead of reaching the queue to be batched.
-    bool inline_when_idle = false;
+    // thread, saving a thread hand-off (measured: lower latency at concurrency 1, no loss at 32,
+    // docs/BENCHMARKS.md). Under load forward passes are running, so jobs queue and batch.
+    bool inline_when_idle = true;
   };
   // Told the size of every forward pass.
   using BatchObserver = std::function<void(int scenes)>;

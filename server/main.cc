@@ -54,8 +54,8 @@ const std::vector<FlagSpec>& Flags() {
        "0"},
       {"inline_when_idle",
        "true: a Predict that finds the server idle is computed on the gRPC thread that "
-       "received it (no thread hand-off); false: always via the workers (batches better)",
-       "false"},
+       "received it (no thread hand-off); false: always via the workers",
+       "true"},
       {"max_queued_scenes", "scenes waiting for a worker beyond which calls get RESOURCE_EXHAUSTED",
        "16384"},
       {"max_batch_scenes", "most scenes one BatchPredict may carry", "4096"},
