@@ -13,9 +13,18 @@ target_link_libraries(trajpred_client_connection
   PRIVATE nlohmann_json::nlohmann_json)
 trajpred_target(trajpred_client_connection)
 
+# predict --ngsim uses the NGSIM pipeline (model/ngsim) when it is part of the build.
 add_executable(trajpred-client client_main.cc)
 target_link_libraries(trajpred-client PRIVATE trajpred_client_connection trajpred_client_lib
   nlohmann_json::nlohmann_json)
+if(TARGET trajpred_ngsim)
+  add_library(trajpred_client_ngsim ngsim_scene.cc)
+  target_link_libraries(trajpred_client_ngsim PUBLIC trajpred_ngsim trajpred_proto)
+  target_include_directories(trajpred_client_ngsim PUBLIC ${PROJECT_SOURCE_DIR})
+  trajpred_target(trajpred_client_ngsim)
+  target_link_libraries(trajpred-client PRIVATE trajpred_client_ngsim)
+  target_compile_definitions(trajpred-client PRIVATE TRAJPRED_CLIENT_WITH_NGSIM=1)
+endif()
 trajpred_target(trajpred-client)
 
 add_executable(trajpred-load load_main.cc)

@@ -3,8 +3,10 @@
 //   trajpred-client batch --scenes FILE.json | --generate N
 //   trajpred-client info [--model NAME] | list | health [--service NAME]
 //   trajpred-client example-scene [--seed S]   (prints a plausible scene JSON in metres)
+#include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -14,6 +16,9 @@
 #include "absl/time/time.h"
 #include "client/connection.h"
 #include "client/generated_scenes.h"
+#ifdef TRAJPRED_CLIENT_WITH_NGSIM
+#include "client/ngsim_scene.h"
+#endif
 #include "client/scene_json.h"
 #include "google/protobuf/util/json_util.h"
 #include "grpc/health/v1/health.grpc.pb.h"
@@ -26,17 +31,26 @@ namespace v1 = trajpred::v1;
 
 std::vector<FlagSpec> Flags() {
   std::vector<FlagSpec> flags = ConnectionFlags();
-  flags.insert(flags.end(),
-               {
-                   {"model", "model name on the server (default: the server's default)", ""},
-                   {"scene", "predict: JSON scene in metres ({\"tracks\": [[[x,y]×16]×9]})", ""},
-                   {"scenes", "batch: JSON {\"scenes\": [scene, …]}", ""},
-                   {"generate", "batch: send this many generated scenes instead of --scenes", ""},
-                   {"seed", "example-scene / --generate: random seed", "1"},
-                   {"service", "health: the service to ask about (\"\" = the whole server)", ""},
-                   {"json", "print the response as JSON", "", false, true},
-                   {"help", "print this help", "", false, true},
-               });
+  flags.insert(
+      flags.end(),
+      {
+          {"model", "model name on the server (default: the server's default)", ""},
+          {"scene", "predict: JSON scene in metres ({\"tracks\": [[[x,y]×16]×9]})", ""},
+          {"ngsim",
+           "predict: build the scene from this NGSIM file (any of its shapes, gzip too) "
+           "with --vehicle and --frame, and print the recorded future beside the prediction",
+           ""},
+          {"vehicle", "predict --ngsim: the ego's Vehicle_ID", ""},
+          {"frame", "predict --ngsim: the current Frame_ID t", ""},
+          {"period", "predict --ngsim: recording period index in a combined file (default: first)",
+           "-1"},
+          {"scenes", "batch: JSON {\"scenes\": [scene, …]}", ""},
+          {"generate", "batch: send this many generated scenes instead of --scenes", ""},
+          {"seed", "example-scene / --generate: random seed", "1"},
+          {"service", "health: the service to ask about (\"\" = the whole server)", ""},
+          {"json", "print the response as JSON", "", false, true},
+          {"help", "print this help", "", false, true},
+      });
   return flags;
 }
 
@@ -60,14 +74,6 @@ void PrintTrajectory(const v1::Trajectory& t) {
   for (int i = 0; i < t.points_size(); ++i) {
     std::printf("  %6.1f %12.3f %12.3f\n", 0.5 * (i + 1), t.points(i).x(), t.points(i).y());
   }
-}
-
-std::string TrajectoryJson(const v1::Trajectory& t) {
-  std::string out = "[";
-  for (int i = 0; i < t.points_size(); ++i) {
-    absl::StrAppendFormat(&out, "%s[%.4f, %.4f]", i ? ", " : "", t.points(i).x(), t.points(i).y());
-  }
-  return out + "]";
 }
 
 void PrintInfo(const v1::ModelInfo& m) {
@@ -121,27 +127,75 @@ int Run(int argc, char** argv) {
   const bool json = args->Has("json");
 
   if (command == "predict") {
-    if (!args->Has("scene"))
-      return Fail("predict needs --scene FILE.json (see examples/scene.json)");
-    absl::StatusOr<std::vector<v1::Scene>> scenes = ReadScenesJson(args->Get("scene"));
-    if (!scenes.ok()) return Fail(std::string(scenes.status().message()));
-    if (scenes->size() != 1) return Fail("--scene holds a batch: use `batch --scenes`");
     v1::PredictRequest request;
     request.set_model(args->Get("model"));
-    *request.mutable_scene() = scenes->front();
+    std::optional<v1::Trajectory> truth;
+    if (args->Has("ngsim")) {
+#ifdef TRAJPRED_CLIENT_WITH_NGSIM
+      absl::StatusOr<int64_t> vehicle = args->GetInt("vehicle");
+      absl::StatusOr<int64_t> frame = args->GetInt("frame");
+      absl::StatusOr<int64_t> period = args->GetInt("period");
+      if (!vehicle.ok() || !frame.ok() || !period.ok()) {
+        return Fail("predict --ngsim needs --vehicle ID and --frame F (integers)");
+      }
+      absl::StatusOr<NgsimScene> piece =
+          SceneFromNgsim(args->Get("ngsim"), static_cast<int32_t>(*vehicle),
+                         static_cast<int32_t>(*frame), static_cast<int>(*period));
+      if (!piece.ok()) return Fail(std::string(piece.status().message()));
+      *request.mutable_scene() = piece->scene;
+      truth = piece->truth;
+      if (!json) {
+        std::string ids;
+        for (int32_t id : piece->vehicle_ids) absl::StrAppend(&ids, ids.empty() ? "" : " ", id);
+        std::printf("vehicle %lld at frame %lld (period %d), slots 1-9: %s\n",
+                    static_cast<long long>(*vehicle), static_cast<long long>(*frame), piece->period,
+                    ids.c_str());
+      }
+#else
+      return Fail("this trajpred-client was built without the NGSIM pipeline (model/ngsim)");
+#endif
+    } else if (args->Has("scene")) {
+      absl::StatusOr<std::vector<v1::Scene>> scenes = ReadScenesJson(args->Get("scene"));
+      if (!scenes.ok()) return Fail(std::string(scenes.status().message()));
+      if (scenes->size() != 1) return Fail("--scene holds a batch: use `batch --scenes`");
+      *request.mutable_scene() = scenes->front();
+    } else {
+      return Fail(
+          "predict needs --scene FILE.json (see examples/scene.json) or --ngsim FILE "
+          "--vehicle ID --frame F");
+    }
     v1::PredictResponse response;
     grpc::ClientContext ctx;
     connection->Prepare(&ctx);
     grpc::Status status = stub->Predict(&ctx, request, &response);
     if (!status.ok()) return Fail(Describe(status));
     if (json) {
-      std::printf("{\"model\": \"%s\", \"version\": \"%s\", \"trajectory\": %s}\n",
-                  response.model().name().c_str(), response.model().version().c_str(),
-                  TrajectoryJson(response.trajectory()).c_str());
-    } else {
-      PrintModel(response.model());
-      std::printf("ego future (caller's frame, metres):\n");
+      nlohmann::json out = {{"model", response.model().name()},
+                            {"version", response.model().version()}};
+      nlohmann::json points = nlohmann::json::array();
+      for (const v1::Point& p : response.trajectory().points()) points.push_back({p.x(), p.y()});
+      out["trajectory"] = points;
+      if (truth) {
+        nlohmann::json t = nlohmann::json::array();
+        for (const v1::Point& p : truth->points()) t.push_back({p.x(), p.y()});
+        out["truth"] = t;
+      }
+      std::printf("%s\n", out.dump().c_str());
+      return 0;
+    }
+    PrintModel(response.model());
+    std::printf("ego future (caller's frame, metres):\n");
+    if (!truth) {
       PrintTrajectory(response.trajectory());
+      return 0;
+    }
+    std::printf("  %6s %10s %10s %10s %10s %9s\n", "t (s)", "x pred", "y pred", "x true", "y true",
+                "error m");
+    for (int i = 0; i < response.trajectory().points_size() && i < truth->points_size(); ++i) {
+      const v1::Point& p = response.trajectory().points(i);
+      const v1::Point& q = truth->points(i);
+      std::printf("  %6.1f %10.3f %10.3f %10.3f %10.3f %9.3f\n", 0.5 * (i + 1), p.x(), p.y(), q.x(),
+                  q.y(), std::hypot(p.x() - q.x(), p.y() - q.y()));
     }
     return 0;
   }

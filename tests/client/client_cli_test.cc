@@ -1,6 +1,7 @@
 // The real trajpred-client binary against the real server: predict from the example scene (its
 // JSON answer equals the in-process model), batch, info, health and its exit codes.
 #include <cstdio>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <random>
 
@@ -70,6 +71,33 @@ TEST(ClientCliTest, PredictInfoBatchAndHealth) {
   WriteFile(dir + "/bad.json", "{\"tracks\": [[[1, 2], [3]]]}");
   EXPECT_THAT(RunClient("predict --scene " + dir + "/bad.json" + target, &code),
               HasSubstr("slot 1 point 1: not [x, y] in metres"));
+  EXPECT_EQ(code, 1);
+}
+
+// A scene built from the shared US-101 chunk by the NGSIM pipeline; the printed truth is the
+// file's own rows (vehicle 20: Local_X/Local_Y at frame 250 = t + 5 s, in metres).
+TEST(ClientCliTest, PredictFromAnNgsimFileShowsTheRecordedFuture) {
+  const std::string chunk =
+      std::string(TRAJPRED_SHARED_DATA_DIR) + "/ngsim/us101-0750am-0805am-first65535.csv";
+  if (!std::ifstream(chunk)) GTEST_SKIP() << "the shared NGSIM chunk is absent: " << chunk;
+  const std::string dir = MakeTempDir("client");
+  WriteFile(dir + "/m.safetensors", ModelBytes(Architecture::kCnnLstm, 9));
+  ServerProcess server({"--model", "m=" + dir + "/m.safetensors"});
+  int code = -1;
+  const std::string out = RunClient(
+      "predict --json --ngsim " + chunk + " --vehicle 20 --frame 200 --target " + server.target(),
+      &code);
+  ASSERT_EQ(code, 0) << out;
+  nlohmann::json j = nlohmann::json::parse(out);
+  ASSERT_EQ(j["truth"].size(), 10u);
+  EXPECT_NEAR(j["truth"][9][0].get<double>(), 8.98611, 1e-3);
+  EXPECT_NEAR(j["truth"][9][1].get<double>(), 261.418, 1e-3);
+  EXPECT_EQ(j["trajectory"].size(), 10u);
+  EXPECT_THAT(
+      RunClient(
+          "predict --ngsim " + chunk + " --vehicle 100 --frame 600 --target " + server.target(),
+          &code),
+      HasSubstr("no scene for vehicle 100 at frame 600: one of its eight neighbours is missing"));
   EXPECT_EQ(code, 1);
 }
 
