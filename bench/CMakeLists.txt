@@ -6,3 +6,12 @@ add_executable(ngsim_bench ngsim_bench.cc)
 target_link_libraries(ngsim_bench PRIVATE trajpred_ngsim benchmark::benchmark ZLIB::ZLIB absl::str_format)
 target_compile_definitions(ngsim_bench PRIVATE TRAJPRED_SHARED_DATA_DIR="${TRAJPRED_SHARED_DATA_DIR}")
 trajpred_target(ngsim_bench)
+
+# The model core beside PyTorch: bench/run_model_bench.py runs both.
+add_executable(model_bench model_bench.cc)
+target_link_libraries(model_bench PRIVATE trajpred_model benchmark::benchmark absl::strings)
+trajpred_target(model_bench)
+
+add_executable(train_bench train_bench.cc)
+target_link_libraries(train_bench PRIVATE trajpred_training)
+trajpred_target(train_bench)
