@@ -14,7 +14,7 @@
 
 #include "absl/strings/str_format.h"
 #include "model/dataset/dataset_file.h"
-#include "model/dataset/file_bytes.h"
+#include "model/core/file_io.h"
 #include "model/ngsim/dataset_builder.h"
 #include "model/ngsim/ngsim_reader.h"
 #include "model/ngsim/pieces.h"
@@ -97,13 +97,13 @@ void ParseBench(benchmark::State& state, const std::string& bytes, const std::st
 }
 
 void BM_ParseSyntheticCsv(benchmark::State& state) {
-  static const std::string bytes = *ReadWholeFile(SyntheticPath());
+  static const std::string bytes = *ReadFileBytes(SyntheticPath());
   ParseBench(state, bytes, "synthetic.csv");
 }
 BENCHMARK(BM_ParseSyntheticCsv)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_ParseSyntheticCsvGzip(benchmark::State& state) {
-  static const std::string bytes = Gzip(*ReadWholeFile(SyntheticPath()));
+  static const std::string bytes = Gzip(*ReadFileBytes(SyntheticPath()));
   ParseBench(state, bytes, "synthetic.csv.gz");
 }
 BENCHMARK(BM_ParseSyntheticCsvGzip)->Unit(benchmark::kMillisecond)->UseRealTime();
@@ -113,7 +113,7 @@ void BM_ReadSyntheticFile(benchmark::State& state) {
   const std::string& path = SyntheticPath();  // written before the clock starts
   int64_t rows = 0;
   for (auto _ : state) {
-    absl::StatusOr<std::string> bytes = ReadWholeFile(path);
+    absl::StatusOr<std::string> bytes = ReadFileBytes(path);
     absl::StatusOr<NgsimFile> file = ParseNgsim(path, *bytes, {});
     rows += file->report.rows_accepted;
   }
@@ -127,14 +127,14 @@ void BM_ParseSharedChunk(benchmark::State& state) {
     state.SkipWithError("shared chunk absent");
     return;
   }
-  static const std::string bytes = *ReadWholeFile(kChunk);
+  static const std::string bytes = *ReadFileBytes(kChunk);
   ParseBench(state, bytes, kChunk);
 }
 BENCHMARK(BM_ParseSharedChunk)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 const NgsimRecording& SyntheticRecording() {
   static const NgsimFile* file =
-      new NgsimFile(*ParseNgsim("synthetic.csv", *ReadWholeFile(SyntheticPath()), {}));
+      new NgsimFile(*ParseNgsim("synthetic.csv", *ReadFileBytes(SyntheticPath()), {}));
   return file->recordings[0];
 }
 

@@ -1,6 +1,7 @@
 # The model core: layers, architectures, weights I/O. Depends on nothing of the server.
 add_library(trajpred_model
   core/architecture.cc
+  core/file_io.cc
   core/constant_velocity.cc
   core/neural_predictor.cc
   core/predictor.cc

@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
-#include "model/dataset/file_bytes.h"
+#include "model/core/file_io.h"
 #include "model/weights/safetensors.h"
 #include "model/weights/sha256.h"
 
@@ -243,7 +243,7 @@ absl::Status WriteDatasetFile(const std::string& path, const Dataset& dataset) {
 }
 
 absl::StatusOr<Dataset> ReadDatasetFile(const std::string& path) {
-  absl::StatusOr<std::string> bytes = ReadWholeFile(path);
+  absl::StatusOr<std::string> bytes = ReadFileBytes(path);
   if (!bytes.ok()) return bytes.status();
   absl::StatusOr<Dataset> d = ParseDataset(*bytes);
   if (!d.ok())

@@ -8,7 +8,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
-#include "model/dataset/file_bytes.h"
+#include "model/core/file_io.h"
 #include "model/weights/sha256.h"
 
 namespace trajpred {
@@ -86,7 +86,7 @@ absl::StatusOr<DatasetBuild> BuildDataset(const std::vector<std::string>& paths,
   for (size_t s = 0; s < paths.size(); ++s) {
     const auto read_start = std::chrono::steady_clock::now();
     say(absl::StrCat("reading ", paths[s]));
-    absl::StatusOr<std::string> bytes = ReadWholeFile(paths[s]);
+    absl::StatusOr<std::string> bytes = ReadFileBytes(paths[s]);
     if (!bytes.ok()) return bytes.status();
     SourceSummary summary;
     summary.path = paths[s];

@@ -1,14 +1,9 @@
 #include "model/weights/safetensors.h"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <bit>
-#include <cerrno>
 #include <cstdint>
-#include <cstdio>
 #include <cstring>
-#include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <vector>
@@ -156,7 +151,8 @@ absl::StatusOr<SafetensorsContents> ParseSafetensors(absl::string_view bytes) {
   }
   const absl::string_view header = bytes.substr(8, header_len);
   const absl::string_view data = bytes.substr(8 + header_len);
-  nlohmann::json json = nlohmann::json::parse(std::string_view(header.data(), header.size()), nullptr, /*allow_exceptions=*/false);
+  nlohmann::json json = nlohmann::json::parse(std::string_view(header.data(), header.size()),
+                                              nullptr, /*allow_exceptions=*/false);
   if (json.is_discarded()) return Invalid("header is not valid JSON");
   if (!json.is_object()) return Invalid("header is not a JSON object");
 
@@ -223,7 +219,8 @@ std::string SerializeSafetensors(const SafetensorsContents& contents) {
   uint64_t offset = 0;
   for (const auto& [name, tensor] : contents.tensors) {
     const uint64_t bytes = tensor.data.size() * sizeof(float);
-    header[name] = {{"dtype", "F32"}, {"shape", tensor.shape}, {"data_offsets", {offset, offset + bytes}}};
+    header[name] = {
+        {"dtype", "F32"}, {"shape", tensor.shape}, {"data_offsets", {offset, offset + bytes}}};
     offset += bytes;
   }
   std::string json = header.dump();
@@ -233,45 +230,10 @@ std::string SerializeSafetensors(const SafetensorsContents& contents) {
   std::memcpy(out.data(), &len, 8);
   out += json;
   for (const auto& [name, tensor] : contents.tensors) {
-    out.append(reinterpret_cast<const char*>(tensor.data.data()), tensor.data.size() * sizeof(float));
+    out.append(reinterpret_cast<const char*>(tensor.data.data()),
+               tensor.data.size() * sizeof(float));
   }
   return out;
-}
-
-absl::StatusOr<std::string> ReadFileBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    const int err = errno;
-    const std::string message = absl::StrCat("cannot open '", path, "': ", std::strerror(err));
-    return err == ENOENT ? absl::NotFoundError(message) : absl::PermissionDeniedError(message);
-  }
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) return absl::DataLossError(absl::StrCat("error reading '", path, "'"));
-  return bytes;
-}
-
-absl::Status WriteFileAtomically(const std::string& path, absl::string_view bytes) {
-  const std::string temp = absl::StrCat(path, ".tmp.", ::getpid());
-  {
-    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
-    if (!out) {
-      return absl::PermissionDeniedError(
-          absl::StrCat("cannot write '", temp, "': ", std::strerror(errno)));
-    }
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) {
-      std::remove(temp.c_str());
-      return absl::DataLossError(absl::StrCat("error writing '", temp, "'"));
-    }
-  }
-  if (std::rename(temp.c_str(), path.c_str()) != 0) {
-    const std::string message =
-        absl::StrCat("cannot rename '", temp, "' to '", path, "': ", std::strerror(errno));
-    std::remove(temp.c_str());
-    return absl::PermissionDeniedError(message);
-  }
-  return absl::OkStatus();
 }
 
 }  // namespace trajpred

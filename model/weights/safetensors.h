@@ -10,10 +10,10 @@
 
 #include <map>
 #include <string>
-#include "absl/strings/string_view.h"
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "model/core/model_params.h"
 
 namespace trajpred {
@@ -30,13 +30,6 @@ absl::StatusOr<SafetensorsContents> ParseSafetensors(absl::string_view bytes);
 
 // Serialises with the tensors in name order, the header padded with spaces to 8 bytes.
 std::string SerializeSafetensors(const SafetensorsContents& contents);
-
-// Reads a whole file (NotFound / PermissionDenied etc. from the OS, then ParseSafetensors).
-absl::StatusOr<std::string> ReadFileBytes(const std::string& path);
-
-// Writes through a temporary file in the same directory and a rename, so that a reader (or a
-// server watching the path) sees either the old file or the whole new one.
-absl::Status WriteFileAtomically(const std::string& path, absl::string_view bytes);
 
 }  // namespace trajpred
 

@@ -9,7 +9,7 @@
 #include <set>
 #include <sstream>
 
-#include "model/dataset/file_bytes.h"
+#include "model/core/file_io.h"
 #include "model/ngsim/dataset_builder.h"
 
 namespace trajpred {
@@ -46,7 +46,7 @@ std::map<std::pair<int, int>, Raw> RawRows() {
 
 TEST(SharedChunkTest, FactsOfTheDataReadmeHold) {
   SKIP_WITHOUT_CHUNK();
-  absl::StatusOr<std::string> bytes = ReadWholeFile(kChunk);
+  absl::StatusOr<std::string> bytes = ReadFileBytes(kChunk);
   ASSERT_TRUE(bytes.ok());
   absl::StatusOr<NgsimFile> file = ParseNgsim(kChunk, *bytes, {});
   ASSERT_TRUE(file.ok()) << file.status();

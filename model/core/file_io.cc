@@ -1,18 +1,20 @@
-#include "model/dataset/file_bytes.h"
+#include "model/core/file_io.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
+#include <fstream>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 
 namespace trajpred {
 
-absl::StatusOr<std::string> ReadWholeFile(const std::string& path) {
+absl::StatusOr<std::string> ReadFileBytes(const std::string& path) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) {
     const int err = errno;
@@ -41,6 +43,30 @@ absl::StatusOr<std::string> ReadWholeFile(const std::string& path) {
   ::close(fd);
   bytes.resize(done);
   return bytes;
+}
+
+absl::Status WriteFileAtomically(const std::string& path, absl::string_view bytes) {
+  const std::string temp = absl::StrCat(path, ".tmp.", ::getpid());
+  {
+    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
+    if (!out) {
+      return absl::PermissionDeniedError(
+          absl::StrCat("cannot write '", temp, "': ", std::strerror(errno)));
+    }
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    out.flush();
+    if (!out) {
+      std::remove(temp.c_str());
+      return absl::DataLossError(absl::StrCat("error writing '", temp, "'"));
+    }
+  }
+  if (std::rename(temp.c_str(), path.c_str()) != 0) {
+    const std::string message =
+        absl::StrCat("cannot rename '", temp, "' to '", path, "': ", std::strerror(errno));
+    std::remove(temp.c_str());
+    return absl::PermissionDeniedError(message);
+  }
+  return absl::OkStatus();
 }
 
 }  // namespace trajpred
