@@ -76,7 +76,9 @@ class SecurityTest : public ::testing::Test {
 TEST_F(SecurityTest, TlsServesVerifiedClientsOnly) {
   ServerProcess server({"--model", "m=" + dir_ + "/model.safetensors", "--tls_cert",
                         dir_ + "/server.pem", "--tls_key", dir_ + "/server.key"});
-  const std::string target = "localhost:" + std::to_string(server.port());
+  // 127.0.0.1 (in the certificate) rather than localhost: no DNS lookup (c-ares leaks a few
+  // bytes per lookup, which LeakSanitizer reports).
+  const std::string target = server.target();
   EXPECT_EQ(Call(target, Tls(false)), grpc::StatusCode::OK);
   EXPECT_EQ(Call(target, grpc::InsecureChannelCredentials()), grpc::StatusCode::UNAVAILABLE);
 }
@@ -85,7 +87,9 @@ TEST_F(SecurityTest, MtlsNeedsAClientCertificateFromTheCa) {
   ServerProcess server({"--model", "m=" + dir_ + "/model.safetensors", "--tls_cert",
                         dir_ + "/server.pem", "--tls_key", dir_ + "/server.key", "--tls_client_ca",
                         dir_ + "/ca.pem"});
-  const std::string target = "localhost:" + std::to_string(server.port());
+  // 127.0.0.1 (in the certificate) rather than localhost: no DNS lookup (c-ares leaks a few
+  // bytes per lookup, which LeakSanitizer reports).
+  const std::string target = server.target();
   EXPECT_EQ(Call(target, Tls(true)), grpc::StatusCode::OK);
   EXPECT_NE(Call(target, Tls(false)), grpc::StatusCode::OK);
 }
@@ -95,7 +99,9 @@ TEST_F(SecurityTest, TokenOverTls) {
   ServerProcess server({"--model", "m=" + dir_ + "/model.safetensors", "--tls_cert",
                         dir_ + "/server.pem", "--tls_key", dir_ + "/server.key",
                         "--auth_token_file", dir_ + "/token"});
-  const std::string target = "localhost:" + std::to_string(server.port());
+  // 127.0.0.1 (in the certificate) rather than localhost: no DNS lookup (c-ares leaks a few
+  // bytes per lookup, which LeakSanitizer reports).
+  const std::string target = server.target();
   EXPECT_EQ(Call(target, Tls(false), "tok-123"), grpc::StatusCode::OK);
   EXPECT_EQ(Call(target, Tls(false), "tok-124"), grpc::StatusCode::UNAUTHENTICATED);
   EXPECT_EQ(Call(target, Tls(false)), grpc::StatusCode::UNAUTHENTICATED);
