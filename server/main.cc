@@ -138,6 +138,15 @@ int Fail(const std::string& message) {
 }
 
 int Run(int argc, char** argv) {
+  // Signals are taken by one thread with sigwait, so handlers never run on arbitrary threads.
+  // They are blocked first of all, before gRPC (even creating credentials) starts threads, so
+  // that every thread inherits the mask.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGHUP);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   absl::StatusOr<Args> args = Args::Parse(argc, argv, 1, Flags());
   if (!args.ok() || args->Has("help")) {
     if (!args.ok())
@@ -220,15 +229,6 @@ int Run(int argc, char** argv) {
     }
     credentials = grpc::SslServerCredentials(ssl);
   }
-
-  // Signals are taken by one thread with sigwait, so handlers never run on arbitrary threads.
-  // They are blocked before any thread starts so that every thread inherits the mask.
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGTERM);
-  sigaddset(&signals, SIGINT);
-  sigaddset(&signals, SIGHUP);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
   registry.Poll(/*ignore_settle=*/true);  // the first load, before the port opens
   InferenceQueue::Options queue_options;
