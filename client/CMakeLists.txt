@@ -17,3 +17,11 @@ add_executable(trajpred-client client_main.cc)
 target_link_libraries(trajpred-client PRIVATE trajpred_client_connection trajpred_client_lib
   nlohmann_json::nlohmann_json)
 trajpred_target(trajpred-client)
+
+# replay (issue 6): an NGSIM file streamed to SceneStream.
+add_library(trajpred_replay_lib replay_frames.cc)
+target_include_directories(trajpred_replay_lib PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(trajpred_replay_lib PUBLIC trajpred_ngsim trajpred_proto)
+trajpred_target(trajpred_replay_lib)
+target_sources(trajpred-client PRIVATE replay.cc)
+target_link_libraries(trajpred-client PRIVATE trajpred_replay_lib)

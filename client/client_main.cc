@@ -14,6 +14,7 @@
 #include "absl/time/time.h"
 #include "client/connection.h"
 #include "client/generated_scenes.h"
+#include "client/replay.h"
 #include "client/scene_json.h"
 #include "google/protobuf/util/json_util.h"
 #include "grpc/health/v1/health.grpc.pb.h"
@@ -43,7 +44,7 @@ std::vector<FlagSpec> Flags() {
 int Usage(FILE* out) {
   std::fprintf(out,
                "usage: trajpred-client COMMAND [flags]\n"
-               "commands: predict, batch, info, list, health, example-scene\n"
+               "commands: predict, batch, info, list, health, example-scene, replay\n"
                "Coordinates are metres in any fixed road frame (x lateral, y along the road);\n"
                "see docs/API.md.\n%s",
                Args::Usage(Flags()).c_str());
@@ -101,6 +102,7 @@ int Run(int argc, char** argv) {
   if (argc < 2) return Usage(stderr);
   const std::string command = argv[1];
   if (command == "--help" || command == "help") return Usage(stdout);
+  if (command == "replay") return RunReplay(argc, argv);
   absl::StatusOr<Args> args = Args::Parse(argc, argv, 2, Flags());
   if (!args.ok()) {
     std::fprintf(stderr, "trajpred-client: %s\n", std::string(args.status().message()).c_str());

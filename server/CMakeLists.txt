@@ -28,3 +28,4 @@ add_executable(trajpred-server main.cc)
 target_link_libraries(trajpred-server PRIVATE
   trajpred_server_lib trajpred_cli_args prometheus-cpp::pull gRPC::grpc++_reflection)
 trajpred_target(trajpred-server)
+include(stream.cmake)

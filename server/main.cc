@@ -26,6 +26,7 @@
 #include "server/model_registry.h"
 #include "server/model_watcher.h"
 #include "server/prediction_service.h"
+#include "server/stream_service.h"
 #include "train/args.h"
 
 namespace trajpred::server {
@@ -66,6 +67,9 @@ const std::vector<FlagSpec>& Flags() {
        "file holding a bearer token every call must present "
        "('authorization: Bearer <token>'; health and reflection stay open)",
        ""},
+      {"stream_max_streams", "most concurrent SceneStream calls", "16"},
+      {"stream_max_vehicles", "most vehicles one SceneStream frame may carry", "1000"},
+      {"stream_forget_after_s", "a streamed vehicle not seen for this long is dropped", "1"},
       {"port_file", "write '<grpc port> <metrics port>' here once serving (for scripts and tests)",
        ""},
       {"help", "print this help", "", false, true},
@@ -237,6 +241,21 @@ int Run(int argc, char** argv) {
   service_options.max_batch_scenes = static_cast<int>(*max_batch_scenes);
   service_options.bearer_token = token;
   PredictionService service(&registry, &queue, &metrics, service_options);
+  StreamService::Options stream_options;
+  absl::StatusOr<int64_t> max_streams = args->GetInt("stream_max_streams");
+  absl::StatusOr<int64_t> max_vehicles = args->GetInt("stream_max_vehicles");
+  absl::StatusOr<double> forget_s = args->GetDouble("stream_forget_after_s");
+  if (!max_streams.ok() || !max_vehicles.ok() || !forget_s.ok() || *max_streams < 0 ||
+      *max_vehicles < 1 || *max_vehicles > 100000 || !(*forget_s > 0 && *forget_s <= 3600)) {
+    return Fail("--stream_max_streams, --stream_max_vehicles or --stream_forget_after_s is out of "
+                "range (see --help)");
+  }
+  stream_options.max_streams = static_cast<int>(*max_streams);
+  stream_options.tracks.max_vehicles = static_cast<int>(*max_vehicles);
+  stream_options.tracks.max_tracked = static_cast<int>(*max_vehicles) * 4;
+  stream_options.tracks.forget_after_us = static_cast<int64_t>(*forget_s * 1e6);
+  stream_options.bearer_token = token;
+  StreamService stream_service(&registry, &queue, stream_options);
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
@@ -246,6 +265,7 @@ int Run(int argc, char** argv) {
   builder.SetMaxReceiveMessageSize(static_cast<int>(*max_message));
   builder.SetMaxSendMessageSize(static_cast<int>(*max_message));
   builder.RegisterService(&service);
+  builder.RegisterService(&stream_service);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (server == nullptr || port == 0) {
     return Fail(absl::StrCat("cannot listen on ", args->Get("address")));

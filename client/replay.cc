@@ -1,0 +1,291 @@
+#include "client/replay.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <map>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "client/connection.h"
+#include "client/replay_frames.h"
+#include "model/ngsim/ngsim_reader.h"
+#include "model/ngsim/pieces.h"
+#include "model/weights/safetensors.h"
+#include "train/args.h"
+#include "trajpred/v1/stream.grpc.pb.h"
+
+namespace trajpred::client {
+namespace {
+
+namespace v1 = trajpred::v1;
+using Clock = std::chrono::steady_clock;
+
+std::vector<FlagSpec> Flags() {
+  std::vector<FlagSpec> flags = ConnectionFlags();
+  flags.insert(
+      flags.end(),
+      {
+          {"ngsim", "NGSIM trajectory file (any of the three shapes, gzip or not)", ""},
+          {"rate",
+           "1x (real time), Nx (N times real time), max (as fast as possible; frames the server "
+           "cannot keep up with are skipped) or lockstep (each frame after the previous result)",
+           "1x"},
+          {"frames", "A-B: replay NGSIM frames A to B inclusive (default: the whole period)", ""},
+          {"period", "which recording period of the file (0-based, by start time)", "0"},
+          {"location", "combined CSVs: the location to replay", "us-101"},
+          {"model", "model name on the server (default: the server's default)", ""},
+          {"fallback_model",
+           "answer incomplete neighbourhoods with this model (e.g. constant_velocity)", ""},
+          {"help", "print this help", "", false, true},
+      });
+  return flags;
+}
+
+int Fail(const std::string& what) {
+  std::fprintf(stderr, "trajpred-client replay: %s\n", what.c_str());
+  return 1;
+}
+
+double Percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  // Nearest rank.
+  const size_t rank = static_cast<size_t>(std::ceil(p * static_cast<double>(v.size())));
+  return v[std::clamp<size_t>(rank, 1, v.size()) - 1];
+}
+
+// Squared errors at 1…5 s (future indices 1, 3, 5, 7, 9) against the file's own future.
+struct Rmse {
+  int64_t n = 0;
+  double sum[5] = {};
+  void Add(const NgsimRecording& rec, const v1::VehiclePrediction& p, int32_t frame) {
+    const NgsimTrack* t = rec.FindTrack(p.vehicle_id());
+    if (t == nullptr || !t->has_frame(frame + kFutureFrames) || p.future().points_size() != 10) {
+      return;
+    }
+    ++n;
+    for (int h = 0; h < 5; ++h) {
+      const int k = 2 * h + 1;
+      const NgsimRow& r = rec.row(*t, frame + kFutureStepFrames * (k + 1));
+      const double dx = p.future().points(k).x() - r.x * kMetresPerFoot;
+      const double dy = p.future().points(k).y() - r.y * kMetresPerFoot;
+      sum[h] += dx * dx + dy * dy;
+    }
+  }
+  void Print(const char* who) const {
+    std::printf("| %s | %lld |", who, static_cast<long long>(n));
+    for (double s : sum) std::printf(" %.4f |", n ? std::sqrt(s / n) : NAN);
+    std::printf("\n");
+  }
+};
+
+}  // namespace
+
+int RunReplay(int argc, char** argv) {
+  absl::StatusOr<Args> args = Args::Parse(argc, argv, 2, Flags());
+  if (!args.ok() || args->Has("help")) {
+    if (!args.ok()) Fail(std::string(args.status().message()));
+    std::printf(
+        "usage: trajpred-client replay --ngsim FILE [--rate 1x|Nx|max|lockstep] [--frames A-B]\n"
+        "Streams every vehicle of every frame to SceneStream and reports RMSE at 1-5 s against\n"
+        "the file's own future, vehicles predicted per frame and per-frame latency.\n%s",
+        Args::Usage(Flags()).c_str());
+    return args.ok() ? 0 : 2;
+  }
+  if (!args->Has("ngsim")) return Fail("--ngsim FILE is required");
+  const std::string rate = args->Get("rate");
+  double speedup = 0;  // 0: max
+  bool lockstep = false;
+  if (rate == "lockstep") {
+    lockstep = true;
+  } else if (rate != "max") {
+    if (rate.empty() || rate.back() != 'x' ||
+        !absl::SimpleAtod(rate.substr(0, rate.size() - 1), &speedup) || !(speedup > 0)) {
+      return Fail(absl::StrCat("--rate '", rate, "' is not 1x, Nx, max or lockstep"));
+    }
+  }
+  absl::StatusOr<std::string> bytes = ReadFileBytes(args->Get("ngsim"));
+  if (!bytes.ok()) return Fail(std::string(bytes.status().message()));
+  NgsimReadOptions read_options;
+  read_options.location = args->Get("location");
+  absl::StatusOr<NgsimFile> file = ParseNgsim(args->Get("ngsim"), *bytes, read_options);
+  if (!file.ok()) return Fail(std::string(file.status().message()));
+  absl::StatusOr<int64_t> period = args->GetInt("period");
+  if (!period.ok()) return Fail(std::string(period.status().message()));
+  if (*period < 0 || *period >= static_cast<int64_t>(file->recordings.size())) {
+    return Fail(absl::StrCat("--period ", *period, ": the file holds ", file->recordings.size(),
+                             " recording period(s)"));
+  }
+  const NgsimRecording& rec = file->recordings[*period];
+  if (rec.tracks.empty()) return Fail("the recording period holds no tracks");
+  const FrameIndex frames(rec);
+  int32_t first = INT32_MAX;
+  int32_t last = INT32_MIN;
+  for (const NgsimTrack& t : rec.tracks) {
+    first = std::min(first, t.first_frame);
+    last = std::max(last, t.last_frame());
+  }
+  if (args->Has("frames")) {
+    std::vector<std::string> ab = absl::StrSplit(args->Get("frames"), '-');
+    int32_t a = 0;
+    int32_t b = 0;
+    if (ab.size() != 2 || !absl::SimpleAtoi(ab[0], &a) || !absl::SimpleAtoi(ab[1], &b) || a > b) {
+      return Fail(absl::StrCat("--frames '", args->Get("frames"), "' is not A-B with A <= B"));
+    }
+    first = std::max(first, a);
+    last = std::min(last, b);
+    if (first > last) return Fail("--frames selects no frame of the recording");
+  }
+  if (file->report.tracks_dropped > 0) {
+    std::fprintf(stderr, "note: %lld tracks with problems were dropped while reading\n",
+                 static_cast<long long>(file->report.tracks_dropped));
+  }
+
+  absl::StatusOr<Connection> connection = Connection::FromArgs(*args);
+  if (!connection.ok()) return Fail(std::string(connection.status().message()));
+  auto stub = v1::SceneStream::NewStub(connection->NewChannel());
+  grpc::ClientContext ctx;
+  connection->Prepare(&ctx);
+  ctx.set_deadline(
+      std::chrono::system_clock::time_point::max());  // the stream runs as long as the file
+  auto stream = stub->StreamScene(&ctx);
+  {
+    v1::StreamRequest config;
+    config.mutable_config()->set_model(args->Get("model"));
+    config.mutable_config()->set_fallback_model(args->Get("fallback_model"));
+    if (!stream->Write(config)) return Fail(Describe(stream->Finish()));
+  }
+
+  const int64_t total = last - first + 1;
+  std::vector<Clock::time_point> sent_at(total);
+  std::mutex mu;  // guards sent_at between the writer and the reader
+  std::mutex step_mu;
+  std::condition_variable step_cv;
+  int64_t answered_upto = first - 1;  // lockstep: the newest frame with a result
+  bool reader_done = false;
+  const Clock::time_point start = Clock::now();
+  std::thread writer([&] {
+    for (int32_t f = first; f <= last; ++f) {
+      if (lockstep) {
+        std::unique_lock<std::mutex> lock(step_mu);
+        step_cv.wait(lock, [&] { return answered_upto >= f - 1 || reader_done; });
+        if (reader_done) break;
+      } else if (speedup > 0) {
+        std::this_thread::sleep_until(start + std::chrono::microseconds(static_cast<int64_t>(
+                                                  (f - first) * kNgsimFrameUs / speedup)));
+      }
+      v1::StreamRequest r;
+      *r.mutable_frame() = NgsimSceneFrame(frames, f);
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        sent_at[f - first] = Clock::now();
+      }
+      if (!stream->Write(r)) break;
+    }
+    stream->WritesDone();
+  });
+
+  std::vector<double> latency_ms;
+  std::vector<double> predicted_per_frame;
+  std::vector<double> incomplete_per_frame;
+  int64_t fallback = 0;
+  int64_t results = 0;
+  int64_t skipped = 0;
+  int64_t errors = 0;
+  std::map<std::string, int64_t> versions;
+  Rmse model_rmse;
+  Rmse fallback_rmse;
+  std::string first_error;
+  v1::FrameResult r;
+  while (stream->Read(&r)) {
+    const Clock::time_point now = Clock::now();
+    ++results;
+    skipped += r.skipped_frames();
+    const int64_t i = r.frame_id() - first;
+    if (i >= 0 && i < total) {
+      std::lock_guard<std::mutex> lock(mu);
+      latency_ms.push_back(std::chrono::duration<double, std::milli>(now - sent_at[i]).count());
+    }
+    if (r.has_error()) {
+      ++errors;
+      if (first_error.empty()) first_error = r.error().message();
+    } else {
+      int64_t predicted = 0;
+      for (const v1::VehiclePrediction& p : r.predictions()) {
+        if (p.fallback()) {
+          ++fallback;
+          fallback_rmse.Add(rec, p, static_cast<int32_t>(r.frame_id()));
+        } else {
+          ++predicted;
+          model_rmse.Add(rec, p, static_cast<int32_t>(r.frame_id()));
+        }
+      }
+      ++versions[absl::StrCat(r.model().name(), " ", r.model().architecture(), " ",
+                              r.model().version().substr(0, 12))];
+      predicted_per_frame.push_back(static_cast<double>(predicted));
+      incomplete_per_frame.push_back(static_cast<double>(r.incomplete_size()));
+    }
+    if (lockstep) {
+      std::lock_guard<std::mutex> lock(step_mu);
+      answered_upto = std::max<int64_t>(answered_upto, r.frame_id());
+      step_cv.notify_all();
+    }
+  }
+  {
+    std::lock_guard<std::mutex> lock(step_mu);
+    reader_done = true;
+    step_cv.notify_all();
+  }
+  writer.join();
+  const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+  grpc::Status status = stream->Finish();
+
+  auto mean = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x;
+    return v.empty() ? 0.0 : s / v.size();
+  };
+  std::printf("replayed %s frames %d-%d (%lld frames, %.0f s of traffic) at rate %s\n",
+              args->Get("ngsim").c_str(), first, last, static_cast<long long>(total),
+              total * kNgsimFrameUs / 1e6, rate.c_str());
+  std::printf("elapsed %.2f s: %.1f frames/s sent, %.1f frames/s predicted (%.1fx real time)\n",
+              elapsed, total / elapsed, (results - errors) / elapsed,
+              (results - errors) / elapsed * kNgsimFrameUs / 1e6);
+  std::printf("results %lld, skipped by the server %lld, frame errors %lld\n",
+              static_cast<long long>(results), static_cast<long long>(skipped),
+              static_cast<long long>(errors));
+  if (!first_error.empty()) std::printf("first frame error: %s\n", first_error.c_str());
+  for (const auto& [v, n] : versions)
+    std::printf("model %s: %lld frames\n", v.c_str(), static_cast<long long>(n));
+  std::printf(
+      "vehicles per predicted frame: model %.1f (min %.0f, max %.0f), incomplete %.1f, "
+      "fallback total %lld\n",
+      mean(predicted_per_frame),
+      predicted_per_frame.empty()
+          ? 0
+          : *std::min_element(predicted_per_frame.begin(), predicted_per_frame.end()),
+      predicted_per_frame.empty()
+          ? 0
+          : *std::max_element(predicted_per_frame.begin(), predicted_per_frame.end()),
+      mean(incomplete_per_frame), static_cast<long long>(fallback));
+  std::printf("per-frame latency (send -> result) ms: p50 %.2f p90 %.2f p99 %.2f max %.2f\n",
+              Percentile(latency_ms, 0.5), Percentile(latency_ms, 0.9),
+              Percentile(latency_ms, 0.99), Percentile(latency_ms, 1.0));
+  std::printf(
+      "\nRMSE (m) against the file's own future (predictions whose 5 s future is in the file):\n"
+      "| predictions | n | 1 s | 2 s | 3 s | 4 s | 5 s |\n|---|---|---|---|---|---|---|\n");
+  model_rmse.Print("model");
+  if (fallback_rmse.n > 0) fallback_rmse.Print("fallback");
+  if (!status.ok()) return Fail(Describe(status));
+  return 0;
+}
+
+}  // namespace trajpred::client

@@ -1,0 +1,121 @@
+// The tracks of one SceneStream (proto/trajpred/v1/stream.proto): whole road frames in, the
+// model's ego-centred scenes of every vehicle out. No gRPC and no threads here (the caller
+// serialises), so it is tested in-process.
+//
+// Ingest checks a frame as a whole (time strictly after the previous frame's, ids > 0 and unique,
+// lanes ≥ 0, finite positions within kStreamMaxAbsMetres, at most max_vehicles) and refuses
+// it without touching the state, naming the frame and the vehicle. Each vehicle keeps only the
+// samples its 3 s history still needs; vehicles not seen for `forget_after` are dropped, and
+// beyond `max_tracked` the least recently seen go first, so memory is bounded per stream.
+//
+// Build resamples each vehicle of the newest frame onto the 0.2 s grid ending at that frame's
+// time (linear interpolation between the samples around each grid time; a grid time at most
+// `jitter` before the first sample takes the first sample), finds its eight neighbours with
+// FindNeighboursAt (geometric mode, the dataset builder's search) and, when all nine vehicles
+// have a gap-free 3 s history, writes the ego-centred scene in feet, as a dataset piece holds it.
+#ifndef TRAJPRED_SERVER_STREAM_TRACKS_H_
+#define TRAJPRED_SERVER_STREAM_TRACKS_H_
+
+#include <array>
+#include <cstdint>
+#include <deque>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "model/core/scene_layout.h"
+#include "model/ngsim/neighbours.h"
+
+namespace trajpred::server {
+
+// As for unary scenes (scene_codec.h): further from the origin is not a road coordinate.
+inline constexpr double kStreamMaxAbsMetres = 1e7;
+
+struct StreamObservation {
+  int32_t id = 0;
+  int32_t lane = 0;
+  double x = 0;  // metres, caller's frame
+  double y = 0;
+};
+
+struct StreamFrameIn {
+  int64_t frame_id = 0;
+  int64_t time_us = 0;
+  std::vector<StreamObservation> vehicles;
+};
+
+struct StreamTracksOptions {
+  int max_vehicles = 1000;              // per frame
+  int max_tracked = 4000;               // vehicles held at once
+  int64_t forget_after_us = 1'000'000;  // not seen for this long: dropped
+  int64_t jitter_us = 25'000;           // tolerance at the start of a history
+  int64_t max_gap_us = 500'000;         // samples further apart than this break a history
+  int max_samples_per_vehicle = 512;    // 3 s at up to ~170 Hz
+};
+
+// One vehicle of the newest frame, ready for the model or not.
+struct StreamVehicleScene {
+  int32_t vehicle_id = 0;
+  std::array<int32_t, kSlots> neighbour_ids;  // kNoVehicle (-1) where a slot is empty
+  bool complete = false;                      // all nine found with full histories: `scene` is set
+  bool ego_history = false;  // the ego alone has its full history: `ego_scene` is set
+  std::string reason;        // why not complete
+  double origin_x = 0;       // the ego now, metres
+  double origin_y = 0;
+};
+
+struct StreamBatch {
+  int64_t frame_id = 0;
+  int64_t time_us = 0;
+  std::vector<StreamVehicleScene> vehicles;  // sorted by id
+  // Scenes (kSceneFloats each, ego-centred feet) of the complete vehicles, in `vehicles` order.
+  std::vector<float> scenes;
+  std::vector<int> scene_of;  // index into `vehicles` of each scene
+  // The ego-only scenes of incomplete vehicles with a full ego history (other slots zero), for
+  // a fallback model that reads the ego alone.
+  std::vector<float> ego_scenes;
+  std::vector<int> ego_scene_of;
+};
+
+class StreamTracks {
+ public:
+  explicit StreamTracks(StreamTracksOptions options = {}) : options_(options) {}
+
+  // InvalidArgument naming the frame (and vehicle) when the frame is refused; state unchanged.
+  absl::Status Ingest(const StreamFrameIn& frame);
+  // Ingest's check of the vehicle count alone, for callers that check before copying a frame.
+  absl::Status CheckCount(int64_t frame_id, int64_t vehicles) const;
+
+  // The scenes of every vehicle of the last ingested frame. Empty before the first frame.
+  StreamBatch Build() const;
+
+  int tracked() const { return static_cast<int>(tracks_.size()); }
+  const StreamTracksOptions& options() const { return options_; }
+
+ private:
+  struct Sample {
+    int64_t t = 0;
+    double x = 0;
+    double y = 0;
+  };
+  struct Track {
+    std::deque<Sample> samples;
+    int64_t last_seen = 0;
+  };
+  // Writes the 16 grid points (metres) of `track` ending at `now`; empty string when they exist,
+  // otherwise why not.
+  std::string History(const Track& track, int64_t now, double* xy) const;
+  void Forget(int64_t now);
+
+  const StreamTracksOptions options_;
+  bool started_ = false;
+  int64_t last_time_ = 0;
+  int64_t last_frame_id_ = 0;
+  std::vector<VehicleState> frame_;  // the last frame, sorted by id
+  std::unordered_map<int32_t, Track> tracks_;
+};
+
+}  // namespace trajpred::server
+
+#endif  // TRAJPRED_SERVER_STREAM_TRACKS_H_

@@ -1,0 +1,11 @@
+# The SceneStream tests: the per-stream track core in-process, the real server end to end.
+trajpred_test(stream_tracks_tests
+  SOURCES stream_tracks_test.cc
+  LIBS trajpred_stream_core
+  LABELS "asan")
+
+trajpred_test(stream_e2e_tests
+  SOURCES stream_e2e_test.cc
+  LIBS trajpred_server_testing trajpred_replay_lib trajpred_ngsim
+  LABELS "asan")
+add_dependencies(stream_e2e_tests trajpred-server)

@@ -1,0 +1,326 @@
+// SceneStream against the real trajpred-server: the shared US-101 chunk replayed frame by frame
+// gives, for every (vehicle, frame), the offline pipeline's piece run through the same model;
+// bad streams get errors naming the frame and never hurt the server.
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include "client/replay_frames.h"
+#include "gmock/gmock.h"
+#include "grpcpp/grpcpp.h"
+#include "gtest/gtest.h"
+#include "model/ngsim/ngsim_reader.h"
+#include "model/ngsim/pieces.h"
+#include "model/weights/model_file.h"
+#include "model/weights/safetensors.h"
+#include "tests/server/server_process.h"
+#include "tests/server/test_models.h"
+#include "trajpred/v1/stream.grpc.pb.h"
+
+namespace trajpred::testing {
+namespace {
+
+namespace v1 = trajpred::v1;
+using ::testing::HasSubstr;
+using Stream = grpc::ClientReaderWriter<v1::StreamRequest, v1::FrameResult>;
+
+const char kChunk[] = TRAJPRED_SHARED_DATA_DIR "/ngsim/us101-0750am-0805am-first65535.csv";
+constexpr int32_t kLastCompleteFrame = 540;  // the chunk's scene is complete up to here
+
+class StreamE2e : public ::testing::Test {
+ protected:
+  void StartServer(std::vector<std::string> extra = {}) {
+    dir_ = MakeTempDir("stream_e2e");
+    model_path_ = dir_ + "/cnn.safetensors";
+    WriteFile(model_path_, ModelBytes(Architecture::kCnnLstm, 7));
+    std::vector<std::string> args = {"--model", "cnn_lstm=" + model_path_, "--workers", "2"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    server_ = std::make_unique<ServerProcess>(args);
+    stub_ = v1::SceneStream::NewStub(server_->Channel());
+  }
+  void TearDown() override {
+    server_.reset();
+    if (!dir_.empty()) std::filesystem::remove_all(dir_);
+  }
+  std::unique_ptr<Stream> Open(grpc::ClientContext* ctx, double timeout_s = 60) {
+    ctx->set_deadline(std::chrono::system_clock::now() +
+                      std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000)));
+    return stub_->StreamScene(ctx);
+  }
+  static bool Send(Stream& s, const v1::SceneFrame& f) {
+    v1::StreamRequest r;
+    *r.mutable_frame() = f;
+    return s.Write(r);
+  }
+
+  std::string dir_;
+  std::string model_path_;
+  std::unique_ptr<ServerProcess> server_;
+  std::unique_ptr<v1::SceneStream::Stub> stub_;
+};
+
+// A small synthetic frame: three lanes of three vehicles at 25 m/s.
+v1::SceneFrame Traffic(int64_t frame_id, int64_t time_us) {
+  v1::SceneFrame f;
+  f.set_frame_id(frame_id);
+  f.set_time_us(time_us);
+  const double s = 25.0 * static_cast<double>(time_us) / 1e6;
+  for (int lane = 1; lane <= 3; ++lane) {
+    for (int k = 0; k < 3; ++k) {
+      v1::VehicleObservation* v = f.add_vehicles();
+      v->set_id(lane * 10 + k);
+      v->set_lane(lane);
+      v->set_x(3.7 * lane);
+      v->set_y(20.0 * k + s);
+    }
+  }
+  return f;
+}
+
+TEST_F(StreamE2e, SharedChunkMatchesTheOfflinePiecesThroughTheSameModel) {
+  if (!std::filesystem::exists(kChunk))
+    GTEST_SKIP() << "the shared NGSIM chunk is absent: " << kChunk;
+  absl::StatusOr<std::string> bytes = ReadFileBytes(kChunk);
+  ASSERT_TRUE(bytes.ok()) << bytes.status();
+  absl::StatusOr<NgsimFile> file = ParseNgsim(kChunk, *bytes, {});
+  ASSERT_TRUE(file.ok()) << file.status();
+  ASSERT_EQ(file->recordings.size(), 1u);
+  const NgsimRecording& rec = file->recordings.front();
+  const FrameIndex frames(rec);
+  // Replayed frames; kept short for the sanitizer builds, long enough for hundreds of pieces.
+  int32_t first = INT32_MAX;
+  for (const NgsimTrack& t : rec.tracks) first = std::min(first, t.first_frame);
+  const int32_t last = std::min(kLastCompleteFrame, first + 150);
+
+  // The offline pipeline: every vehicle, every frame, all lanes.
+  std::vector<Ego> egos;
+  for (const NgsimTrack& t : rec.tracks) egos.push_back(Ego{&t, -1});
+  PieceOptions options;
+  options.egos = EgoMode::kEveryVehicle;
+  options.last_frame = last;
+  options.lanes = {1, 2, 3, 4, 5, 6, 7, 8};
+  Dataset pieces;
+  PieceStats stats;
+  ExtractPieces(rec, frames, egos, options, 0, 0, &pieces, &stats, nullptr);
+  ASSERT_GT(pieces.size(), 100u) << "too few pieces to compare";
+  StartServer();
+  absl::StatusOr<LoadedModel> model = LoadModelFile(model_path_);
+  ASSERT_TRUE(model.ok()) << model.status();
+  std::vector<float> offline(pieces.size() * kFutureFloats);
+  ASSERT_TRUE(model->predictor->Predict(pieces.scenes, absl::MakeSpan(offline)).ok());
+
+  // Lockstep, so that no frame is skipped.
+  std::map<std::pair<int32_t, int32_t>, v1::VehiclePrediction> served;
+  grpc::ClientContext ctx;
+  std::unique_ptr<Stream> stream = Open(&ctx, 240);
+  for (int32_t f = first; f <= last; ++f) {
+    ASSERT_TRUE(Send(*stream, client::NgsimSceneFrame(frames, f))) << f;
+    v1::FrameResult r;
+    ASSERT_TRUE(stream->Read(&r)) << f;
+    ASSERT_FALSE(r.has_error()) << r.error().message();
+    ASSERT_EQ(r.frame_id(), f);
+    ASSERT_EQ(r.skipped_frames(), 0);
+    EXPECT_EQ(r.model().version(), model->version);
+    for (const v1::VehiclePrediction& p : r.predictions()) {
+      EXPECT_FALSE(p.fallback());
+      served[{p.vehicle_id(), f}] = p;
+    }
+  }
+  stream->WritesDone();
+  ASSERT_TRUE(stream->Finish().ok());
+
+  int compared = 0;
+  for (size_t i = 0; i < pieces.size(); ++i) {
+    const PieceInfo& info = pieces.pieces[i];
+    auto it = served.find({info.vehicle_id, info.frame});
+    ASSERT_NE(it, served.end()) << "the server did not predict vehicle " << info.vehicle_id
+                                << " at frame " << info.frame;
+    const v1::VehiclePrediction& p = it->second;
+    ASSERT_EQ(p.neighbour_ids_size(), kSlots);
+    for (int s = 0; s < kSlots; ++s) EXPECT_EQ(p.neighbour_ids(s), info.neighbour_ids[s]) << s;
+    const NgsimRow& now = rec.row(*rec.FindTrack(info.vehicle_id), info.frame);
+    ASSERT_EQ(p.future().points_size(), kFuturePoints);
+    for (int k = 0; k < kFuturePoints; ++k) {
+      const float* o = offline.data() + i * kFutureFloats;
+      const double ox = (now.x + o[FutureIndex(k, 0)]) * kMetresPerFoot;
+      const double oy = (now.y + o[FutureIndex(k, 1)]) * kMetresPerFoot;
+      ASSERT_NEAR(p.future().points(k).x(), ox, 1e-4) << info.vehicle_id << "@" << info.frame;
+      ASSERT_NEAR(p.future().points(k).y(), oy, 1e-4) << info.vehicle_id << "@" << info.frame;
+    }
+    ++compared;
+  }
+  EXPECT_EQ(compared, static_cast<int>(pieces.size()));
+  RecordProperty("pieces_compared", compared);
+}
+
+TEST_F(StreamE2e, BadFramesAreRefusedNamingTheFrameAndTheStreamGoesOn) {
+  StartServer({"--stream_max_vehicles", "50"});
+  grpc::ClientContext ctx;
+  std::unique_ptr<Stream> stream = Open(&ctx);
+  auto roundtrip = [&](const v1::SceneFrame& f) {
+    EXPECT_TRUE(Send(*stream, f));
+    v1::FrameResult r;
+    EXPECT_TRUE(stream->Read(&r));
+    return r;
+  };
+  EXPECT_FALSE(roundtrip(Traffic(1, 1'000'000)).has_error());
+  v1::FrameResult back = roundtrip(Traffic(2, 900'000));
+  EXPECT_EQ(back.error().code(), static_cast<int>(grpc::StatusCode::INVALID_ARGUMENT));
+  EXPECT_THAT(back.error().message(), HasSubstr("frame 2: time_us 900000 is before"));
+  EXPECT_THAT(roundtrip(Traffic(3, 1'000'000)).error().message(),
+              HasSubstr("frame 3: time_us 1000000 repeats"));
+  v1::SceneFrame dup = Traffic(4, 1'100'000);
+  dup.mutable_vehicles(1)->set_id(dup.vehicles(0).id());
+  EXPECT_THAT(roundtrip(dup).error().message(),
+              HasSubstr("frame 4: vehicle id 10 appears more than once"));
+  v1::SceneFrame nan = Traffic(5, 1'100'000);
+  nan.mutable_vehicles(7)->set_x(std::nan(""));
+  EXPECT_THAT(roundtrip(nan).error().message(),
+              HasSubstr("frame 5: vehicles[7] (id 31): x is NaN"));
+  v1::SceneFrame many = Traffic(6, 1'100'000);
+  for (int i = 0; i < 100000; ++i) {
+    v1::VehicleObservation* v = many.add_vehicles();
+    v->set_id(1000 + i);
+    v->set_lane(1);
+    v->set_y(i);
+  }
+  EXPECT_THAT(roundtrip(many).error().message(),
+              HasSubstr("frame 6: 100009 vehicles is more than this server's limit of 50"));
+  // The refused frames left the tracks alone: the next good frame is predicted as usual.
+  v1::FrameResult good = roundtrip(Traffic(7, 1'100'000));
+  EXPECT_FALSE(good.has_error()) << good.error().message();
+  EXPECT_EQ(good.frame_id(), 7);
+  EXPECT_EQ(good.incomplete_size(), 9);  // 0.1 s of history so far
+  EXPECT_THAT(good.incomplete(4).reason(), HasSubstr("of the 3 s history"));
+  stream->WritesDone();
+  EXPECT_TRUE(stream->Finish().ok());
+}
+
+TEST_F(StreamE2e, FullHistoryPredictsTheMiddleVehicleAndFallbackAnswersTheRest) {
+  StartServer();
+  grpc::ClientContext ctx;
+  std::unique_ptr<Stream> stream = Open(&ctx);
+  v1::StreamRequest config;
+  config.mutable_config()->set_fallback_model("constant_velocity");
+  ASSERT_TRUE(stream->Write(config));
+  v1::FrameResult r;
+  for (int i = 0; i <= 30; ++i) {  // 3 s at 10 Hz
+    ASSERT_TRUE(Send(*stream, Traffic(i, 5'000'000 + i * 100'000)));
+    ASSERT_TRUE(stream->Read(&r));
+    ASSERT_FALSE(r.has_error()) << r.error().message();
+  }
+  ASSERT_EQ(r.predictions_size(), 9);
+  for (const v1::VehiclePrediction& p : r.predictions()) {
+    ASSERT_EQ(p.future().points_size(), kFuturePoints);
+    if (p.vehicle_id() == 21) {
+      EXPECT_FALSE(p.fallback());
+      EXPECT_EQ(p.model().architecture(), "cnn_lstm");
+      EXPECT_THAT(p.neighbour_ids(), ::testing::ElementsAre(10, 11, 12, 20, 21, 22, 30, 31, 32));
+    } else {
+      EXPECT_TRUE(p.fallback()) << p.vehicle_id();
+      EXPECT_EQ(p.model().name(), "constant_velocity");
+      // 25 m/s held for 5 s, straight ahead.
+      EXPECT_NEAR(p.future().points(9).y() - (20.0 * (p.vehicle_id() % 10) + 25.0 * 8.0), 125.0,
+                  1e-3);
+    }
+  }
+  EXPECT_EQ(r.incomplete_size(), 8);
+  stream->WritesDone();
+  EXPECT_TRUE(stream->Finish().ok());
+
+  // A fallback that needs the neighbours is refused.
+  grpc::ClientContext ctx2;
+  std::unique_ptr<Stream> bad = Open(&ctx2);
+  config.mutable_config()->set_fallback_model("cnn_lstm");
+  ASSERT_TRUE(bad->Write(config));
+  bad->WritesDone();
+  grpc::Status s = bad->Finish();
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), HasSubstr("needs the neighbours"));
+}
+
+TEST_F(StreamE2e, DisconnectingClientsFreeTheirStreamSlots) {
+  StartServer({"--stream_max_streams", "2"});
+  for (int round = 0; round < 3; ++round) {
+    grpc::ClientContext a, b, c;
+    std::unique_ptr<Stream> sa = Open(&a);
+    std::unique_ptr<Stream> sb = Open(&b);
+    for (int i = 0; i < 5; ++i) {
+      ASSERT_TRUE(Send(*sa, Traffic(i, (i + 1) * 100'000)));
+      ASSERT_TRUE(Send(*sb, Traffic(i, (i + 1) * 100'000)));
+    }
+    v1::FrameResult r;
+    ASSERT_TRUE(sa->Read(&r));
+    ASSERT_TRUE(sb->Read(&r));
+    // A third stream is over the limit.
+    std::unique_ptr<Stream> sc = Open(&c);
+    EXPECT_FALSE(sc->Read(&r));
+    grpc::Status s = sc->Finish();
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+    EXPECT_THAT(s.error_message(), HasSubstr("--stream_max_streams"));
+    // Both clients vanish mid-stream, without WritesDone.
+    a.TryCancel();
+    b.TryCancel();
+    sa->Finish();
+    sb->Finish();
+    // The server notices asynchronously: wait (bounded) until a new stream is accepted.
+    bool accepted = false;
+    for (int attempt = 0; attempt < 100 && !accepted; ++attempt) {
+      grpc::ClientContext d;
+      std::unique_ptr<Stream> sd = Open(&d, 5);
+      Send(*sd, Traffic(0, 100'000));
+      accepted = sd->Read(&r);
+      d.TryCancel();
+      sd->Finish();
+      if (!accepted) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    EXPECT_TRUE(accepted) << "round " << round;
+  }
+}
+
+TEST_F(StreamE2e, AClientThatNeverReadsGetsFramesSkippedNotQueued) {
+  if (!std::filesystem::exists(kChunk))
+    GTEST_SKIP() << "the shared NGSIM chunk is absent: " << kChunk;
+  absl::StatusOr<std::string> bytes = ReadFileBytes(kChunk);
+  ASSERT_TRUE(bytes.ok());
+  absl::StatusOr<NgsimFile> file = ParseNgsim(kChunk, *bytes, {});
+  ASSERT_TRUE(file.ok());
+  const FrameIndex frames(file->recordings.front());
+  StartServer({"--workers", "1"});
+  grpc::ClientContext ctx;
+  std::unique_ptr<Stream> stream = Open(&ctx, 120);
+  // Every frame sent without reading anything back.
+  int sent = 0;
+  for (int32_t f = 100; f <= kLastCompleteFrame; ++f, ++sent) {
+    ASSERT_TRUE(Send(*stream, client::NgsimSceneFrame(frames, f))) << f;
+  }
+  stream->WritesDone();
+  int64_t results = 0;
+  int64_t skipped = 0;
+  int64_t last = 0;
+  v1::FrameResult r;
+  while (stream->Read(&r)) {
+    ASSERT_FALSE(r.has_error()) << r.error().message();
+    ++results;
+    skipped += r.skipped_frames();
+    EXPECT_LE(r.skipped_frame_ids_size(), 64);
+    EXPECT_GT(r.frame_id(), last);
+    last = r.frame_id();
+  }
+  ASSERT_TRUE(stream->Finish().ok());
+  // Every frame is accounted for, exactly once: predicted, or reported as skipped.
+  EXPECT_EQ(results + skipped, sent);
+  // The newest frame is always predicted in the end.
+  EXPECT_EQ(last, kLastCompleteFrame);
+  RecordProperty("results", static_cast<int>(results));
+  RecordProperty("skipped", static_cast<int>(skipped));
+}
+
+}  // namespace
+}  // namespace trajpred::testing
