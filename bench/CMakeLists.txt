@@ -6,3 +6,9 @@ add_executable(ngsim_bench ngsim_bench.cc)
 target_link_libraries(ngsim_bench PRIVATE trajpred_ngsim benchmark::benchmark ZLIB::ZLIB absl::str_format)
 target_compile_definitions(ngsim_bench PRIVATE TRAJPRED_SHARED_DATA_DIR="${TRAJPRED_SHARED_DATA_DIR}")
 trajpred_target(ngsim_bench)
+
+# SceneStream throughput and latency on the shared chunk (issue 6).
+add_executable(stream_bench stream_bench.cc)
+target_link_libraries(stream_bench PRIVATE trajpred_stream_lib trajpred_replay_lib)
+target_compile_definitions(stream_bench PRIVATE TRAJPRED_SHARED_DATA_DIR="${TRAJPRED_SHARED_DATA_DIR}")
+trajpred_target(stream_bench)

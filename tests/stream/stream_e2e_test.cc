@@ -96,7 +96,7 @@ TEST_F(StreamE2e, SharedChunkMatchesTheOfflinePiecesThroughTheSameModel) {
   // Replayed frames; kept short for the sanitizer builds, long enough for hundreds of pieces.
   int32_t first = INT32_MAX;
   for (const NgsimTrack& t : rec.tracks) first = std::min(first, t.first_frame);
-  const int32_t last = std::min(kLastCompleteFrame, first + 150);
+  const int32_t last = std::min(kLastCompleteFrame, first + 250);
 
   // The offline pipeline: every vehicle, every frame, all lanes.
   std::vector<Ego> egos;
