@@ -25,3 +25,8 @@ target_link_libraries(trajpred_replay_lib PUBLIC trajpred_ngsim trajpred_proto)
 trajpred_target(trajpred_replay_lib)
 target_sources(trajpred-client PRIVATE replay.cc)
 target_link_libraries(trajpred-client PRIVATE trajpred_replay_lib)
+
+add_executable(trajpred-load load_main.cc)
+target_link_libraries(trajpred-load PRIVATE trajpred_client_connection trajpred_client_lib
+  trajpred_server_lib nlohmann_json::nlohmann_json)
+trajpred_target(trajpred-load)

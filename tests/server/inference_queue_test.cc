@@ -79,12 +79,11 @@ InferenceJob JobFor(std::shared_ptr<const ServedModel> model, Slot& slot, float 
   job.futures = slot.future.data();
   job.n = 1;
   job.done = [&slot](const absl::Status& s, const JobTiming& t) {
-    {
-      std::lock_guard<std::mutex> lock(slot.mu);
-      slot.done = true;
-      slot.status = s;
-      slot.timing = t;
-    }
+    // Notified under the lock: the waiter may destroy the slot as soon as it sees done.
+    std::lock_guard<std::mutex> lock(slot.mu);
+    slot.done = true;
+    slot.status = s;
+    slot.timing = t;
     slot.cv.notify_all();
   };
   return job;
@@ -190,6 +189,26 @@ TEST(InferenceQueueTest, AFullQueueShedsLoadAndStopFinishesWhatWasAccepted) {
   }
   EXPECT_FALSE(slots[4].done);
   EXPECT_EQ(queue.Submit(JobFor(model, slots[4], 4)).code(), absl::StatusCode::kUnavailable);
+}
+
+TEST(InferenceQueueTest, AnIdleQueueComputesInlineJobsOnTheCallersThread) {
+  auto gate = std::make_shared<GatePredictor>();
+  gate->Open();
+  auto model = Serve(gate, "g");
+  InferenceQueue queue(OneWorker());
+  Slot slot;
+  std::thread::id ran_on;
+  InferenceJob job = JobFor(model, slot, 4);
+  job.may_run_inline = true;
+  auto done = job.done;
+  job.done = [&ran_on, done](const absl::Status& s, const JobTiming& t) {
+    ran_on = std::this_thread::get_id();
+    done(s, t);
+  };
+  ASSERT_TRUE(queue.Submit(std::move(job)).ok());
+  EXPECT_TRUE(slot.done) << "finished inside Submit";
+  EXPECT_EQ(ran_on, std::this_thread::get_id());
+  EXPECT_EQ(slot.future[0], 5.0f);
 }
 
 // Many threads, real weights, two workers, a batching delay: every answer equals the direct one.
