@@ -18,6 +18,7 @@
 #include "client/replay_frames.h"
 #include "model/ngsim/ngsim_reader.h"
 #include "model/ngsim/pieces.h"
+#include "model/weights/model_file.h"
 #include "model/weights/safetensors.h"
 #include "train/args.h"
 #include "trajpred/v1/stream.grpc.pb.h"
@@ -44,6 +45,10 @@ std::vector<FlagSpec> Flags() {
           {"model", "model name on the server (default: the server's default)", ""},
           {"fallback_model",
            "answer incomplete neighbourhoods with this model (e.g. constant_velocity)", ""},
+          {"offline_model",
+           "also run the offline pipeline (every-vehicle pieces of the same frames, all lanes) "
+           "through this weights file and print its RMSE next to the stream's",
+           ""},
           {"help", "print this help", "", false, true},
       });
   return flags;
@@ -77,6 +82,15 @@ struct Rmse {
       const NgsimRow& r = rec.row(*t, frame + kFutureStepFrames * (k + 1));
       const double dx = p.future().points(k).x() - r.x * kMetresPerFoot;
       const double dy = p.future().points(k).y() - r.y * kMetresPerFoot;
+      sum[h] += dx * dx + dy * dy;
+    }
+  }
+  void AddPiece(const float* future, const float* truth) {
+    ++n;
+    for (int h = 0; h < 5; ++h) {
+      const int k = 2 * h + 1;
+      const double dx = (future[FutureIndex(k, 0)] - truth[FutureIndex(k, 0)]) * kMetresPerFoot;
+      const double dy = (future[FutureIndex(k, 1)] - truth[FutureIndex(k, 1)]) * kMetresPerFoot;
       sum[h] += dx * dx + dy * dy;
     }
   }
@@ -284,6 +298,34 @@ int RunReplay(int argc, char** argv) {
       "| predictions | n | 1 s | 2 s | 3 s | 4 s | 5 s |\n|---|---|---|---|---|---|---|\n");
   model_rmse.Print("model");
   if (fallback_rmse.n > 0) fallback_rmse.Print("fallback");
+  if (args->Has("offline_model")) {
+    // The dataset builder's pieces of the same frames, every vehicle, all lanes.
+    absl::StatusOr<LoadedModel> offline = LoadModelFile(args->Get("offline_model"));
+    if (!offline.ok()) return Fail(std::string(offline.status().message()));
+    std::vector<Ego> egos;
+    for (const NgsimTrack& t : rec.tracks) egos.push_back(Ego{&t, -1});
+    PieceOptions options;
+    options.egos = EgoMode::kEveryVehicle;
+    options.first_frame = first;
+    options.last_frame = last;
+    options.lanes.clear();
+    for (const NgsimRow& row : rec.rows) options.lanes.insert(row.lane);
+    Dataset pieces;
+    PieceStats stats;
+    ExtractPieces(rec, frames, egos, options, 0, 0, &pieces, &stats, nullptr);
+    std::vector<float> futures(pieces.size() * kFutureFloats);
+    if (absl::Status s = offline->predictor->Predict(pieces.scenes, absl::MakeSpan(futures));
+        !s.ok()) {
+      return Fail(std::string(s.message()));
+    }
+    Rmse offline_rmse;
+    for (size_t i = 0; i < pieces.size(); ++i) {
+      offline_rmse.AddPiece(futures.data() + i * kFutureFloats, pieces.future(i));
+    }
+    offline_rmse.Print(absl::StrCat("offline pieces, ", ArchitectureName(offline->architecture),
+                                    " ", offline->version.substr(0, 12))
+                           .c_str());
+  }
   if (!status.ok()) return Fail(Describe(status));
   return 0;
 }

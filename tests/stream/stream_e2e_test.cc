@@ -247,40 +247,45 @@ TEST_F(StreamE2e, FullHistoryPredictsTheMiddleVehicleAndFallbackAnswersTheRest) 
 
 TEST_F(StreamE2e, DisconnectingClientsFreeTheirStreamSlots) {
   StartServer({"--stream_max_streams", "2"});
-  for (int round = 0; round < 3; ++round) {
-    grpc::ClientContext a, b, c;
-    std::unique_ptr<Stream> sa = Open(&a);
-    std::unique_ptr<Stream> sb = Open(&b);
-    for (int i = 0; i < 5; ++i) {
-      ASSERT_TRUE(Send(*sa, Traffic(i, (i + 1) * 100'000)));
-      ASSERT_TRUE(Send(*sb, Traffic(i, (i + 1) * 100'000)));
+  struct Open {
+    std::unique_ptr<grpc::ClientContext> ctx;
+    std::unique_ptr<Stream> stream;
+  };
+  // A stream that got a result; slots of cancelled streams are freed asynchronously, so a
+  // refused attempt is retried (bounded).
+  auto accepted = [&]() -> Open {
+    for (int attempt = 0; attempt < 100; ++attempt) {
+      Open o{std::make_unique<grpc::ClientContext>(), nullptr};
+      o.stream = this->Open(o.ctx.get(), 10);
+      v1::FrameResult r;
+      if (Send(*o.stream, Traffic(0, 100'000)) && o.stream->Read(&r)) return o;
+      o.stream->Finish();
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
-    v1::FrameResult r;
-    ASSERT_TRUE(sa->Read(&r));
-    ASSERT_TRUE(sb->Read(&r));
+    ADD_FAILURE() << "no stream slot came free";
+    return {};
+  };
+  for (int round = 0; round < 3; ++round) {
+    Open a = accepted();
+    Open b = accepted();
+    ASSERT_TRUE(a.stream && b.stream) << "round " << round;
+    for (int i = 1; i < 5; ++i) {
+      ASSERT_TRUE(Send(*a.stream, Traffic(i, (i + 1) * 100'000)));
+      ASSERT_TRUE(Send(*b.stream, Traffic(i, (i + 1) * 100'000)));
+    }
     // A third stream is over the limit.
-    std::unique_ptr<Stream> sc = Open(&c);
+    grpc::ClientContext c;
+    std::unique_ptr<Stream> sc = this->Open(&c);
+    v1::FrameResult r;
     EXPECT_FALSE(sc->Read(&r));
     grpc::Status s = sc->Finish();
     EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
     EXPECT_THAT(s.error_message(), HasSubstr("--stream_max_streams"));
-    // Both clients vanish mid-stream, without WritesDone.
-    a.TryCancel();
-    b.TryCancel();
-    sa->Finish();
-    sb->Finish();
-    // The server notices asynchronously: wait (bounded) until a new stream is accepted.
-    bool accepted = false;
-    for (int attempt = 0; attempt < 100 && !accepted; ++attempt) {
-      grpc::ClientContext d;
-      std::unique_ptr<Stream> sd = Open(&d, 5);
-      Send(*sd, Traffic(0, 100'000));
-      accepted = sd->Read(&r);
-      d.TryCancel();
-      sd->Finish();
-      if (!accepted) std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
-    EXPECT_TRUE(accepted) << "round " << round;
+    // Both clients vanish mid-stream, without WritesDone; the next round needs their slots.
+    a.ctx->TryCancel();
+    b.ctx->TryCancel();
+    a.stream->Finish();
+    b.stream->Finish();
   }
 }
 
