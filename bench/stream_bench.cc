@@ -1,9 +1,9 @@
 // SceneStream throughput and per-frame latency on the shared US-101 chunk (docs/BENCHMARKS.md,
 // "## Streaming"). An in-process trajpred server (registry, inference queue, SceneStream on
 // 127.0.0.1) is fed the chunk's frames over gRPC, lockstep (each frame after the previous
-// result: the latency of one frame) and at max rate (the client never waits: predicted frames/s
-// and skipped frames). Anchor, same run: the same frames through StreamTracks and the predictor
-// directly, without gRPC or threads.
+// result: the sustained rate and the latency of one frame) and at max rate (the client never
+// waits: how many frames are skipped). Anchor, same run: the same frames through StreamTracks and
+// the predictor directly, without gRPC or threads.
 //   stream_bench [--ngsim FILE] [--frames A-B] [--model PATH] [--workers N] [--repeat N]
 //                [--write_model PATH]   (keeps the InitParams weights file used when no --model)
 #include <algorithm>
@@ -217,10 +217,12 @@ int Run(int argc, char** argv) {
       for (const auto& [id, at] : got) lat.push_back(Ms(at - sent[id - first]));
       if (!stream->Finish().ok()) return Fail("max: the stream failed");
       const double s = std::chrono::duration<double>(end - start).count();
+      // Not a throughput figure: the client outruns the server, which predicts only the newest
+      // frame each time it is free; this row shows how much is skipped and the latency kept.
       std::printf(
-          "| SceneStream max rate (all frames in %.2f s) | %.0f | %.0f | %.1f | %.2f | %.2f | "
-          "%.2f | %.2f | %lld |\n",
-          s, results / s, results / s / 10,
+          "| SceneStream max rate: %d frames sent in %.2f s, %lld results | - | - | %.1f | "
+          "%.2f | %.2f | %.2f | %.2f | %lld |\n",
+          n, s, static_cast<long long>(results),
           results ? static_cast<double>(predicted) / results : 0.0, Pct(lat, .5), Pct(lat, .9),
           Pct(lat, .99), Pct(lat, 1), static_cast<long long>(skipped));
     }
