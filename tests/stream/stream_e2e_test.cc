@@ -3,6 +3,7 @@
 // bad streams get errors naming the frame and never hurt the server.
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -287,6 +288,44 @@ TEST_F(StreamE2e, DisconnectingClientsFreeTheirStreamSlots) {
     a.stream->Finish();
     b.stream->Finish();
   }
+}
+
+TEST_F(StreamE2e, AHotReloadAppliesBetweenFramesAndEachResultNamesItsVersion) {
+  StartServer({"--reload_interval", "0"});
+  grpc::ClientContext ctx;
+  std::unique_ptr<Stream> stream = Open(&ctx);
+  const std::string old_version =
+      LoadModelFromBytes(ModelBytes(Architecture::kCnnLstm, 7))->version;
+  const std::string new_bytes = ModelBytes(Architecture::kCnnLstm, 8);
+  const std::string new_version = LoadModelFromBytes(new_bytes)->version;
+  std::vector<std::string> versions;
+  std::vector<double> ego_future_y;
+  bool reloaded = false;
+  for (int i = 0; i < 400 && (versions.empty() || versions.back() != new_version); ++i) {
+    ASSERT_TRUE(Send(*stream, Traffic(i, 5'000'000 + i * 100'000)));
+    v1::FrameResult r;
+    ASSERT_TRUE(stream->Read(&r));
+    ASSERT_FALSE(r.has_error()) << r.error().message();
+    versions.push_back(r.model().version());
+    for (const v1::VehiclePrediction& p : r.predictions()) {
+      EXPECT_EQ(p.model().version(), r.model().version()) << "one version per frame";
+    }
+    if (i == 40 && !reloaded) {  // full histories by now: replace the weights mid-stream
+      ASSERT_EQ(r.predictions_size(), 1);
+      WriteFile(model_path_, new_bytes);
+      server_->Signal(SIGHUP);
+      reloaded = true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(i > 40 ? 20 : 0));
+  }
+  ASSERT_EQ(versions.back(), new_version) << "the reload never reached the stream";
+  // Old weights up to some frame, the new ones from the next frame on: never mixed, never back.
+  size_t switch_at = 0;
+  while (switch_at < versions.size() && versions[switch_at] == old_version) ++switch_at;
+  EXPECT_GT(switch_at, 40u);
+  for (size_t i = switch_at; i < versions.size(); ++i) EXPECT_EQ(versions[i], new_version) << i;
+  stream->WritesDone();
+  EXPECT_TRUE(stream->Finish().ok());
 }
 
 TEST_F(StreamE2e, AClientThatNeverReadsGetsFramesSkippedNotQueued) {
