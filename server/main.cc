@@ -54,8 +54,8 @@ const std::vector<FlagSpec>& Flags() {
       {"max_delay_us", "longest a Predict waits for others to batch with (µs; 0: never waits)",
        "0"},
       {"inline_when_idle",
-       "true: a Predict that finds the queue empty and a core free is computed on the gRPC "
-       "thread that received it (no hand-off); false: always via the workers",
+       "true: a Predict that finds the server idle is computed on the gRPC thread that "
+       "received it (no thread hand-off); false: always via the workers",
        "true"},
       {"max_queued_scenes", "scenes waiting for a worker beyond which calls get RESOURCE_EXHAUSTED",
        "16384"},
