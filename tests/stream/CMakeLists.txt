@@ -9,3 +9,11 @@ trajpred_test(stream_e2e_tests
   LIBS trajpred_server_testing trajpred_replay_lib trajpred_ngsim
   LABELS "asan")
 add_dependencies(stream_e2e_tests trajpred-server)
+
+trajpred_test(replay_cli_tests
+  SOURCES replay_cli_test.cc
+  LIBS trajpred_server_testing
+  LABELS "asan")
+target_compile_definitions(replay_cli_tests PRIVATE
+  TRAJPRED_CLIENT_BINARY="$<TARGET_FILE:trajpred-client>")
+add_dependencies(replay_cli_tests trajpred-server trajpred-client)

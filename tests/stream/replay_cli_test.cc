@@ -1,0 +1,78 @@
+// trajpred-client replay against the real server: the report on the shared chunk (with the
+// offline pipeline's RMSE equal to the stream's) and flag errors.
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <regex>
+#include <string>
+
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/server/server_process.h"
+#include "tests/server/test_models.h"
+
+namespace trajpred::testing {
+namespace {
+
+using ::testing::HasSubstr;
+
+const char kChunk[] = TRAJPRED_SHARED_DATA_DIR "/ngsim/us101-0750am-0805am-first65535.csv";
+
+std::string RunClient(const std::string& args, int* code) {
+  const std::string command = std::string(TRAJPRED_CLIENT_BINARY) + " " + args + " 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  for (size_t n; (n = fread(buf, 1, sizeof buf, pipe)) > 0;) out.append(buf, n);
+  const int status = pclose(pipe);
+  *code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return out;
+}
+
+TEST(ReplayCli, SharedChunkReportsRmseEqualToTheOfflinePipelines) {
+  if (!std::filesystem::exists(kChunk))
+    GTEST_SKIP() << "the shared NGSIM chunk is absent: " << kChunk;
+  const std::string dir = MakeTempDir("replay");
+  const std::string path = dir + "/m.safetensors";
+  WriteFile(path, ModelBytes(Architecture::kCnnLstm, 3));
+  ServerProcess server({"--model", "m=" + path});
+  int code = -1;
+  const std::string out =
+      RunClient(std::string("replay --ngsim ") + kChunk + " --frames 8-200 --rate lockstep " +
+                    "--fallback_model constant_velocity --offline_model " + path + " --target " +
+                    server.target(),
+                &code);
+  ASSERT_EQ(code, 0) << out;
+  EXPECT_THAT(out, HasSubstr("frames 8-200 (193 frames"));
+  EXPECT_THAT(out, HasSubstr("results 193, skipped by the server 0, frame errors 0"));
+  EXPECT_THAT(out, HasSubstr("per-frame latency (send -> result) ms: p50"));
+  // The stream's model row and the offline pipeline's row: same count, same RMSE.
+  std::smatch model, offline;
+  ASSERT_TRUE(std::regex_search(out, model, std::regex(R"(\| model \| (\d+) \|([^\n]*))"))) << out;
+  ASSERT_TRUE(std::regex_search(out, offline,
+                                std::regex(R"(\| offline pieces, [^|]* \| (\d+) \|([^\n]*))")))
+      << out;
+  EXPECT_GT(std::stoi(model[1]), 0);
+  EXPECT_EQ(model[1], offline[1]);
+  EXPECT_EQ(model[2], offline[2]);
+  EXPECT_THAT(out, HasSubstr("| fallback |"));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(ReplayCli, BadFlagsAreNamed) {
+  int code = -1;
+  EXPECT_THAT(RunClient("replay", &code), HasSubstr("--ngsim FILE is required"));
+  EXPECT_EQ(code, 1);
+  EXPECT_THAT(RunClient(std::string("replay --ngsim ") + kChunk + " --rate fast", &code),
+              HasSubstr("--rate 'fast' is not 1x, Nx, max or lockstep"));
+  EXPECT_THAT(RunClient("replay --ngsim /nonexistent.csv", &code), HasSubstr("/nonexistent.csv"));
+  EXPECT_NE(code, 0);
+  if (std::filesystem::exists(kChunk)) {
+    EXPECT_THAT(RunClient(std::string("replay --ngsim ") + kChunk + " --frames 9-3", &code),
+                HasSubstr("--frames '9-3' is not A-B with A <= B"));
+  }
+}
+
+}  // namespace
+}  // namespace trajpred::testing
