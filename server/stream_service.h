@@ -35,8 +35,6 @@ class StreamService final : public trajpred::v1::SceneStream::CallbackService {
   grpc::ServerBidiReactor<trajpred::v1::StreamRequest, trajpred::v1::FrameResult>* StreamScene(
       grpc::CallbackServerContext* ctx) override;
 
-  int active_streams() const { return active_.load(); }
-
  private:
   class Reactor;
   // The built-in constant_velocity fallback, for registries that do not serve one.

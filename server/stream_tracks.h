@@ -91,7 +91,6 @@ class StreamTracks {
   StreamBatch Build() const;
 
   int tracked() const { return static_cast<int>(tracks_.size()); }
-  const StreamTracksOptions& options() const { return options_; }
 
  private:
   struct Sample {
