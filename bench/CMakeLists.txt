@@ -7,6 +7,15 @@ target_link_libraries(ngsim_bench PRIVATE trajpred_ngsim benchmark::benchmark ZL
 target_compile_definitions(ngsim_bench PRIVATE TRAJPRED_SHARED_DATA_DIR="${TRAJPRED_SHARED_DATA_DIR}")
 trajpred_target(ngsim_bench)
 
+# The model core beside PyTorch: bench/run_model_bench.py runs both.
+add_executable(model_bench model_bench.cc)
+target_link_libraries(model_bench PRIVATE trajpred_model benchmark::benchmark absl::strings)
+trajpred_target(model_bench)
+
+add_executable(train_bench train_bench.cc)
+target_link_libraries(train_bench PRIVATE trajpred_training)
+trajpred_target(train_bench)
+
 # SceneStream throughput and latency on the shared chunk (issue 6).
 add_executable(stream_bench stream_bench.cc)
 target_link_libraries(stream_bench PRIVATE trajpred_stream_lib trajpred_replay_lib)
