@@ -1,0 +1,40 @@
+# The server's tests: the concurrent core in-process (TSan), the real binary end to end
+# (ASan+UBSan; gRPC from Debian is not TSan-instrumented), and a Python client.
+add_library(trajpred_server_testing server_process.cc)
+target_link_libraries(trajpred_server_testing PUBLIC trajpred_model trajpred_proto GTest::gtest)
+target_compile_definitions(trajpred_server_testing PRIVATE
+  TRAJPRED_SERVER_BINARY="$<TARGET_FILE:trajpred-server>")
+trajpred_target(trajpred_server_testing)
+
+trajpred_test(server_e2e_tests
+  SOURCES e2e_test.cc
+  LIBS trajpred_server_testing trajpred_server_lib trajpred_client_lib
+  LABELS "asan")
+add_dependencies(server_e2e_tests trajpred-server)
+
+trajpred_test(server_core_tests
+  SOURCES model_registry_test.cc inference_queue_test.cc
+  LIBS trajpred_server_core
+  LABELS "asan;tsan")
+
+trajpred_test(server_reload_tests
+  SOURCES reload_test.cc
+  LIBS trajpred_server_testing trajpred_server_lib trajpred_client_lib
+  LABELS "asan")
+add_dependencies(server_reload_tests trajpred-server)
+
+# A client in another language: Python's gRPC with stubs from our proto, answers checked against
+# the PyTorch reference (skipped, exit 77, without python3-grpcio or python3-torch).
+if(Python3_EXECUTABLE)
+  add_test(NAME server_python_client
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python_client_test.py
+            $<TARGET_FILE:trajpred-server>)
+  set_tests_properties(server_python_client PROPERTIES
+    LABELS "asan" SKIP_RETURN_CODE 77 TIMEOUT 120)
+endif()
+
+trajpred_test(server_security_tests
+  SOURCES security_test.cc
+  LIBS trajpred_server_testing trajpred_client_lib
+  LABELS "asan")
+add_dependencies(server_security_tests trajpred-server)
