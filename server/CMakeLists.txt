@@ -16,6 +16,7 @@ add_library(trajpred_server_lib
   event_log.cc
   metrics.cc
   prediction_service.cc
+  rpc_common.cc
   scene_codec.cc
 )
 target_include_directories(trajpred_server_lib PUBLIC ${PROJECT_SOURCE_DIR})

@@ -9,6 +9,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "model/core/scene_layout.h"
+#include "server/rpc_common.h"
 #include "server/scene_codec.h"
 
 namespace trajpred::server {
@@ -25,20 +26,6 @@ absl::Time DeadlineOf(const grpc::CallbackServerContext& ctx) {
   const auto deadline = ctx.deadline();
   if (deadline == std::chrono::system_clock::time_point::max()) return absl::InfiniteFuture();
   return absl::FromChrono(deadline);
-}
-
-void FillRef(const ServedModel& model, v1::ModelRef* ref) {
-  ref->set_name(model.name);
-  ref->set_version(model.model.version);
-  ref->set_architecture(std::string(ArchitectureName(model.model.architecture)));
-}
-
-// Constant-time comparison, so the token cannot be guessed byte by byte from timings.
-bool SameSecret(absl::string_view a, absl::string_view b) {
-  if (a.size() != b.size()) return false;
-  unsigned char diff = 0;
-  for (size_t i = 0; i < a.size(); ++i) diff |= static_cast<unsigned char>(a[i] ^ b[i]);
-  return diff == 0;
 }
 
 struct PredictCall {
@@ -71,18 +58,7 @@ PredictionService::PredictionService(ModelRegistry* registry, InferenceQueue* qu
 }
 
 grpc::Status PredictionService::Authorize(const grpc::CallbackServerContext& ctx) const {
-  if (options_.bearer_token.empty()) return grpc::Status::OK;
-  const auto& md = ctx.client_metadata();
-  auto it = md.find("authorization");
-  if (it == md.end()) {
-    return grpc::Status(grpc::StatusCode::UNAUTHENTICATED,
-                        "this server needs 'authorization: Bearer <token>' metadata");
-  }
-  const absl::string_view value(it->second.data(), it->second.size());
-  if (!absl::StartsWith(value, "Bearer ") || !SameSecret(value.substr(7), options_.bearer_token)) {
-    return grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "the bearer token is not valid");
-  }
-  return grpc::Status::OK;
+  return CheckBearerToken(ctx, options_.bearer_token);
 }
 
 void PredictionService::Finish(grpc::ServerUnaryReactor* reactor, Method method, absl::Time start,
@@ -133,7 +109,7 @@ grpc::ServerUnaryReactor* PredictionService::Predict(grpc::CallbackServerContext
     if (s.ok()) {
       metrics_->RecordCompute(Method::kPredict, timing.compute);
       DecodeFuture(call->future, call->origin, response->mutable_trajectory());
-      FillRef(*call->model, response->mutable_model());
+      FillModelRef(*call->model, response->mutable_model());
     }
     Finish(reactor, Method::kPredict, call->start, ToGrpc(s));
   };
@@ -168,7 +144,7 @@ grpc::ServerUnaryReactor* PredictionService::BatchPredict(grpc::CallbackServerCo
     return reactor;
   }
   call->model = *std::move(model);
-  FillRef(*call->model, response->mutable_model());
+  FillModelRef(*call->model, response->mutable_model());
   call->scenes.resize(static_cast<size_t>(n) * kSceneFloats);
   call->origins.reserve(n);
   call->index.reserve(n);

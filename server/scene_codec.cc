@@ -8,17 +8,8 @@
 namespace trajpred::server {
 namespace {
 
-std::string SlotName(int slot) {
-  static constexpr const char* kNames[kSlots] = {"left-lane following",
-                                                 "left-lane nearest",
-                                                 "left-lane preceding",
-                                                 "own-lane following",
-                                                 "ego",
-                                                 "own-lane preceding",
-                                                 "right-lane following",
-                                                 "right-lane nearest",
-                                                 "right-lane preceding"};
-  return absl::StrCat("slot ", slot + 1, " (", kNames[slot], ")");
+std::string SlotLabel(int slot) {
+  return absl::StrCat("slot ", slot + 1, " (", SlotName(slot), ")");
 }
 
 std::optional<SceneProblem> CheckCoordinate(absl::string_view label, int slot, int point,
@@ -26,7 +17,7 @@ std::optional<SceneProblem> CheckCoordinate(absl::string_view label, int slot, i
   auto problem = [&](absl::string_view what) {
     return SceneProblem{
         slot + 1, point,
-        absl::StrCat(label, " ", SlotName(slot), " point ", point, ": ", axis, " ", what)};
+        absl::StrCat(label, " ", SlotLabel(slot), " point ", point, ": ", axis, " ", what)};
   };
   if (std::isnan(value)) return problem("is NaN");
   if (std::isinf(value)) return problem("is infinite");
@@ -55,7 +46,7 @@ std::optional<SceneProblem> EncodeScene(const trajpred::v1::Scene& scene, absl::
     const int n = scene.tracks(slot).points_size();
     if (n != kHistoryPoints) {
       return SceneProblem{slot + 1, -1,
-                          absl::StrCat(label, " ", SlotName(slot), " has ", n,
+                          absl::StrCat(label, " ", SlotLabel(slot), " has ", n,
                                        " points, expected 16 (3 s at 0.2 s, oldest first)")};
     }
   }

@@ -9,6 +9,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "model/core/scene_layout.h"
+#include "server/rpc_common.h"
 
 namespace trajpred::server {
 namespace {
@@ -19,19 +20,6 @@ namespace v1 = trajpred::v1;
 constexpr size_t kMaxQueuedResults = 8;
 constexpr int kMaxSkippedIdsReported = 64;
 constexpr char kConstantVelocity[] = "constant_velocity";
-
-void FillRef(const ServedModel& model, v1::ModelRef* ref) {
-  ref->set_name(model.name);
-  ref->set_version(model.model.version);
-  ref->set_architecture(std::string(ArchitectureName(model.model.architecture)));
-}
-
-bool SameSecret(absl::string_view a, absl::string_view b) {
-  if (a.size() != b.size()) return false;
-  unsigned char diff = 0;
-  for (size_t i = 0; i < a.size(); ++i) diff |= static_cast<unsigned char>(a[i] ^ b[i]);
-  return diff == 0;
-}
 
 void DecodeInto(const float* future, double ox, double oy, v1::Trajectory* out) {
   for (int t = 0; t < kFuturePoints; ++t) {
@@ -132,19 +120,7 @@ class StreamService::Reactor final
   };
 
   grpc::Status Authorize(const grpc::CallbackServerContext& ctx) const {
-    const std::string& token = service_->options_.bearer_token;
-    if (token.empty()) return grpc::Status::OK;
-    const auto& md = ctx.client_metadata();
-    auto it = md.find("authorization");
-    if (it == md.end()) {
-      return grpc::Status(grpc::StatusCode::UNAUTHENTICATED,
-                          "this server needs 'authorization: Bearer <token>' metadata");
-    }
-    const absl::string_view value(it->second.data(), it->second.size());
-    if (!absl::StartsWith(value, "Bearer ") || !SameSecret(value.substr(7), token)) {
-      return grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "the bearer token is not valid");
-    }
-    return grpc::Status::OK;
+    return CheckBearerToken(ctx, service_->options_.bearer_token);
   }
 
   void End(grpc::StatusCode code, std::string message) {
@@ -299,7 +275,7 @@ class StreamService::Reactor final
       return false;
     }
     call->model = *std::move(model);
-    FillRef(*call->model, r.mutable_model());
+    FillModelRef(*call->model, r.mutable_model());
     if (!fallback_name_.empty() && !call->batch.ego_scene_of.empty()) {
       absl::StatusOr<std::shared_ptr<const ServedModel>> fb = Fallback();
       if (fb.ok()) call->fallback = *std::move(fb);
@@ -357,7 +333,7 @@ class StreamService::Reactor final
       p->set_vehicle_id(v.vehicle_id);
       DecodeInto(future, v.origin_x, v.origin_y, p->mutable_future());
       for (int32_t id : v.neighbour_ids) p->add_neighbour_ids(id);
-      FillRef(*model, p->mutable_model());
+      FillModelRef(*model, p->mutable_model());
       p->set_fallback(!v.complete);
     }
   }

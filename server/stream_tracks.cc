@@ -12,19 +12,6 @@ namespace {
 constexpr int64_t kGridStepUs = 200'000;  // the model's 0.2 s
 constexpr int64_t kHistorySpanUs = kGridStepUs * (kHistoryPoints - 1);
 
-const char* SlotName(int slot) {
-  static constexpr const char* kNames[kSlots] = {"left-lane following",
-                                                 "left-lane nearest",
-                                                 "left-lane preceding",
-                                                 "own-lane following",
-                                                 "ego",
-                                                 "own-lane preceding",
-                                                 "right-lane following",
-                                                 "right-lane nearest",
-                                                 "right-lane preceding"};
-  return kNames[slot];
-}
-
 std::string CoordinateProblem(double v) {
   if (std::isnan(v)) return "is NaN";
   if (std::isinf(v)) return "is infinite";

@@ -20,7 +20,21 @@ inline constexpr double kFutureStepSeconds = 0.5;
 inline constexpr double kMetresPerFoot = 0.3048;
 
 inline constexpr std::size_t kSceneFloats = kSlots * kHistoryPoints * kCoords;  // 288
-inline constexpr std::size_t kFutureFloats = kFuturePoints * kCoords;            // 20
+inline constexpr std::size_t kFutureFloats = kFuturePoints * kCoords;           // 20
+
+// SPEC §1's name of a 0-based slot: "left-lane following" … "ego" … "right-lane preceding".
+inline const char* SlotName(int slot) {
+  static constexpr const char* kNames[kSlots] = {"left-lane following",
+                                                 "left-lane nearest",
+                                                 "left-lane preceding",
+                                                 "own-lane following",
+                                                 "ego",
+                                                 "own-lane preceding",
+                                                 "right-lane following",
+                                                 "right-lane nearest",
+                                                 "right-lane preceding"};
+  return kNames[slot];
+}
 
 // Index of (slot, point, coord) inside one scene.
 constexpr std::size_t SceneIndex(int slot, int point, int coord) {
