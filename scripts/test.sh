@@ -8,4 +8,4 @@ preset=${1:-release}
 bash scripts/install-deps.sh
 cmake --preset "$preset" >/dev/null
 cmake --build --preset "$preset"
-ctest --preset "$preset" --timeout 900 -j "$(nproc)"
+ctest --preset "$preset" --timeout 900 -j "$(nproc)" --no-tests=error

@@ -11,7 +11,11 @@ function(trajpred_test name)
     TRAJPRED_SHARED_DATA_DIR="${TRAJPRED_SHARED_DATA_DIR}"
     TRAJPRED_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   trajpred_target(${name})
-  gtest_discover_tests(${name} PROPERTIES LABELS "${ARG_LABELS}" DISCOVERY_TIMEOUT 60)
+  # gtest_discover_tests flattens a list-valued property (LABELS "asan;tsan" would give the
+  # tests the label "asan" and a stray property "tsan"), so the labels are joined into one,
+  # e.g. "asan-tsan": the presets select by regular expression, which matches either part.
+  list(JOIN ARG_LABELS "-" label)
+  gtest_discover_tests(${name} PROPERTIES LABELS "${label}" DISCOVERY_TIMEOUT 60)
 endfunction()
 
 foreach(dir model reference ngsim training server client stream)
