@@ -256,8 +256,9 @@ int Run(int argc, char** argv) {
   absl::StatusOr<double> forget_s = args->GetDouble("stream_forget_after_s");
   if (!max_streams.ok() || !max_vehicles.ok() || !forget_s.ok() || *max_streams < 0 ||
       *max_vehicles < 1 || *max_vehicles > 100000 || !(*forget_s > 0 && *forget_s <= 3600)) {
-    return Fail("--stream_max_streams, --stream_max_vehicles or --stream_forget_after_s is out of "
-                "range (see --help)");
+    return Fail(
+        "--stream_max_streams, --stream_max_vehicles or --stream_forget_after_s is out of "
+        "range (see --help)");
   }
   stream_options.max_streams = static_cast<int>(*max_streams);
   stream_options.tracks.max_vehicles = static_cast<int>(*max_vehicles);

@@ -36,7 +36,8 @@ absl::StatusOr<Args> Args::Parse(int argc, char** argv, int first,
         return absl::InvalidArgumentError(absl::StrCat("--", name, " takes true or false"));
       }
     } else if (!has_value) {
-      if (i + 1 >= argc) return absl::InvalidArgumentError(absl::StrCat("--", name, " needs a value"));
+      if (i + 1 >= argc)
+        return absl::InvalidArgumentError(absl::StrCat("--", name, " needs a value"));
       value = argv[++i];
     }
     std::vector<std::string>& slot = args.values_[name];
@@ -63,7 +64,8 @@ std::vector<std::string> Args::GetAll(const std::string& name) const {
 absl::StatusOr<int64_t> Args::GetInt(const std::string& name) const {
   int64_t v;
   if (!absl::SimpleAtoi(Get(name), &v)) {
-    return absl::InvalidArgumentError(absl::StrCat("--", name, " must be an integer, got '", Get(name), "'"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("--", name, " must be an integer, got '", Get(name), "'"));
   }
   return v;
 }
@@ -71,7 +73,8 @@ absl::StatusOr<int64_t> Args::GetInt(const std::string& name) const {
 absl::StatusOr<double> Args::GetDouble(const std::string& name) const {
   double v;
   if (!absl::SimpleAtod(Get(name), &v)) {
-    return absl::InvalidArgumentError(absl::StrCat("--", name, " must be a number, got '", Get(name), "'"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("--", name, " must be a number, got '", Get(name), "'"));
   }
   return v;
 }

@@ -12,7 +12,7 @@
 namespace trajpred {
 
 struct FlagSpec {
-  std::string name;   // without the dashes
+  std::string name;  // without the dashes
   std::string help;
   std::string default_value;  // empty: no default
   bool repeatable = false;    // may be given several times; values collected in order

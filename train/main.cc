@@ -1,8 +1,8 @@
 // `trajpred COMMAND [flags]`: the offline tool of the trajpred pipeline.
 #include <cstdio>
 #include <cstring>
-#include "absl/strings/string_view.h"
 
+#include "absl/strings/string_view.h"
 #include "train/commands.h"
 
 namespace {

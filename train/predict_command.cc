@@ -16,7 +16,8 @@ namespace {
 const std::vector<FlagSpec>& Flags() {
   static const std::vector<FlagSpec> kFlags = {
       {"weights", "model file (safetensors); without it, the constant-velocity baseline", ""},
-      {"scene", "JSON file: {\"scene\": [[[x, y] ×16] ×9]}, ego-centred feet; default: an example", ""},
+      {"scene", "JSON file: {\"scene\": [[[x, y] ×16] ×9]}, ego-centred feet; default: an example",
+       ""},
       {"help", "print this help", "", false, true},
   };
   return kFlags;
@@ -31,7 +32,8 @@ absl::StatusOr<std::vector<float>> ReadSceneJson(const std::string& path) {
   }
   const nlohmann::json& tracks = json["scene"];
   if (tracks.size() != kSlots) {
-    return absl::InvalidArgumentError(absl::StrCat(path, ": scene has ", tracks.size(), " tracks, expected 9"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": scene has ", tracks.size(), " tracks, expected 9"));
   }
   std::vector<float> scene(kSceneFloats);
   for (int s = 0; s < kSlots; ++s) {
@@ -56,7 +58,8 @@ absl::StatusOr<std::vector<float>> ReadSceneJson(const std::string& path) {
 int PredictCommand(int argc, char** argv, int first) {
   absl::StatusOr<Args> args = Args::Parse(argc, argv, first, Flags());
   if (!args.ok() || args->Has("help")) {
-    if (!args.ok()) std::fprintf(stderr, "trajpred predict: %s\n", std::string(args.status().message()).c_str());
+    if (!args.ok())
+      std::fprintf(stderr, "trajpred predict: %s\n", std::string(args.status().message()).c_str());
     std::printf("usage: trajpred predict [flags]\n%s", Args::Usage(Flags()).c_str());
     return args.ok() ? 0 : 2;
   }
@@ -69,7 +72,8 @@ int PredictCommand(int argc, char** argv, int first) {
       return 1;
     }
     predictor = model->predictor;
-    model_name = absl::StrCat(ArchitectureName(model->architecture), " ", model->version.substr(0, 12));
+    model_name =
+        absl::StrCat(ArchitectureName(model->architecture), " ", model->version.substr(0, 12));
   } else {
     predictor = MakeConstantVelocityPredictor();
   }
@@ -87,7 +91,8 @@ int PredictCommand(int argc, char** argv, int first) {
     std::fprintf(stderr, "trajpred predict: %s\n", s.ToString().c_str());
     return 1;
   }
-  std::printf("model: %s\nego future (ego-centred; x lateral, y longitudinal):\n", model_name.c_str());
+  std::printf("model: %s\nego future (ego-centred; x lateral, y longitudinal):\n",
+              model_name.c_str());
   std::printf("%6s %10s %10s %10s %10s\n", "t (s)", "x (ft)", "y (ft)", "x (m)", "y (m)");
   for (int k = 0; k < kFuturePoints; ++k) {
     const float x = future[FutureIndex(k, 0)], y = future[FutureIndex(k, 1)];

@@ -4,10 +4,10 @@
 
 #include <cstdint>
 #include <string>
-#include "absl/strings/string_view.h"
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "model/core/scene_layout.h"
 
 namespace trajpred {
@@ -31,12 +31,12 @@ absl::StatusOr<Architecture> ParseArchitecture(absl::string_view name);
 
 // Which parts of SPEC §1's network an architecture has.
 struct ArchitectureTraits {
-  bool has_weights;       // false only for constant_velocity.
-  bool encodes_all_slots; // false: only the ego's history is encoded (vanilla_lstm).
-  bool has_ego_channel;   // fc_e and E feed the decoder.
-  bool has_cnn;           // conv1, conv2 (cnn_lstm, interaction_only).
+  bool has_weights;         // false only for constant_velocity.
+  bool encodes_all_slots;   // false: only the ego's history is encoded (vanilla_lstm).
+  bool has_ego_channel;     // fc_e and E feed the decoder.
+  bool has_cnn;             // conv1, conv2 (cnn_lstm, interaction_only).
   bool has_fc_interaction;  // fc_i (fc_lstm).
-  int decoder_input;      // 96, 64 or 32.
+  int decoder_input;        // 96, 64 or 32.
 };
 ArchitectureTraits TraitsOf(Architecture arch);
 

@@ -19,7 +19,8 @@ class ConstantVelocityPredictor final : public Predictor {
         const float last = scene[SceneIndex(kEgoSlot, kHistoryPoints - 1, c)];
         const float step = last - scene[SceneIndex(kEgoSlot, kHistoryPoints - 2, c)];
         for (int k = 0; k < kFuturePoints; ++k) {
-          future[FutureIndex(k, c)] = last + step * kStepsPerFuturePoint * static_cast<float>(k + 1);
+          future[FutureIndex(k, c)] =
+              last + step * kStepsPerFuturePoint * static_cast<float>(k + 1);
         }
       }
     }

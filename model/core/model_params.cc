@@ -76,15 +76,15 @@ absl::StatusOr<ModelParams<float>> ParamsFromTensors(Architecture arch, const Te
                                                      ShapeString(spec.shape), ")"));
     }
     if (it->second.shape != spec.shape) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "tensor '", spec.name, "' has shape ", ShapeString(it->second.shape), ", ", arch_name,
-          " needs ", ShapeString(spec.shape)));
+      return absl::InvalidArgumentError(absl::StrCat("tensor '", spec.name, "' has shape ",
+                                                     ShapeString(it->second.shape), ", ", arch_name,
+                                                     " needs ", ShapeString(spec.shape)));
     }
     const std::vector<float>& data = it->second.data;
     for (size_t i = 0; i < data.size(); ++i) {
       if (!std::isfinite(data[i])) {
-        return absl::InvalidArgumentError(absl::StrCat("tensor '", spec.name, "' element ", i,
-                                                       " is not finite (", data[i], ")"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("tensor '", spec.name, "' element ", i, " is not finite (", data[i], ")"));
       }
     }
   }

@@ -26,7 +26,8 @@ MatrixT<T> PackConv2x2Kernel(const float* torch_weight, int out, int in) {
   for (int o = 0; o < out; ++o) {
     for (int i = 0; i < in; ++i) {
       for (int k = 0; k < 4; ++k) {  // k = kh·2 + kw
-        packed(o, k * in + i) = static_cast<T>(torch_weight[(static_cast<int64_t>(o) * in + i) * 4 + k]);
+        packed(o, k * in + i) =
+            static_cast<T>(torch_weight[(static_cast<int64_t>(o) * in + i) * 4 + k]);
       }
     }
   }

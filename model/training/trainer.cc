@@ -1,8 +1,8 @@
 #include "model/training/trainer.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <algorithm>
 #include <filesystem>
 #include <numeric>
 #include <random>

@@ -34,7 +34,8 @@ absl::StatusOr<LoadedModel> LoadModelFromBytes(absl::string_view bytes) {
         "vanilla_lstm or constant_velocity)");
   }
   absl::StatusOr<Architecture> arch = ParseArchitecture(arch_it->second);
-  if (!arch.ok()) return absl::InvalidArgumentError(absl::StrCat("model file: ", arch.status().message()));
+  if (!arch.ok())
+    return absl::InvalidArgumentError(absl::StrCat("model file: ", arch.status().message()));
   auto units = contents->metadata.find("units");
   if (units != contents->metadata.end() && units->second != "ft") {
     return absl::InvalidArgumentError(
@@ -56,8 +57,7 @@ absl::StatusOr<LoadedModel> LoadModelFromBytes(absl::string_view bytes) {
           "model file: the canary scene's prediction is not finite (weights overflow)");
     }
   }
-  return LoadedModel{*arch, std::move(predictor), std::move(contents->metadata),
-                     Sha256Hex(bytes)};
+  return LoadedModel{*arch, std::move(predictor), std::move(contents->metadata), Sha256Hex(bytes)};
 }
 
 absl::StatusOr<LoadedModel> LoadModelFile(const std::string& path) {

@@ -6,10 +6,10 @@
 #include <map>
 #include <memory>
 #include <string>
-#include "absl/strings/string_view.h"
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "model/core/architecture.h"
 #include "model/core/model_params.h"
 #include "model/core/predictor.h"

@@ -3,6 +3,7 @@
 #define TRAJPRED_MODEL_WEIGHTS_SHA256_H_
 
 #include <string>
+
 #include "absl/strings/string_view.h"
 
 namespace trajpred {

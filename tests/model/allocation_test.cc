@@ -39,8 +39,9 @@ TEST_P(AllocationTest, SingleScenePathAllocatesNothingAfterWarmUp) {
   std::unique_ptr<Predictor> predictor = MakePredictor(InitParams(GetParam(), 1));
   const std::vector<float> scenes = testing::RandomScenes(2, 3);
   std::vector<float> future(kFutureFloats);
-  ASSERT_TRUE(predictor->Predict(absl::MakeConstSpan(scenes.data(), kSceneFloats),
-                                 absl::MakeSpan(future)).ok());
+  ASSERT_TRUE(
+      predictor->Predict(absl::MakeConstSpan(scenes.data(), kSceneFloats), absl::MakeSpan(future))
+          .ok());
   const long before = allocations;
   for (int repeat = 0; repeat < 10; ++repeat) {
     absl::Status status = predictor->Predict(
@@ -50,9 +51,10 @@ TEST_P(AllocationTest, SingleScenePathAllocatesNothingAfterWarmUp) {
   EXPECT_EQ(allocations - before, 0);
 }
 
-INSTANTIATE_TEST_SUITE_P(AllArchitectures, AllocationTest,
-                         ::testing::ValuesIn(AllArchitectures()),
-                         [](const auto& info) { return std::string(ArchitectureName(info.param)); });
+INSTANTIATE_TEST_SUITE_P(AllArchitectures, AllocationTest, ::testing::ValuesIn(AllArchitectures()),
+                         [](const auto& info) {
+                           return std::string(ArchitectureName(info.param));
+                         });
 
 }  // namespace
 }  // namespace trajpred

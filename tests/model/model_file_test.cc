@@ -18,9 +18,8 @@ namespace {
 
 using ::testing::HasSubstr;
 
-std::string CnnLstmBytes(const TensorMap& tensors,
-                         std::map<std::string, std::string> metadata = {{"architecture",
-                                                                         "cnn_lstm"}}) {
+std::string CnnLstmBytes(const TensorMap& tensors, std::map<std::string, std::string> metadata = {
+                                                       {"architecture", "cnn_lstm"}}) {
   return SerializeSafetensors({tensors, std::move(metadata)});
 }
 
@@ -32,7 +31,8 @@ void ExpectRefused(const std::string& bytes, const std::string& message_part) {
 }
 
 TEST(ModelFileTest, SaveAndLoadGiveTheSamePredictions) {
-  const std::string path = ::testing::TempDir() + "/model_file_test_" + std::to_string(getpid()) + ".safetensors";
+  const std::string path =
+      ::testing::TempDir() + "/model_file_test_" + std::to_string(getpid()) + ".safetensors";
   for (Architecture arch : AllArchitectures()) {
     const ModelParams<float> params = InitParams(arch, 21);
     ASSERT_TRUE(SaveModelFile(path, params, {{"seed", "21"}}).ok());
@@ -73,7 +73,8 @@ TEST(ModelFileTest, RefusesExtraTensor) {
 TEST(ModelFileTest, RefusesMisshapenTensor) {
   TensorMap tensors = TensorsFromParams(InitParams(Architecture::kCnnLstm, 1));
   tensors["emb.weight"] = Tensor{{2, 16}, std::vector<float>(32)};
-  ExpectRefused(CnnLstmBytes(tensors), "tensor 'emb.weight' has shape [2, 16], cnn_lstm needs [16, 2]");
+  ExpectRefused(CnnLstmBytes(tensors),
+                "tensor 'emb.weight' has shape [2, 16], cnn_lstm needs [16, 2]");
 }
 
 TEST(ModelFileTest, RefusesNanAndInfValues) {
@@ -114,7 +115,8 @@ TEST(ModelFileTest, MissingFileIsNotFoundAndNamesThePath) {
 }
 
 TEST(ModelFileTest, ErrorsArePrefixedWithThePath) {
-  const std::string path = ::testing::TempDir() + "/truncated_" + std::to_string(getpid()) + ".safetensors";
+  const std::string path =
+      ::testing::TempDir() + "/truncated_" + std::to_string(getpid()) + ".safetensors";
   const std::string bytes = SerializeModel(InitParams(Architecture::kFcLstm, 1), {});
   ASSERT_TRUE(WriteFileAtomically(path, bytes.substr(0, bytes.size() / 2)).ok());
   absl::StatusOr<LoadedModel> model = LoadModelFile(path);

@@ -162,7 +162,9 @@ INSTANTIATE_TEST_SUITE_P(AllNeural, NeuralPredictorTest,
                          ::testing::Values(Architecture::kCnnLstm, Architecture::kFcLstm,
                                            Architecture::kInteractionOnly,
                                            Architecture::kVanillaLstm),
-                         [](const auto& info) { return std::string(ArchitectureName(info.param)); });
+                         [](const auto& info) {
+                           return std::string(ArchitectureName(info.param));
+                         });
 
 TEST(PredictorTest, VanillaLstmIgnoresNeighboursAndCnnLstmDoesNot) {
   std::vector<float> scenes = RandomScenes(2, 17);
@@ -173,18 +175,23 @@ TEST(PredictorTest, VanillaLstmIgnoresNeighboursAndCnnLstmDoesNot) {
     for (int t = 0; t < kHistoryPoints; ++t) scenes[kSceneFloats + SceneIndex(slot, t, 1)] += 25.0f;
   }
   std::vector<float> out(2 * kFutureFloats);
-  ASSERT_TRUE(MakePredictor(InitParams(Architecture::kVanillaLstm, 1))->Predict(scenes, absl::MakeSpan(out)).ok());
+  ASSERT_TRUE(MakePredictor(InitParams(Architecture::kVanillaLstm, 1))
+                  ->Predict(scenes, absl::MakeSpan(out))
+                  .ok());
   for (size_t i = 0; i < kFutureFloats; ++i) EXPECT_EQ(out[i], out[kFutureFloats + i]);
-  ASSERT_TRUE(MakePredictor(InitParams(Architecture::kCnnLstm, 1))->Predict(scenes, absl::MakeSpan(out)).ok());
+  ASSERT_TRUE(MakePredictor(InitParams(Architecture::kCnnLstm, 1))
+                  ->Predict(scenes, absl::MakeSpan(out))
+                  .ok());
   double difference = 0;
-  for (size_t i = 0; i < kFutureFloats; ++i) difference += std::abs(out[i] - out[kFutureFloats + i]);
+  for (size_t i = 0; i < kFutureFloats; ++i)
+    difference += std::abs(out[i] - out[kFutureFloats + i]);
   EXPECT_GT(difference, 1e-4);
 }
 
 TEST(PredictorTest, ConstantVelocityHoldsTheLastStep) {
   std::vector<float> scene(kSceneFloats, 0.0f);
   for (int t = 0; t < kHistoryPoints; ++t) {
-    scene[SceneIndex(kEgoSlot, t, 0)] = 0.1f * static_cast<float>(t - 15);  // 0.5 ft/s lateral
+    scene[SceneIndex(kEgoSlot, t, 0)] = 0.1f * static_cast<float>(t - 15);   // 0.5 ft/s lateral
     scene[SceneIndex(kEgoSlot, t, 1)] = 12.0f * static_cast<float>(t - 15);  // 60 ft/s
   }
   std::vector<float> future(kFutureFloats);
@@ -218,7 +225,9 @@ TEST(PredictorTest, NonFiniteInputGivesNonFiniteOutputNotACrash) {
   std::vector<float> scene = RandomScenes(1, 2);
   scene[SceneIndex(3, 7, 1)] = std::nanf("");
   std::vector<float> future(kFutureFloats);
-  ASSERT_TRUE(MakePredictor(InitParams(Architecture::kCnnLstm, 1))->Predict(scene, absl::MakeSpan(future)).ok());
+  ASSERT_TRUE(MakePredictor(InitParams(Architecture::kCnnLstm, 1))
+                  ->Predict(scene, absl::MakeSpan(future))
+                  .ok());
   EXPECT_TRUE(std::isnan(future[0]));
 }
 

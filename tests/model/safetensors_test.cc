@@ -68,20 +68,18 @@ TEST(SafetensorsTest, ConvertsF64F16AndBf16) {
   const uint16_t bf16_minus_two = 0xc000;     // -2.0 in bfloat16
   data.append(reinterpret_cast<const char*>(&half_one_and_half), 2);
   data.append(reinterpret_cast<const char*>(&bf16_minus_two), 2);
-  absl::StatusOr<SafetensorsContents> parsed = ParseSafetensors(File(
-      R"({"d":{"dtype":"F64","shape":[1],"data_offsets":[0,8]},)"
-      R"("h":{"dtype":"F16","shape":[1],"data_offsets":[8,10]},)"
-      R"("b":{"dtype":"BF16","shape":[1],"data_offsets":[10,12]}})",
-      data));
+  absl::StatusOr<SafetensorsContents> parsed =
+      ParseSafetensors(File(R"({"d":{"dtype":"F64","shape":[1],"data_offsets":[0,8]},)"
+                            R"("h":{"dtype":"F16","shape":[1],"data_offsets":[8,10]},)"
+                            R"("b":{"dtype":"BF16","shape":[1],"data_offsets":[10,12]}})",
+                            data));
   ASSERT_TRUE(parsed.ok()) << parsed.status();
   EXPECT_FLOAT_EQ(parsed->tensors.at("d").data[0], 0.1f);
   EXPECT_FLOAT_EQ(parsed->tensors.at("h").data[0], 1.5f);
   EXPECT_FLOAT_EQ(parsed->tensors.at("b").data[0], -2.0f);
 }
 
-TEST(SafetensorsTest, RejectsAFileTooShortForAHeader) {
-  ExpectInvalid("abc", "too short");
-}
+TEST(SafetensorsTest, RejectsAFileTooShortForAHeader) { ExpectInvalid("abc", "too short"); }
 
 TEST(SafetensorsTest, RejectsHeaderLengthBeyondTheFile) {
   std::string bytes = File(R"({})");
@@ -135,9 +133,10 @@ TEST(SafetensorsTest, RejectsMalformedEntries) {
                 "invalid dimension -1");
   ExpectInvalid(File(R"({"a":{"dtype":"F32","shape":[1],"data_offsets":[0]}})", Floats({1})),
                 "no data_offsets");
-  ExpectInvalid(File(R"({"a":{"dtype":"F32","shape":[1099511627776,1099511627776],"data_offsets":[0,4]}})",
-                     Floats({1})),
-                "tensor 'a'");
+  ExpectInvalid(
+      File(R"({"a":{"dtype":"F32","shape":[1099511627776,1099511627776],"data_offsets":[0,4]}})",
+           Floats({1})),
+      "tensor 'a'");
   ExpectInvalid(File(R"({"a":7})"), "not an object");
   ExpectInvalid(File(R"({"__metadata__":{"k":1}})"), "__metadata__ value 'k' is not a string");
 }

@@ -18,7 +18,8 @@ inline std::vector<float> RandomScenes(int n, unsigned seed) {
   for (int s = 0; s < n; ++s) {
     for (int slot = 0; slot < kSlots; ++slot) {
       const float x0 = slot == kEgoSlot ? 0.0f : 12.0f * static_cast<float>(slot / 3 - 1);
-      const float y0 = slot == kEgoSlot ? 0.0f : static_cast<float>(slot % 3 - 1) * (30.0f + 90.0f * unit(rng));
+      const float y0 =
+          slot == kEgoSlot ? 0.0f : static_cast<float>(slot % 3 - 1) * (30.0f + 90.0f * unit(rng));
       const float speed = 30.0f + 50.0f * unit(rng);
       const float drift = 4.0f * (unit(rng) - 0.5f);
       for (int t = 0; t < kHistoryPoints; ++t) {
