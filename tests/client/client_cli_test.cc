@@ -20,14 +20,7 @@ using ::testing::HasSubstr;
 
 // Runs the client; its stdout, and its exit code in *code.
 std::string RunClient(const std::string& args, int* code) {
-  const std::string command = std::string(TRAJPRED_CLIENT_BINARY) + " " + args + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  for (size_t n; (n = fread(buf, 1, sizeof buf, pipe)) > 0;) out.append(buf, n);
-  const int status = pclose(pipe);
-  *code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return out;
+  return RunCommand(std::string(TRAJPRED_CLIENT_BINARY) + " " + args, code);
 }
 
 TEST(ClientCliTest, PredictInfoBatchAndHealth) {

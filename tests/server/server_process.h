@@ -47,6 +47,10 @@ class ServerProcess {
 // One HTTP GET on 127.0.0.1:port; the body, or "" on failure.
 std::string HttpGet(int port, const std::string& path);
 
+// Runs `command_line` through the shell with stderr folded into stdout; returns that output and
+// puts the exit code (-1 if it did not exit normally) in *code.
+std::string RunCommand(const std::string& command_line, int* code);
+
 }  // namespace trajpred::testing
 
 #endif  // TRAJPRED_TESTS_SERVER_SERVER_PROCESS_H_

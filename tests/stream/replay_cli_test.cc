@@ -1,6 +1,5 @@
 // trajpred-client replay against the real server: the report on the shared chunk (with the
 // offline pipeline's RMSE equal to the stream's) and flag errors.
-#include <sys/wait.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -20,14 +19,7 @@ using ::testing::HasSubstr;
 const char kChunk[] = TRAJPRED_SHARED_DATA_DIR "/ngsim/us101-0750am-0805am-first65535.csv";
 
 std::string RunClient(const std::string& args, int* code) {
-  const std::string command = std::string(TRAJPRED_CLIENT_BINARY) + " " + args + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  for (size_t n; (n = fread(buf, 1, sizeof buf, pipe)) > 0;) out.append(buf, n);
-  const int status = pclose(pipe);
-  *code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return out;
+  return RunCommand(std::string(TRAJPRED_CLIENT_BINARY) + " " + args, code);
 }
 
 TEST(ReplayCli, SharedChunkReportsRmseEqualToTheOfflinePipelines) {
