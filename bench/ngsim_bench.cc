@@ -13,7 +13,7 @@
 #include <string>
 
 #include "absl/strings/str_format.h"
-#include "model/core/file_io.h"
+#include "util/file_io.h"
 #include "model/dataset/dataset_file.h"
 #include "model/ngsim/dataset_builder.h"
 #include "model/ngsim/ngsim_reader.h"

@@ -8,7 +8,7 @@ Weights are PyTorch-default random (tests/reference/make_parity_case.py, "defaul
 1,024 plausible scenes; batches take consecutive scenes. Both sides run on one thread:
   single scene  median wall-clock time of one call (trajpred: p50 of the calls in model_bench);
   batch B       thread CPU time per call, and scenes/s from it (Google Benchmark's default).
-PyTorch also runs the largest batches on 2 threads (wall clock), the anchor of SPEC's figures.
+PyTorch also runs the largest batches on 2 threads (wall clock), the anchor the figures are quoted against.
 Prints a Markdown table for docs/BENCHMARKS.md.
 """
 import argparse

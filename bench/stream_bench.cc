@@ -20,7 +20,7 @@
 #include "absl/strings/str_split.h"
 #include "client/replay_frames.h"
 #include "grpcpp/grpcpp.h"
-#include "model/core/file_io.h"
+#include "util/file_io.h"
 #include "model/core/model_params.h"
 #include "model/ngsim/ngsim_reader.h"
 #include "model/ngsim/pieces.h"

@@ -27,7 +27,7 @@ if(TARGET trajpred_ngsim)
 endif()
 trajpred_target(trajpred-client)
 
-# replay (issue 6): an NGSIM file streamed to SceneStream.
+# replay: an NGSIM file streamed to SceneStream.
 add_library(trajpred_replay_lib replay_frames.cc)
 target_include_directories(trajpred_replay_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(trajpred_replay_lib PUBLIC trajpred_ngsim trajpred_proto)

@@ -4,7 +4,7 @@
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
-#include "model/core/file_io.h"
+#include "util/file_io.h"
 #include "model/weights/safetensors.h"
 
 namespace trajpred::client {

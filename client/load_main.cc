@@ -18,7 +18,7 @@
 #include "client/connection.h"
 #include "client/generated_scenes.h"
 #include "model/weights/model_file.h"
-#include "server/scene_codec.h"
+#include "proto/codec/scene_codec.h"
 #include "trajpred/v1/trajpred.grpc.pb.h"
 
 namespace trajpred::client {
@@ -200,16 +200,16 @@ int Run(int argc, char** argv) {
           const int n = plan.batch ? plan.batch_size : 1;
           in.resize(static_cast<size_t>(n) * kSceneFloats);
           out.resize(static_cast<size_t>(n) * kFutureFloats);
-          std::vector<server::EgoOrigin> origins(n);
+          std::vector<api::EgoOrigin> origins(n);
           v1::BatchPredictResponse response;
           for (int k = 0; k < n; ++k) {
             const v1::Scene& scene = plan.batch ? plan.batches[i % plan.batches.size()].scenes(k)
                                                 : plan.predicts[i % plan.predicts.size()].scene();
-            (void)server::EncodeScene(scene, "scene", in.data() + k * kSceneFloats, &origins[k]);
+            (void)api::EncodeScene(scene, "scene", in.data() + k * kSceneFloats, &origins[k]);
           }
           const absl::Status s = model->predictor->Predict(in, absl::MakeSpan(out));
           for (int k = 0; k < n; ++k) {
-            server::DecodeFuture(out.data() + k * kFutureFloats, origins[k],
+            api::DecodeFuture(out.data() + k * kFutureFloats, origins[k],
                                  response.add_results()->mutable_trajectory());
           }
           const Clock::time_point done = Clock::now();

@@ -1,7 +1,7 @@
 #include "client/ngsim_scene.h"
 
 #include "absl/strings/str_cat.h"
-#include "model/core/file_io.h"
+#include "util/file_io.h"
 #include "model/dataset/dataset.h"
 #include "model/ngsim/ego_selection.h"
 #include "model/ngsim/ngsim_reader.h"

@@ -16,7 +16,7 @@
 #include "absl/strings/str_split.h"
 #include "client/connection.h"
 #include "client/replay_frames.h"
-#include "model/core/file_io.h"
+#include "util/file_io.h"
 #include "model/ngsim/ngsim_reader.h"
 #include "model/ngsim/pieces.h"
 #include "model/weights/model_file.h"

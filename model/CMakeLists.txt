@@ -1,7 +1,6 @@
 # The model core: layers, architectures, weights I/O. Depends on nothing of the server.
 add_library(trajpred_model
   core/architecture.cc
-  core/file_io.cc
   core/constant_velocity.cc
   core/neural_predictor.cc
   core/predictor.cc
@@ -12,12 +11,12 @@ add_library(trajpred_model
 )
 target_include_directories(trajpred_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(trajpred_model
-  PUBLIC Eigen3::Eigen absl::status absl::statusor absl::strings absl::str_format absl::span
+  PUBLIC trajpred_util Eigen3::Eigen absl::status absl::statusor absl::strings absl::str_format absl::span
   PRIVATE nlohmann_json::nlohmann_json OpenSSL::Crypto)
 trajpred_target(trajpred_model)
 
 # Further parts of the core (NGSIM reading, scenes, training) live in their own folders.
-foreach(dir dataset ngsim training)
+foreach(dir dataset scene ngsim training)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

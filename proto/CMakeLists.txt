@@ -30,3 +30,10 @@ endforeach()
 add_library(trajpred_proto ${generated_sources})
 target_include_directories(trajpred_proto SYSTEM PUBLIC ${generated_dir})
 target_link_libraries(trajpred_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
+
+# The wire codec: validation and the metres/caller-frame <-> ego-centred feet conversion, shared
+# by the server and the clients that compare against the model in-process.
+add_library(trajpred_api codec/scene_codec.cc)
+target_include_directories(trajpred_api PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(trajpred_api PUBLIC trajpred_proto trajpred_model absl::strings)
+trajpred_target(trajpred_api)

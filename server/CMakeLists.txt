@@ -17,11 +17,10 @@ add_library(trajpred_server_lib
   metrics.cc
   prediction_service.cc
   rpc_common.cc
-  scene_codec.cc
 )
 target_include_directories(trajpred_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(trajpred_server_lib
-  PUBLIC trajpred_server_core trajpred_proto prometheus-cpp::core
+  PUBLIC trajpred_server_core trajpred_api prometheus-cpp::core
   PRIVATE nlohmann_json::nlohmann_json)
 trajpred_target(trajpred_server_lib)
 

@@ -18,7 +18,7 @@
 #include "grpcpp/ext/proto_server_reflection_plugin.h"
 #include "grpcpp/grpcpp.h"
 #include "grpcpp/health_check_service_interface.h"
-#include "model/core/file_io.h"
+#include "util/file_io.h"
 #include "model/weights/safetensors.h"
 #include "prometheus/exposer.h"
 #include "server/event_log.h"

@@ -7,7 +7,7 @@
 #include <cstring>
 
 #include "absl/strings/str_cat.h"
-#include "model/core/file_io.h"
+#include "util/file_io.h"
 #include "model/weights/safetensors.h"
 #include "model/weights/sha256.h"
 

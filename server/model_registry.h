@@ -1,4 +1,4 @@
-// The named models a server serves, each watched on disk and hot-swapped (SPEC §3).
+// The named models a server serves, each watched on disk and hot-swapped (docs/API.md).
 //
 // Every entry holds an immutable ServedModel behind a shared_ptr: a request takes a snapshot with
 // Get() and finishes on those weights however many swaps happen meanwhile. Poll() looks at every

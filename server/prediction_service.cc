@@ -9,13 +9,17 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "model/core/scene_layout.h"
+#include "proto/codec/scene_codec.h"
 #include "server/rpc_common.h"
-#include "server/scene_codec.h"
 
 namespace trajpred::server {
 namespace {
 
 namespace v1 = trajpred::v1;
+using api::DecodeFuture;
+using api::EgoOrigin;
+using api::EncodeScene;
+using api::SceneProblem;
 
 grpc::Status ToGrpc(const absl::Status& s) {
   if (s.ok()) return grpc::Status::OK;

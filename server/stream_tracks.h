@@ -25,7 +25,7 @@
 
 #include "absl/status/status.h"
 #include "model/core/scene_layout.h"
-#include "model/ngsim/neighbours.h"
+#include "model/scene/neighbours.h"
 
 namespace trajpred::server {
 

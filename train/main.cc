@@ -16,7 +16,7 @@ struct Command {
 constexpr Command kCommands[] = {
     {"predict", "predict one scene (an example scene or a JSON file) with a model file",
      trajpred::PredictCommand},
-    {"dataset", "build a dataset of pieces from NGSIM files (SPEC §2), with a JSON report",
+    {"dataset", "build a dataset of pieces from NGSIM files (docs/MODEL.md), with a JSON report",
      trajpred::DatasetCommand},
     {"train", "train one architecture on a dataset file and write its weights",
      trajpred::TrainCommand},

@@ -8,7 +8,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "model/core/file_io.h"
+#include "util/file_io.h"
 #include "model/core/predictor.h"
 #include "model/dataset/dataset_file.h"
 #include "model/training/evaluation.h"

@@ -1,4 +1,4 @@
-// The five predictors of SPEC §1 and the tensors each one's weights file must hold.
+// The five predictors of docs/MODEL.md and the tensors each one's weights file must hold.
 #ifndef TRAJPRED_MODEL_CORE_ARCHITECTURE_H_
 #define TRAJPRED_MODEL_CORE_ARCHITECTURE_H_
 
@@ -29,7 +29,7 @@ absl::string_view ArchitectureName(Architecture arch);
 // The inverse of ArchitectureName; InvalidArgument listing the valid names otherwise.
 absl::StatusOr<Architecture> ParseArchitecture(absl::string_view name);
 
-// Which parts of SPEC §1's network an architecture has.
+// Which parts of the network (docs/MODEL.md) an architecture has.
 struct ArchitectureTraits {
   bool has_weights;         // false only for constant_velocity.
   bool encodes_all_slots;   // false: only the ego's history is encoded (vanilla_lstm).
@@ -49,7 +49,7 @@ struct TensorSpec {
 // The exact tensor set of an architecture's state_dict(), in a stable order.
 std::vector<TensorSpec> ExpectedTensors(Architecture arch);
 
-// Layer sizes, SPEC §1.
+// Layer sizes (docs/MODEL.md).
 inline constexpr int kEmbedding = 16;
 inline constexpr int kEncoderHidden = 32;
 inline constexpr int kEgoFeatures = 32;

@@ -1,5 +1,5 @@
 // The parameters of one neural architecture, as the layers use them, and their conversion from
-// and to PyTorch-named tensors (the state_dict() of SPEC §1).
+// and to PyTorch-named tensors (the state_dict() of docs/MODEL.md).
 #ifndef TRAJPRED_MODEL_CORE_MODEL_PARAMS_H_
 #define TRAJPRED_MODEL_CORE_MODEL_PARAMS_H_
 

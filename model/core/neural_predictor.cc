@@ -1,4 +1,4 @@
-// The four neural architectures of SPEC §1 as one forward pass with the optional parts
+// The four neural architectures of docs/MODEL.md as one forward pass with the optional parts
 // switched by ArchitectureTraits, over chunks of scenes, in per-thread scratch space.
 #include <algorithm>
 #include <cstdint>

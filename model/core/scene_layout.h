@@ -1,4 +1,4 @@
-// The fixed tensor shapes of SPEC §1: what a scene and a future are, in memory.
+// The fixed tensor shapes of docs/MODEL.md: what a scene and a future are, in memory.
 //
 // A scene is 9 slots × 16 history points × (x, y), float, slot-major then time, ego-centred
 // (the ego's position at the current time is the origin), in feet. A future is the ego's
@@ -11,7 +11,7 @@
 namespace trajpred {
 
 inline constexpr int kSlots = 9;
-inline constexpr int kEgoSlot = 4;  // 0-based: slot 5 of SPEC §1.
+inline constexpr int kEgoSlot = 4;  // 0-based: slot 5 of docs/MODEL.md.
 inline constexpr int kHistoryPoints = 16;
 inline constexpr int kFuturePoints = 10;
 inline constexpr int kCoords = 2;  // x lateral, y longitudinal.
@@ -22,7 +22,7 @@ inline constexpr double kMetresPerFoot = 0.3048;
 inline constexpr std::size_t kSceneFloats = kSlots * kHistoryPoints * kCoords;  // 288
 inline constexpr std::size_t kFutureFloats = kFuturePoints * kCoords;           // 20
 
-// SPEC §1's name of a 0-based slot: "left-lane following" … "ego" … "right-lane preceding".
+// The name (docs/MODEL.md) of a 0-based slot: "left-lane following" … "ego" … "right-lane preceding".
 inline const char* SlotName(int slot) {
   static constexpr const char* kNames[kSlots] = {"left-lane following",
                                                  "left-lane nearest",

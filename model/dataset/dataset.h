@@ -1,4 +1,4 @@
-// A dataset of pieces (SPEC §2): ego-centred scenes and the ego's true futures, with where each
+// A dataset of pieces (docs/MODEL.md): ego-centred scenes and the ego's true futures, with where each
 // piece came from and which side of the split it is on. Written by `trajpred dataset`, read by
 // the trainer and the evaluator.
 #ifndef TRAJPRED_MODEL_DATASET_DATASET_H_

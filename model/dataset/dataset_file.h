@@ -7,7 +7,7 @@
 //       (scene_floats 288, future_floats 20), sources (path, sha256), options (how it was
 //       built)
 //   pieces × 15 i32: source, period, vehicle_id, frame, lane_change_frame, split, 9 slot ids
-//   pieces × 288 f32 scenes, then pieces × 20 f32 futures (SPEC §1 layout, ego-centred feet)
+//   pieces × 288 f32 scenes, then pieces × 20 f32 futures (the layout of docs/MODEL.md, ego-centred feet)
 //   64 bytes: SHA-256 (lowercase hex) of everything before it
 //
 // The reader trusts nothing: lengths, counts, the checksum, every piece's source index and

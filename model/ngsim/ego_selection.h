@@ -1,4 +1,4 @@
-// Ego selection of SPEC §2 (the paper's lane-change protocol), criterion by criterion, with the
+// Ego selection of docs/MODEL.md (the paper's lane-change protocol), criterion by criterion, with the
 // funnel of how many vehicles pass each criterion in turn:
 //   1. lanes: every row of the track is in the lane set (default the paper's text, 1–4);
 //   2. Lane_ID changes exactly once;

@@ -1,4 +1,4 @@
-// Reading NGSIM trajectory files (SPEC §2) into recording periods of gap-free vehicle tracks.
+// Reading NGSIM trajectory files (docs/MODEL.md) into recording periods of gap-free vehicle tracks.
 //
 // The three shapes users have are told apart by content, not by file name: the original
 // header-less whitespace `.txt` (18 columns), per-period CSVs with a header (old or new column

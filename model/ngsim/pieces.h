@@ -1,11 +1,11 @@
-// Pieces of SPEC §2: for an ego at a current frame t, the ego-centred 3 s histories (frames
+// Pieces of docs/MODEL.md: for an ego at a current frame t, the ego-centred 3 s histories (frames
 // t−30, t−28, …, t) of the nine slot vehicles and the ego's 5 s future (t+5, …, t+50).
 //
 // Candidates: in the lane-change mode, t from 13 s before to 13 s after the ego's change
 // (c−130 ≤ t < c+130, 260 frames); in the every-vehicle mode, every `stride`-th frame of every
 // track from its 31st frame (the first with a full history) while the full future remains. A
 // candidate is kept when t is inside the frame bounds, the ego has its full history and future, all
-// eight neighbours exist at t (SPEC §1, see neighbours.h) and each has its full history. The first
+// eight neighbours exist at t (docs/MODEL.md, see model/scene/neighbours.h) and each has its full history. The first
 // failing check is counted, so the stats explain every dropped candidate.
 #ifndef TRAJPRED_MODEL_NGSIM_PIECES_H_
 #define TRAJPRED_MODEL_NGSIM_PIECES_H_
@@ -19,7 +19,7 @@
 #include "absl/types/span.h"
 #include "model/dataset/dataset.h"
 #include "model/ngsim/ego_selection.h"
-#include "model/ngsim/neighbours.h"
+#include "model/scene/neighbours.h"
 #include "model/ngsim/ngsim_reader.h"
 
 namespace trajpred {

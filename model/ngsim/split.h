@@ -1,4 +1,4 @@
-// The train/test split of SPEC §2, recorded in each piece.
+// The train/test split of docs/MODEL.md, recorded in each piece.
 //   random: the paper's — the pieces shuffled with a seeded generator, the first
 //     round(test_fraction × N) are test, the rest train;
 //   vehicle: no ego vehicle on both sides — egos (source, period, vehicle id) shuffled, and whole

@@ -8,7 +8,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
-#include "model/core/file_io.h"
+#include "util/file_io.h"
 #include "model/training/param_tensors.h"
 #include "model/weights/safetensors.h"
 

@@ -13,7 +13,7 @@
 
 namespace trajpred {
 
-// SPEC §1's loss weights: 20·dx² + 0.5·dy², averaged over the batch's points.
+// The loss weights of docs/MODEL.md: 20·dx² + 0.5·dy², averaged over the batch's points.
 inline constexpr double kLossWeightX = 20.0;
 inline constexpr double kLossWeightY = 0.5;
 

@@ -10,7 +10,7 @@
 #include "gtest/gtest.h"
 #include "model/weights/model_file.h"
 #include "model/weights/sha256.h"
-#include "server/scene_codec.h"
+#include "proto/codec/scene_codec.h"
 #include "tests/server/server_process.h"
 
 namespace trajpred::testing {
@@ -40,11 +40,11 @@ TEST(ClientCliTest, PredictInfoBatchAndHealth) {
   absl::StatusOr<std::vector<trajpred::v1::Scene>> scenes = client::ReadScenesJson(example);
   ASSERT_TRUE(scenes.ok());
   std::vector<float> in(kSceneFloats), out(kFutureFloats);
-  server::EgoOrigin origin;
-  ASSERT_FALSE(server::EncodeScene(scenes->front(), "scene", in.data(), &origin).has_value());
+  api::EgoOrigin origin;
+  ASSERT_FALSE(api::EncodeScene(scenes->front(), "scene", in.data(), &origin).has_value());
   ASSERT_TRUE(LoadModelFromBytes(bytes)->predictor->Predict(in, absl::MakeSpan(out)).ok());
   trajpred::v1::Trajectory want;
-  server::DecodeFuture(out.data(), origin, &want);
+  api::DecodeFuture(out.data(), origin, &want);
   ASSERT_EQ(j["trajectory"].size(), 10u);
   for (int i = 0; i < 10; ++i) {
     EXPECT_NEAR(j["trajectory"][i][0].get<double>(), want.points(i).x(), 1e-3);

@@ -8,7 +8,7 @@
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
-#include "model/core/file_io.h"
+#include "util/file_io.h"
 #include "model/weights/safetensors.h"
 #include "model/weights/sha256.h"
 #include "tests/model/test_util.h"

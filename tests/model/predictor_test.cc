@@ -15,7 +15,7 @@ namespace {
 using ::testing::HasSubstr;
 using ::trajpred::testing::RandomScenes;
 
-// SPEC §1 written out literally for one scene, in double, without the core's batching.
+// docs/MODEL.md written out literally for one scene, in double, without the core's batching.
 std::vector<double> NaiveForward(const ModelParams<float>& pf, const float* scene) {
   const ArchitectureTraits traits = TraitsOf(pf.arch);
   using M = Eigen::MatrixXd;

@@ -1,4 +1,4 @@
-#include "model/ngsim/neighbours.h"
+#include "model/scene/neighbours.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>

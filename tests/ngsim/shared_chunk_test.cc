@@ -9,7 +9,7 @@
 #include <set>
 #include <sstream>
 
-#include "model/core/file_io.h"
+#include "util/file_io.h"
 #include "model/ngsim/dataset_builder.h"
 
 namespace trajpred {

@@ -20,7 +20,7 @@
 #include "absl/strings/str_join.h"
 #include "gtest/gtest.h"
 #include "model/core/architecture.h"
-#include "model/core/file_io.h"
+#include "util/file_io.h"
 #include "model/core/model_params.h"
 #include "model/core/predictor.h"
 #include "model/weights/model_file.h"

@@ -1,4 +1,4 @@
-"""PyTorch reference of the five trajpred predictors (SPEC §1), with the layer names the C++ core
+"""PyTorch reference of the five trajpred predictors (docs/MODEL.md), with the layer names the C++ core
 reads, and a dependency-free safetensors writer and reader.
 
 A model trained with this module saves its state_dict() straight into a file trajpred serves:
@@ -81,7 +81,7 @@ def constant_velocity(scenes):
 
 
 def paper_loss(pred, target):
-    """SPEC §1: 20·dx² + 0.5·dy², averaged over points and batch."""
+    """The loss of docs/MODEL.md: 20·dx² + 0.5·dy², averaged over points and batch."""
     d = pred - target
     return (20.0 * d[..., 0] ** 2 + 0.5 * d[..., 1] ** 2).mean()
 

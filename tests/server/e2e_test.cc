@@ -16,7 +16,7 @@
 #include "model/core/scene_layout.h"
 #include "model/weights/model_file.h"
 #include "model/weights/sha256.h"
-#include "server/scene_codec.h"
+#include "proto/codec/scene_codec.h"
 #include "tests/server/server_process.h"
 
 namespace trajpred::testing {
@@ -28,11 +28,11 @@ using ::testing::HasSubstr;
 // What the in-process model answers for a wire scene, through the server's own conversion.
 v1::Trajectory Expected(const LoadedModel& model, const v1::Scene& scene) {
   std::vector<float> in(kSceneFloats), out(kFutureFloats);
-  server::EgoOrigin origin;
-  EXPECT_FALSE(server::EncodeScene(scene, "scene", in.data(), &origin).has_value());
+  api::EgoOrigin origin;
+  EXPECT_FALSE(api::EncodeScene(scene, "scene", in.data(), &origin).has_value());
   EXPECT_TRUE(model.predictor->Predict(in, absl::MakeSpan(out)).ok());
   v1::Trajectory t;
-  server::DecodeFuture(out.data(), origin, &t);
+  api::DecodeFuture(out.data(), origin, &t);
   return t;
 }
 

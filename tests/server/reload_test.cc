@@ -16,7 +16,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "model/weights/sha256.h"
-#include "server/scene_codec.h"
+#include "proto/codec/scene_codec.h"
 #include "tests/server/server_process.h"
 
 namespace trajpred::testing {
@@ -36,10 +36,10 @@ class Versions {
     std::vector<v1::Trajectory> answers;
     for (const v1::Scene& scene : scenes_) {
       std::vector<float> in(kSceneFloats), out(kFutureFloats);
-      server::EgoOrigin origin;
-      EXPECT_FALSE(server::EncodeScene(scene, "scene", in.data(), &origin).has_value());
+      api::EgoOrigin origin;
+      EXPECT_FALSE(api::EncodeScene(scene, "scene", in.data(), &origin).has_value());
       EXPECT_TRUE(model.predictor->Predict(in, absl::MakeSpan(out)).ok());
-      server::DecodeFuture(out.data(), origin, &answers.emplace_back());
+      api::DecodeFuture(out.data(), origin, &answers.emplace_back());
     }
     std::lock_guard<std::mutex> lock(mu_);
     answers_[model.version] = std::move(answers);

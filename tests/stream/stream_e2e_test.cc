@@ -16,7 +16,7 @@
 #include "gmock/gmock.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
-#include "model/core/file_io.h"
+#include "util/file_io.h"
 #include "model/ngsim/ngsim_reader.h"
 #include "model/ngsim/pieces.h"
 #include "model/weights/model_file.h"

@@ -15,7 +15,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "gtest/gtest.h"
-#include "model/core/file_io.h"
+#include "util/file_io.h"
 #include "model/core/model_params.h"
 #include "model/training/adam.h"
 #include "model/training/model_gradients.h"

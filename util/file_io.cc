@@ -1,4 +1,4 @@
-#include "model/core/file_io.h"
+#include "util/file_io.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>

@@ -1,6 +1,6 @@
 // Whole-file reads and atomic writes, shared by model files, datasets, checkpoints and NGSIM input.
-#ifndef TRAJPRED_MODEL_CORE_FILE_IO_H_
-#define TRAJPRED_MODEL_CORE_FILE_IO_H_
+#ifndef TRAJPRED_UTIL_FILE_IO_H_
+#define TRAJPRED_UTIL_FILE_IO_H_
 
 #include <string>
 
@@ -21,4 +21,4 @@ absl::Status WriteFileAtomically(const std::string& path, absl::string_view byte
 
 }  // namespace trajpred
 
-#endif  // TRAJPRED_MODEL_CORE_FILE_IO_H_
+#endif  // TRAJPRED_UTIL_FILE_IO_H_

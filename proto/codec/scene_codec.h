@@ -1,11 +1,11 @@
-// The wire ↔ model conversion of SPEC §3: a Scene in metres in the caller's road frame becomes
+// The wire ↔ model conversion of docs/API.md: a Scene in metres in the caller's road frame becomes
 // the model's ego-centred scene in feet, and a future in feet goes back to the caller's frame.
 //
 // EncodeScene also validates: a scene with the wrong number of tracks or points, a NaN/Inf or an
 // absurd coordinate is reported with the slot (1–9) and point (0–15) that is wrong, and nothing
 // is written. The conversion runs in double so that a frame far from its origin loses nothing.
-#ifndef TRAJPRED_SERVER_SCENE_CODEC_H_
-#define TRAJPRED_SERVER_SCENE_CODEC_H_
+#ifndef TRAJPRED_PROTO_CODEC_SCENE_CODEC_H_
+#define TRAJPRED_PROTO_CODEC_SCENE_CODEC_H_
 
 #include <optional>
 #include <string>
@@ -13,7 +13,7 @@
 #include "absl/strings/string_view.h"
 #include "trajpred/v1/trajpred.pb.h"
 
-namespace trajpred::server {
+namespace trajpred::api {
 
 // Coordinates further than this from the frame's origin are not road coordinates.
 inline constexpr double kMaxAbsCoordinateMetres = 1e7;
@@ -42,6 +42,6 @@ std::optional<SceneProblem> EncodeScene(const trajpred::v1::Scene& scene, absl::
 // Writes the kFutureFloats model floats of `future` into `out` in the caller's frame, metres.
 void DecodeFuture(const float* future, const EgoOrigin& origin, trajpred::v1::Trajectory* out);
 
-}  // namespace trajpred::server
+}  // namespace trajpred::api
 
-#endif  // TRAJPRED_SERVER_SCENE_CODEC_H_
+#endif  // TRAJPRED_PROTO_CODEC_SCENE_CODEC_H_

@@ -1,11 +1,11 @@
-#include "server/scene_codec.h"
+#include "proto/codec/scene_codec.h"
 
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
 #include "model/core/scene_layout.h"
 
-namespace trajpred::server {
+namespace trajpred::api {
 namespace {
 
 std::string SlotLabel(int slot) {
@@ -38,9 +38,10 @@ std::optional<SceneProblem> CheckCoordinate(absl::string_view label, int slot, i
 std::optional<SceneProblem> EncodeScene(const trajpred::v1::Scene& scene, absl::string_view label,
                                         float* out, EgoOrigin* origin) {
   if (scene.tracks_size() != kSlots) {
-    return SceneProblem{0, -1,
-                        absl::StrCat(label, " has ", scene.tracks_size(),
-                                     " tracks, expected 9 (slots 1-9 in SPEC order)")};
+    return SceneProblem{
+        0, -1,
+        absl::StrCat(label, " has ", scene.tracks_size(),
+                     " tracks, expected 9 (slots 1-9 in the order of docs/MODEL.md)")};
   }
   for (int slot = 0; slot < kSlots; ++slot) {
     const int n = scene.tracks(slot).points_size();
@@ -87,4 +88,4 @@ void DecodeFuture(const float* future, const EgoOrigin& origin, trajpred::v1::Tr
   }
 }
 
-}  // namespace trajpred::server
+}  // namespace trajpred::api

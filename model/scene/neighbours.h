@@ -1,4 +1,4 @@
-// The eight neighbours of SPEC §1 for one ego in one frame of traffic.
+// The eight neighbours of docs/MODEL.md for one ego in one frame of traffic.
 //
 // Takes plain per-frame data (id, lane, x, y), so that the offline dataset builder and a server
 // receiving live frames share it. Lanes are numbered as in NGSIM: "left" is lane − 1.
@@ -10,8 +10,8 @@
 //     the frame; the side-lane nearest (slots 2, 8) is geometric, as NGSIM has no column for it.
 // Ties in y or |Δy| are broken by the smaller id, so the result never depends on input order.
 // Ids must be unique within a frame (and positive when the columns mode is used: 0 means none).
-#ifndef TRAJPRED_MODEL_NGSIM_NEIGHBOURS_H_
-#define TRAJPRED_MODEL_NGSIM_NEIGHBOURS_H_
+#ifndef TRAJPRED_MODEL_SCENE_NEIGHBOURS_H_
+#define TRAJPRED_MODEL_SCENE_NEIGHBOURS_H_
 
 #include <array>
 #include <cstdint>
@@ -36,7 +36,7 @@ enum class NeighbourMode { kGeometric, kColumns };
 inline constexpr int kNoVehicle = -1;
 
 struct Neighbours {
-  // Slot order of SPEC §1, the ego at kEgoSlot; kNoVehicle where the slot is empty.
+  // Slot order of docs/MODEL.md, the ego at kEgoSlot; kNoVehicle where the slot is empty.
   std::array<int32_t, kSlots> ids;
   std::array<int, kSlots> index;  // into the frame; kNoVehicle where empty
   int missing() const;
@@ -52,4 +52,4 @@ Neighbours FindNeighboursAt(absl::Span<const VehicleState> frame, int ego_index,
 
 }  // namespace trajpred
 
-#endif  // TRAJPRED_MODEL_NGSIM_NEIGHBOURS_H_
+#endif  // TRAJPRED_MODEL_SCENE_NEIGHBOURS_H_
