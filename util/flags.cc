@@ -47,7 +47,10 @@ std::string NormalizeFilename(absl::string_view path) {
 }
 
 void Configure(absl::string_view program, absl::string_view usage) {
-  absl::SetProgramUsageMessage(usage);
+  // Abseil allows one usage message per process (it is what --helpfull prints above the flags);
+  // a process that parses twice (a test) keeps the first.
+  static const bool kUsageSet = (absl::SetProgramUsageMessage(usage), true);
+  (void)kUsageSet;
   absl::FlagsUsageConfig config;
   const std::string version = VersionLine(program);
   config.version_string = [version] { return version + "\n"; };
