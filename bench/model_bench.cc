@@ -18,12 +18,18 @@
 #include <string>
 #include <vector>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "benchmark/benchmark.h"
 #include "model/core/architecture.h"
 #include "model/core/model_params.h"
 #include "model/core/predictor.h"
 #include "model/weights/model_file.h"
+#include "util/flags.h"
+
+ABSL_FLAG(std::string, trajpred_inputs, "",
+          "folder of <arch>.default.safetensors and <arch>.scenes.f32 written by "
+          "bench/run_model_bench.py (default: weights from InitParams and generated scenes)");
 
 namespace trajpred {
 namespace {
@@ -35,10 +41,7 @@ struct Inputs {
   std::vector<float> scenes;  // kPoolScenes scenes
 };
 
-std::string& InputsDir() {
-  static std::string dir;
-  return dir;
-}
+std::string InputsDir() { return absl::GetFlag(FLAGS_trajpred_inputs); }
 
 [[noreturn]] void Die(const std::string& message) {
   std::fprintf(stderr, "model_bench: %s\n", message.c_str());
@@ -154,19 +157,11 @@ void RegisterAll() {
 }  // namespace trajpred
 
 int main(int argc, char** argv) {
-  // Our own flag first; Google Benchmark rejects flags it does not know.
-  const std::string flag = "--trajpred_inputs=";
-  int kept = 1;
-  for (int i = 1; i < argc; ++i) {
-    if (std::strncmp(argv[i], flag.c_str(), flag.size()) == 0) {
-      trajpred::InputsDir() = argv[i] + flag.size();
-    } else {
-      argv[kept++] = argv[i];
-    }
-  }
-  argc = kept;
+  // Google Benchmark takes its --benchmark_* flags first; the rest are ours.
   benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  trajpred::ParseFlagsOrExit(argc, argv, "model_bench",
+                             "usage: model_bench [--benchmark_* flags] [flags]\nThe model core's "
+                             "forward pass per architecture (docs/BENCHMARKS.md, Model core).");
   trajpred::RegisterAll();
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

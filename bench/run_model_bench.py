@@ -112,6 +112,9 @@ def main():
     parser.add_argument("--arch", nargs="*", default=["cnn_lstm", "fc_lstm", "interaction_only",
                                                       "vanilla_lstm", "constant_velocity"])
     args = parser.parse_args()
+    if not os.path.exists(args.bench):
+        sys.exit(f"run_model_bench: {args.bench} is not built; build it with "
+                 "`cmake --build --preset release --target model_bench`")
     with tempfile.TemporaryDirectory() as inputs:
         for k, arch in enumerate(args.arch):
             make_parity_case.torch_model(arch, POOL, 20201001 + 1000 * k, inputs)

@@ -2,10 +2,8 @@
 // synthetic dataset of the paper's training-set size, single-threaded, extrapolated to an
 // epoch and to the paper's 20 epochs. bench/train_bench.py runs it beside PyTorch on the same
 // pieces (--dump writes them).
-//
-//   train_bench [--pieces 33705] [--batch 8] [--batches 1000] [--arch NAME] [--dump FILE]
-//               [--full-epoch]
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -13,50 +11,37 @@
 #include <string>
 #include <vector>
 
+#include "absl/flags/flag.h"
 #include "model/core/architecture.h"
 #include "model/core/model_params.h"
 #include "model/training/adam.h"
 #include "model/training/model_gradients.h"
 #include "model/training/synthetic_dataset.h"
 #include "model/training/trainer.h"
+#include "util/flags.h"
+
+ABSL_FLAG(int32_t, pieces, 33705, "synthetic training pieces (the paper's training-set size)");
+ABSL_FLAG(int32_t, batch, 8, "pieces per Adam step");
+ABSL_FLAG(int32_t, batches, 1000, "Adam steps timed per architecture");
+ABSL_FLAG(std::string, arch, "", "only this architecture (default: all four)");
+ABSL_FLAG(std::string, dump, "",
+          "write the synthetic pieces here (bench/train_bench.py reads them)");
+ABSL_FLAG(bool, full_epoch, false, "time one whole epoch over --pieces instead of --batches steps");
 
 namespace trajpred {
 namespace {
 
 int Run(int argc, char** argv) {
-  int pieces = 33705, batch = 8, batches = 1000;
-  bool full_epoch = false;
-  std::string only, dump;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "train_bench: %s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (a == "--pieces")
-      pieces = std::atoi(value().c_str());
-    else if (a == "--batch")
-      batch = std::atoi(value().c_str());
-    else if (a == "--batches")
-      batches = std::atoi(value().c_str());
-    else if (a == "--arch")
-      only = value();
-    else if (a == "--dump")
-      dump = value();
-    else if (a == "--full-epoch")
-      full_epoch = true;
-    else {
-      std::fprintf(stderr, "train_bench: unknown flag %s\n", a.c_str());
-      return 2;
-    }
-  }
-  if (pieces < batch || batch < 1 || batches < 1) {
-    std::fprintf(stderr, "train_bench: need pieces ≥ batch ≥ 1 and batches ≥ 1\n");
-    return 2;
-  }
+  ParseFlagsOrExit(argc, argv, "train_bench",
+                   "usage: train_bench [flags]\nTime per Adam step of each architecture on "
+                   "synthetic pieces (docs/BENCHMARKS.md, Training).");
+  const int pieces = absl::GetFlag(FLAGS_pieces), batch = absl::GetFlag(FLAGS_batch),
+            batches = absl::GetFlag(FLAGS_batches);
+  const bool full_epoch = absl::GetFlag(FLAGS_full_epoch);
+  const std::string only = absl::GetFlag(FLAGS_arch), dump = absl::GetFlag(FLAGS_dump);
+  if (batch < 1) return UsageError("train_bench", "--batch must be at least 1");
+  if (pieces < batch) return UsageError("train_bench", "--pieces must be at least --batch");
+  if (batches < 1) return UsageError("train_bench", "--batches must be at least 1");
   const Dataset data = SyntheticDataset(pieces, 1, 0.0);
   if (!dump.empty()) {
     // pieces × 288 floats of scenes, then pieces × 20 floats of futures, little-endian.

@@ -51,9 +51,13 @@ def main():
     ap.add_argument("--batch", type=int, default=8)
     ap.add_argument("--threads", type=int, default=1, help="PyTorch intra-op threads")
     args = ap.parse_args()
+    binary = os.path.join(args.build, "bench", "train_bench")
+    if not os.path.exists(binary):
+        sys.exit(f"train_bench.py: {binary} is not built; build it with "
+                 "`cmake --build --preset release --target train_bench`")
     with tempfile.TemporaryDirectory() as tmp:
         dump = os.path.join(tmp, "pieces.bin")
-        out = subprocess.run([os.path.join(args.build, "bench", "train_bench"), "--pieces", str(PIECES),
+        out = subprocess.run([binary, "--pieces", str(PIECES),
                               "--batch", str(args.batch), "--batches", str(args.batches), "--dump", dump],
                              check=True, capture_output=True, text=True).stdout
         ours = {r["arch"]: r for r in map(json.loads, out.splitlines())}
