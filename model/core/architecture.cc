@@ -2,6 +2,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "model/core/layer_table.h"
 
 namespace trajpred {
 
@@ -53,45 +54,13 @@ ArchitectureTraits TraitsOf(Architecture arch) {
   return {};
 }
 
-namespace {
-
-void AddLinear(std::vector<TensorSpec>& specs, const std::string& name, int in, int out) {
-  specs.push_back({name + ".weight", {out, in}});
-  specs.push_back({name + ".bias", {out}});
-}
-
-void AddLstm(std::vector<TensorSpec>& specs, const std::string& name, int in, int hidden) {
-  specs.push_back({name + ".weight_ih_l0", {4 * hidden, in}});
-  specs.push_back({name + ".weight_hh_l0", {4 * hidden, hidden}});
-  specs.push_back({name + ".bias_ih_l0", {4 * hidden}});
-  specs.push_back({name + ".bias_hh_l0", {4 * hidden}});
-}
-
-void AddConv(std::vector<TensorSpec>& specs, const std::string& name, int in, int out) {
-  specs.push_back({name + ".weight", {out, in, 2, 2}});
-  specs.push_back({name + ".bias", {out}});
-}
-
-}  // namespace
-
 std::vector<TensorSpec> ExpectedTensors(Architecture arch) {
-  const ArchitectureTraits traits = TraitsOf(arch);
   std::vector<TensorSpec> specs;
-  if (!traits.has_weights) return specs;
-  AddLinear(specs, "emb", kCoords, kEmbedding);
-  AddLstm(specs, "enc", kEmbedding, kEncoderHidden);
-  if (traits.has_ego_channel) AddLinear(specs, "fc_e", kEncoderHidden, kEgoFeatures);
-  if (traits.has_cnn) {
-    AddConv(specs, "conv1", kEncoderHidden, kConv1Channels);
-    AddConv(specs, "conv2", kConv1Channels, kConv2Channels);
-    AddLinear(specs, "fc_n", kConv2Channels, kInteractionFeatures);
-  }
-  if (traits.has_fc_interaction) {
-    AddLinear(specs, "fc_i", kSlots * kEncoderHidden, 128);
-    AddLinear(specs, "fc_n", 128, kInteractionFeatures);
-  }
-  AddLstm(specs, "dec", traits.decoder_input, kDecoderHidden);
-  AddLinear(specs, "out", kDecoderHidden, kCoords);
+  ForEachLayer(arch, [&](const LayerSpec& layer) {
+    ForEachTensor(layer, [&](absl::string_view suffix, absl::Span<const int64_t> shape) {
+      specs.push_back({TensorName(layer, suffix), {shape.begin(), shape.end()}});
+    });
+  });
   return specs;
 }
 

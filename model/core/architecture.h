@@ -29,7 +29,8 @@ absl::string_view ArchitectureName(Architecture arch);
 // The inverse of ArchitectureName; InvalidArgument listing the valid names otherwise.
 absl::StatusOr<Architecture> ParseArchitecture(absl::string_view name);
 
-// Which parts of the network (docs/MODEL.md) an architecture has.
+// Which parts of the network (docs/MODEL.md) an architecture has; the layer table
+// (layer_table.h) turns them into layers.
 struct ArchitectureTraits {
   bool has_weights;         // false only for constant_velocity.
   bool encodes_all_slots;   // false: only the ego's history is encoded (vanilla_lstm).
@@ -46,7 +47,8 @@ struct TensorSpec {
   std::vector<int64_t> shape;
 };
 
-// The exact tensor set of an architecture's state_dict(), in a stable order.
+// The exact tensor set of an architecture's state_dict(), in the order of the layer table
+// (layer_table.h).
 std::vector<TensorSpec> ExpectedTensors(Architecture arch);
 
 // Layer sizes (docs/MODEL.md).
@@ -55,6 +57,8 @@ inline constexpr int kEncoderHidden = 32;
 inline constexpr int kEgoFeatures = 32;
 inline constexpr int kConv1Channels = 64;
 inline constexpr int kConv2Channels = 128;
+inline constexpr int kFcInteractionFeatures = 128;  // fc_i's output, in conv2's place
+static_assert(kFcInteractionFeatures == kConv2Channels, "fc_n reads either conv2 or fc_i");
 inline constexpr int kInteractionFeatures = 64;
 inline constexpr int kDecoderHidden = 64;
 inline constexpr float kLeakySlope = 0.1f;

@@ -6,6 +6,8 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "absl/types/span.h"
+#include "model/core/layer_table.h"
 
 namespace trajpred {
 namespace {
@@ -14,58 +16,57 @@ std::string ShapeString(const std::vector<int64_t>& shape) {
   return absl::StrCat("[", absl::StrJoin(shape, ", "), "]");
 }
 
-// Copies a row-major tensor into a column-major Eigen matrix of the same shape.
-MatrixT<float> ToMatrix(const Tensor& t) {
+// A rank-4 tensor is a Conv2d kernel (layer_table.h), held packed (conv2x2.h); any other
+// weight is a row-major matrix held column-major.
+void FromTorch(const Tensor& t, MatrixT<float>& m) {
   const int rows = static_cast<int>(t.shape[0]);
-  const int cols = t.shape.size() > 1 ? static_cast<int>(t.data.size() / rows) : 1;
-  MatrixT<float> m(rows, cols);
-  for (int r = 0; r < rows; ++r) {
-    for (int c = 0; c < cols; ++c) m(r, c) = t.data[static_cast<size_t>(r) * cols + c];
+  if (t.shape.size() == 4) {
+    m = PackConv2x2Kernel<float>(t.data.data(), rows, static_cast<int>(t.shape[1]));
+    return;
   }
-  return m;
+  const int cols = static_cast<int>(t.data.size() / rows);
+  m = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+      t.data.data(), rows, cols);
 }
 
-VectorT<float> ToVector(const Tensor& t) {
-  return Eigen::Map<const VectorT<float>>(t.data.data(), static_cast<Eigen::Index>(t.data.size()));
+void FromTorch(const Tensor& t, VectorT<float>& v) {
+  v = Eigen::Map<const VectorT<float>>(t.data.data(), static_cast<Eigen::Index>(t.data.size()));
 }
 
-Tensor FromMatrix(const MatrixT<float>& m) {
+// The member's own shape rather than the table's, so that what is written is what is held.
+Tensor ToTorch(absl::Span<const int64_t> torch_shape, const MatrixT<float>& m) {
   Tensor t{{m.rows(), m.cols()}, std::vector<float>(static_cast<size_t>(m.size()))};
-  for (int r = 0; r < m.rows(); ++r) {
-    for (int c = 0; c < m.cols(); ++c) t.data[static_cast<size_t>(r) * m.cols() + c] = m(r, c);
+  if (torch_shape.size() == 4) {
+    t.shape = {m.rows(), m.cols() / 4, 2, 2};
+    UnpackConv2x2Kernel(m, t.data.data());
+    return t;
   }
+  Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+      t.data.data(), m.rows(), m.cols()) = m;
   return t;
 }
 
-Tensor FromVector(const VectorT<float>& v) {
+Tensor ToTorch(absl::Span<const int64_t>, const VectorT<float>& v) {
   return Tensor{{v.size()}, std::vector<float>(v.data(), v.data() + v.size())};
 }
 
-void PutLinear(TensorMap& out, const std::string& name, const LinearParams<float>& p) {
-  out[name + ".weight"] = FromMatrix(p.weight);
-  out[name + ".bias"] = FromVector(p.bias);
-}
-
-void PutConv(TensorMap& out, const std::string& name, const Conv2x2Params<float>& p) {
-  const int outc = p.out();
-  const int inc = p.in() / 4;
-  Tensor w{{outc, inc, 2, 2}, std::vector<float>(static_cast<size_t>(p.weight.size()))};
-  UnpackConv2x2Kernel(p.weight, w.data.data());
-  out[name + ".weight"] = std::move(w);
-  out[name + ".bias"] = FromVector(p.bias);
-}
-
-void PutLstm(TensorMap& out, const std::string& name, const LstmParams<float>& p) {
-  out[name + ".weight_ih_l0"] = FromMatrix(p.w_ih);
-  out[name + ".weight_hh_l0"] = FromMatrix(p.w_hh);
-  out[name + ".bias_ih_l0"] = FromVector(p.b_ih);
-  out[name + ".bias_hh_l0"] = FromVector(p.b_hh);
+// PyTorch's default initialisation draws every tensor of a layer uniformly in ±1/√k: k is the
+// weight's fan-in for Linear and Conv2d (their bias included), the hidden size for LSTM.
+double InitFanIn(const LayerSpec& layer) {
+  switch (layer.kind) {
+    case LayerKind::kLinear:
+      return layer.in;
+    case LayerKind::kConv2x2:
+      return 4.0 * layer.in;
+    case LayerKind::kLstm:
+      return layer.out;
+  }
+  return 1;
 }
 
 }  // namespace
 
 absl::StatusOr<ModelParams<float>> ParamsFromTensors(Architecture arch, const TensorMap& tensors) {
-  const ArchitectureTraits traits = TraitsOf(arch);
   const std::vector<TensorSpec> specs = ExpectedTensors(arch);
   const std::string arch_name(ArchitectureName(arch));
   for (const TensorSpec& spec : specs) {
@@ -101,81 +102,50 @@ absl::StatusOr<ModelParams<float>> ParamsFromTensors(Architecture arch, const Te
 
   ModelParams<float> p;
   p.arch = arch;
-  if (!traits.has_weights) return p;
-  auto linear = [&](const std::string& name) {
-    return LinearParams<float>{ToMatrix(tensors.at(name + ".weight")),
-                               ToVector(tensors.at(name + ".bias"))};
-  };
-  auto lstm = [&](const std::string& name) {
-    return LstmParams<float>{
-        ToMatrix(tensors.at(name + ".weight_ih_l0")), ToMatrix(tensors.at(name + ".weight_hh_l0")),
-        ToVector(tensors.at(name + ".bias_ih_l0")), ToVector(tensors.at(name + ".bias_hh_l0"))};
-  };
-  auto conv = [&](const std::string& name) {
-    const Tensor& w = tensors.at(name + ".weight");
-    return Conv2x2Params<float>{
-        PackConv2x2Kernel<float>(w.data.data(), static_cast<int>(w.shape[0]),
-                                 static_cast<int>(w.shape[1])),
-        ToVector(tensors.at(name + ".bias"))};
-  };
-  p.emb = linear("emb");
-  p.enc = lstm("enc");
-  if (traits.has_ego_channel) p.fc_e = linear("fc_e");
-  if (traits.has_cnn) {
-    p.conv1 = conv("conv1");
-    p.conv2 = conv("conv2");
-  }
-  if (traits.has_fc_interaction) p.fc_i = linear("fc_i");
-  if (traits.has_cnn || traits.has_fc_interaction) p.fc_n = linear("fc_n");
-  p.dec = lstm("dec");
-  p.out = linear("out");
+  ForEachLayer(
+      arch,
+      [&](const LayerSpec& layer, auto& params) {
+        ForEachTensor(
+            layer,
+            [&](absl::string_view suffix, absl::Span<const int64_t>, auto& member) {
+              FromTorch(tensors.at(TensorName(layer, suffix)), member);
+            },
+            params);
+      },
+      p);
   return p;
 }
 
 TensorMap TensorsFromParams(const ModelParams<float>& p) {
-  const ArchitectureTraits traits = TraitsOf(p.arch);
   TensorMap out;
-  if (!traits.has_weights) return out;
-  PutLinear(out, "emb", p.emb);
-  PutLstm(out, "enc", p.enc);
-  if (traits.has_ego_channel) PutLinear(out, "fc_e", p.fc_e);
-  if (traits.has_cnn) {
-    PutConv(out, "conv1", p.conv1);
-    PutConv(out, "conv2", p.conv2);
-  }
-  if (traits.has_fc_interaction) PutLinear(out, "fc_i", p.fc_i);
-  if (traits.has_cnn || traits.has_fc_interaction) PutLinear(out, "fc_n", p.fc_n);
-  PutLstm(out, "dec", p.dec);
-  PutLinear(out, "out", p.out);
+  ForEachLayer(
+      p.arch,
+      [&](const LayerSpec& layer, const auto& params) {
+        ForEachTensor(
+            layer,
+            [&](absl::string_view suffix, absl::Span<const int64_t> shape, const auto& member) {
+              out[TensorName(layer, suffix)] = ToTorch(shape, member);
+            },
+            params);
+      },
+      p);
   return out;
 }
 
 ModelParams<float> InitParams(Architecture arch, uint64_t seed) {
   std::mt19937_64 rng(seed);
-  // Every tensor is uniform in ±bound; the bound depends on the layer kind (PyTorch defaults).
   TensorMap tensors;
-  for (const TensorSpec& spec : ExpectedTensors(arch)) {
-    const bool is_lstm = spec.name.rfind("enc.", 0) == 0 || spec.name.rfind("dec.", 0) == 0;
-    double fan = 1;
-    if (is_lstm) {
-      fan = spec.name.rfind("enc.", 0) == 0 ? kEncoderHidden : kDecoderHidden;
-    } else {
-      // weight (out, in[, kh, kw]) and its bias share the weight's fan_in.
-      const std::string weight_name = spec.name.substr(0, spec.name.rfind('.')) + ".weight";
-      for (const TensorSpec& w : ExpectedTensors(arch)) {
-        if (w.name != weight_name) continue;
-        fan = 1;
-        for (size_t d = 1; d < w.shape.size(); ++d) fan *= static_cast<double>(w.shape[d]);
-      }
-    }
-    const float bound = static_cast<float>(1.0 / std::sqrt(fan));
-    std::uniform_real_distribution<float> dist(-bound, bound);
-    int64_t count = 1;
-    for (int64_t d : spec.shape) count *= d;
-    Tensor t{spec.shape, std::vector<float>(static_cast<size_t>(count))};
-    for (float& v : t.data) v = dist(rng);
-    tensors[spec.name] = std::move(t);
-  }
+  ForEachLayer(arch, [&](const LayerSpec& layer) {
+    const float bound = static_cast<float>(1.0 / std::sqrt(InitFanIn(layer)));
+    ForEachTensor(layer, [&](absl::string_view suffix, absl::Span<const int64_t> shape) {
+      std::uniform_real_distribution<float> dist(-bound, bound);
+      int64_t count = 1;
+      for (int64_t d : shape) count *= d;
+      Tensor t{{shape.begin(), shape.end()}, std::vector<float>(static_cast<size_t>(count))};
+      for (float& v : t.data) v = dist(rng);
+      tensors[TensorName(layer, suffix)] = std::move(t);
+    });
+  });
   return *ParamsFromTensors(arch, tensors);
 }
 

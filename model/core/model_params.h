@@ -23,7 +23,9 @@ struct Tensor {
 };
 using TensorMap = std::map<std::string, Tensor>;
 
-// Members an architecture does not have stay empty (see TraitsOf).
+// One member per row of the layer table (layer_table.h), which is how code that is not about
+// one particular layer reaches them: ForEachLayer(p.arch, visit, p). Members an architecture
+// does not have stay empty.
 template <typename T>
 struct ModelParams {
   Architecture arch = Architecture::kCnnLstm;
