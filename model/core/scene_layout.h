@@ -22,7 +22,7 @@ inline constexpr double kMetresPerFoot = 0.3048;
 inline constexpr std::size_t kSceneFloats = kSlots * kHistoryPoints * kCoords;  // 288
 inline constexpr std::size_t kFutureFloats = kFuturePoints * kCoords;           // 20
 
-// The name (docs/MODEL.md) of a 0-based slot: "left-lane following" … "ego" … "right-lane preceding".
+// The name of a 0-based slot (docs/MODEL.md): "left-lane following" … "right-lane preceding".
 inline const char* SlotName(int slot) {
   static constexpr const char* kNames[kSlots] = {"left-lane following",
                                                  "left-lane nearest",

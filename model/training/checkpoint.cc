@@ -8,9 +8,9 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
-#include "util/file_io.h"
 #include "model/training/param_tensors.h"
 #include "model/weights/safetensors.h"
+#include "util/file_io.h"
 
 namespace trajpred {
 namespace {

@@ -3,9 +3,9 @@
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
-#include "util/file_io.h"
 #include "model/weights/safetensors.h"
 #include "model/weights/sha256.h"
+#include "util/file_io.h"
 
 namespace trajpred {
 

@@ -8,10 +8,10 @@
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
-#include "util/file_io.h"
 #include "model/weights/safetensors.h"
 #include "model/weights/sha256.h"
 #include "tests/model/test_util.h"
+#include "util/file_io.h"
 
 namespace trajpred {
 namespace {

@@ -20,20 +20,20 @@
 #include "absl/strings/str_join.h"
 #include "gtest/gtest.h"
 #include "model/core/architecture.h"
-#include "util/file_io.h"
 #include "model/core/model_params.h"
 #include "model/core/predictor.h"
 #include "model/weights/model_file.h"
 #include "model/weights/safetensors.h"
 #include "model/weights/sha256.h"
 #include "nlohmann/json.hpp"
+#include "util/file_io.h"
 
 namespace trajpred {
 namespace {
 
 namespace fs = std::filesystem;
 
-// The tolerance: 1e-5 relative, 1e-4 ft absolute (either suffices, as numpy.allclose).
+// The parity tolerance: 1e-5 relative, 1e-4 ft absolute (either suffices, as numpy.allclose).
 constexpr double kRelTol = 1e-5;
 constexpr double kAbsTolFeet = 1e-4;
 

@@ -15,7 +15,6 @@
 
 #include "absl/strings/str_cat.h"
 #include "gtest/gtest.h"
-#include "util/file_io.h"
 #include "model/core/model_params.h"
 #include "model/training/adam.h"
 #include "model/training/model_gradients.h"
@@ -23,6 +22,7 @@
 #include "model/training/synthetic_dataset.h"
 #include "model/weights/model_file.h"
 #include "model/weights/safetensors.h"
+#include "util/file_io.h"
 
 namespace trajpred {
 namespace {
