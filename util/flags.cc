@@ -66,6 +66,8 @@ std::optional<std::string> Check(int argc, char** argv, int first,
                                  const absl::flat_hash_set<std::string>* allowed,
                                  absl::string_view who, Checked* out) {
   out->argv.push_back(argv[0]);
+  // Abseil keeps the last of a repeated flag; for a list that silently drops entries.
+  absl::flat_hash_set<absl::string_view> lists_seen;
   for (int i = first; i < argc; ++i) {
     out->argv.push_back(argv[i]);
     absl::string_view arg = argv[i];
@@ -110,6 +112,10 @@ std::optional<std::string> Check(int argc, char** argv, int first,
       if (i + 1 >= argc) return absl::StrCat("--", name, " needs a value");
       out->argv.push_back(argv[++i]);
       value = out->argv.back();
+    }
+    if (flag->IsOfType<std::vector<std::string>>() && !lists_seen.insert(flag->Name()).second) {
+      return absl::StrCat("--", flag->Name(), " is given twice: give one comma list (--",
+                          flag->Name(), "=A,B)");
     }
     std::string error;
     if (!flag->ParseFrom(*value, &error)) {

@@ -7,7 +7,8 @@
 // prints the usage text and the flags this binary or subcommand takes, with their defaults, and
 // exits 0; --version prints "PROGRAM VERSION (commit …)" and exits 0; --helpfull (every flag
 // linked in) and --flagfile=FILE behave as in any Abseil program. Repeated values are comma lists
-// (std::vector<std::string> flags). Range checks belong to the caller, reported with UsageError.
+// (std::vector<std::string> flags); giving such a flag twice is a usage error, since Abseil would
+// keep only the last. Range checks belong to the caller, reported with UsageError.
 #ifndef TRAJPRED_UTIL_FLAGS_H_
 #define TRAJPRED_UTIL_FLAGS_H_
 
