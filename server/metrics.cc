@@ -1,15 +1,12 @@
 #include "server/metrics.h"
 
+#include "absl/status/status.h"
+
 namespace trajpred::server {
 namespace {
 
 constexpr const char* kMethodNames[kMethods] = {"Predict", "BatchPredict", "GetModelInfo",
                                                 "ListModels"};
-constexpr const char* kCodeNames[kStatusCodes] = {
-    "OK",        "CANCELLED",      "UNKNOWN",           "INVALID_ARGUMENT",   "DEADLINE_EXCEEDED",
-    "NOT_FOUND", "ALREADY_EXISTS", "PERMISSION_DENIED", "RESOURCE_EXHAUSTED", "FAILED_PRECONDITION",
-    "ABORTED",   "OUT_OF_RANGE",   "UNIMPLEMENTED",     "INTERNAL",           "UNAVAILABLE",
-    "DATA_LOSS", "UNAUTHENTICATED"};
 enum Stage { kQueue, kCompute, kTotal };
 constexpr const char* kStageNames[3] = {"queue", "compute", "total"};
 
@@ -57,8 +54,10 @@ Metrics::Metrics()
                    .Add({})) {
   for (int m = 0; m < kMethods; ++m) {
     for (int c = 0; c < kStatusCodes; ++c) {
+      // grpc::StatusCode and absl::StatusCode number the codes alike.
       request_counters_[m][c] =
-          &requests_.Add({{"method", kMethodNames[m]}, {"code", kCodeNames[c]}});
+          &requests_.Add({{"method", kMethodNames[m]},
+                          {"code", absl::StatusCodeToString(static_cast<absl::StatusCode>(c))}});
     }
     for (int s = 0; s < 3; ++s) {
       latency_histograms_[m][s] =
