@@ -9,6 +9,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "model/core/scene_layout.h"
+#include "proto/codec/scene_codec.h"
 #include "server/rpc_common.h"
 
 namespace trajpred::server {
@@ -20,14 +21,6 @@ namespace v1 = trajpred::v1;
 constexpr size_t kMaxQueuedResults = 8;
 constexpr int kMaxSkippedIdsReported = 64;
 constexpr char kConstantVelocity[] = "constant_velocity";
-
-void DecodeInto(const float* future, double ox, double oy, v1::Trajectory* out) {
-  for (int t = 0; t < kFuturePoints; ++t) {
-    v1::Point* p = out->add_points();
-    p->set_x(ox + static_cast<double>(future[FutureIndex(t, 0)]) * kMetresPerFoot);
-    p->set_y(oy + static_cast<double>(future[FutureIndex(t, 1)]) * kMetresPerFoot);
-  }
-}
 
 // One frame's prediction: the batch, the weights it runs on and the futures, shared by the
 // (at most two) inference jobs of the frame.
@@ -331,7 +324,7 @@ class StreamService::Reactor final
       }
       v1::VehiclePrediction* p = r.add_predictions();
       p->set_vehicle_id(v.vehicle_id);
-      DecodeInto(future, v.origin_x, v.origin_y, p->mutable_future());
+      api::DecodeFuture(future, api::EgoOrigin{v.origin_x, v.origin_y}, p->mutable_future());
       for (int32_t id : v.neighbour_ids) p->add_neighbour_ids(id);
       FillModelRef(*model, p->mutable_model());
       p->set_fallback(!v.complete);
