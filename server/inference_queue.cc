@@ -9,8 +9,11 @@
 
 namespace trajpred::server {
 
-InferenceQueue::InferenceQueue(Options options, BatchObserver observer)
-    : options_(options), observer_(std::move(observer)) {
+InferenceQueue::InferenceQueue(Options options, BatchObserver observer,
+                               DepthObserver depth_observer)
+    : options_(options),
+      observer_(std::move(observer)),
+      depth_observer_(std::move(depth_observer)) {
   const int workers = std::max(1, options_.workers);
   for (int i = 0; i < workers; ++i) workers_.emplace_back([this] { Work(); });
 }
@@ -41,6 +44,7 @@ absl::Status InferenceQueue::Submit(InferenceJob job) {
   }
   queued_scenes_ += job.n;
   queue_.push_back(Queued{std::move(job), absl::Now()});
+  if (depth_observer_) depth_observer_(queued_scenes_);
   lock.unlock();
   wake_.notify_one();
   return absl::OkStatus();
@@ -69,6 +73,7 @@ bool InferenceQueue::TakeBatch(std::unique_lock<std::mutex>& lock, std::vector<Q
   const ServedModel* model = queue_.front().job.model.get();
   int scenes = 0;
   auto gather = [&] {
+    const int before = scenes;
     for (auto it = queue_.begin(); it != queue_.end() && scenes < options_.max_batch;) {
       const bool fits = scenes == 0 || scenes + it->job.n <= options_.max_batch;
       if (it->job.model.get() == model && fits) {
@@ -80,6 +85,7 @@ bool InferenceQueue::TakeBatch(std::unique_lock<std::mutex>& lock, std::vector<Q
         ++it;
       }
     }
+    if (depth_observer_ && scenes != before) depth_observer_(queued_scenes_);
   };
   gather();
   if (options_.max_delay > absl::ZeroDuration()) {

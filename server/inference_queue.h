@@ -60,8 +60,12 @@ class InferenceQueue {
   };
   // Told the size of every forward pass.
   using BatchObserver = std::function<void(int scenes)>;
+  // Told queued_scenes() each time it changes, under the queue's lock so that the values arrive
+  // in order: it must be quick and must not call the queue.
+  using DepthObserver = std::function<void(int64_t queued_scenes)>;
 
-  explicit InferenceQueue(Options options, BatchObserver observer = nullptr);
+  explicit InferenceQueue(Options options, BatchObserver observer = nullptr,
+                          DepthObserver depth_observer = nullptr);
   ~InferenceQueue();  // Stop()
   InferenceQueue(const InferenceQueue&) = delete;
   InferenceQueue& operator=(const InferenceQueue&) = delete;
@@ -89,6 +93,7 @@ class InferenceQueue {
 
   const Options options_;
   const BatchObserver observer_;
+  const DepthObserver depth_observer_;
   // std::mutex rather than absl::Mutex: Debian's Abseil is not built for TSan.
   mutable std::mutex mu_;
   std::condition_variable wake_;

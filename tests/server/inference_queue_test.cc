@@ -106,11 +106,18 @@ TEST(InferenceQueueTest, QueuedCallsForTheSameWeightsShareOneForwardPass) {
   auto gate = std::make_shared<GatePredictor>();
   auto model = Serve(gate, "g");
   std::vector<int> observed;
+  std::vector<int64_t> depths;
   std::mutex observed_mu;
-  InferenceQueue queue(OneWorker(4), [&](int n) {
-    std::lock_guard<std::mutex> lock(observed_mu);
-    observed.push_back(n);
-  });
+  InferenceQueue queue(
+      OneWorker(4),
+      [&](int n) {
+        std::lock_guard<std::mutex> lock(observed_mu);
+        observed.push_back(n);
+      },
+      [&](int64_t queued) {
+        std::lock_guard<std::mutex> lock(observed_mu);
+        depths.push_back(queued);
+      });
   std::vector<Slot> slots(7);
   ASSERT_TRUE(queue.Submit(JobFor(model, slots[0], 0)).ok());
   gate->WaitUntilEntered(1);  // the worker is busy with job 0
@@ -125,6 +132,8 @@ TEST(InferenceQueueTest, QueuedCallsForTheSameWeightsShareOneForwardPass) {
   EXPECT_EQ(slots[3].timing.batch_scenes, 4);
   queue.Stop();
   EXPECT_EQ(observed, (std::vector<int>{1, 4, 2}));
+  EXPECT_EQ(depths, (std::vector<int64_t>{1, 0, 1, 2, 3, 4, 5, 6, 2, 0}))
+      << "the depth follows every submit and every batch taken";
 }
 
 TEST(InferenceQueueTest, DifferentWeightsAreNeverMixedInABatch) {
