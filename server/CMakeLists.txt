@@ -1,5 +1,6 @@
 # The prediction server. The registry, reload and batching core is a library without gRPC
-# services (tested in-process under TSan); the gRPC service and main sit on top.
+# services (tested in-process under TSan); the gRPC services sit on top, then the Server that
+# wires them all (started in-process by tests and benchmarks), and main.
 find_package(prometheus-cpp CONFIG REQUIRED)
 find_package(gRPC CONFIG REQUIRED)
 
@@ -24,8 +25,17 @@ target_link_libraries(trajpred_server_lib
   PRIVATE nlohmann_json::nlohmann_json)
 trajpred_target(trajpred_server_lib)
 
-add_executable(trajpred-server main.cc)
-target_link_libraries(trajpred-server PRIVATE
-  trajpred_server_lib trajpred_cli_args prometheus-cpp::pull gRPC::grpc++_reflection)
-trajpred_target(trajpred-server)
 include(stream.cmake)
+
+add_library(trajpred_server
+  listen_address.cc
+  server.cc
+)
+target_link_libraries(trajpred_server
+  PUBLIC trajpred_server_lib trajpred_stream_lib absl::status absl::statusor absl::time
+  PRIVATE prometheus-cpp::pull gRPC::grpc++_reflection)
+trajpred_target(trajpred_server)
+
+add_executable(trajpred-server main.cc)
+target_link_libraries(trajpred-server PRIVATE trajpred_server trajpred_util)
+trajpred_target(trajpred-server)
