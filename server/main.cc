@@ -93,7 +93,8 @@ absl::StatusOr<std::string> ReadFlagFile(const char* flag, const std::string& pa
   return bytes;
 }
 
-// The flags as Server::Options, or the usage error; files named by flags are read later.
+// The flags as Server::Options, or the usage error; the files flags name are read by
+// ReadFlagFiles.
 absl::StatusOr<Server::Options> OptionsFromFlags() {
   Server::Options o;
   for (const std::string& spec : absl::GetFlag(FLAGS_model)) {
@@ -178,21 +179,16 @@ int Run(int argc, char** argv) {
   }
   SetLogJson(log_format == "json");
   absl::StatusOr<Server::Options> options = OptionsFromFlags();
-  if (options.ok()) {
-    if (absl::Status s = options->Validate(); !s.ok()) options = s;
-  }
   if (!options.ok()) return UsageError(kProgram, options.status().message());
-
-  absl::StatusOr<std::unique_ptr<Server>> server;
-  if (absl::Status s = ReadFlagFiles(&*options); !s.ok()) {
-    server = s;
-  } else {
-    server = Server::Start(*std::move(options));
-  }
-  if (!server.ok()) {
-    LogEvent("startup_failed", {{"error", std::string(server.status().message())}});
+  auto startup_failed = [](const absl::Status& s) {
+    LogEvent("startup_failed", {{"error", std::string(s.message())}});
     return 1;
-  }
+  };
+  // A file that cannot be read is the environment's fault, not the command line's.
+  if (absl::Status s = ReadFlagFiles(&*options); !s.ok()) return startup_failed(s);
+  if (absl::Status s = options->Validate(); !s.ok()) return UsageError(kProgram, s.message());
+  absl::StatusOr<std::unique_ptr<Server>> server = Server::Start(*std::move(options));
+  if (!server.ok()) return startup_failed(server.status());
 
   for (;;) {
     int sig = 0;

@@ -1,5 +1,7 @@
-# The server's tests: the concurrent core in-process (TSan), the real binary end to end
-# (ASan+UBSan; gRPC from Debian is not TSan-instrumented), and a Python client.
+# The server's tests: the concurrent core in-process (TSan), the Server in-process and the real
+# binary end to end (ASan+UBSan: gRPC from Debian is not TSan-instrumented, and its hand-offs
+# between threads, through its own uninstrumented locks, would read as races), and a Python
+# client.
 add_library(trajpred_server_testing server_process.cc)
 target_link_libraries(trajpred_server_testing PUBLIC trajpred_model trajpred_proto GTest::gtest)
 target_compile_definitions(trajpred_server_testing PRIVATE
@@ -11,6 +13,19 @@ trajpred_test(server_e2e_tests
   LIBS trajpred_server_testing trajpred_server_lib trajpred_client_lib
   LABELS "asan")
 add_dependencies(server_e2e_tests trajpred-server)
+
+trajpred_test(server_tests
+  SOURCES server_test.cc
+  LIBS trajpred_server trajpred_server_testing trajpred_client_lib
+  LABELS "asan")
+
+trajpred_test(server_cli_tests
+  SOURCES server_cli_test.cc
+  LIBS trajpred_server_testing
+  LABELS "asan")
+target_compile_definitions(server_cli_tests PRIVATE
+  TRAJPRED_SERVER_BINARY="$<TARGET_FILE:trajpred-server>")
+add_dependencies(server_cli_tests trajpred-server)
 
 trajpred_test(server_core_tests
   SOURCES model_registry_test.cc inference_queue_test.cc

@@ -58,12 +58,8 @@ class E2eTest : public ::testing::Test {
     fc_ = *LoadModelFromBytes(fc_bytes_);
   }
   std::vector<std::string> ModelArgs() const {
-    return {"--model",
-            "cnn=" + dir_ + "/cnn.safetensors",
-            "--model",
-            "fc=" + dir_ + "/fc.safetensors",
-            "--max_batch_scenes",
-            "300"};
+    return {"--model=cnn=" + dir_ + "/cnn.safetensors,fc=" + dir_ + "/fc.safetensors",
+            "--max_batch_scenes", "300"};
   }
 
   std::string dir_;
@@ -219,7 +215,7 @@ TEST_F(E2eTest, MessagesOverTheLimitAreRefused) {
 
 TEST_F(E2eTest, NoWeightsYetIsUnavailableAndNotServingUntilTheFileArrives) {
   const std::string path = dir_ + "/later.safetensors";
-  ServerProcess server({"--model", "later=" + path, "--reload_interval", "0.05"});
+  ServerProcess server({"--model", "later=" + path, "--reload_interval", "50ms"});
   auto stub = server.Stub();
   auto health = grpc::health::v1::Health::NewStub(server.Channel());
   auto health_status = [&] {

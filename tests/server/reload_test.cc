@@ -184,8 +184,8 @@ TEST(ReloadTest, EveryReplacementIsPickedUpAndEveryBadFileRefusedUnderLoad) {
   fs::create_directory_symlink("d1", dir + "/..data");
   fs::create_symlink("..data/model.safetensors", path);
 
-  ServerProcess server({"--model", "m=" + path, "--reload_interval", "0.05", "--reload_settle_ms",
-                        "100", "--workers", "2"});
+  ServerProcess server({"--model", "m=" + path, "--reload_interval", "50ms", "--reload_settle",
+                        "100ms", "--workers", "2"});
   ASSERT_EQ(Info(server).version(), v);
   Load load(server, versions);
   auto wait_version = [&](const std::string& want, const char* what) {

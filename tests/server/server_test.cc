@@ -1,0 +1,258 @@
+// The Server in-process: started on free loopback ports and called through a real gRPC client;
+// what its options refuse, what it refuses to share, what its metrics show while calls queue,
+// and a Shutdown under load that answers every call it accepted.
+#include "server/server.h"
+
+#include <atomic>
+#include <chrono>
+#include <cstdlib>
+#include <random>
+#include <regex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "client/generated_scenes.h"
+#include "gmock/gmock.h"
+#include "grpcpp/grpcpp.h"
+#include "gtest/gtest.h"
+#include "tests/server/server_process.h"
+#include "tests/server/test_models.h"
+#include "trajpred/v1/trajpred.grpc.pb.h"
+
+namespace trajpred::testing {
+namespace {
+
+namespace v1 = trajpred::v1;
+using server::Server;
+using ::testing::HasSubstr;
+
+class ServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = MakeTempDir("server");
+    WriteFile(dir_ + "/cnn.safetensors", ModelBytes(Architecture::kCnnLstm, 3));
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  Server::Options Options() const {
+    Server::Options o;
+    o.models = {{"cnn", dir_ + "/cnn.safetensors"}};
+    o.address = "127.0.0.1:0";
+    o.metrics_address = "127.0.0.1:0";
+    o.workers = 2;
+    o.reload_interval = absl::ZeroDuration();
+    return o;
+  }
+  static std::unique_ptr<Server> Start(Server::Options options) {
+    absl::StatusOr<std::unique_ptr<Server>> server = Server::Start(std::move(options));
+    EXPECT_TRUE(server.ok()) << server.status();
+    return server.ok() ? *std::move(server) : nullptr;
+  }
+  static std::unique_ptr<v1::TrajectoryPredictor::Stub> Stub(const Server& server) {
+    grpc::ChannelArguments args;
+    args.SetInt("grpc.use_local_subchannel_pool", 1);  // a connection of its own per stub
+    return v1::TrajectoryPredictor::NewStub(grpc::CreateCustomChannel(
+        "127.0.0.1:" + std::to_string(server.port()), grpc::InsecureChannelCredentials(), args));
+  }
+  // The value of an unlabelled metric line "NAME VALUE", or -1.
+  static double Metric(const std::string& text, const std::string& name) {
+    std::smatch m;
+    if (!std::regex_search(text, m, std::regex("\n" + name + " ([0-9.e+-]+)"))) return -1;
+    return std::atof(m[1].str().c_str());
+  }
+
+  std::string dir_;
+};
+
+TEST_F(ServerTest, ValidateNamesTheFlagOfTheOptionOutOfRange) {
+  struct Case {
+    std::function<void(Server::Options&)> spoil;
+    const char* message;
+  };
+  const std::vector<Case> cases = {
+      {[](Server::Options& o) { o.models.clear(); }, "--model names no model"},
+      {[](Server::Options& o) { o.models.push_back(o.models[0]); }, "--model names 'cnn' twice"},
+      {[](Server::Options& o) { o.default_model = "fc"; },
+       "--default_model 'fc' is not one of the --model names (cnn)"},
+      {[](Server::Options& o) { o.address = "127.0.0.1:65536"; },
+       "--address must be HOST:PORT with PORT in 0-65535"},
+      {[](Server::Options& o) { o.address = "50051"; }, "got '50051'"},
+      {[](Server::Options& o) { o.address = "::1:50051"; }, "--address must be HOST:PORT"},
+      {[](Server::Options& o) { o.metrics_address = "localhost:-1"; }, "--metrics_address must"},
+      {[](Server::Options& o) { o.max_batch = 0; },
+       "--max_batch must be between 1 and 65536, got 0"},
+      {[](Server::Options& o) { o.workers = 257; }, "--workers must be between 0 and 256"},
+      {[](Server::Options& o) { o.max_batch_scenes = 1 << 20; }, "--max_batch_scenes must be"},
+      {[](Server::Options& o) { o.max_message_bytes = 10; }, "--max_message_bytes must be"},
+      {[](Server::Options& o) { o.stream_max_streams = -1; }, "--stream_max_streams must be"},
+      {[](Server::Options& o) { o.reload_interval = absl::InfiniteDuration(); },
+       "--reload_interval must be between 0 and 24h, got inf"},
+      {[](Server::Options& o) { o.reload_settle = absl::Milliseconds(-1); },
+       "--reload_settle must be between 0 and 1m, got -1ms"},
+      {[](Server::Options& o) { o.max_delay = absl::Seconds(2); }, "--max_delay must be"},
+      {[](Server::Options& o) { o.grace_period = -absl::InfiniteDuration(); },
+       "--grace_period must be"},
+      {[](Server::Options& o) { o.stream_forget_after = absl::ZeroDuration(); },
+       "--stream_forget_after must be more than 0"},
+      {[](Server::Options& o) { o.tls_cert = "-----BEGIN CERTIFICATE-----"; },
+       "TLS needs both --tls_cert and --tls_key (got --tls_cert alone)"},
+      {[](Server::Options& o) {
+         o.tls_cert = "not pem";
+         o.tls_key = "-----BEGIN PRIVATE KEY-----";
+       },
+       "--tls_cert holds no PEM block"},
+      {[](Server::Options& o) { o.bearer_token = "two words"; }, "--auth_token_file"},
+  };
+  EXPECT_TRUE(Options().Validate().ok());
+  for (const Case& c : cases) {
+    Server::Options o = Options();
+    c.spoil(o);
+    const absl::Status s = o.Validate();
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << c.message;
+    EXPECT_THAT(s.message(), HasSubstr(c.message));
+    EXPECT_EQ(Server::Start(o).status(), s) << "Start validates too";
+  }
+}
+
+TEST_F(ServerTest, ServesOnTheChosenPortsAndRefusesToShareThem) {
+  std::unique_ptr<Server> server = Start(Options());
+  ASSERT_NE(server, nullptr);
+  ASSERT_GT(server->port(), 0);
+  ASSERT_GT(server->metrics_port(), 0);
+  std::mt19937_64 rng(1);
+  v1::PredictRequest request;
+  *request.mutable_scene() = client::GenerateScene(rng);
+  v1::PredictResponse response;
+  grpc::ClientContext ctx;
+  ASSERT_TRUE(Stub(*server)->Predict(&ctx, request, &response).ok());
+  EXPECT_EQ(response.model().name(), "cnn");
+
+  Server::Options same_port = Options();
+  same_port.address = "127.0.0.1:" + std::to_string(server->port());
+  same_port.metrics_address = "";
+  absl::StatusOr<std::unique_ptr<Server>> second = Server::Start(same_port);
+  EXPECT_EQ(second.status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_THAT(second.status().message(),
+              HasSubstr("cannot listen on " + same_port.address + ": address already in use"));
+
+  Server::Options same_metrics = Options();
+  same_metrics.metrics_address = "127.0.0.1:" + std::to_string(server->metrics_port());
+  second = Server::Start(same_metrics);
+  EXPECT_EQ(second.status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_THAT(second.status().message(),
+              HasSubstr("cannot serve metrics on " + same_metrics.metrics_address +
+                        ": address already in use"));
+  // The first server is untouched by both attempts.
+  grpc::ClientContext again;
+  EXPECT_TRUE(Stub(*server)->Predict(&again, request, &response).ok());
+}
+
+TEST_F(ServerTest, AnUnwritablePortFileIsAStartupFailureNamingIt) {
+  Server::Options o = Options();
+  o.port_file = dir_ + "/missing/ports";
+  absl::StatusOr<std::unique_ptr<Server>> server = Server::Start(o);
+  EXPECT_EQ(server.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(server.status().message(), HasSubstr("cannot write --port_file " + o.port_file));
+}
+
+// One worker, no inline compute and many concurrent BatchPredicts keep scenes queued: the gauge
+// must be seen above zero during the load and back at zero after it.
+TEST_F(ServerTest, QueuedScenesGaugeFollowsTheQueue) {
+  Server::Options o = Options();
+  o.workers = 1;
+  o.inline_when_idle = false;
+  std::unique_ptr<Server> server = Start(o);
+  ASSERT_NE(server, nullptr);
+  EXPECT_EQ(Metric(HttpGet(server->metrics_port(), "/metrics"), "trajpred_queued_scenes"), 0);
+  std::atomic<bool> stop{false};
+  std::atomic<int> failed{0};
+  std::vector<std::thread> clients;
+  for (int c = 0; c < 6; ++c) {
+    clients.emplace_back([&, c] {
+      auto stub = Stub(*server);
+      std::mt19937_64 rng(20 + c);
+      v1::BatchPredictRequest request;
+      for (int i = 0; i < 64; ++i) *request.add_scenes() = client::GenerateScene(rng);
+      while (!stop.load()) {
+        v1::BatchPredictResponse response;
+        grpc::ClientContext ctx;
+        ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
+        if (!stub->BatchPredict(&ctx, request, &response).ok()) failed++;
+      }
+    });
+  }
+  double most = 0;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (most <= 0 && std::chrono::steady_clock::now() < until) {
+    most = std::max(most,
+                    Metric(HttpGet(server->metrics_port(), "/metrics"), "trajpred_queued_scenes"));
+  }
+  stop = true;
+  for (std::thread& t : clients) t.join();
+  EXPECT_GT(most, 0) << "never saw a queued scene under load";
+  EXPECT_EQ(failed.load(), 0);
+  EXPECT_EQ(Metric(HttpGet(server->metrics_port(), "/metrics"), "trajpred_queued_scenes"), 0);
+}
+
+// "Accepted" is a call whose handler ran: the server counts every one it answers by status code,
+// so after the drain its OK count must equal the clients' and no accepted call may have failed.
+// Calls racing the shutdown that no handler saw fail with UNAVAILABLE or CANCELLED.
+TEST_F(ServerTest, ShutdownUnderLoadCompletesAcceptedCalls) {
+  std::unique_ptr<Server> server = Start(Options());
+  ASSERT_NE(server, nullptr);
+  std::atomic<bool> stop{false};
+  std::atomic<int> ok{0}, broken{0};
+  std::vector<std::thread> clients;
+  for (int c = 0; c < 4; ++c) {
+    clients.emplace_back([&, c] {
+      auto stub = Stub(*server);
+      std::mt19937_64 rng(100 + c);
+      v1::BatchPredictRequest request;
+      for (int i = 0; i < 64; ++i) *request.add_scenes() = client::GenerateScene(rng);
+      while (!stop.load()) {
+        v1::BatchPredictResponse response;
+        grpc::ClientContext ctx;
+        ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+        grpc::Status status = stub->BatchPredict(&ctx, request, &response);
+        if (status.ok() && response.results_size() == 64) {
+          ok++;
+        } else if (status.error_code() == grpc::StatusCode::UNAVAILABLE ||
+                   status.error_code() == grpc::StatusCode::CANCELLED) {
+          std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        } else {
+          broken++;
+          ADD_FAILURE() << status.error_code() << " " << status.error_message();
+        }
+      }
+    });
+  }
+  while (ok.load() < 20) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  std::thread waiter([&] { server->Wait(); });
+  const auto start = std::chrono::steady_clock::now();
+  server->Shutdown();
+  waiter.join();
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(10))
+      << "the drain needs no grace period when every call completes";
+  stop = true;
+  for (std::thread& t : clients) t.join();
+  EXPECT_EQ(broken.load(), 0);
+  const std::string metrics = HttpGet(server->metrics_port(), "/metrics");
+  const std::regex line(
+      "trajpred_requests_total\\{code=\"([A-Z_]+)\",method=\"BatchPredict\"\\} ([0-9]+)");
+  int codes = 0;
+  for (auto it = std::sregex_iterator(metrics.begin(), metrics.end(), line);
+       it != std::sregex_iterator(); ++it, ++codes) {
+    const std::string code = (*it)[1].str();
+    const int count = std::stoi((*it)[2].str());
+    if (code == "OK") {
+      EXPECT_EQ(count, ok.load()) << "every call the clients saw OK, and no other, was answered OK";
+    } else {
+      EXPECT_EQ(count, 0) << code << ": an accepted call did not complete";
+    }
+  }
+  EXPECT_EQ(codes, 17) << metrics;
+}
+
+}  // namespace
+}  // namespace trajpred::testing
