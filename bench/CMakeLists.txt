@@ -16,8 +16,8 @@ add_executable(train_bench train_bench.cc)
 target_link_libraries(train_bench PRIVATE trajpred_training)
 trajpred_target(train_bench)
 
-# SceneStream throughput and latency on the shared chunk.
+# SceneStream throughput and latency on the shared chunk, against an in-process Server.
 add_executable(stream_bench stream_bench.cc)
-target_link_libraries(stream_bench PRIVATE trajpred_stream_lib trajpred_replay_lib)
+target_link_libraries(stream_bench PRIVATE trajpred_server trajpred_replay_lib trajpred_util)
 target_compile_definitions(stream_bench PRIVATE TRAJPRED_SHARED_DATA_DIR="${TRAJPRED_SHARED_DATA_DIR}")
 trajpred_target(stream_bench)

@@ -4,10 +4,11 @@
 // result: the sustained rate and the latency of one frame) and at max rate (the client never
 // waits: how many frames are skipped). Anchor, same run: the same frames through StreamTracks and
 // the predictor directly, without gRPC or threads.
-//   stream_bench [--ngsim FILE] [--frames A-B] [--model PATH] [--workers N] [--repeat N]
-//                [--write_model PATH]   (keeps the InitParams weights file used when no --model)
+//   stream_bench [--ngsim=FILE] [--frames=A-B] [--model=PATH] [--workers=N] [--repeat=N]
+//                [--write_model=PATH]   (keeps the InitParams weights file used when no --model)
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -16,21 +17,32 @@
 #include <thread>
 #include <vector>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "client/replay_frames.h"
 #include "grpcpp/grpcpp.h"
-#include "util/file_io.h"
 #include "model/core/model_params.h"
 #include "model/ngsim/ngsim_reader.h"
 #include "model/ngsim/pieces.h"
 #include "model/weights/model_file.h"
 #include "model/weights/safetensors.h"
-#include "server/inference_queue.h"
-#include "server/model_registry.h"
-#include "server/stream_service.h"
+#include "server/server.h"
 #include "server/stream_tracks.h"
 #include "trajpred/v1/stream.grpc.pb.h"
+#include "util/file_io.h"
+#include "util/flags.h"
+
+ABSL_FLAG(std::string, ngsim, TRAJPRED_SHARED_DATA_DIR "/ngsim/us101-0750am-0805am-first65535.csv",
+          "the NGSIM CSV whose first recording is replayed");
+ABSL_FLAG(std::string, frames, "8-540", "A-B: the frames replayed");
+ABSL_FLAG(std::string, model, "",
+          "cnn_lstm weights to serve (default: InitParams weights, written to --write_model)");
+ABSL_FLAG(std::string, write_model, "",
+          "where the InitParams weights go when no --model (default: a temporary file)");
+ABSL_FLAG(int32_t, workers, 2, "the server's inference threads, 1-256");
+ABSL_FLAG(int32_t, repeat, 3, "runs of each measurement, 1-1000");
 
 namespace trajpred {
 namespace {
@@ -53,31 +65,27 @@ int Fail(const std::string& what) {
 }
 
 int Run(int argc, char** argv) {
-  std::string ngsim = TRAJPRED_SHARED_DATA_DIR "/ngsim/us101-0750am-0805am-first65535.csv";
-  std::string model_path;
-  std::string write_model;
-  std::string frames_flag = "8-540";
-  int workers = 2;
-  int repeat = 3;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string flag = argv[i];
-    const std::string value = argv[i + 1];
-    if (flag == "--ngsim")
-      ngsim = value;
-    else if (flag == "--model")
-      model_path = value;
-    else if (flag == "--write_model")
-      write_model = value;
-    else if (flag == "--frames")
-      frames_flag = value;
-    else if (flag == "--workers" && absl::SimpleAtoi(value, &workers))
-      continue;
-    else if (flag == "--repeat" && absl::SimpleAtoi(value, &repeat))
-      continue;
-    else
-      return Fail("unknown flag or bad value: " + flag + " " + value);
+  constexpr char kProgram[] = "stream_bench";
+  const std::vector<std::string> positional = ParseFlagsOrExit(
+      argc, argv, kProgram,
+      "usage: stream_bench [flags]\nSceneStream throughput and latency on the shared US-101 "
+      "chunk (docs/BENCHMARKS.md).");
+  if (!positional.empty()) {
+    return UsageError(
+        kProgram, absl::StrCat("takes no positional arguments, got '", positional.front(), "'"));
   }
-  if ((argc - 1) % 2 != 0) return Fail("flags take a value each");
+  const std::string ngsim = absl::GetFlag(FLAGS_ngsim);
+  std::string model_path = absl::GetFlag(FLAGS_model);
+  const std::string write_model = absl::GetFlag(FLAGS_write_model);
+  const std::string frames_flag = absl::GetFlag(FLAGS_frames);
+  const int workers = absl::GetFlag(FLAGS_workers);
+  const int repeat = absl::GetFlag(FLAGS_repeat);
+  if (workers < 1 || workers > 256) {
+    return UsageError(kProgram, absl::StrCat("--workers must be between 1 and 256, got ", workers));
+  }
+  if (repeat < 1 || repeat > 1000) {
+    return UsageError(kProgram, absl::StrCat("--repeat must be between 1 and 1000, got ", repeat));
+  }
   absl::StatusOr<std::string> bytes = ReadFileBytes(ngsim);
   if (!bytes.ok()) return Fail(std::string(bytes.status().message()));
   absl::StatusOr<NgsimFile> file = ParseNgsim(ngsim, *bytes, {});
@@ -89,7 +97,8 @@ int Run(int argc, char** argv) {
   int32_t last = 0;
   if (ab.size() != 2 || !absl::SimpleAtoi(ab[0], &first) || !absl::SimpleAtoi(ab[1], &last) ||
       first > last) {
-    return Fail("--frames is A-B");
+    return UsageError(kProgram,
+                      absl::StrCat("--frames is A-B with A <= B, got '", frames_flag, "'"));
   }
   if (model_path.empty()) {
     model_path =
@@ -112,28 +121,23 @@ int Run(int argc, char** argv) {
   }
   const int n = static_cast<int>(requests.size());
 
-  server::ModelRegistry registry;
-  if (absl::Status s = registry.Add("cnn_lstm", model_path); !s.ok())
-    return Fail(std::string(s.message()));
-  registry.Poll(/*ignore_settle=*/true);
-  absl::StatusOr<std::shared_ptr<const server::ServedModel>> served = registry.Get("");
+  // The anchor runs the same weights in-process.
+  absl::StatusOr<LoadedModel> served = LoadModelFile(model_path);
   if (!served.ok()) return Fail(std::string(served.status().message()));
-  server::InferenceQueue::Options qo;
-  qo.workers = workers;
-  server::InferenceQueue queue(qo);
-  server::StreamService service(&registry, &queue, {});
-  grpc::ServerBuilder builder;
-  int port = 0;
-  builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
-  builder.RegisterService(&service);
-  std::unique_ptr<grpc::Server> grpc_server = builder.BuildAndStart();
-  if (grpc_server == nullptr) return Fail("cannot start the server");
-  auto stub = v1::SceneStream::NewStub(
-      grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials()));
+  server::Server::Options options;
+  options.models = {{"cnn_lstm", model_path}};
+  options.address = "127.0.0.1:0";
+  options.metrics_address = "";
+  options.workers = workers;
+  options.reload_interval = absl::ZeroDuration();
+  absl::StatusOr<std::unique_ptr<server::Server>> server = server::Server::Start(options);
+  if (!server.ok()) return Fail(std::string(server.status().message()));
+  auto stub = v1::SceneStream::NewStub(grpc::CreateChannel(
+      absl::StrCat("127.0.0.1:", (*server)->port()), grpc::InsecureChannelCredentials()));
 
   std::printf("frames %d-%d (%d frames, %.1f vehicles/frame), model %s (%s), workers %d\n", first,
               last, n, static_cast<double>(vehicles) / n, model_path.c_str(),
-              std::string(ArchitectureName((*served)->model.architecture)).c_str(), workers);
+              std::string(ArchitectureName(served->architecture)).c_str(), workers);
   std::printf(
       "| run | frames/s predicted | x real time | predicted vehicles/frame | "
       "latency p50 ms | p90 | p99 | max | skipped |\n|---|---|---|---|---|---|---|---|---|\n");
@@ -155,7 +159,7 @@ int Run(int argc, char** argv) {
         if (!tracks.Ingest(in).ok()) return Fail("anchor: a frame was refused");
         server::StreamBatch b = tracks.Build();
         futures.resize(b.scene_of.size() * kFutureFloats);
-        if (!(*served)->model.predictor->Predict(b.scenes, absl::MakeSpan(futures)).ok())
+        if (!served->predictor->Predict(b.scenes, absl::MakeSpan(futures)).ok())
           return Fail("anchor: predict failed");
         predicted += static_cast<int64_t>(b.scene_of.size());
         lat.push_back(Ms(Clock::now() - t0));
@@ -228,8 +232,7 @@ int Run(int argc, char** argv) {
           Pct(lat, .99), Pct(lat, 1), static_cast<long long>(skipped));
     }
   }
-  grpc_server->Shutdown();
-  queue.Stop();
+  (*server)->Shutdown();
   return 0;
 }
 
