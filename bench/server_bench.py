@@ -60,13 +60,13 @@ def main():
     ports = os.path.join(work, "ports")
     procs.append(subprocess.Popen([server_bin, "--model", f"m={served}", "--address", "127.0.0.1:0",
                                    "--metrics_address", "", "--port_file", ports,
-                                   "--reload_interval", "0.2"],
+                                   "--reload_interval", "200ms"],
                                   stderr=open(os.path.join(work, "server.log"), "w")))
     cpp = f"127.0.0.1:{wait_port(ports, procs[-1], 'trajpred-server')}"
     # Two variants for the defaults' measurements: no inline compute, and a batching delay.
     variants = {}
-    for name, flags in (("noinline", ["--inline_when_idle", "false"]),
-                        ("delay200", ["--max_delay_us", "200"])):
+    for name, flags in (("noinline", ["--inline_when_idle=false"]),
+                        ("delay200", ["--max_delay", "200us"])):
         vports = os.path.join(work, f"ports_{name}")
         procs.append(subprocess.Popen([server_bin, "--model", f"m={weights}", "--address", "127.0.0.1:0",
                                        "--metrics_address", "", "--port_file", vports, *flags],
@@ -108,7 +108,7 @@ def main():
     run("trajpred-server Predict c=32", "--target", cpp, "--concurrency", "32")
     run("trajpred-server --inline_when_idle false, Predict c=32", "--target", variants["noinline"],
         "--concurrency", "32")
-    run("trajpred-server --max_delay_us 200, Predict c=32", "--target", variants["delay200"],
+    run("trajpred-server --max_delay 200us, Predict c=32", "--target", variants["delay200"],
         "--concurrency", "32")
     run("trajpred-server BatchPredict(256) c=2", "--target", cpp, "--mode", "batch", "--batch", "256",
         "--concurrency", "2")

@@ -26,7 +26,7 @@ spec:
             - --address=0.0.0.0:50051
             - --metrics_address=0.0.0.0:9464
             - --log_format=json
-            - --grace_period=20
+            - --grace_period=20s
           ports:
             - {name: grpc, containerPort: 50051}
             - {name: metrics, containerPort: 9464}

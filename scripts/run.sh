@@ -9,6 +9,6 @@ cmake --preset release >/dev/null
 cmake --build --preset release --target trajpred-server trajpred-client trajpred-load
 if [ ! -f models/cnn_lstm_us101.safetensors ] && [[ " $* " != *" --model"* ]]; then
   echo "run.sh: models/cnn_lstm_us101.safetensors is not there yet; the server reports" \
-       "NOT_SERVING until it appears (or pass --model NAME=PATH)" >&2
+       "NOT_SERVING until it appears (or pass --model=NAME=PATH,...)" >&2
 fi
 exec ./build/release/server/trajpred-server "$@"
