@@ -16,6 +16,7 @@
 #include "gmock/gmock.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
+#include "model/weights/sha256.h"
 #include "tests/server/server_process.h"
 #include "tests/server/test_models.h"
 #include "trajpred/v1/trajpred.grpc.pb.h"
@@ -154,6 +155,30 @@ TEST_F(ServerTest, AnUnwritablePortFileIsAStartupFailureNamingIt) {
   absl::StatusOr<std::unique_ptr<Server>> server = Server::Start(o);
   EXPECT_EQ(server.status().code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_THAT(server.status().message(), HasSubstr("cannot write --port_file " + o.port_file));
+}
+
+TEST_F(ServerTest, TriggerReloadChecksTheFilesAtOnce) {
+  std::unique_ptr<Server> server = Start(Options());  // reload_interval 0: no polling
+  ASSERT_NE(server, nullptr);
+  auto stub = Stub(*server);
+  auto version = [&] {
+    v1::GetModelInfoRequest request;
+    v1::GetModelInfoResponse response;
+    grpc::ClientContext ctx;
+    EXPECT_TRUE(stub->GetModelInfo(&ctx, request, &response).ok());
+    return response.info().version();
+  };
+  const std::string first = version();
+  const std::string next = ModelBytes(Architecture::kCnnLstm, 4);
+  WriteFile(dir_ + "/cnn.safetensors", next);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(version(), first) << "nothing polls with reload_interval 0";
+  server->TriggerReload();
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (version() == first && std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(version(), Sha256Hex(next));
 }
 
 // One worker, no inline compute and many concurrent BatchPredicts keep scenes queued: the gauge
