@@ -139,6 +139,10 @@ absl::Status ReadFlagFiles(Server::Options* o) {
     if (path.empty()) continue;
     absl::StatusOr<std::string> text = ReadFlagFile(pem.flag, path);
     if (!text.ok()) return text.status();
+    // Empty would read as "no TLS" and serve plaintext.
+    if (text->empty()) {
+      return absl::InvalidArgumentError(absl::StrCat("--", pem.flag, " ", path, " is empty"));
+    }
     *pem.out = *std::move(text);
   }
   const std::string token_file = absl::GetFlag(FLAGS_auth_token_file);

@@ -50,8 +50,9 @@ class Server {
     std::string path;
   };
 
-  // Every field has the name of the trajpred-server flag that sets it, and Validate() names that
-  // flag ("--max_batch must be …"). The ranges below are what Validate() accepts.
+  // Every field is named after the trajpred-server flag that sets it (bearer_token after
+  // --auth_token_file; the flags of the TLS fields name files), and Validate() names that flag
+  // ("--max_batch must be …"). The ranges below are what Validate() accepts.
   struct Options {
     // The models to serve, in order; at least one, names unique and non-empty. A model whose
     // file is missing or refused at start is listed but UNAVAILABLE until a good file appears.

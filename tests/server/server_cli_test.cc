@@ -120,6 +120,13 @@ TEST_F(ServerCliTest, AServerThatCannotStartExitsOneSayingWhy) {
   EXPECT_THAT(out, HasSubstr("--tls_cert: "));
   EXPECT_THAT(out, HasSubstr("none.pem"));
 
+  // Empty files would otherwise read as "no TLS" and serve plaintext.
+  WriteFile(dir_ + "/empty.pem", "");
+  out = Run("--tls_cert=" + dir_ + "/empty.pem --tls_key=" + dir_ + "/empty.pem", &code);
+  EXPECT_EQ(code, 1) << out;
+  EXPECT_THAT(out, HasSubstr("--tls_cert " + dir_ + "/empty.pem is empty"));
+  EXPECT_THAT(out, Not(HasSubstr("serving")));
+
   WriteFile(dir_ + "/token", " \n");
   out = Run("--auth_token_file=" + dir_ + "/token", &code);
   EXPECT_EQ(code, 1) << out;
