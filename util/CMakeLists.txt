@@ -15,5 +15,5 @@ target_include_directories(trajpred_util PUBLIC ${PROJECT_SOURCE_DIR}
   PRIVATE ${build_info_dir})
 target_link_libraries(trajpred_util
   PUBLIC absl::status absl::statusor absl::strings absl::flags absl::flags_parse
-  PRIVATE absl::flags_usage absl::flags_reflection absl::str_format)
+  PRIVATE absl::flags_usage absl::flags_reflection absl::str_format absl::time)
 trajpred_target(trajpred_util)

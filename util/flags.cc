@@ -15,6 +15,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
+#include "absl/time/time.h"
 #include "util/version.h"
 
 namespace trajpred {
@@ -113,7 +114,11 @@ std::optional<std::string> Check(int argc, char** argv, int first,
     }
     std::string error;
     if (!flag->ParseFrom(*value, &error)) {
-      return absl::StrCat("--", flag->Name(), "=", *value, ": ", error);
+      // Abseil's message does not say what a duration looks like, and a bare number of seconds
+      // (the form of many older command lines) is refused.
+      const char* hint =
+          flag->IsOfType<absl::Duration>() ? " (a duration has a unit: 10s, 500ms, 1m30s)" : "";
+      return absl::StrCat("--", flag->Name(), "=", *value, ": ", error, hint);
     }
   }
   return std::nullopt;
