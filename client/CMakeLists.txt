@@ -1,41 +1,33 @@
-# The clients: trajpred-client (predict, batch, info, health) and trajpred-load.
-add_library(trajpred_client_lib
-  generated_scenes.cc
-)
+# The clients: trajpred-client (predict, batch, info, list, health, example-scene, replay) and
+# trajpred-load.
+
+# Scenes on the wire: generated ones and JSON files.
+add_library(trajpred_client_lib generated_scenes.cc scene_json.cc)
 target_include_directories(trajpred_client_lib PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(trajpred_client_lib PUBLIC trajpred_model trajpred_proto)
+target_link_libraries(trajpred_client_lib PUBLIC trajpred_model trajpred_proto
+  PRIVATE nlohmann_json::nlohmann_json)
 trajpred_target(trajpred_client_lib)
 
-add_library(trajpred_client_connection connection.cc scene_json.cc)
+# The connection flags and the channel, credentials and deadline they make.
+add_library(trajpred_client_connection connection.cc)
 target_include_directories(trajpred_client_connection PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(trajpred_client_connection
-  PUBLIC trajpred_proto trajpred_cli_args trajpred_model
-  PRIVATE nlohmann_json::nlohmann_json)
+  PUBLIC trajpred_proto trajpred_util absl::flags absl::time absl::status absl::statusor)
 trajpred_target(trajpred_client_connection)
 
-# predict --ngsim uses the NGSIM pipeline (model/ngsim) when it is part of the build.
-add_executable(trajpred-client client_main.cc)
-target_link_libraries(trajpred-client PRIVATE trajpred_client_connection trajpred_client_lib
-  nlohmann_json::nlohmann_json)
-if(TARGET trajpred_ngsim)
-  add_library(trajpred_client_ngsim ngsim_scene.cc)
-  target_link_libraries(trajpred_client_ngsim PUBLIC trajpred_ngsim trajpred_proto)
-  target_include_directories(trajpred_client_ngsim PUBLIC ${PROJECT_SOURCE_DIR})
-  trajpred_target(trajpred_client_ngsim)
-  target_link_libraries(trajpred-client PRIVATE trajpred_client_ngsim)
-  target_compile_definitions(trajpred-client PRIVATE TRAJPRED_CLIENT_WITH_NGSIM=1)
-endif()
-trajpred_target(trajpred-client)
-
-# replay: an NGSIM file streamed to SceneStream.
+# An NGSIM file as the frames a traffic centre would stream (replay, bench/stream_bench.cc).
 add_library(trajpred_replay_lib replay_frames.cc)
 target_include_directories(trajpred_replay_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(trajpred_replay_lib PUBLIC trajpred_ngsim trajpred_proto)
 trajpred_target(trajpred_replay_lib)
-target_sources(trajpred-client PRIVATE replay.cc)
-target_link_libraries(trajpred-client PRIVATE trajpred_replay_lib)
 
+add_executable(trajpred-client client_main.cc shared_flags.cc ngsim_scene.cc replay.cc)
+target_link_libraries(trajpred-client PRIVATE trajpred_client_connection trajpred_client_lib
+  trajpred_replay_lib trajpred_ngsim trajpred_util nlohmann_json::nlohmann_json)
+trajpred_target(trajpred-client)
+
+# The --inprocess baseline runs the model and the wire codec, not the server.
 add_executable(trajpred-load load_main.cc)
 target_link_libraries(trajpred-load PRIVATE trajpred_client_connection trajpred_client_lib
-  trajpred_server_lib nlohmann_json::nlohmann_json)
+  trajpred_api trajpred_model trajpred_util nlohmann_json::nlohmann_json)
 trajpred_target(trajpred-load)

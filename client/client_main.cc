@@ -1,68 +1,81 @@
-// trajpred-client: one-off calls to a trajpred-server.
-//   trajpred-client predict --scene examples/scene.json
-//   trajpred-client batch --scenes FILE.json | --generate N
-//   trajpred-client info [--model NAME] | list | health [--service NAME]
-//   trajpred-client example-scene [--seed S]   (prints a plausible scene JSON in metres)
+// trajpred-client: one-off calls to a trajpred-server, and the replay of an NGSIM file as a
+// traffic-management centre would stream it. `trajpred-client COMMAND --help` lists the flags of
+// one command; a flag of another command is refused. Exit codes: 0 done (health: SERVING), 1 the
+// call or its input failed (health: not SERVING), 2 a usage error.
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "absl/time/time.h"
 #include "client/connection.h"
 #include "client/generated_scenes.h"
-#ifdef TRAJPRED_CLIENT_WITH_NGSIM
 #include "client/ngsim_scene.h"
-#endif
 #include "client/replay.h"
 #include "client/scene_json.h"
+#include "client/shared_flags.h"
 #include "google/protobuf/util/json_util.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "trajpred/v1/trajpred.grpc.pb.h"
+#include "util/flags.h"
+
+ABSL_FLAG(std::string, scene, "",
+          "JSON scene in metres ({\"tracks\": [[[x,y]×16]×9]}), e.g. examples/scene.json");
+ABSL_FLAG(std::optional<int32_t>, vehicle, std::nullopt, "with --ngsim: the ego's Vehicle_ID");
+ABSL_FLAG(std::optional<int32_t>, frame, std::nullopt, "with --ngsim: the current Frame_ID t");
+ABSL_FLAG(std::string, scenes, "", "JSON batch of scenes ({\"scenes\": [scene, …]})");
+ABSL_FLAG(std::optional<int32_t>, generate, std::nullopt,
+          "send this many generated scenes (1 to 65536) instead of --scenes");
+ABSL_FLAG(int32_t, seed, 1, "random seed of the generated scenes");
+ABSL_FLAG(std::string, service, "", "the service to ask about (\"\" = the whole server)");
+ABSL_FLAG(bool, json, false, "print the response as JSON");
 
 namespace trajpred::client {
 namespace {
 
 namespace v1 = trajpred::v1;
 
-std::vector<FlagSpec> Flags() {
-  std::vector<FlagSpec> flags = ConnectionFlags();
-  flags.insert(
-      flags.end(),
-      {
-          {"model", "model name on the server (default: the server's default)", ""},
-          {"scene", "predict: JSON scene in metres ({\"tracks\": [[[x,y]×16]×9]})", ""},
-          {"ngsim",
-           "predict: build the scene from this NGSIM file (any of its shapes, gzip too) "
-           "with --vehicle and --frame, and print the recorded future beside the prediction",
-           ""},
-          {"vehicle", "predict --ngsim: the ego's Vehicle_ID", ""},
-          {"frame", "predict --ngsim: the current Frame_ID t", ""},
-          {"period", "predict --ngsim: recording period index in a combined file (default: first)",
-           "-1"},
-          {"scenes", "batch: JSON {\"scenes\": [scene, …]}", ""},
-          {"generate", "batch: send this many generated scenes instead of --scenes", ""},
-          {"seed", "example-scene / --generate: random seed", "1"},
-          {"service", "health: the service to ask about (\"\" = the whole server)", ""},
-          {"json", "print the response as JSON", "", false, true},
-          {"help", "print this help", "", false, true},
-      });
-  return flags;
+constexpr char kProgram[] = "trajpred-client";
+constexpr int kMaxGenerated = 65536;
+
+int CommandUsageError(absl::string_view command, absl::string_view message) {
+  return UsageError(absl::StrCat(kProgram, " ", command), message);
 }
 
-int Usage(FILE* out) {
-  std::fprintf(out,
-               "usage: trajpred-client COMMAND [flags]\n"
-               "commands: predict, batch, info, list, health, example-scene, replay\n"
-               "Coordinates are metres in any fixed road frame (x lateral, y along the road);\n"
-               "see docs/API.md.\n%s",
-               Args::Usage(Flags()).c_str());
-  return out == stdout ? 0 : 2;
+int Fail(const std::string& what) {
+  std::fprintf(stderr, "%s: %s\n", kProgram, what.c_str());
+  return 1;
+}
+
+// The connection of the flags; nullopt after reporting the usage error.
+std::optional<Connection> Connect(absl::string_view command) {
+  absl::StatusOr<Connection> connection = Connection::FromFlags();
+  if (!connection.ok()) {
+    CommandUsageError(command, connection.status().message());
+    return std::nullopt;
+  }
+  return *std::move(connection);
+}
+
+// One unary call on a new channel, with the connection's deadline and token.
+template <typename Stub, typename Request, typename Response>
+grpc::Status Call(const Connection& connection,
+                  grpc::Status (Stub::*method)(grpc::ClientContext*, const Request&, Response*),
+                  const Request& request, Response* response) {
+  grpc::ClientContext ctx;
+  connection.Prepare(&ctx);
+  Stub stub(connection.NewChannel());
+  return (stub.*method)(&ctx, request, response);
 }
 
 void PrintModel(const v1::ModelRef& m) {
@@ -99,203 +112,253 @@ void PrintInfo(const v1::ModelInfo& m) {
   for (const auto& [k, v] : m.metadata()) std::printf("  metadata %s = %s\n", k.c_str(), v.c_str());
 }
 
-int Fail(const std::string& what) {
-  std::fprintf(stderr, "trajpred-client: %s\n", what.c_str());
-  return 1;
+nlohmann::json PointsJson(const v1::Trajectory& t) {
+  nlohmann::json points = nlohmann::json::array();
+  for (const v1::Point& p : t.points()) points.push_back({p.x(), p.y()});
+  return points;
+}
+
+int Predict(const std::vector<std::string>&) {
+  const std::string scene_path = absl::GetFlag(FLAGS_scene);
+  const std::string ngsim_path = absl::GetFlag(FLAGS_ngsim);
+  const std::optional<int32_t> vehicle = absl::GetFlag(FLAGS_vehicle);
+  const std::optional<int32_t> frame = absl::GetFlag(FLAGS_frame);
+  const std::optional<int32_t> period = absl::GetFlag(FLAGS_period);
+  if (scene_path.empty() == ngsim_path.empty()) {
+    return CommandUsageError("predict",
+                             "needs either --scene FILE.json (see examples/scene.json) or "
+                             "--ngsim FILE --vehicle ID --frame F");
+  }
+  if (ngsim_path.empty() && (vehicle || frame || period)) {
+    return CommandUsageError("predict", "--vehicle, --frame and --period go with --ngsim");
+  }
+  if (!ngsim_path.empty() && !(vehicle && frame)) {
+    return CommandUsageError("predict", "--ngsim needs --vehicle ID and --frame F");
+  }
+  if (period && *period < 0) {
+    return CommandUsageError("predict", absl::StrCat("--period must be >= 0, got ", *period));
+  }
+  const std::optional<Connection> connection = Connect("predict");
+  if (!connection) return 2;
+  const bool json = absl::GetFlag(FLAGS_json);
+
+  v1::PredictRequest request;
+  request.set_model(absl::GetFlag(FLAGS_model));
+  std::optional<v1::Trajectory> truth;
+  if (!ngsim_path.empty()) {
+    absl::StatusOr<NgsimScene> piece =
+        SceneFromNgsim(ngsim_path, *vehicle, *frame, period.value_or(-1));
+    if (!piece.ok()) return Fail(std::string(piece.status().message()));
+    *request.mutable_scene() = piece->scene;
+    truth = piece->truth;
+    if (!json) {
+      std::printf("vehicle %d at frame %d (period %d), slots 1-9: %s\n", *vehicle, *frame,
+                  piece->period, absl::StrJoin(piece->vehicle_ids, " ").c_str());
+    }
+  } else {
+    absl::StatusOr<std::vector<v1::Scene>> scenes = ReadScenesJson(scene_path);
+    if (!scenes.ok()) return Fail(std::string(scenes.status().message()));
+    if (scenes->size() != 1) return Fail("--scene holds a batch: use `batch --scenes`");
+    *request.mutable_scene() = scenes->front();
+  }
+  v1::PredictResponse response;
+  grpc::Status status =
+      Call(*connection, &v1::TrajectoryPredictor::Stub::Predict, request, &response);
+  if (!status.ok()) return Fail(Describe(status));
+  if (json) {
+    nlohmann::json out = {{"model", response.model().name()},
+                          {"version", response.model().version()},
+                          {"trajectory", PointsJson(response.trajectory())}};
+    if (truth) out["truth"] = PointsJson(*truth);
+    std::printf("%s\n", out.dump().c_str());
+    return 0;
+  }
+  PrintModel(response.model());
+  std::printf("ego future (caller's frame, metres):\n");
+  if (!truth) {
+    PrintTrajectory(response.trajectory());
+    return 0;
+  }
+  std::printf("  %6s %10s %10s %10s %10s %9s\n", "t (s)", "x pred", "y pred", "x true", "y true",
+              "error m");
+  for (int i = 0; i < response.trajectory().points_size() && i < truth->points_size(); ++i) {
+    const v1::Point& p = response.trajectory().points(i);
+    const v1::Point& q = truth->points(i);
+    std::printf("  %6.1f %10.3f %10.3f %10.3f %10.3f %9.3f\n", 0.5 * (i + 1), p.x(), p.y(), q.x(),
+                q.y(), std::hypot(p.x() - q.x(), p.y() - q.y()));
+  }
+  return 0;
+}
+
+int Batch(const std::vector<std::string>&) {
+  const std::string scenes_path = absl::GetFlag(FLAGS_scenes);
+  const std::optional<int32_t> generate = absl::GetFlag(FLAGS_generate);
+  if (scenes_path.empty() == !generate) {
+    return CommandUsageError("batch", "needs either --scenes FILE.json or --generate N");
+  }
+  if (generate && (*generate < 1 || *generate > kMaxGenerated)) {
+    return CommandUsageError("batch", absl::StrCat("--generate must be between 1 and ",
+                                                   kMaxGenerated, ", got ", *generate));
+  }
+  const std::optional<Connection> connection = Connect("batch");
+  if (!connection) return 2;
+  const bool json = absl::GetFlag(FLAGS_json);
+
+  v1::BatchPredictRequest request;
+  request.set_model(absl::GetFlag(FLAGS_model));
+  if (generate) {
+    std::mt19937_64 rng(absl::GetFlag(FLAGS_seed));
+    for (int32_t i = 0; i < *generate; ++i) *request.add_scenes() = GenerateScene(rng);
+  } else {
+    absl::StatusOr<std::vector<v1::Scene>> scenes = ReadScenesJson(scenes_path);
+    if (!scenes.ok()) return Fail(std::string(scenes.status().message()));
+    for (v1::Scene& s : *scenes) *request.add_scenes() = std::move(s);
+  }
+  v1::BatchPredictResponse response;
+  grpc::Status status =
+      Call(*connection, &v1::TrajectoryPredictor::Stub::BatchPredict, request, &response);
+  if (!status.ok()) return Fail(Describe(status));
+  int errors = 0;
+  nlohmann::json out = {{"model", response.model().name()},
+                        {"version", response.model().version()},
+                        {"results", nlohmann::json::array()}};
+  if (!json) PrintModel(response.model());
+  for (int i = 0; i < response.results_size(); ++i) {
+    const v1::SceneResult& r = response.results(i);
+    if (r.has_error()) {
+      ++errors;
+      out["results"].push_back({{"error", r.error().message()},
+                                {"slot", r.error().slot()},
+                                {"point", r.error().point()}});
+      if (!json) std::printf("scene %d: error: %s\n", i, r.error().message().c_str());
+      continue;
+    }
+    out["results"].push_back({{"trajectory", PointsJson(r.trajectory())}});
+    if (!json) {
+      const v1::Point& last = r.trajectory().points(r.trajectory().points_size() - 1);
+      std::printf("scene %d: at +5.0 s (%.3f, %.3f) m\n", i, last.x(), last.y());
+    }
+  }
+  if (json) {
+    std::printf("%s\n", out.dump().c_str());
+  } else {
+    std::printf("%d scenes, %d predicted, %d with errors\n", response.results_size(),
+                response.results_size() - errors, errors);
+  }
+  return 0;
+}
+
+void PrintInfos(const std::vector<v1::ModelInfo>& infos) {
+  for (const v1::ModelInfo& m : infos) {
+    if (absl::GetFlag(FLAGS_json)) {
+      std::string s;
+      (void)google::protobuf::util::MessageToJsonString(m, &s);
+      std::printf("%s\n", s.c_str());
+    } else {
+      PrintInfo(m);
+    }
+  }
+}
+
+int Info(const std::vector<std::string>&) {
+  const std::optional<Connection> connection = Connect("info");
+  if (!connection) return 2;
+  v1::GetModelInfoRequest request;
+  request.set_model(absl::GetFlag(FLAGS_model));
+  v1::GetModelInfoResponse response;
+  grpc::Status status =
+      Call(*connection, &v1::TrajectoryPredictor::Stub::GetModelInfo, request, &response);
+  if (!status.ok()) return Fail(Describe(status));
+  PrintInfos({response.info()});
+  return 0;
+}
+
+int List(const std::vector<std::string>&) {
+  const std::optional<Connection> connection = Connect("list");
+  if (!connection) return 2;
+  v1::ListModelsResponse response;
+  grpc::Status status = Call(*connection, &v1::TrajectoryPredictor::Stub::ListModels,
+                             v1::ListModelsRequest(), &response);
+  if (!status.ok()) return Fail(Describe(status));
+  PrintInfos({response.models().begin(), response.models().end()});
+  return 0;
+}
+
+int Health(const std::vector<std::string>&) {
+  const std::optional<Connection> connection = Connect("health");
+  if (!connection) return 2;
+  grpc::health::v1::HealthCheckRequest request;
+  request.set_service(absl::GetFlag(FLAGS_service));
+  grpc::health::v1::HealthCheckResponse response;
+  grpc::Status status =
+      Call(*connection, &grpc::health::v1::Health::Stub::Check, request, &response);
+  if (!status.ok()) return Fail(Describe(status));
+  std::printf("%s\n",
+              grpc::health::v1::HealthCheckResponse::ServingStatus_Name(response.status()).c_str());
+  return response.status() == grpc::health::v1::HealthCheckResponse::SERVING ? 0 : 1;
+}
+
+int ExampleScene(const std::vector<std::string>&) {
+  std::mt19937_64 rng(absl::GetFlag(FLAGS_seed));
+  std::printf("%s", SceneToJson(GenerateScene(rng)).c_str());
+  return 0;
+}
+
+// `names` followed by the connection flags.
+std::vector<std::string> WithConnection(std::vector<std::string> names) {
+  for (std::string& name : ConnectionFlagNames()) names.push_back(std::move(name));
+  return names;
+}
+
+// No command takes positional arguments: a stray word is most often the value of a switch
+// written apart from it (`--json false`), which would otherwise be ignored.
+std::function<int(const std::vector<std::string>&)> NoPositionals(
+    std::string command, std::function<int(const std::vector<std::string>&)> run) {
+  return [command = std::move(command),
+          run = std::move(run)](const std::vector<std::string>& args) {
+    if (!args.empty()) {
+      return CommandUsageError(
+          command, absl::StrCat("takes no positional arguments, got '", absl::StrJoin(args, " "),
+                                "' (a switch's value goes as --name=value)"));
+    }
+    return run(args);
+  };
 }
 
 int Run(int argc, char** argv) {
-  if (argc < 2) return Usage(stderr);
-  const std::string command = argv[1];
-  if (command == "--help" || command == "help") return Usage(stdout);
-  if (command == "replay") return RunReplay(argc, argv);
-  absl::StatusOr<Args> args = Args::Parse(argc, argv, 2, Flags());
-  if (!args.ok()) {
-    std::fprintf(stderr, "trajpred-client: %s\n", std::string(args.status().message()).c_str());
-    return Usage(stderr);
-  }
-  if (args->Has("help")) return Usage(stdout);
-  absl::StatusOr<int64_t> seed = args->GetInt("seed");
-  if (!seed.ok()) return Fail(std::string(seed.status().message()));
-  if (command == "example-scene") {
-    std::mt19937_64 rng(*seed);
-    std::printf("%s", SceneToJson(GenerateScene(rng)).c_str());
-    return 0;
-  }
-  absl::StatusOr<Connection> connection = Connection::FromArgs(*args);
-  if (!connection.ok()) return Fail(std::string(connection.status().message()));
-  std::shared_ptr<grpc::Channel> channel = connection->NewChannel();
-  auto stub = v1::TrajectoryPredictor::NewStub(channel);
-  const bool json = args->Has("json");
-
-  if (command == "predict") {
-    v1::PredictRequest request;
-    request.set_model(args->Get("model"));
-    std::optional<v1::Trajectory> truth;
-    if (args->Has("ngsim")) {
-#ifdef TRAJPRED_CLIENT_WITH_NGSIM
-      absl::StatusOr<int64_t> vehicle = args->GetInt("vehicle");
-      absl::StatusOr<int64_t> frame = args->GetInt("frame");
-      absl::StatusOr<int64_t> period = args->GetInt("period");
-      if (!vehicle.ok() || !frame.ok() || !period.ok()) {
-        return Fail("predict --ngsim needs --vehicle ID and --frame F (integers)");
-      }
-      absl::StatusOr<NgsimScene> piece =
-          SceneFromNgsim(args->Get("ngsim"), static_cast<int32_t>(*vehicle),
-                         static_cast<int32_t>(*frame), static_cast<int>(*period));
-      if (!piece.ok()) return Fail(std::string(piece.status().message()));
-      *request.mutable_scene() = piece->scene;
-      truth = piece->truth;
-      if (!json) {
-        std::string ids;
-        for (int32_t id : piece->vehicle_ids) absl::StrAppend(&ids, ids.empty() ? "" : " ", id);
-        std::printf("vehicle %lld at frame %lld (period %d), slots 1-9: %s\n",
-                    static_cast<long long>(*vehicle), static_cast<long long>(*frame), piece->period,
-                    ids.c_str());
-      }
-#else
-      return Fail("this trajpred-client was built without the NGSIM pipeline (model/ngsim)");
-#endif
-    } else if (args->Has("scene")) {
-      absl::StatusOr<std::vector<v1::Scene>> scenes = ReadScenesJson(args->Get("scene"));
-      if (!scenes.ok()) return Fail(std::string(scenes.status().message()));
-      if (scenes->size() != 1) return Fail("--scene holds a batch: use `batch --scenes`");
-      *request.mutable_scene() = scenes->front();
-    } else {
-      return Fail(
-          "predict needs --scene FILE.json (see examples/scene.json) or --ngsim FILE "
-          "--vehicle ID --frame F");
-    }
-    v1::PredictResponse response;
-    grpc::ClientContext ctx;
-    connection->Prepare(&ctx);
-    grpc::Status status = stub->Predict(&ctx, request, &response);
-    if (!status.ok()) return Fail(Describe(status));
-    if (json) {
-      nlohmann::json out = {{"model", response.model().name()},
-                            {"version", response.model().version()}};
-      nlohmann::json points = nlohmann::json::array();
-      for (const v1::Point& p : response.trajectory().points()) points.push_back({p.x(), p.y()});
-      out["trajectory"] = points;
-      if (truth) {
-        nlohmann::json t = nlohmann::json::array();
-        for (const v1::Point& p : truth->points()) t.push_back({p.x(), p.y()});
-        out["truth"] = t;
-      }
-      std::printf("%s\n", out.dump().c_str());
-      return 0;
-    }
-    PrintModel(response.model());
-    std::printf("ego future (caller's frame, metres):\n");
-    if (!truth) {
-      PrintTrajectory(response.trajectory());
-      return 0;
-    }
-    std::printf("  %6s %10s %10s %10s %10s %9s\n", "t (s)", "x pred", "y pred", "x true", "y true",
-                "error m");
-    for (int i = 0; i < response.trajectory().points_size() && i < truth->points_size(); ++i) {
-      const v1::Point& p = response.trajectory().points(i);
-      const v1::Point& q = truth->points(i);
-      std::printf("  %6.1f %10.3f %10.3f %10.3f %10.3f %9.3f\n", 0.5 * (i + 1), p.x(), p.y(), q.x(),
-                  q.y(), std::hypot(p.x() - q.x(), p.y() - q.y()));
-    }
-    return 0;
-  }
-  if (command == "batch") {
-    v1::BatchPredictRequest request;
-    request.set_model(args->Get("model"));
-    if (args->Has("generate")) {
-      absl::StatusOr<int64_t> n = args->GetInt("generate");
-      if (!n.ok() || *n < 1) return Fail("--generate needs a positive count");
-      std::mt19937_64 rng(*seed);
-      for (int64_t i = 0; i < *n; ++i) *request.add_scenes() = GenerateScene(rng);
-    } else if (args->Has("scenes")) {
-      absl::StatusOr<std::vector<v1::Scene>> scenes = ReadScenesJson(args->Get("scenes"));
-      if (!scenes.ok()) return Fail(std::string(scenes.status().message()));
-      for (v1::Scene& s : *scenes) *request.add_scenes() = std::move(s);
-    } else {
-      return Fail("batch needs --scenes FILE.json or --generate N");
-    }
-    v1::BatchPredictResponse response;
-    grpc::ClientContext ctx;
-    connection->Prepare(&ctx);
-    grpc::Status status = stub->BatchPredict(&ctx, request, &response);
-    if (!status.ok()) return Fail(Describe(status));
-    int errors = 0;
-    nlohmann::json out = {{"model", response.model().name()},
-                          {"version", response.model().version()},
-                          {"results", nlohmann::json::array()}};
-    if (!json) PrintModel(response.model());
-    for (int i = 0; i < response.results_size(); ++i) {
-      const v1::SceneResult& r = response.results(i);
-      if (r.has_error()) {
-        ++errors;
-        out["results"].push_back({{"error", r.error().message()},
-                                  {"slot", r.error().slot()},
-                                  {"point", r.error().point()}});
-        if (!json) std::printf("scene %d: error: %s\n", i, r.error().message().c_str());
-        continue;
-      }
-      nlohmann::json points = nlohmann::json::array();
-      for (const v1::Point& p : r.trajectory().points()) points.push_back({p.x(), p.y()});
-      out["results"].push_back({{"trajectory", points}});
-      if (!json) {
-        const v1::Point& last = r.trajectory().points(r.trajectory().points_size() - 1);
-        std::printf("scene %d: at +5.0 s (%.3f, %.3f) m\n", i, last.x(), last.y());
-      }
-    }
-    if (json) {
-      std::printf("%s\n", out.dump().c_str());
-    } else {
-      std::printf("%d scenes, %d predicted, %d with errors\n", response.results_size(),
-                  response.results_size() - errors, errors);
-    }
-    return 0;
-  }
-  if (command == "info" || command == "list") {
-    grpc::ClientContext ctx;
-    connection->Prepare(&ctx);
-    std::vector<v1::ModelInfo> infos;
-    if (command == "info") {
-      v1::GetModelInfoRequest request;
-      request.set_model(args->Get("model"));
-      v1::GetModelInfoResponse response;
-      grpc::Status status = stub->GetModelInfo(&ctx, request, &response);
-      if (!status.ok()) return Fail(Describe(status));
-      infos.push_back(response.info());
-    } else {
-      v1::ListModelsResponse response;
-      grpc::Status status = stub->ListModels(&ctx, v1::ListModelsRequest(), &response);
-      if (!status.ok()) return Fail(Describe(status));
-      infos.assign(response.models().begin(), response.models().end());
-    }
-    for (const v1::ModelInfo& m : infos) {
-      if (json) {
-        std::string s;
-        (void)google::protobuf::util::MessageToJsonString(m, &s);
-        std::printf("%s\n", s.c_str());
-      } else {
-        PrintInfo(m);
-      }
-    }
-    return 0;
-  }
-  if (command == "health") {
-    auto health = grpc::health::v1::Health::NewStub(channel);
-    grpc::health::v1::HealthCheckRequest request;
-    request.set_service(args->Get("service"));
-    grpc::health::v1::HealthCheckResponse response;
-    grpc::ClientContext ctx;
-    connection->Prepare(&ctx);
-    grpc::Status status = health->Check(&ctx, request, &response);
-    if (!status.ok()) return Fail(Describe(status));
-    std::printf(
-        "%s\n",
-        grpc::health::v1::HealthCheckResponse::ServingStatus_Name(response.status()).c_str());
-    return response.status() == grpc::health::v1::HealthCheckResponse::SERVING ? 0 : 1;
-  }
-  std::fprintf(stderr, "trajpred-client: unknown command '%s'\n", command.c_str());
-  return Usage(stderr);
+  std::vector<Command> commands = {
+      {"predict", "predict the ego's next 5 s for one scene (JSON, or built from an NGSIM file)",
+       "usage: trajpred-client predict --scene FILE.json [flags]\n"
+       "       trajpred-client predict --ngsim FILE --vehicle ID --frame F [flags]\n"
+       "Predicts the ego's next 5 s; with --ngsim the scene is built by the dataset pipeline and\n"
+       "the vehicle's recorded future is printed beside the prediction.",
+       WithConnection({"scene", "ngsim", "vehicle", "frame", "period", "model", "json"}), Predict},
+      {"batch", "predict many scenes in one call (a JSON batch, or generated scenes)",
+       "usage: trajpred-client batch (--scenes FILE.json | --generate N) [flags]\n"
+       "Sends the scenes in one BatchPredict call; a bad scene gets its own error.",
+       WithConnection({"scenes", "generate", "seed", "model", "json"}), Batch},
+      {"info", "what a model serves: architecture, weights version, reloads",
+       "usage: trajpred-client info [--model NAME] [flags]", WithConnection({"model", "json"}),
+       Info},
+      {"list", "every model the server holds", "usage: trajpred-client list [flags]",
+       WithConnection({"json"}), List},
+      {"health", "SERVING or NOT_SERVING (exit 0 only when SERVING)",
+       "usage: trajpred-client health [--service NAME] [flags]", WithConnection({"service"}),
+       Health},
+      {"example-scene",
+       "print a plausible generated scene as JSON (metres)",
+       "usage: trajpred-client example-scene [--seed S]",
+       {"seed"},
+       ExampleScene},
+      ReplayCommand(),
+  };
+  for (Command& command : commands)
+    command.run = NoPositionals(command.name, std::move(command.run));
+  return RunCommand(argc, argv, kProgram,
+                    "usage: trajpred-client COMMAND [flags]\n"
+                    "Calls a trajpred-server. Scenes are in metres in any fixed road frame (x "
+                    "lateral, y along the road); see docs/API.md.",
+                    commands);
 }
 
 }  // namespace

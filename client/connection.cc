@@ -1,23 +1,30 @@
 #include "client/connection.h"
 
-#include <chrono>
-
+#include "absl/flags/flag.h"
+#include "absl/status/status.h"
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "util/file_io.h"
-#include "model/weights/safetensors.h"
+
+ABSL_FLAG(std::string, target, "127.0.0.1:50051", "server HOST:PORT");
+ABSL_FLAG(bool, tls, false,
+          "connect with TLS (the server verified against the system roots or --tls_ca)");
+ABSL_FLAG(std::string, tls_ca, "", "PEM CA bundle to verify the server with (implies --tls)");
+ABSL_FLAG(std::string, tls_cert, "",
+          "PEM client certificate for mTLS (implies --tls; needs --tls_key)");
+ABSL_FLAG(std::string, tls_key, "", "PEM private key of --tls_cert");
+ABSL_FLAG(std::string, tls_server_name, "",
+          "expected name in the server's certificate, if not the target's host");
+ABSL_FLAG(std::string, token_file, "",
+          "file holding the bearer token to send ('authorization: Bearer <token>')");
+ABSL_FLAG(absl::Duration, timeout, absl::Seconds(10), "per-call deadline, e.g. 10s or 500ms");
 
 namespace trajpred::client {
 namespace {
 
-constexpr const char* kCodeNames[] = {
-    "OK",        "CANCELLED",      "UNKNOWN",           "INVALID_ARGUMENT",   "DEADLINE_EXCEEDED",
-    "NOT_FOUND", "ALREADY_EXISTS", "PERMISSION_DENIED", "RESOURCE_EXHAUSTED", "FAILED_PRECONDITION",
-    "ABORTED",   "OUT_OF_RANGE",   "UNIMPLEMENTED",     "INTERNAL",           "UNAVAILABLE",
-    "DATA_LOSS", "UNAUTHENTICATED"};
-
-absl::StatusOr<std::string> ReadFlagFile(const Args& args, const char* flag) {
-  absl::StatusOr<std::string> bytes = ReadFileBytes(args.Get(flag));
+// The contents of the file a flag names; the error names the flag.
+absl::StatusOr<std::string> ReadFlagFile(absl::string_view flag, const std::string& path) {
+  absl::StatusOr<std::string> bytes = ReadFileBytes(path);
   if (!bytes.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("--", flag, ": ", bytes.status().message()));
   }
@@ -26,55 +33,51 @@ absl::StatusOr<std::string> ReadFlagFile(const Args& args, const char* flag) {
 
 }  // namespace
 
-std::vector<FlagSpec> ConnectionFlags() {
-  return {
-      {"target", "server HOST:PORT", "127.0.0.1:50051"},
-      {"tls", "connect with TLS (server verified against the system roots or --tls_ca)", "", false,
-       true},
-      {"tls_ca", "PEM CA bundle to verify the server with (implies --tls)", ""},
-      {"tls_cert", "PEM client certificate for mTLS (implies --tls; needs --tls_key)", ""},
-      {"tls_key", "PEM private key of --tls_cert", ""},
-      {"tls_server_name", "expected name in the server's certificate, if not the target host", ""},
-      {"token_file", "file holding the bearer token to send ('authorization: Bearer <token>')", ""},
-      {"timeout", "per-call deadline in seconds", "10"},
-  };
+std::vector<std::string> ConnectionFlagNames() {
+  return {"target",          "tls",        "tls_ca", "tls_cert", "tls_key",
+          "tls_server_name", "token_file", "timeout"};
 }
 
-absl::StatusOr<Connection> Connection::FromArgs(const Args& args) {
+absl::StatusOr<Connection> Connection::FromFlags() {
   Connection c;
-  c.target_ = args.Get("target");
-  absl::StatusOr<double> timeout = args.GetDouble("timeout");
-  if (!timeout.ok()) return timeout.status();
-  if (*timeout <= 0) return absl::InvalidArgumentError("--timeout must be positive");
-  c.timeout_s_ = *timeout;
-  const bool tls = args.Get("tls") == "true" || args.Has("tls_ca") || args.Has("tls_cert");
-  if (tls) {
+  c.target_ = absl::GetFlag(FLAGS_target);
+  if (c.target_.empty()) return absl::InvalidArgumentError("--target must not be empty");
+  c.timeout_ = absl::GetFlag(FLAGS_timeout);
+  if (c.timeout_ <= absl::ZeroDuration() || c.timeout_ == absl::InfiniteDuration()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--timeout must be a positive finite duration, got ", absl::FormatDuration(c.timeout_)));
+  }
+  const std::string ca_path = absl::GetFlag(FLAGS_tls_ca);
+  const std::string cert_path = absl::GetFlag(FLAGS_tls_cert);
+  const std::string key_path = absl::GetFlag(FLAGS_tls_key);
+  if (cert_path.empty() != key_path.empty()) {
+    return absl::InvalidArgumentError("mTLS needs both --tls_cert and --tls_key");
+  }
+  if (absl::GetFlag(FLAGS_tls) || !ca_path.empty() || !cert_path.empty()) {
     grpc::SslCredentialsOptions ssl;
-    if (args.Has("tls_ca")) {
-      absl::StatusOr<std::string> ca = ReadFlagFile(args, "tls_ca");
+    if (!ca_path.empty()) {
+      absl::StatusOr<std::string> ca = ReadFlagFile("tls_ca", ca_path);
       if (!ca.ok()) return ca.status();
-      ssl.pem_root_certs = *ca;
+      ssl.pem_root_certs = *std::move(ca);
     }
-    if (args.Has("tls_cert") != args.Has("tls_key")) {
-      return absl::InvalidArgumentError("mTLS needs both --tls_cert and --tls_key");
-    }
-    if (args.Has("tls_cert")) {
-      absl::StatusOr<std::string> cert = ReadFlagFile(args, "tls_cert");
-      absl::StatusOr<std::string> key = ReadFlagFile(args, "tls_key");
+    if (!cert_path.empty()) {
+      absl::StatusOr<std::string> cert = ReadFlagFile("tls_cert", cert_path);
       if (!cert.ok()) return cert.status();
+      absl::StatusOr<std::string> key = ReadFlagFile("tls_key", key_path);
       if (!key.ok()) return key.status();
-      ssl.pem_cert_chain = *cert;
-      ssl.pem_private_key = *key;
+      ssl.pem_cert_chain = *std::move(cert);
+      ssl.pem_private_key = *std::move(key);
     }
     c.credentials_ = grpc::SslCredentials(ssl);
-    c.server_name_ = args.Get("tls_server_name");
+    c.server_name_ = absl::GetFlag(FLAGS_tls_server_name);
   } else {
     c.credentials_ = grpc::InsecureChannelCredentials();
   }
-  if (args.Has("token_file")) {
-    absl::StatusOr<std::string> token = ReadFlagFile(args, "token_file");
+  if (const std::string path = absl::GetFlag(FLAGS_token_file); !path.empty()) {
+    absl::StatusOr<std::string> token = ReadFlagFile("token_file", path);
     if (!token.ok()) return token.status();
     c.token_ = std::string(absl::StripAsciiWhitespace(*token));
+    if (c.token_.empty()) return absl::InvalidArgumentError("--token_file: the file is empty");
   }
   return c;
 }
@@ -89,15 +92,19 @@ std::shared_ptr<grpc::Channel> Connection::NewChannel() const {
 }
 
 void Connection::Prepare(grpc::ClientContext* ctx) const {
-  ctx->set_deadline(std::chrono::system_clock::now() +
-                    std::chrono::microseconds(static_cast<int64_t>(timeout_s_ * 1e6)));
+  ctx->set_deadline(absl::ToChronoTime(absl::Now() + timeout_));
   if (!token_.empty()) ctx->AddMetadata("authorization", "Bearer " + token_);
 }
 
+std::string StatusCodeName(int code) {
+  // absl::StatusCode has gRPC's numbering and spelling.
+  return absl::StatusCodeToString(static_cast<absl::StatusCode>(code));
+}
+
 std::string Describe(const grpc::Status& status) {
-  const int code = status.error_code();
-  const char* name = code >= 0 && code <= 16 ? kCodeNames[code] : "UNKNOWN";
-  return absl::StrCat(name, ": ", status.error_message());
+  std::string name = StatusCodeName(status.error_code());
+  return absl::StrCat(name.empty() ? absl::StrCat("code ", status.error_code()) : name, ": ",
+                      status.error_message());
 }
 
 }  // namespace trajpred::client

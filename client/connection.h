@@ -1,5 +1,6 @@
-// How the clients reach a server: --target, plaintext or TLS (optionally with a client
-// certificate for mTLS), an optional bearer token, and a per-call timeout.
+// How the clients reach a server. The connection flags are defined here once: --target, --tls,
+// --tls_ca, --tls_cert, --tls_key (mTLS), --tls_server_name, --token_file (a bearer token read
+// from a file, so that it does not show in `ps`) and --timeout (the per-call deadline).
 #ifndef TRAJPRED_CLIENT_CONNECTION_H_
 #define TRAJPRED_CLIENT_CONNECTION_H_
 
@@ -8,31 +9,37 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "absl/time/time.h"
 #include "grpcpp/grpcpp.h"
-#include "train/args.h"
 
 namespace trajpred::client {
 
-// The flags every client command takes.
-std::vector<FlagSpec> ConnectionFlags();
+// The names of the connection flags, in --help order, for every command that connects.
+std::vector<std::string> ConnectionFlagNames();
 
 class Connection {
  public:
-  static absl::StatusOr<Connection> FromArgs(const Args& args);
+  // From the connection flags. Every error names its flag and is the command line's fault
+  // (--timeout not a positive finite duration, --tls_cert without --tls_key, a file that cannot
+  // be read), so callers report it as a usage error.
+  static absl::StatusOr<Connection> FromFlags();
 
   // A new channel (each one its own HTTP/2 connection).
   std::shared_ptr<grpc::Channel> NewChannel() const;
-  // Sets the deadline and the token.
+  // Sets the deadline (now + --timeout) and the token.
   void Prepare(grpc::ClientContext* ctx) const;
-  double timeout_s() const { return timeout_s_; }
+  const std::string& target() const { return target_; }
 
  private:
   std::string target_;
   std::shared_ptr<grpc::ChannelCredentials> credentials_;
   std::string server_name_;
   std::string token_;
-  double timeout_s_ = 10;
+  absl::Duration timeout_;
 };
+
+// The name gRPC gives a status code ("NOT_FOUND"); "" for a number outside the code range.
+std::string StatusCodeName(int code);
 
 // "CODE: message" for a failed call.
 std::string Describe(const grpc::Status& status);

@@ -6,20 +6,45 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <random>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
+#include "absl/time/time.h"
 #include "client/connection.h"
 #include "client/generated_scenes.h"
 #include "model/weights/model_file.h"
 #include "proto/codec/scene_codec.h"
 #include "trajpred/v1/trajpred.grpc.pb.h"
+#include "util/flags.h"
+
+ABSL_FLAG(std::string, mode, "predict", "predict (Predict calls) or batch (BatchPredict calls)");
+ABSL_FLAG(int32_t, batch, 256, "scenes per BatchPredict call (1 to 65536)");
+ABSL_FLAG(int32_t, concurrency, 1,
+          "closed loop: callers (1 to 4096), each with one call in flight");
+ABSL_FLAG(double, rate, 0,
+          "open loop: calls per second on a fixed schedule, up to 1000000 (0: closed loop)");
+ABSL_FLAG(absl::Duration, duration, absl::Seconds(10), "how long to measure, e.g. 10s");
+ABSL_FLAG(absl::Duration, warmup, absl::Seconds(1), "load before measuring, e.g. 1s or 0s");
+ABSL_FLAG(std::optional<int32_t>, channels, std::nullopt,
+          "gRPC channels (connections) to spread callers over, 1 to 1024 (default: min(callers, "
+          "4))");
+ABSL_FLAG(std::string, model, "", "model name (default: the server's default)");
+ABSL_FLAG(int32_t, distinct, 64,
+          "distinct generated scenes (or batches) to cycle through (1 to 65536)");
+ABSL_FLAG(int32_t, seed, 1, "random seed of the generated scenes");
+ABSL_FLAG(std::string, inprocess, "",
+          "no server: the same scenes, conversion and closed-loop callers through this model "
+          "file in this process (the baseline of the server's overhead)");
+ABSL_FLAG(bool, json, false, "print the result as one JSON object");
 
 namespace trajpred::client {
 namespace {
@@ -27,53 +52,91 @@ namespace {
 namespace v1 = trajpred::v1;
 using Clock = std::chrono::steady_clock;
 
-std::vector<FlagSpec> Flags() {
-  std::vector<FlagSpec> flags = ConnectionFlags();
-  flags.insert(
-      flags.end(),
-      {
-          {"mode", "predict or batch", "predict"},
-          {"batch", "scenes per BatchPredict call", "256"},
-          {"concurrency", "closed loop: callers, each with one call in flight", "1"},
-          {"rate", "open loop: calls per second on a fixed schedule (overrides --concurrency)",
-           "0"},
-          {"duration", "seconds to measure", "10"},
-          {"warmup", "seconds of load before measuring", "1"},
-          {"channels",
-           "gRPC channels (connections) to spread callers over (default: min(callers, 4))", ""},
-          {"model", "model name (default: the server's default)", ""},
-          {"distinct", "distinct generated scenes to cycle through", "64"},
-          {"seed", "random seed of the generated scenes", "1"},
-          {"inprocess",
-           "no server: run the same scenes and conversion through the model file "
-           "given here, in this process, with the same closed-loop callers (the "
-           "compute-only baseline the server's overhead is measured against)",
-           ""},
-          {"json", "print the result as one JSON object", "", false, true},
-          {"help", "print this help", "", false, true},
-      });
-  return flags;
+constexpr char kProgram[] = "trajpred-load";
+// Every generated scene is held in memory for the whole run (about 8 kB each as messages).
+constexpr int64_t kMaxScenes = 65536;
+
+// The command line, checked.
+struct Options {
+  bool batch = false;
+  int batch_size = 1;
+  int callers = 1;
+  double rate = 0;  // calls/s; 0: closed loop
+  absl::Duration duration;
+  absl::Duration warmup;
+  int channels = 1;
+  std::string model;
+  int distinct = 1;
+  uint64_t seed = 1;
+  std::string inprocess;  // model file; empty: a server
+  bool json = false;
+};
+
+absl::Status OutOfRange(absl::string_view flag, absl::string_view range, absl::string_view got) {
+  return absl::InvalidArgumentError(absl::StrCat("--", flag, " must be ", range, ", got ", got));
 }
 
-const char* CodeName(int code) {
-  static constexpr const char* kNames[] = {"OK",
-                                           "CANCELLED",
-                                           "UNKNOWN",
-                                           "INVALID_ARGUMENT",
-                                           "DEADLINE_EXCEEDED",
-                                           "NOT_FOUND",
-                                           "ALREADY_EXISTS",
-                                           "PERMISSION_DENIED",
-                                           "RESOURCE_EXHAUSTED",
-                                           "FAILED_PRECONDITION",
-                                           "ABORTED",
-                                           "OUT_OF_RANGE",
-                                           "UNIMPLEMENTED",
-                                           "INTERNAL",
-                                           "UNAVAILABLE",
-                                           "DATA_LOSS",
-                                           "UNAUTHENTICATED"};
-  return code >= 0 && code <= 16 ? kNames[code] : "UNKNOWN";
+absl::Status CheckCount(absl::string_view flag, int32_t value, int32_t max) {
+  if (value >= 1 && value <= max) return absl::OkStatus();
+  return OutOfRange(flag, absl::StrCat("between 1 and ", max), absl::StrCat(value));
+}
+
+absl::Status CheckDuration(absl::string_view flag, absl::Duration value, bool zero_ok) {
+  if ((zero_ok ? value >= absl::ZeroDuration() : value > absl::ZeroDuration()) &&
+      value <= absl::Hours(24)) {
+    return absl::OkStatus();
+  }
+  return OutOfRange(flag, zero_ok ? "between 0s and 24h" : "positive and at most 24h",
+                    absl::FormatDuration(value));
+}
+
+// The flags as Options; the error names the flag.
+absl::StatusOr<Options> OptionsFromFlags() {
+  Options o;
+  const std::string mode = absl::GetFlag(FLAGS_mode);
+  if (mode != "predict" && mode != "batch") {
+    return OutOfRange("mode", "predict or batch", absl::StrCat("'", mode, "'"));
+  }
+  o.batch = mode == "batch";
+  const int32_t batch = absl::GetFlag(FLAGS_batch);
+  const int32_t concurrency = absl::GetFlag(FLAGS_concurrency);
+  const int32_t distinct = absl::GetFlag(FLAGS_distinct);
+  for (absl::Status s :
+       {CheckCount("batch", batch, kMaxScenes), CheckCount("concurrency", concurrency, 4096),
+        CheckCount("distinct", distinct, kMaxScenes)}) {
+    if (!s.ok()) return s;
+  }
+  o.batch_size = o.batch ? batch : 1;
+  o.distinct = distinct;
+  if (static_cast<int64_t>(o.distinct) * o.batch_size > kMaxScenes) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--distinct=", o.distinct, " batches of --batch=", o.batch_size, " scenes are ",
+        static_cast<int64_t>(o.distinct) * o.batch_size, " scenes; at most ", kMaxScenes));
+  }
+  o.rate = absl::GetFlag(FLAGS_rate);
+  if (!(o.rate >= 0 && o.rate <= 1e6)) {
+    return OutOfRange("rate", "between 0 and 1000000 calls/s", absl::StrCat(o.rate));
+  }
+  o.callers = o.rate > 0 ? 1 : concurrency;
+  o.duration = absl::GetFlag(FLAGS_duration);
+  o.warmup = absl::GetFlag(FLAGS_warmup);
+  for (absl::Status s :
+       {CheckDuration("duration", o.duration, false), CheckDuration("warmup", o.warmup, true)}) {
+    if (!s.ok()) return s;
+  }
+  o.channels = std::min(o.callers, 4);
+  if (const std::optional<int32_t> channels = absl::GetFlag(FLAGS_channels)) {
+    if (absl::Status s = CheckCount("channels", *channels, 1024); !s.ok()) return s;
+    o.channels = *channels;
+  }
+  o.model = absl::GetFlag(FLAGS_model);
+  o.seed = static_cast<uint64_t>(absl::GetFlag(FLAGS_seed));
+  o.inprocess = absl::GetFlag(FLAGS_inprocess);
+  if (!o.inprocess.empty() && o.rate > 0) {
+    return absl::InvalidArgumentError("--inprocess runs closed loop only: it takes no --rate");
+  }
+  o.json = absl::GetFlag(FLAGS_json);
+  return o;
 }
 
 // Latencies and outcomes of the measured window; shared by every caller.
@@ -102,26 +165,25 @@ class Results {
 
 struct Plan {
   bool batch = false;
-  int batch_size = 256;
-  std::string model;
+  int batch_size = 1;
   std::vector<v1::PredictRequest> predicts;
   std::vector<v1::BatchPredictRequest> batches;
 };
 
-Plan MakePlan(bool batch, int batch_size, const std::string& model, int distinct, uint64_t seed) {
+Plan MakePlan(const Options& o) {
   Plan plan;
-  plan.batch = batch;
-  plan.batch_size = batch_size;
-  std::mt19937_64 rng(seed);
-  for (int i = 0; i < distinct; ++i) {
-    if (batch) {
+  plan.batch = o.batch;
+  plan.batch_size = o.batch_size;
+  std::mt19937_64 rng(o.seed);
+  for (int i = 0; i < o.distinct; ++i) {
+    if (o.batch) {
       v1::BatchPredictRequest r;
-      r.set_model(model);
-      for (int k = 0; k < batch_size; ++k) *r.add_scenes() = GenerateScene(rng);
+      r.set_model(o.model);
+      for (int k = 0; k < o.batch_size; ++k) *r.add_scenes() = GenerateScene(rng);
       plan.batches.push_back(std::move(r));
     } else {
       v1::PredictRequest r;
-      r.set_model(model);
+      r.set_model(o.model);
       *r.mutable_scene() = GenerateScene(rng);
       plan.predicts.push_back(std::move(r));
     }
@@ -129,158 +191,125 @@ Plan MakePlan(bool batch, int batch_size, const std::string& model, int distinct
   return plan;
 }
 
-int Run(int argc, char** argv) {
-  absl::StatusOr<Args> args = Args::Parse(argc, argv, 1, Flags());
-  if (!args.ok() || args->Has("help")) {
-    if (!args.ok())
-      std::fprintf(stderr, "trajpred-load: %s\n", std::string(args.status().message()).c_str());
-    std::printf("usage: trajpred-load [flags]\n%s", Args::Usage(Flags()).c_str());
-    return args.ok() ? 0 : 2;
+// The measured window: calls sent from measure_from and answered by end count.
+struct Window {
+  Clock::time_point start;
+  Clock::time_point measure_from;
+  Clock::time_point end;
+  bool Measured(Clock::time_point sent, Clock::time_point done) const {
+    return sent >= measure_from && done <= end;
   }
-  absl::StatusOr<Connection> connection = Connection::FromArgs(*args);
-  absl::StatusOr<int64_t> batch_size = args->GetInt("batch");
-  absl::StatusOr<int64_t> concurrency = args->GetInt("concurrency");
-  absl::StatusOr<double> rate = args->GetDouble("rate");
-  absl::StatusOr<double> duration = args->GetDouble("duration");
-  absl::StatusOr<double> warmup = args->GetDouble("warmup");
-  absl::StatusOr<int64_t> distinct = args->GetInt("distinct");
-  absl::StatusOr<int64_t> seed = args->GetInt("seed");
-  for (const absl::Status& s :
-       {connection.status(), batch_size.status(), concurrency.status(), rate.status(),
-        duration.status(), warmup.status(), distinct.status(), seed.status()}) {
-    if (!s.ok()) {
-      std::fprintf(stderr, "trajpred-load: %s\n", std::string(s.message()).c_str());
-      return 2;
-    }
-  }
-  const std::string mode = args->Get("mode");
-  if ((mode != "predict" && mode != "batch") || *batch_size < 1 || *concurrency < 1 || *rate < 0 ||
-      *duration <= 0 || *warmup < 0 || *distinct < 1) {
-    std::fprintf(stderr, "trajpred-load: a flag is out of range (see --help)\n");
-    return 2;
-  }
-  const bool open_loop = *rate > 0;
-  const int callers = open_loop ? 1 : static_cast<int>(*concurrency);
-  int channels_n = std::min(callers, 4);
-  if (args->Has("channels")) {
-    absl::StatusOr<int64_t> c = args->GetInt("channels");
-    if (!c.ok() || *c < 1) {
-      std::fprintf(stderr, "trajpred-load: --channels needs a positive count\n");
-      return 2;
-    }
-    channels_n = static_cast<int>(*c);
-  }
-  const Plan plan = MakePlan(mode == "batch", static_cast<int>(*batch_size), args->Get("model"),
-                             static_cast<int>(*distinct), static_cast<uint64_t>(*seed));
-  std::vector<std::unique_ptr<v1::TrajectoryPredictor::Stub>> stubs;
-  for (int i = 0; i < channels_n; ++i)
-    stubs.push_back(v1::TrajectoryPredictor::NewStub(connection->NewChannel()));
+};
 
-  Results results;
-  const Clock::time_point start = Clock::now();
-  const Clock::time_point measure_from =
-      start + std::chrono::microseconds(static_cast<int64_t>(*warmup * 1e6));
-  const Clock::time_point end =
-      measure_from + std::chrono::microseconds(static_cast<int64_t>(*duration * 1e6));
-  std::atomic<int64_t> skipped{0};
+Window MakeWindow(const Options& o) {
+  Window w;
+  w.start = Clock::now();
+  w.measure_from = w.start + absl::ToChronoNanoseconds(o.warmup);
+  w.end = w.measure_from + absl::ToChronoNanoseconds(o.duration);
+  return w;
+}
 
-  if (args->Has("inprocess")) {
-    absl::StatusOr<LoadedModel> model = LoadModelFile(args->Get("inprocess"));
-    if (!model.ok()) {
-      std::fprintf(stderr, "trajpred-load: %s\n", std::string(model.status().message()).c_str());
-      return 2;
-    }
-    std::vector<std::thread> threads;
-    for (int t = 0; t < callers; ++t) {
-      threads.emplace_back([&, t] {
-        std::vector<float> in, out;
-        for (int64_t i = t;; i += callers) {
-          const Clock::time_point sent = Clock::now();
-          if (sent >= end) return;
-          const int n = plan.batch ? plan.batch_size : 1;
-          in.resize(static_cast<size_t>(n) * kSceneFloats);
-          out.resize(static_cast<size_t>(n) * kFutureFloats);
-          std::vector<api::EgoOrigin> origins(n);
-          v1::BatchPredictResponse response;
-          for (int k = 0; k < n; ++k) {
-            const v1::Scene& scene = plan.batch ? plan.batches[i % plan.batches.size()].scenes(k)
-                                                : plan.predicts[i % plan.predicts.size()].scene();
-            (void)api::EncodeScene(scene, "scene", in.data() + k * kSceneFloats, &origins[k]);
-          }
-          const absl::Status s = model->predictor->Predict(in, absl::MakeSpan(out));
-          for (int k = 0; k < n; ++k) {
-            api::DecodeFuture(out.data() + k * kFutureFloats, origins[k],
-                                 response.add_results()->mutable_trajectory());
-          }
-          const Clock::time_point done = Clock::now();
-          results.Add(s.ok() ? 0 : 13, (done - sent).count(), sent >= measure_from && done <= end);
-        }
-      });
-    }
-    for (std::thread& t : threads) t.join();
-  } else if (!open_loop) {
-    std::vector<std::thread> threads;
-    for (int t = 0; t < callers; ++t) {
-      threads.emplace_back([&, t] {
-        v1::TrajectoryPredictor::Stub& stub = *stubs[t % stubs.size()];
-        for (int64_t i = t;; i += callers) {
-          const Clock::time_point sent = Clock::now();
-          if (sent >= end) return;
-          grpc::ClientContext ctx;
-          connection->Prepare(&ctx);
-          grpc::Status status;
-          if (plan.batch) {
-            v1::BatchPredictResponse response;
-            status = stub.BatchPredict(&ctx, plan.batches[i % plan.batches.size()], &response);
-          } else {
-            v1::PredictResponse response;
-            status = stub.Predict(&ctx, plan.predicts[i % plan.predicts.size()], &response);
-          }
-          const Clock::time_point done = Clock::now();
-          results.Add(status.error_code(), (done - sent).count(),
-                      sent >= measure_from && done <= end);
-        }
-      });
-    }
-    for (std::thread& t : threads) t.join();
-  } else {
-    // One scheduler; answers arrive on gRPC's threads. At most kMaxOutstanding calls in flight:
-    // beyond that the client itself is the bottleneck, and those sends are counted as skipped.
-    constexpr int64_t kMaxOutstanding = 8192;
-    std::atomic<int64_t> outstanding{0};
-    const auto period = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / *rate));
-    Clock::time_point next = start;
-    for (int64_t i = 0; next < end; ++i, next += period) {
-      std::this_thread::sleep_until(next);
-      if (outstanding.load() >= kMaxOutstanding) {
-        if (next >= measure_from) skipped++;
-        continue;
-      }
-      outstanding++;
-      const Clock::time_point scheduled = next;
-      auto ctx = std::make_shared<grpc::ClientContext>();
-      connection->Prepare(ctx.get());
-      v1::TrajectoryPredictor::Stub& stub = *stubs[i % stubs.size()];
-      auto finish = [&, scheduled, ctx](const grpc::Status& status) {
+// Closed loop: `callers` threads, each making call(thread, i) for its i = thread, thread +
+// callers, … until the window ends; call returns the status code.
+void RunCallers(int callers, const Window& window,
+                const std::function<int(int thread, int64_t i)>& call, Results* results) {
+  std::vector<std::thread> threads;
+  for (int t = 0; t < callers; ++t) {
+    threads.emplace_back([&, t] {
+      for (int64_t i = t;; i += callers) {
+        const Clock::time_point sent = Clock::now();
+        if (sent >= window.end) return;
+        const int code = call(t, i);
         const Clock::time_point done = Clock::now();
-        results.Add(status.error_code(), (done - scheduled).count(),
-                    scheduled >= measure_from && done <= end);
-        outstanding--;
-      };
-      if (plan.batch) {
-        auto response = std::make_shared<v1::BatchPredictResponse>();
-        stub.async()->BatchPredict(ctx.get(), &plan.batches[i % plan.batches.size()],
-                                   response.get(),
-                                   [finish, response](grpc::Status s) { finish(s); });
-      } else {
-        auto response = std::make_shared<v1::PredictResponse>();
-        stub.async()->Predict(ctx.get(), &plan.predicts[i % plan.predicts.size()], response.get(),
-                              [finish, response](grpc::Status s) { finish(s); });
+        results->Add(code, (done - sent).count(), window.Measured(sent, done));
       }
-    }
-    while (outstanding.load() > 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    });
   }
+  for (std::thread& t : threads) t.join();
+}
 
+// The server's work without the server: decode, predict and encode in this process.
+int PredictInProcess(const Plan& plan, const Predictor& predictor, int64_t i) {
+  thread_local std::vector<float> in;
+  thread_local std::vector<float> out;
+  const int n = plan.batch_size;
+  in.resize(static_cast<size_t>(n) * kSceneFloats);
+  out.resize(static_cast<size_t>(n) * kFutureFloats);
+  std::vector<api::EgoOrigin> origins(n);
+  v1::BatchPredictResponse response;
+  for (int k = 0; k < n; ++k) {
+    const v1::Scene& scene = plan.batch ? plan.batches[i % plan.batches.size()].scenes(k)
+                                        : plan.predicts[i % plan.predicts.size()].scene();
+    (void)api::EncodeScene(scene, "scene", in.data() + k * kSceneFloats, &origins[k]);
+  }
+  const absl::Status s = predictor.Predict(in, absl::MakeSpan(out));
+  for (int k = 0; k < n; ++k) {
+    api::DecodeFuture(out.data() + k * kFutureFloats, origins[k],
+                      response.add_results()->mutable_trajectory());
+  }
+  return static_cast<int>(s.code());
+}
+
+using Stubs = std::vector<std::unique_ptr<v1::TrajectoryPredictor::Stub>>;
+
+int CallServer(const Plan& plan, const Connection& connection, v1::TrajectoryPredictor::Stub& stub,
+               int64_t i) {
+  grpc::ClientContext ctx;
+  connection.Prepare(&ctx);
+  grpc::Status status;
+  if (plan.batch) {
+    v1::BatchPredictResponse response;
+    status = stub.BatchPredict(&ctx, plan.batches[i % plan.batches.size()], &response);
+  } else {
+    v1::PredictResponse response;
+    status = stub.Predict(&ctx, plan.predicts[i % plan.predicts.size()], &response);
+  }
+  return status.error_code();
+}
+
+// Open loop: one scheduler sending at `rate`; answers arrive on gRPC's threads and latency
+// counts from the scheduled send. At most kMaxOutstanding calls are in flight: beyond that the
+// client itself is the bottleneck, and those sends are counted as skipped (the result).
+int64_t RunOpenLoop(double rate, const Plan& plan, const Connection& connection, const Stubs& stubs,
+                    const Window& window, Results* results) {
+  constexpr int64_t kMaxOutstanding = 8192;
+  std::atomic<int64_t> outstanding{0};
+  int64_t skipped = 0;
+  const auto period = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / rate));
+  Clock::time_point next = window.start;
+  for (int64_t i = 0; next < window.end; ++i, next += period) {
+    std::this_thread::sleep_until(next);
+    if (outstanding.load() >= kMaxOutstanding) {
+      if (next >= window.measure_from) skipped++;
+      continue;
+    }
+    outstanding++;
+    const Clock::time_point scheduled = next;
+    auto ctx = std::make_shared<grpc::ClientContext>();
+    connection.Prepare(ctx.get());
+    v1::TrajectoryPredictor::Stub& stub = *stubs[i % stubs.size()];
+    auto finish = [&, scheduled, ctx](const grpc::Status& status) {
+      const Clock::time_point done = Clock::now();
+      results->Add(status.error_code(), (done - scheduled).count(),
+                   window.Measured(scheduled, done));
+      outstanding--;
+    };
+    if (plan.batch) {
+      auto response = std::make_shared<v1::BatchPredictResponse>();
+      stub.async()->BatchPredict(ctx.get(), &plan.batches[i % plan.batches.size()], response.get(),
+                                 [finish, response](grpc::Status s) { finish(s); });
+    } else {
+      auto response = std::make_shared<v1::PredictResponse>();
+      stub.async()->Predict(ctx.get(), &plan.predicts[i % plan.predicts.size()], response.get(),
+                            [finish, response](grpc::Status s) { finish(s); });
+    }
+  }
+  while (outstanding.load() > 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  return skipped;
+}
+
+// Prints the results (one JSON object with --json); the exit code: 0 if any call succeeded.
+int Report(const Options& o, const std::string& target, const Results& results, int64_t skipped) {
   std::vector<int64_t> lat = results.latencies();
   std::sort(lat.begin(), lat.end());
   auto pct = [&](double p) -> double {
@@ -292,21 +321,24 @@ int Run(int argc, char** argv) {
   int64_t calls = 0;
   for (const auto& [c, n] : codes) calls += n;
   const int64_t ok = codes.count(0) ? codes.at(0) : 0;
-  const int scenes_per_call = plan.batch ? plan.batch_size : 1;
-  const double calls_per_s = ok / *duration;
+  const bool open_loop = o.rate > 0;
+  const double duration_s = absl::ToDoubleSeconds(o.duration);
+  const double calls_per_s = ok / duration_s;
+  const std::string mode = o.batch ? "batch" : "predict";
   nlohmann::ordered_json j;
-  j["target"] = args->Has("inprocess") ? "inprocess" : args->Get("target");
+  j["target"] = target;
   j["mode"] = mode;
-  if (plan.batch) j["batch"] = plan.batch_size;
-  if (open_loop)
-    j["rate"] = *rate;
-  else
-    j["concurrency"] = callers;
-  j["duration_s"] = *duration;
+  if (o.batch) j["batch"] = o.batch_size;
+  if (open_loop) {
+    j["rate"] = o.rate;
+  } else {
+    j["concurrency"] = o.callers;
+  }
+  j["duration_s"] = duration_s;
   j["calls"] = calls;
   j["ok"] = ok;
   j["calls_per_s"] = calls_per_s;
-  j["scenes_per_s"] = calls_per_s * scenes_per_call;
+  j["scenes_per_s"] = calls_per_s * o.batch_size;
   j["latency_us"] = {{"p50", pct(50)},
                      {"p90", pct(90)},
                      {"p99", pct(99)},
@@ -314,31 +346,79 @@ int Run(int argc, char** argv) {
                      {"max", lat.empty() ? 0.0 : lat.back() / 1e3}};
   nlohmann::ordered_json errors = nlohmann::ordered_json::object();
   for (const auto& [c, n] : codes) {
-    if (c != 0) errors[CodeName(c)] = n;
+    if (c != 0) errors[StatusCodeName(c)] = n;
   }
   j["errors"] = errors;
-  if (open_loop) j["skipped_client_saturated"] = skipped.load();
-  if (args->Has("json")) {
+  if (open_loop) j["skipped_client_saturated"] = skipped;
+  if (o.json) {
     std::printf("%s\n", j.dump().c_str());
-  } else {
-    std::printf("%s %s%s, %s, %.1f s measured\n",
-                args->Has("inprocess") ? "in-process" : args->Get("target").c_str(), mode.c_str(),
-                plan.batch ? absl::StrCat("(", plan.batch_size, ")").c_str() : "",
-                open_loop ? absl::StrCat("open loop at ", *rate, " calls/s").c_str()
-                          : absl::StrCat("closed loop, concurrency ", callers).c_str(),
-                *duration);
-    std::printf("calls %lld, ok %lld: %.1f calls/s, %.1f scenes/s\n", static_cast<long long>(calls),
-                static_cast<long long>(ok), calls_per_s, calls_per_s * scenes_per_call);
-    std::printf("latency µs: p50 %.1f  p90 %.1f  p99 %.1f  p99.9 %.1f  max %.1f\n", pct(50),
-                pct(90), pct(99), pct(99.9), lat.empty() ? 0.0 : lat.back() / 1e3);
-    for (const auto& [c, n] : codes) {
-      if (c != 0) std::printf("errors %s: %lld\n", CodeName(c), static_cast<long long>(n));
-    }
-    if (open_loop && skipped.load() > 0) {
-      std::printf("skipped (client saturated): %lld\n", static_cast<long long>(skipped.load()));
+    return ok > 0 ? 0 : 1;
+  }
+  std::printf("%s %s%s, %s, %.1f s measured\n", o.inprocess.empty() ? target.c_str() : "in-process",
+              mode.c_str(), o.batch ? absl::StrCat("(", o.batch_size, ")").c_str() : "",
+              open_loop ? absl::StrCat("open loop at ", o.rate, " calls/s").c_str()
+                        : absl::StrCat("closed loop, concurrency ", o.callers).c_str(),
+              duration_s);
+  std::printf("calls %lld, ok %lld: %.1f calls/s, %.1f scenes/s\n", static_cast<long long>(calls),
+              static_cast<long long>(ok), calls_per_s, calls_per_s * o.batch_size);
+  std::printf("latency µs: p50 %.1f  p90 %.1f  p99 %.1f  p99.9 %.1f  max %.1f\n", pct(50), pct(90),
+              pct(99), pct(99.9), lat.empty() ? 0.0 : lat.back() / 1e3);
+  for (const auto& [c, n] : codes) {
+    if (c != 0) {
+      std::printf("errors %s: %lld\n", StatusCodeName(c).c_str(), static_cast<long long>(n));
     }
   }
+  if (open_loop && skipped > 0) {
+    std::printf("skipped (client saturated): %lld\n", static_cast<long long>(skipped));
+  }
   return ok > 0 ? 0 : 1;
+}
+
+int Run(int argc, char** argv) {
+  const std::vector<std::string> positionals = ParseFlagsOrExit(
+      argc, argv, kProgram,
+      "usage: trajpred-load [flags]\n"
+      "Loads a trajpred-server with generated scenes and prints throughput, latency percentiles\n"
+      "and errors by code: closed loop (--concurrency callers) or open loop (--rate calls/s).\n"
+      "--inprocess MODEL_FILE measures the model alone, without a server.");
+  if (!positionals.empty()) {
+    return UsageError(
+        kProgram, absl::StrCat("takes no positional arguments, got '", positionals.front(), "'"));
+  }
+  const absl::StatusOr<Options> options = OptionsFromFlags();
+  if (!options.ok()) return UsageError(kProgram, options.status().message());
+  const Options& o = *options;
+  const Plan plan = MakePlan(o);
+  Results results;
+  int64_t skipped = 0;
+  if (!o.inprocess.empty()) {
+    const absl::StatusOr<LoadedModel> model = LoadModelFile(o.inprocess);
+    if (!model.ok())
+      return UsageError(kProgram, absl::StrCat("--inprocess: ", model.status().message()));
+    const Predictor& predictor = *model->predictor;
+    RunCallers(
+        o.callers, MakeWindow(o),
+        [&](int, int64_t i) { return PredictInProcess(plan, predictor, i); }, &results);
+    return Report(o, "inprocess", results, skipped);
+  }
+  const absl::StatusOr<Connection> connection = Connection::FromFlags();
+  if (!connection.ok()) return UsageError(kProgram, connection.status().message());
+  Stubs stubs;
+  for (int i = 0; i < o.channels; ++i) {
+    stubs.push_back(v1::TrajectoryPredictor::NewStub(connection->NewChannel()));
+  }
+  const Window window = MakeWindow(o);
+  if (o.rate > 0) {
+    skipped = RunOpenLoop(o.rate, plan, *connection, stubs, window, &results);
+  } else {
+    RunCallers(
+        o.callers, window,
+        [&](int t, int64_t i) {
+          return CallServer(plan, *connection, *stubs[t % stubs.size()], i);
+        },
+        &results);
+  }
+  return Report(o, connection->target(), results, skipped);
 }
 
 }  // namespace

@@ -1,12 +1,12 @@
 #include "client/ngsim_scene.h"
 
 #include "absl/strings/str_cat.h"
-#include "util/file_io.h"
 #include "model/dataset/dataset.h"
 #include "model/ngsim/ego_selection.h"
 #include "model/ngsim/ngsim_reader.h"
 #include "model/ngsim/pieces.h"
 #include "model/weights/safetensors.h"
+#include "util/file_io.h"
 
 namespace trajpred::client {
 

@@ -7,22 +7,37 @@
 #include <cstdio>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "client/connection.h"
 #include "client/replay_frames.h"
-#include "util/file_io.h"
+#include "client/shared_flags.h"
 #include "model/ngsim/ngsim_reader.h"
 #include "model/ngsim/pieces.h"
 #include "model/weights/model_file.h"
 #include "model/weights/safetensors.h"
-#include "train/args.h"
 #include "trajpred/v1/stream.grpc.pb.h"
+#include "util/file_io.h"
+
+ABSL_FLAG(std::string, rate, "1x",
+          "1x (real time), Nx (N times real time), max (as fast as possible; frames the server "
+          "cannot keep up with are skipped) or lockstep (each frame after the previous result)");
+ABSL_FLAG(std::string, frames, "",
+          "A-B: replay NGSIM frames A to B inclusive (default: the whole period)");
+ABSL_FLAG(std::string, location, "us-101", "combined CSVs: the location to replay");
+ABSL_FLAG(std::string, fallback_model, "",
+          "answer incomplete neighbourhoods with this model (e.g. constant_velocity)");
+ABSL_FLAG(std::string, offline_model, "",
+          "also run the offline pipeline (every-vehicle pieces of the same frames, all lanes) "
+          "through this weights file and print its RMSE next to the stream's");
 
 namespace trajpred::client {
 namespace {
@@ -30,34 +45,44 @@ namespace {
 namespace v1 = trajpred::v1;
 using Clock = std::chrono::steady_clock;
 
-std::vector<FlagSpec> Flags() {
-  std::vector<FlagSpec> flags = ConnectionFlags();
-  flags.insert(
-      flags.end(),
-      {
-          {"ngsim", "NGSIM trajectory file (any of the three shapes, gzip or not)", ""},
-          {"rate",
-           "1x (real time), Nx (N times real time), max (as fast as possible; frames the server "
-           "cannot keep up with are skipped) or lockstep (each frame after the previous result)",
-           "1x"},
-          {"frames", "A-B: replay NGSIM frames A to B inclusive (default: the whole period)", ""},
-          {"period", "which recording period of the file (0-based, by start time)", "0"},
-          {"location", "combined CSVs: the location to replay", "us-101"},
-          {"model", "model name on the server (default: the server's default)", ""},
-          {"fallback_model",
-           "answer incomplete neighbourhoods with this model (e.g. constant_velocity)", ""},
-          {"offline_model",
-           "also run the offline pipeline (every-vehicle pieces of the same frames, all lanes) "
-           "through this weights file and print its RMSE next to the stream's",
-           ""},
-          {"help", "print this help", "", false, true},
-      });
-  return flags;
-}
+constexpr char kWho[] = "trajpred-client replay";
 
 int Fail(const std::string& what) {
-  std::fprintf(stderr, "trajpred-client replay: %s\n", what.c_str());
+  std::fprintf(stderr, "%s: %s\n", kWho, what.c_str());
   return 1;
+}
+
+// How fast to send: lockstep, or `speedup` times real time (0: as fast as possible).
+struct Pace {
+  bool lockstep = false;
+  double speedup = 0;
+};
+
+absl::StatusOr<Pace> ParseRate(const std::string& rate) {
+  Pace pace;
+  if (rate == "lockstep") {
+    pace.lockstep = true;
+  } else if (rate != "max") {
+    if (rate.empty() || rate.back() != 'x' ||
+        !absl::SimpleAtod(rate.substr(0, rate.size() - 1), &pace.speedup) || !(pace.speedup > 0) ||
+        std::isinf(pace.speedup)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--rate '", rate, "' is not 1x, Nx, max or lockstep"));
+    }
+  }
+  return pace;
+}
+
+// --frames A-B, or nullopt for the whole period.
+absl::StatusOr<std::optional<std::pair<int32_t, int32_t>>> ParseFrames(const std::string& text) {
+  if (text.empty()) return std::nullopt;
+  std::vector<std::string> ab = absl::StrSplit(text, '-');
+  int32_t a = 0;
+  int32_t b = 0;
+  if (ab.size() != 2 || !absl::SimpleAtoi(ab[0], &a) || !absl::SimpleAtoi(ab[1], &b) || a > b) {
+    return absl::InvalidArgumentError(absl::StrCat("--frames '", text, "' is not A-B with A <= B"));
+  }
+  return std::make_pair(a, b);
 }
 
 double Percentile(std::vector<double> v, double p) {
@@ -102,44 +127,32 @@ struct Rmse {
   }
 };
 
-}  // namespace
+int Replay(const std::vector<std::string>&) {
+  const std::string ngsim = absl::GetFlag(FLAGS_ngsim);
+  if (ngsim.empty()) return UsageError(kWho, "--ngsim FILE is required");
+  const std::string rate = absl::GetFlag(FLAGS_rate);
+  const absl::StatusOr<Pace> pace = ParseRate(rate);
+  if (!pace.ok()) return UsageError(kWho, pace.status().message());
+  const absl::StatusOr<std::optional<std::pair<int32_t, int32_t>>> range =
+      ParseFrames(absl::GetFlag(FLAGS_frames));
+  if (!range.ok()) return UsageError(kWho, range.status().message());
+  const int32_t period = absl::GetFlag(FLAGS_period).value_or(0);
+  if (period < 0) return UsageError(kWho, absl::StrCat("--period must be >= 0, got ", period));
+  absl::StatusOr<Connection> connection = Connection::FromFlags();
+  if (!connection.ok()) return UsageError(kWho, connection.status().message());
+  const std::string offline_model = absl::GetFlag(FLAGS_offline_model);
 
-int RunReplay(int argc, char** argv) {
-  absl::StatusOr<Args> args = Args::Parse(argc, argv, 2, Flags());
-  if (!args.ok() || args->Has("help")) {
-    if (!args.ok()) Fail(std::string(args.status().message()));
-    std::printf(
-        "usage: trajpred-client replay --ngsim FILE [--rate 1x|Nx|max|lockstep] [--frames A-B]\n"
-        "Streams every vehicle of every frame to SceneStream and reports RMSE at 1-5 s against\n"
-        "the file's own future, vehicles predicted per frame and per-frame latency.\n%s",
-        Args::Usage(Flags()).c_str());
-    return args.ok() ? 0 : 2;
-  }
-  if (!args->Has("ngsim")) return Fail("--ngsim FILE is required");
-  const std::string rate = args->Get("rate");
-  double speedup = 0;  // 0: max
-  bool lockstep = false;
-  if (rate == "lockstep") {
-    lockstep = true;
-  } else if (rate != "max") {
-    if (rate.empty() || rate.back() != 'x' ||
-        !absl::SimpleAtod(rate.substr(0, rate.size() - 1), &speedup) || !(speedup > 0)) {
-      return Fail(absl::StrCat("--rate '", rate, "' is not 1x, Nx, max or lockstep"));
-    }
-  }
-  absl::StatusOr<std::string> bytes = ReadFileBytes(args->Get("ngsim"));
-  if (!bytes.ok()) return Fail(std::string(bytes.status().message()));
+  absl::StatusOr<std::string> bytes = ReadFileBytes(ngsim);
+  if (!bytes.ok()) return Fail(absl::StrCat("--ngsim: ", bytes.status().message()));
   NgsimReadOptions read_options;
-  read_options.location = args->Get("location");
-  absl::StatusOr<NgsimFile> file = ParseNgsim(args->Get("ngsim"), *bytes, read_options);
+  read_options.location = absl::GetFlag(FLAGS_location);
+  absl::StatusOr<NgsimFile> file = ParseNgsim(ngsim, *bytes, read_options);
   if (!file.ok()) return Fail(std::string(file.status().message()));
-  absl::StatusOr<int64_t> period = args->GetInt("period");
-  if (!period.ok()) return Fail(std::string(period.status().message()));
-  if (*period < 0 || *period >= static_cast<int64_t>(file->recordings.size())) {
-    return Fail(absl::StrCat("--period ", *period, ": the file holds ", file->recordings.size(),
+  if (period >= static_cast<int64_t>(file->recordings.size())) {
+    return Fail(absl::StrCat("--period ", period, ": the file holds ", file->recordings.size(),
                              " recording period(s)"));
   }
-  const NgsimRecording& rec = file->recordings[*period];
+  const NgsimRecording& rec = file->recordings[period];
   if (rec.tracks.empty()) return Fail("the recording period holds no tracks");
   const FrameIndex frames(rec);
   int32_t first = INT32_MAX;
@@ -148,34 +161,29 @@ int RunReplay(int argc, char** argv) {
     first = std::min(first, t.first_frame);
     last = std::max(last, t.last_frame());
   }
-  if (args->Has("frames")) {
-    std::vector<std::string> ab = absl::StrSplit(args->Get("frames"), '-');
-    int32_t a = 0;
-    int32_t b = 0;
-    if (ab.size() != 2 || !absl::SimpleAtoi(ab[0], &a) || !absl::SimpleAtoi(ab[1], &b) || a > b) {
-      return Fail(absl::StrCat("--frames '", args->Get("frames"), "' is not A-B with A <= B"));
+  if (*range) {
+    if ((*range)->first > last || (*range)->second < first) {
+      return Fail(absl::StrCat("--frames ", absl::GetFlag(FLAGS_frames),
+                               " selects no frame of the recording (frames ", first, "-", last,
+                               ")"));
     }
-    first = std::max(first, a);
-    last = std::min(last, b);
-    if (first > last) return Fail("--frames selects no frame of the recording");
+    first = std::max(first, (*range)->first);
+    last = std::min(last, (*range)->second);
   }
   if (file->report.tracks_dropped > 0) {
     std::fprintf(stderr, "note: %lld tracks with problems were dropped while reading\n",
                  static_cast<long long>(file->report.tracks_dropped));
   }
 
-  absl::StatusOr<Connection> connection = Connection::FromArgs(*args);
-  if (!connection.ok()) return Fail(std::string(connection.status().message()));
   auto stub = v1::SceneStream::NewStub(connection->NewChannel());
   grpc::ClientContext ctx;
   connection->Prepare(&ctx);
-  ctx.set_deadline(
-      std::chrono::system_clock::time_point::max());  // the stream runs as long as the file
+  ctx.set_deadline(std::chrono::system_clock::time_point::max());  // as long as the file lasts
   auto stream = stub->StreamScene(&ctx);
   {
     v1::StreamRequest config;
-    config.mutable_config()->set_model(args->Get("model"));
-    config.mutable_config()->set_fallback_model(args->Get("fallback_model"));
+    config.mutable_config()->set_model(absl::GetFlag(FLAGS_model));
+    config.mutable_config()->set_fallback_model(absl::GetFlag(FLAGS_fallback_model));
     if (!stream->Write(config)) return Fail(Describe(stream->Finish()));
   }
 
@@ -189,13 +197,13 @@ int RunReplay(int argc, char** argv) {
   const Clock::time_point start = Clock::now();
   std::thread writer([&] {
     for (int32_t f = first; f <= last; ++f) {
-      if (lockstep) {
+      if (pace->lockstep) {
         std::unique_lock<std::mutex> lock(step_mu);
         step_cv.wait(lock, [&] { return answered_upto >= f - 1 || reader_done; });
         if (reader_done) break;
-      } else if (speedup > 0) {
+      } else if (pace->speedup > 0) {
         std::this_thread::sleep_until(start + std::chrono::microseconds(static_cast<int64_t>(
-                                                  (f - first) * kNgsimFrameUs / speedup)));
+                                                  (f - first) * kNgsimFrameUs / pace->speedup)));
       }
       v1::StreamRequest r;
       *r.mutable_frame() = NgsimSceneFrame(frames, f);
@@ -248,7 +256,7 @@ int RunReplay(int argc, char** argv) {
       predicted_per_frame.push_back(static_cast<double>(predicted));
       incomplete_per_frame.push_back(static_cast<double>(r.incomplete_size()));
     }
-    if (lockstep) {
+    if (pace->lockstep) {
       std::lock_guard<std::mutex> lock(step_mu);
       answered_upto = std::max<int64_t>(answered_upto, r.frame_id());
       step_cv.notify_all();
@@ -269,7 +277,7 @@ int RunReplay(int argc, char** argv) {
     return v.empty() ? 0.0 : s / v.size();
   };
   std::printf("replayed %s frames %d-%d (%lld frames, %.0f s of traffic) at rate %s\n",
-              args->Get("ngsim").c_str(), first, last, static_cast<long long>(total),
+              ngsim.c_str(), first, last, static_cast<long long>(total),
               total * kNgsimFrameUs / 1e6, rate.c_str());
   std::printf("elapsed %.2f s: %.1f frames/s sent, %.1f frames/s predicted (%.1fx real time)\n",
               elapsed, total / elapsed, (results - errors) / elapsed,
@@ -299,10 +307,10 @@ int RunReplay(int argc, char** argv) {
       "| predictions | n | 1 s | 2 s | 3 s | 4 s | 5 s |\n|---|---|---|---|---|---|---|\n");
   model_rmse.Print("model");
   if (fallback_rmse.n > 0) fallback_rmse.Print("fallback");
-  if (args->Has("offline_model")) {
+  if (!offline_model.empty()) {
     // The dataset builder's pieces of the same frames, every vehicle, all lanes.
-    absl::StatusOr<LoadedModel> offline = LoadModelFile(args->Get("offline_model"));
-    if (!offline.ok()) return Fail(std::string(offline.status().message()));
+    absl::StatusOr<LoadedModel> offline = LoadModelFile(offline_model);
+    if (!offline.ok()) return Fail(absl::StrCat("--offline_model: ", offline.status().message()));
     std::vector<Ego> egos;
     for (const NgsimTrack& t : rec.tracks) egos.push_back(Ego{&t, -1});
     PieceOptions options;
@@ -329,6 +337,24 @@ int RunReplay(int argc, char** argv) {
   }
   if (!status.ok()) return Fail(Describe(status));
   return 0;
+}
+
+}  // namespace
+
+Command ReplayCommand() {
+  std::vector<std::string> flags = {"ngsim",    "rate",  "frames",         "period",
+                                    "location", "model", "fallback_model", "offline_model"};
+  for (std::string& name : ConnectionFlagNames()) {
+    if (name != "timeout") flags.push_back(std::move(name));
+  }
+  return {"replay",
+          "stream an NGSIM file to SceneStream and report RMSE, vehicles per frame and latency",
+          "usage: trajpred-client replay --ngsim FILE [--rate 1x|Nx|max|lockstep] [--frames A-B] "
+          "[flags]\n"
+          "Streams every vehicle of every frame to SceneStream and reports RMSE at 1-5 s against\n"
+          "the file's own future, vehicles predicted per frame and per-frame latency. The stream\n"
+          "has no deadline: it lasts as long as the file.",
+          std::move(flags), Replay};
 }
 
 }  // namespace trajpred::client

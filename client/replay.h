@@ -4,10 +4,13 @@
 #ifndef TRAJPRED_CLIENT_REPLAY_H_
 #define TRAJPRED_CLIENT_REPLAY_H_
 
+#include "util/flags.h"
+
 namespace trajpred::client {
 
-// argv[1] is "replay"; returns the process exit code.
-int RunReplay(int argc, char** argv);
+// The `replay` command: its usage, its flags (the connection's but --timeout: the stream lasts as
+// long as the file) and what it does.
+Command ReplayCommand();
 
 }  // namespace trajpred::client
 

@@ -1,9 +1,10 @@
 # The client binaries against the real server (ASan+UBSan in CI).
 trajpred_test(client_cli_tests
   SOURCES client_cli_test.cc
-  LIBS trajpred_server_testing trajpred_server_lib trajpred_client_connection
+  LIBS trajpred_server_testing trajpred_client_lib trajpred_api trajpred_util
        nlohmann_json::nlohmann_json
   LABELS "asan")
 target_compile_definitions(client_cli_tests PRIVATE
   TRAJPRED_CLIENT_BINARY="$<TARGET_FILE:trajpred-client>")
 add_dependencies(client_cli_tests trajpred-server trajpred-client)
+

@@ -1,9 +1,12 @@
 // The real trajpred-client binary against the real server: predict from the example scene (its
-// JSON answer equals the in-process model), batch, info, health and its exit codes.
+// JSON answer equals the in-process model), batch, info, health and its exit codes; and its
+// command line: each command's --help, flags of other commands, bad values, --version.
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <string>
+#include <vector>
 
 #include "client/scene_json.h"
 #include "gmock/gmock.h"
@@ -12,11 +15,13 @@
 #include "model/weights/sha256.h"
 #include "proto/codec/scene_codec.h"
 #include "tests/server/server_process.h"
+#include "util/version.h"
 
 namespace trajpred::testing {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::StartsWith;
 
 // Runs the client; its stdout, and its exit code in *code.
 std::string RunClient(const std::string& args, int* code) {
@@ -100,6 +105,131 @@ TEST(ClientCliTest, HealthIsNotServingWithoutWeights) {
   int code = -1;
   EXPECT_EQ(RunClient("health --target " + server.target(), &code), "NOT_SERVING\n");
   EXPECT_EQ(code, 1);
+}
+
+const std::vector<std::string> kConnectionFlags = {"--target",     "--tls",     "--tls_ca",
+                                                   "--tls_cert",   "--tls_key", "--tls_server_name",
+                                                   "--token_file", "--timeout"};
+
+// The flag names a --help output lists: the "  --name" lines of its "flags:" section (up to the
+// blank line before the notes on --version and --helpfull).
+std::vector<std::string> ListedFlags(const std::string& help) {
+  std::vector<std::string> names;
+  const size_t begin = help.find("\nflags:\n");
+  if (begin == std::string::npos) return names;
+  const std::string section = help.substr(begin, help.find("\n\n", begin + 1) - begin);
+  size_t at = 0;
+  while ((at = section.find("\n  --", at)) != std::string::npos) {
+    at += 3;
+    names.push_back(section.substr(at, section.find_first_of(" \n", at) - at));
+  }
+  return names;
+}
+
+std::vector<std::string> WithConnection(std::vector<std::string> flags) {
+  flags.insert(flags.end(), kConnectionFlags.begin(), kConnectionFlags.end());
+  return flags;
+}
+
+TEST(ClientCliTest, EachCommandsHelpListsExactlyItsFlags) {
+  const std::vector<std::pair<std::string, std::vector<std::string>>> commands = {
+      {"predict", WithConnection({"--scene", "--ngsim", "--vehicle", "--frame", "--period",
+                                  "--model", "--json"})},
+      {"batch", WithConnection({"--scenes", "--generate", "--seed", "--model", "--json"})},
+      {"info", WithConnection({"--model", "--json"})},
+      {"list", WithConnection({"--json"})},
+      {"health", WithConnection({"--service"})},
+      {"example-scene", {"--seed"}},
+  };
+  for (const auto& [command, flags] : commands) {
+    int code = -1;
+    const std::string help = RunClient(command + " --help", &code);
+    EXPECT_EQ(code, 0) << help;
+    EXPECT_THAT(help, StartsWith("usage: trajpred-client " + command)) << help;
+    EXPECT_EQ(ListedFlags(help), flags) << help;
+  }
+}
+
+// Replay's flags were once missing from the help entirely.
+TEST(ClientCliTest, TheCommandListShowsEveryCommandAndReplaysHelpListsItsFlags) {
+  int code = -1;
+  const std::string list = RunClient("--help", &code);
+  EXPECT_EQ(code, 0);
+  for (const char* command :
+       {"predict", "batch", "info", "list", "health", "example-scene", "replay"}) {
+    EXPECT_THAT(list, HasSubstr(std::string("\n  ") + command + " ")) << list;
+  }
+  const std::string help = RunClient("replay --help", &code);
+  EXPECT_EQ(code, 0);
+  // No --timeout: the stream has no deadline.
+  EXPECT_EQ(ListedFlags(help),
+            std::vector<std::string>({"--ngsim", "--rate", "--frames", "--period", "--location",
+                                      "--model", "--fallback_model", "--offline_model", "--target",
+                                      "--tls", "--tls_ca", "--tls_cert", "--tls_key",
+                                      "--tls_server_name", "--token_file"}))
+      << help;
+}
+
+TEST(ClientCliTest, AFlagOfAnotherCommandIsRefusedNamingIt) {
+  int code = -1;
+  EXPECT_THAT(RunClient("predict --generate=3", &code),
+              HasSubstr("--generate is not a flag of `trajpred-client predict`"));
+  EXPECT_EQ(code, 2);
+  EXPECT_THAT(RunClient("example-scene --target 127.0.0.1:1", &code),
+              HasSubstr("--target is not a flag of `trajpred-client example-scene`"));
+  EXPECT_EQ(code, 2);
+  EXPECT_THAT(RunClient("health --rate=1x", &code),
+              HasSubstr("--rate is not a flag of `trajpred-client health`"));
+  EXPECT_EQ(code, 2);
+  EXPECT_THAT(RunClient("predict --no_such_flag=1", &code),
+              HasSubstr("unknown flag --no_such_flag"));
+  EXPECT_EQ(code, 2);
+  EXPECT_THAT(RunClient("frobnicate", &code), HasSubstr("unknown command 'frobnicate'"));
+  EXPECT_EQ(code, 2);
+}
+
+TEST(ClientCliTest, VersionPrintsTheVersionLine) {
+  int code = -1;
+  EXPECT_EQ(RunClient("--version", &code), VersionLine("trajpred-client") + "\n");
+  EXPECT_EQ(code, 0);
+  EXPECT_THAT(VersionLine("trajpred-client"),
+              StartsWith("trajpred-client " + std::string(ProjectVersion()) + " (commit "));
+}
+
+// Every check happens before any connection is attempted: no server is needed.
+TEST(ClientCliTest, BadValuesAreUsageErrorsNamingTheFlag) {
+  const std::string dir = MakeTempDir("client");
+  WriteFile(dir + "/empty_token", "\n");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"health --timeout=abc", "--timeout=abc: "},
+      {"health --timeout=10", "(a duration has a unit: 10s, 500ms, 1m30s)"},
+      {"health --timeout=0s", "--timeout must be a positive finite duration, got 0"},
+      {"health --timeout=-1s", "--timeout must be a positive finite duration, got -1s"},
+      {"health --timeout=inf", "--timeout must be a positive finite duration, got inf"},
+      {"batch --generate=-1", "--generate must be between 1 and 65536, got -1"},
+      {"batch --generate=70000", "--generate must be between 1 and 65536, got 70000"},
+      {"batch --generate=many", "--generate=many: "},
+      {"batch --seed=99999999999", "--seed=99999999999: "},
+      {"batch", "needs either --scenes FILE.json or --generate N"},
+      {"batch --generate=2 --scenes=x.json", "needs either --scenes FILE.json or --generate N"},
+      {"predict", "needs either --scene FILE.json"},
+      {"predict --scene=a.json --ngsim=b.csv", "needs either --scene FILE.json"},
+      {"predict --ngsim=b.csv --vehicle=20", "--ngsim needs --vehicle ID and --frame F"},
+      {"predict --scene=a.json --frame=3", "--vehicle, --frame and --period go with --ngsim"},
+      {"predict --ngsim=b.csv --vehicle=20 --frame=3 --period=-1", "--period must be >= 0, got -1"},
+      {"predict --ngsim=b.csv --vehicle=1.5 --frame=3", "--vehicle=1.5: "},
+      {"predict --json false --scene=a.json", "takes no positional arguments, got 'false'"},
+      {"health --tls_cert=c.pem", "mTLS needs both --tls_cert and --tls_key"},
+      {"health --tls_ca=" + dir + "/absent.pem", "--tls_ca: "},
+      {"health --token_file=" + dir + "/empty_token", "--token_file: the file is empty"},
+      {"health --target=", "--target must not be empty"},
+  };
+  for (const auto& [args, message] : cases) {
+    int code = -1;
+    const std::string out = RunClient(args, &code);
+    EXPECT_EQ(code, 2) << args << ": " << out;
+    EXPECT_THAT(out, HasSubstr(message)) << args;
+  }
 }
 
 }  // namespace

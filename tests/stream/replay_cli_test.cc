@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <regex>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -52,18 +54,41 @@ TEST(ReplayCli, SharedChunkReportsRmseEqualToTheOfflinePipelines) {
   std::filesystem::remove_all(dir);
 }
 
-TEST(ReplayCli, BadFlagsAreNamed) {
-  int code = -1;
-  EXPECT_THAT(RunClient("replay", &code), HasSubstr("--ngsim FILE is required"));
-  EXPECT_EQ(code, 1);
-  EXPECT_THAT(RunClient(std::string("replay --ngsim ") + kChunk + " --rate fast", &code),
-              HasSubstr("--rate 'fast' is not 1x, Nx, max or lockstep"));
-  EXPECT_THAT(RunClient("replay --ngsim /nonexistent.csv", &code), HasSubstr("/nonexistent.csv"));
-  EXPECT_NE(code, 0);
-  if (std::filesystem::exists(kChunk)) {
-    EXPECT_THAT(RunClient(std::string("replay --ngsim ") + kChunk + " --frames 9-3", &code),
-                HasSubstr("--frames '9-3' is not A-B with A <= B"));
+// Checked before the file is read or a server is called: usage errors (exit 2) naming the flag.
+TEST(ReplayCli, BadFlagsAreUsageErrorsNamingTheFlag) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"replay", "--ngsim FILE is required"},
+      {"replay --ngsim=x.csv --rate fast", "--rate 'fast' is not 1x, Nx, max or lockstep"},
+      {"replay --ngsim=x.csv --rate=0x", "--rate '0x' is not 1x, Nx, max or lockstep"},
+      {"replay --ngsim=x.csv --rate=infx", "--rate 'infx' is not 1x, Nx, max or lockstep"},
+      {"replay --ngsim=x.csv --frames 9-3", "--frames '9-3' is not A-B with A <= B"},
+      {"replay --ngsim=x.csv --frames=8", "--frames '8' is not A-B with A <= B"},
+      {"replay --ngsim=x.csv --period=-2", "--period must be >= 0, got -2"},
+      {"replay --ngsim=x.csv --period=two", "--period=two: "},
+      {"replay --ngsim=x.csv --tls_key=k.pem", "mTLS needs both --tls_cert and --tls_key"},
+      {"replay --ngsim=x.csv --timeout=5s", "--timeout is not a flag of `trajpred-client replay`"},
+      {"replay --ngsim=x.csv --generate=5", "--generate is not a flag of `trajpred-client replay`"},
+      {"replay --ngsim=x.csv more.csv", "takes no positional arguments, got 'more.csv'"},
+  };
+  for (const auto& [args, message] : cases) {
+    int code = -1;
+    EXPECT_THAT(RunClient(args, &code), HasSubstr(message)) << args;
+    EXPECT_EQ(code, 2) << args;
   }
+}
+
+TEST(ReplayCli, AnUnreadableFileOrAnEmptyRangeFailsNamingIt) {
+  int code = -1;
+  EXPECT_THAT(RunClient("replay --ngsim /nonexistent.csv", &code),
+              HasSubstr("--ngsim: cannot open '/nonexistent.csv'"));
+  EXPECT_EQ(code, 1);
+  if (!std::filesystem::exists(kChunk)) GTEST_SKIP() << "the shared NGSIM chunk is absent";
+  EXPECT_THAT(RunClient(std::string("replay --ngsim ") + kChunk + " --frames=900000-900010", &code),
+              HasSubstr("--frames 900000-900010 selects no frame of the recording (frames "));
+  EXPECT_EQ(code, 1);
+  EXPECT_THAT(RunClient(std::string("replay --ngsim ") + kChunk + " --period=7", &code),
+              HasSubstr("--period 7: the file holds 1 recording period(s)"));
+  EXPECT_EQ(code, 1);
 }
 
 }  // namespace
