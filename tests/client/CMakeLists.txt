@@ -8,3 +8,10 @@ target_compile_definitions(client_cli_tests PRIVATE
   TRAJPRED_CLIENT_BINARY="$<TARGET_FILE:trajpred-client>")
 add_dependencies(client_cli_tests trajpred-server trajpred-client)
 
+trajpred_test(load_cli_tests
+  SOURCES load_cli_test.cc
+  LIBS trajpred_server_testing trajpred_util nlohmann_json::nlohmann_json
+  LABELS "asan")
+target_compile_definitions(load_cli_tests PRIVATE
+  TRAJPRED_LOAD_BINARY="$<TARGET_FILE:trajpred-load>")
+add_dependencies(load_cli_tests trajpred-server trajpred-load)
