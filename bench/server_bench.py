@@ -85,7 +85,7 @@ def main():
     out = open(args.out, "w")
 
     def run(label, *flags):
-        cmd = [load, "--json", "--duration", str(args.duration), "--warmup", "1", *flags]
+        cmd = [load, "--json", f"--duration={args.duration}s", "--warmup=1s", *flags]
         r = subprocess.run(cmd, capture_output=True, text=True)
         if r.returncode != 0 and not r.stdout:
             print(f"{label}: failed: {r.stderr}", file=sys.stderr)
