@@ -31,7 +31,7 @@ ABSL_FLAG(int32_t, batch, 256, "scenes per BatchPredict call (1 to 65536)");
 ABSL_FLAG(int32_t, concurrency, 1,
           "closed loop: callers (1 to 4096), each with one call in flight");
 ABSL_FLAG(double, rate, 0,
-          "open loop: calls per second on a fixed schedule, up to 1000000 (0: closed loop)");
+          "open loop: calls per second on a fixed schedule, 0.01 to 1000000 (0: closed loop)");
 ABSL_FLAG(absl::Duration, duration, absl::Seconds(10), "how long to measure, e.g. 10s");
 ABSL_FLAG(absl::Duration, warmup, absl::Seconds(1), "load before measuring, e.g. 1s or 0s");
 ABSL_FLAG(std::optional<int32_t>, channels, std::nullopt,
@@ -114,8 +114,10 @@ absl::StatusOr<Options> OptionsFromFlags() {
         static_cast<int64_t>(o.distinct) * o.batch_size, " scenes; at most ", kMaxScenes));
   }
   o.rate = absl::GetFlag(FLAGS_rate);
-  if (!(o.rate >= 0 && o.rate <= 1e6)) {
-    return OutOfRange("rate", "between 0 and 1000000 calls/s", absl::StrCat(o.rate));
+  // Bounded so that the send period (1 s / rate) is a representable time.
+  if (!(o.rate == 0 || (o.rate >= 0.01 && o.rate <= 1e6))) {
+    return OutOfRange("rate", "0 (closed loop) or from 0.01 to 1000000 calls/s",
+                      absl::StrCat(o.rate));
   }
   o.callers = o.rate > 0 ? 1 : concurrency;
   o.duration = absl::GetFlag(FLAGS_duration);

@@ -58,16 +58,17 @@ struct Pace {
   double speedup = 0;
 };
 
+// N is bounded so that the send schedule (frame × 100 ms / N) stays a representable time.
 absl::StatusOr<Pace> ParseRate(const std::string& rate) {
   Pace pace;
   if (rate == "lockstep") {
     pace.lockstep = true;
   } else if (rate != "max") {
     if (rate.empty() || rate.back() != 'x' ||
-        !absl::SimpleAtod(rate.substr(0, rate.size() - 1), &pace.speedup) || !(pace.speedup > 0) ||
-        std::isinf(pace.speedup)) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("--rate '", rate, "' is not 1x, Nx, max or lockstep"));
+        !absl::SimpleAtod(rate.substr(0, rate.size() - 1), &pace.speedup) ||
+        !(pace.speedup >= 0.001 && pace.speedup <= 1e6)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "--rate '", rate, "' is not 1x, Nx (N from 0.001 to 1000000), max or lockstep"));
     }
   }
   return pace;

@@ -58,9 +58,12 @@ TEST(ReplayCli, SharedChunkReportsRmseEqualToTheOfflinePipelines) {
 TEST(ReplayCli, BadFlagsAreUsageErrorsNamingTheFlag) {
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"replay", "--ngsim FILE is required"},
-      {"replay --ngsim=x.csv --rate fast", "--rate 'fast' is not 1x, Nx, max or lockstep"},
-      {"replay --ngsim=x.csv --rate=0x", "--rate '0x' is not 1x, Nx, max or lockstep"},
-      {"replay --ngsim=x.csv --rate=infx", "--rate 'infx' is not 1x, Nx, max or lockstep"},
+      {"replay --ngsim=x.csv --rate fast",
+       "--rate 'fast' is not 1x, Nx (N from 0.001 to 1000000), max or lockstep"},
+      {"replay --ngsim=x.csv --rate=0x", "--rate '0x' is not 1x, Nx"},
+      {"replay --ngsim=x.csv --rate=1e-300x", "--rate '1e-300x' is not 1x, Nx"},
+      {"replay --ngsim=x.csv --rate=infx", "--rate 'infx' is not 1x, Nx"},
+      {"replay --ngsim=x.csv --rate=nanx", "--rate 'nanx' is not 1x, Nx"},
       {"replay --ngsim=x.csv --frames 9-3", "--frames '9-3' is not A-B with A <= B"},
       {"replay --ngsim=x.csv --frames=8", "--frames '8' is not A-B with A <= B"},
       {"replay --ngsim=x.csv --period=-2", "--period must be >= 0, got -2"},
