@@ -118,6 +118,33 @@ nlohmann::json PointsJson(const v1::Trajectory& t) {
   return points;
 }
 
+// The prediction, beside the recorded future when there is one.
+void PrintPrediction(const v1::PredictResponse& response,
+                     const std::optional<v1::Trajectory>& truth, bool json) {
+  if (json) {
+    nlohmann::json out = {{"model", response.model().name()},
+                          {"version", response.model().version()},
+                          {"trajectory", PointsJson(response.trajectory())}};
+    if (truth) out["truth"] = PointsJson(*truth);
+    std::printf("%s\n", out.dump().c_str());
+    return;
+  }
+  PrintModel(response.model());
+  std::printf("ego future (caller's frame, metres):\n");
+  if (!truth) {
+    PrintTrajectory(response.trajectory());
+    return;
+  }
+  std::printf("  %6s %10s %10s %10s %10s %9s\n", "t (s)", "x pred", "y pred", "x true", "y true",
+              "error m");
+  for (int i = 0; i < response.trajectory().points_size() && i < truth->points_size(); ++i) {
+    const v1::Point& p = response.trajectory().points(i);
+    const v1::Point& q = truth->points(i);
+    std::printf("  %6.1f %10.3f %10.3f %10.3f %10.3f %9.3f\n", 0.5 * (i + 1), p.x(), p.y(), q.x(),
+                q.y(), std::hypot(p.x() - q.x(), p.y() - q.y()));
+  }
+}
+
 int Predict(const std::vector<std::string>&) {
   const std::string scene_path = absl::GetFlag(FLAGS_scene);
   const std::string ngsim_path = absl::GetFlag(FLAGS_ngsim);
@@ -165,28 +192,7 @@ int Predict(const std::vector<std::string>&) {
   grpc::Status status =
       Call(*connection, &v1::TrajectoryPredictor::Stub::Predict, request, &response);
   if (!status.ok()) return Fail(Describe(status));
-  if (json) {
-    nlohmann::json out = {{"model", response.model().name()},
-                          {"version", response.model().version()},
-                          {"trajectory", PointsJson(response.trajectory())}};
-    if (truth) out["truth"] = PointsJson(*truth);
-    std::printf("%s\n", out.dump().c_str());
-    return 0;
-  }
-  PrintModel(response.model());
-  std::printf("ego future (caller's frame, metres):\n");
-  if (!truth) {
-    PrintTrajectory(response.trajectory());
-    return 0;
-  }
-  std::printf("  %6s %10s %10s %10s %10s %9s\n", "t (s)", "x pred", "y pred", "x true", "y true",
-              "error m");
-  for (int i = 0; i < response.trajectory().points_size() && i < truth->points_size(); ++i) {
-    const v1::Point& p = response.trajectory().points(i);
-    const v1::Point& q = truth->points(i);
-    std::printf("  %6.1f %10.3f %10.3f %10.3f %10.3f %9.3f\n", 0.5 * (i + 1), p.x(), p.y(), q.x(),
-                q.y(), std::hypot(p.x() - q.x(), p.y() - q.y()));
-  }
+  PrintPrediction(response, truth, json);
   return 0;
 }
 
