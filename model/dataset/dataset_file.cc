@@ -6,9 +6,9 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
-#include "util/file_io.h"
 #include "model/weights/safetensors.h"
 #include "model/weights/sha256.h"
+#include "util/file_io.h"
 
 namespace trajpred {
 namespace {
@@ -76,14 +76,10 @@ absl::Status CheckConsistent(const Dataset& d) {
 
 }  // namespace
 
-absl::StatusOr<std::string> SerializeDataset(const Dataset& d) {
-  if (absl::Status s = CheckConsistent(d); !s.ok()) return s;
-  const size_t n = d.pieces.size();
+std::string SerializePieces(const Dataset& d) {
   std::string body;
-  body.reserve(n * (kPieceBytes + (kSceneFloats + kFutureFloats) * sizeof(float)));
-  size_t train = 0;
+  body.reserve(d.size() * (kPieceBytes + (kSceneFloats + kFutureFloats) * sizeof(float)));
   for (const PieceInfo& p : d.pieces) {
-    train += p.split == Split::kTrain;
     const int32_t ints[6] = {
         static_cast<int32_t>(p.source), p.period, p.vehicle_id, p.frame, p.lane_change_frame,
         static_cast<int32_t>(p.split)};
@@ -92,6 +88,15 @@ absl::StatusOr<std::string> SerializeDataset(const Dataset& d) {
   }
   body.append(reinterpret_cast<const char*>(d.scenes.data()), d.scenes.size() * sizeof(float));
   body.append(reinterpret_cast<const char*>(d.futures.data()), d.futures.size() * sizeof(float));
+  return body;
+}
+
+absl::StatusOr<std::string> SerializeDataset(const Dataset& d) {
+  if (absl::Status s = CheckConsistent(d); !s.ok()) return s;
+  const size_t n = d.pieces.size();
+  size_t train = 0;
+  for (const PieceInfo& p : d.pieces) train += p.split == Split::kTrain;
+  const std::string body = SerializePieces(d);
 
   nlohmann::json header;
   header["format"] = "trajpred-dataset";
@@ -107,6 +112,7 @@ absl::StatusOr<std::string> SerializeDataset(const Dataset& d) {
     header["sources"].push_back({{"path", s.path}, {"sha256", s.sha256}});
   }
   header["options"] = d.options;
+  header["pieces_sha256"] = Sha256Hex(body);
   const std::string header_text = header.dump();
 
   std::string out;
@@ -174,6 +180,12 @@ absl::StatusOr<Dataset> ParseDataset(absl::string_view file) {
   }
   if (file.substr(bytes.size()) != Sha256Hex(bytes)) {
     return Invalid("checksum mismatch (corrupt file)");
+  }
+  // Files written before the pieces' SHA-256 was recorded lack it; the checksum covers them.
+  if (auto recorded = header.find("pieces_sha256"); recorded != header.end()) {
+    if (!recorded->is_string() || recorded->get<std::string>() != Sha256Hex(body)) {
+      return Invalid("header field 'pieces_sha256' does not match the pieces");
+    }
   }
 
   Dataset d;

@@ -5,10 +5,10 @@
 //   u32 version, u32 zero
 //   u64 header length, then the JSON header: counts (pieces, train, test), tensor sizes
 //       (scene_floats 288, future_floats 20), sources (path, sha256), options (how it was
-//       built)
+//       built), pieces_sha256 (of the body below: the dataset's identity, see provenance.h)
 //   pieces × 15 i32: source, period, vehicle_id, frame, lane_change_frame, split, 9 slot ids
-//   pieces × 288 f32 scenes, then pieces × 20 f32 futures (the layout of docs/MODEL.md, ego-centred feet)
-//   64 bytes: SHA-256 (lowercase hex) of everything before it
+//   pieces × 288 f32 scenes, then pieces × 20 f32 futures (the layout of docs/MODEL.md, ego-centred
+//   feet) 64 bytes: SHA-256 (lowercase hex) of everything before it
 //
 // The reader trusts nothing: lengths, counts, the checksum, every piece's source index and
 // split, the train/test counts and the finiteness of every float are checked, and a truncated or
@@ -31,6 +31,8 @@ inline constexpr uint32_t kDatasetFileVersion = 1;
 // Fails on an inconsistent Dataset (sizes of scenes/futures not matching the pieces, a source
 // index out of range, a non-finite value).
 absl::StatusOr<std::string> SerializeDataset(const Dataset& dataset);
+// The body of the file alone: the piece records, scenes and futures.
+std::string SerializePieces(const Dataset& dataset);
 absl::StatusOr<Dataset> ParseDataset(absl::string_view bytes);
 
 // Writes atomically (temporary file + rename), after the checks of SerializeDataset.

@@ -8,8 +8,9 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
-#include "util/file_io.h"
+#include "model/dataset/provenance.h"
 #include "model/weights/sha256.h"
+#include "util/file_io.h"
 
 namespace trajpred {
 namespace {
@@ -89,7 +90,7 @@ absl::StatusOr<DatasetBuild> BuildDataset(const std::vector<std::string>& paths,
     absl::StatusOr<std::string> bytes = ReadFileBytes(paths[s]);
     if (!bytes.ok()) return bytes.status();
     SourceSummary summary;
-    summary.path = paths[s];
+    summary.path = RecordedPath(paths[s]);
     summary.sha256 = Sha256Hex(*bytes);
     absl::StatusOr<NgsimFile> file = ParseNgsim(paths[s], *bytes, options.read);
     if (!file.ok()) return file.status();

@@ -36,7 +36,7 @@ struct EgoSummary {
 };
 
 struct SourceSummary {
-  std::string path;
+  std::string path;  // as recorded (model/dataset/provenance.h), not as given
   std::string sha256;
   NgsimReadReport read;
   int periods = 0;

@@ -8,6 +8,9 @@
 #include <filesystem>
 #include <limits>
 
+#include "model/dataset/provenance.h"
+#include "model/weights/sha256.h"
+
 namespace trajpred {
 namespace {
 
@@ -29,6 +32,44 @@ Dataset MakeDataset(int pieces) {
     for (size_t k = 0; k < kFutureFloats; ++k) d.futures.push_back(1.5f * k + i);
   }
   return d;
+}
+
+// The dataset's identity is its pieces: not where its inputs were, not how it was described.
+TEST(DatasetFileTest, Sha256DependsOnThePiecesOnly) {
+  const Dataset d = MakeDataset(5);
+  const std::string sha = DatasetSha256(d);
+  EXPECT_EQ(sha.size(), 64u);
+  Dataset renamed = d;
+  renamed.sources[0].path = "/elsewhere/a.csv";
+  renamed.options["lanes"] = "1-5";
+  EXPECT_EQ(DatasetSha256(renamed), sha);
+  EXPECT_NE(*SerializeDataset(renamed), *SerializeDataset(d));  // while the files differ
+  Dataset resplit = d;
+  resplit.pieces[1].split = Split::kTest;
+  EXPECT_NE(DatasetSha256(resplit), sha);
+  Dataset moved = d;
+  moved.futures[7] += 1;
+  EXPECT_NE(DatasetSha256(moved), sha);
+  Dataset relabelled = d;
+  relabelled.pieces[2].neighbour_ids[0] = 9;
+  EXPECT_NE(DatasetSha256(relabelled), sha);
+  absl::StatusOr<Dataset> back = ParseDataset(*SerializeDataset(d));
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(DatasetSha256(*back), sha);
+}
+
+TEST(DatasetFileTest, RejectsAPiecesSha256ThatDoesNotMatch) {
+  std::string bytes = *SerializeDataset(MakeDataset(3));
+  const std::string sha = DatasetSha256(MakeDataset(3));
+  const size_t at = bytes.find(sha);
+  ASSERT_NE(at, std::string::npos);
+  bytes[at] = bytes[at] == '0' ? '1' : '0';
+  // Re-sealed, so that only the recorded pieces' SHA-256 is wrong.
+  bytes = bytes.substr(0, bytes.size() - 64);
+  bytes += Sha256Hex(bytes);
+  absl::StatusOr<Dataset> back = ParseDataset(bytes);
+  ASSERT_FALSE(back.ok());
+  EXPECT_NE(back.status().message().find("pieces_sha256"), std::string::npos) << back.status();
 }
 
 TEST(DatasetFileTest, RoundTripsEveryField) {
