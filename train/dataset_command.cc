@@ -1,48 +1,49 @@
 // `trajpred dataset`: NGSIM files → a dataset file of split pieces and a JSON report.
 #include <chrono>
 #include <cstdio>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
+#include "absl/flags/flag.h"
+#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "model/dataset/dataset_file.h"
+#include "model/dataset/provenance.h"
 #include "model/ngsim/dataset_builder.h"
-#include "train/args.h"
 #include "train/commands.h"
+#include "train/shared_flags.h"
+#include "util/file_io.h"
+
+ABSL_FLAG(std::vector<std::string>, ngsim, {},
+          "NGSIM input files as a comma list (a.txt,b.csv): the original .txt, the .csv, the "
+          "combined .csv of every location; any of them gzipped");
+ABSL_FLAG(std::string, report, "", "JSON report to write (counts, funnel, sources)");
+ABSL_FLAG(std::string, lanes, "1-4",
+          "lane set for egos, e.g. 1-4 (the paper's text) or 1-5 (the main lanes), or 1,2,5");
+ABSL_FLAG(std::string, frames, "",
+          "bounds A-B on the current frame of a piece (either side may be empty: -540)");
+ABSL_FLAG(std::string, egos, "lane-change",
+          "lane-change (the paper's protocol) or all (every vehicle, see --stride)");
+ABSL_FLAG(int32_t, stride, 10, "with --egos=all: one current frame in N (1 to 100000)");
+ABSL_FLAG(std::string, split, "random",
+          "random (the paper's: pieces 70/30) or vehicle (no ego on both sides)");
+ABSL_FLAG(double, test_fraction, 0.3, "share of pieces in the test split, in [0, 1]");
+ABSL_FLAG(std::string, neighbours, "geometric",
+          "geometric (by Local_Y within lanes) or columns (NGSIM Preceding/Following)");
+ABSL_FLAG(std::string, location, "us-101", "for combined CSVs: the Location to keep");
+ABSL_FLAG(bool, strict, false,
+          "stop at the first problem in the input instead of dropping the track");
 
 namespace trajpred {
 namespace {
 
 using Json = nlohmann::ordered_json;
 
-const std::vector<FlagSpec>& Flags() {
-  static const std::vector<FlagSpec> kFlags = {
-      {"ngsim",
-       "NGSIM file (.txt, .csv, combined .csv; gzip allowed); more may follow as bare words", "",
-       true},
-      {"out", "dataset file to write", ""},
-      {"report", "JSON report to write", ""},
-      {"lanes", "lane set for egos, e.g. 1-4 (the paper's text) or 1-5 (the main lanes)", "1-4"},
-      {"frames", "bounds A-B on the current frame of a piece (either side may be empty)", ""},
-      {"egos", "lane-change (the paper's protocol) or all (every vehicle, see --stride)",
-       "lane-change"},
-      {"stride", "with --egos all: one current frame in N", "10"},
-      {"split", "random (the paper's: pieces 70/30) or vehicle (no ego on both sides)", "random"},
-      {"test-fraction", "share of pieces in the test split", "0.3"},
-      {"seed", "seed of the split", "1"},
-      {"neighbours", "geometric (by Local_Y within lanes) or columns (NGSIM Preceding/Following)",
-       "geometric"},
-      {"location", "for combined CSVs: the Location to keep", "us-101"},
-      {"strict", "stop at the first problem in the input instead of dropping the track", "", false,
-       true},
-      {"help", "print this help", "", false, true},
-  };
-  return kFlags;
-}
+constexpr char kName[] = "dataset";
 
 absl::Status ParseFrames(absl::string_view text, PieceOptions* pieces) {
   if (text.empty()) return absl::OkStatus();
@@ -57,14 +58,15 @@ absl::Status ParseFrames(absl::string_view text, PieceOptions* pieces) {
   return absl::OkStatus();
 }
 
-absl::StatusOr<DatasetBuildOptions> OptionsFromArgs(const Args& args) {
+// The flags' values as build options; an error is a usage error naming the flag.
+absl::StatusOr<DatasetBuildOptions> OptionsFromFlags() {
   DatasetBuildOptions o;
-  absl::StatusOr<std::set<int32_t>> lanes = ParseIntSet(args.Get("lanes"));
+  absl::StatusOr<std::set<int32_t>> lanes = ParseIntSet(absl::GetFlag(FLAGS_lanes));
   if (!lanes.ok())
     return absl::InvalidArgumentError(absl::StrCat("--lanes: ", lanes.status().message()));
   o.egos.lanes = *lanes;
-  if (absl::Status s = ParseFrames(args.Get("frames"), &o.pieces); !s.ok()) return s;
-  const std::string egos = args.Get("egos");
+  if (absl::Status s = ParseFrames(absl::GetFlag(FLAGS_frames), &o.pieces); !s.ok()) return s;
+  const std::string egos = absl::GetFlag(FLAGS_egos);
   if (egos == "lane-change") {
     o.pieces.egos = EgoMode::kLaneChange;
   } else if (egos == "all") {
@@ -73,12 +75,13 @@ absl::StatusOr<DatasetBuildOptions> OptionsFromArgs(const Args& args) {
     return absl::InvalidArgumentError(
         absl::StrCat("--egos must be lane-change or all, got '", egos, "'"));
   }
-  absl::StatusOr<int64_t> stride = args.GetInt("stride");
-  if (!stride.ok()) return stride.status();
-  if (*stride < 1 || *stride > 100000)
-    return absl::InvalidArgumentError("--stride must be 1 or more");
-  o.pieces.stride = static_cast<int32_t>(*stride);
-  const std::string split = args.Get("split");
+  const int32_t stride = absl::GetFlag(FLAGS_stride);
+  if (stride < 1 || stride > 100000) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--stride must be between 1 and 100000, got ", stride));
+  }
+  o.pieces.stride = stride;
+  const std::string split = absl::GetFlag(FLAGS_split);
   if (split == "random") {
     o.split = SplitMode::kRandom;
   } else if (split == "vehicle") {
@@ -87,18 +90,14 @@ absl::StatusOr<DatasetBuildOptions> OptionsFromArgs(const Args& args) {
     return absl::InvalidArgumentError(
         absl::StrCat("--split must be random or vehicle, got '", split, "'"));
   }
-  absl::StatusOr<double> fraction = args.GetDouble("test-fraction");
-  if (!fraction.ok()) return fraction.status();
-  if (!(*fraction >= 0 && *fraction <= 1))
-    return absl::InvalidArgumentError("--test-fraction must be in [0, 1]");
-  o.test_fraction = *fraction;
-  uint64_t seed;
-  if (!absl::SimpleAtoi(args.Get("seed"), &seed)) {
+  const double fraction = absl::GetFlag(FLAGS_test_fraction);
+  if (!(fraction >= 0 && fraction <= 1)) {  // NaN fails both
     return absl::InvalidArgumentError(
-        absl::StrCat("--seed must be a non-negative integer, got '", args.Get("seed"), "'"));
+        absl::StrCat("--test_fraction must be between 0 and 1, got ", fraction));
   }
-  o.seed = seed;
-  const std::string neighbours = args.Get("neighbours");
+  o.test_fraction = fraction;
+  o.seed = absl::GetFlag(FLAGS_seed);
+  const std::string neighbours = absl::GetFlag(FLAGS_neighbours);
   if (neighbours == "geometric") {
     o.pieces.neighbours = NeighbourMode::kGeometric;
   } else if (neighbours == "columns") {
@@ -107,8 +106,8 @@ absl::StatusOr<DatasetBuildOptions> OptionsFromArgs(const Args& args) {
     return absl::InvalidArgumentError(
         absl::StrCat("--neighbours must be geometric or columns, got '", neighbours, "'"));
   }
-  o.read.location = args.Get("location");
-  o.read.strict = args.Get("strict") == "true";
+  o.read.location = absl::GetFlag(FLAGS_location);
+  o.read.strict = absl::GetFlag(FLAGS_strict);
   return o;
 }
 
@@ -176,6 +175,7 @@ Json ReportJson(const DatasetBuild& build, EgoMode mode, double seconds) {
                        {"egos", egos}});
   }
   return Json{
+      {"sha256", DatasetSha256(build.dataset)},
       {"selected_vehicles", selected},
       {"funnel", FunnelJson(r.funnel, mode)},
       {"pieces", build.dataset.size()},
@@ -189,26 +189,34 @@ Json ReportJson(const DatasetBuild& build, EgoMode mode, double seconds) {
       {"sources", sources}};
 }
 
-}  // namespace
+// Zero pieces is never a dataset anyone wants; most often the input is not NGSIM, or the frame
+// or lane bounds exclude everything. The report says which.
+std::string NoPiecesMessage(const DatasetBuild& build, const std::string& report) {
+  std::vector<std::string> inputs;
+  int64_t rows = 0;
+  for (const SourceSummary& s : build.report.sources) {
+    inputs.push_back(s.path);
+    rows += s.read.rows_accepted;
+  }
+  return absl::StrCat(
+      "0 pieces from ", absl::StrJoin(inputs, ", "), " (", rows, " NGSIM rows accepted",
+      rows == 0 ? ": is it an NGSIM trajectory file?" : "; see --lanes, --frames, --egos",
+      "); the report ", report, " has the counts; no dataset written");
+}
 
-int DatasetCommand(int argc, char** argv, int first) {
+int Run(const std::vector<std::string>& args) {
   const auto start = std::chrono::steady_clock::now();
-  absl::StatusOr<Args> args = Args::Parse(argc, argv, first, Flags());
-  auto usage = [&](const std::string& error) {
-    if (!error.empty()) std::fprintf(stderr, "trajpred dataset: %s\n", error.c_str());
-    std::printf("usage: trajpred dataset --ngsim FILE... --out FILE --report FILE [flags]\n%s",
-                Args::Usage(Flags()).c_str());
-    return error.empty() ? 0 : 2;
-  };
-  if (!args.ok()) return usage(std::string(args.status().message()));
-  if (args->Has("help")) return usage("");
-  std::vector<std::string> inputs = args->GetAll("ngsim");
-  for (const std::string& p : args->positionals()) inputs.push_back(p);
-  if (inputs.empty()) return usage("--ngsim needs at least one file");
-  if (args->Get("out").empty()) return usage("--out is required");
-  if (args->Get("report").empty()) return usage("--report is required");
-  absl::StatusOr<DatasetBuildOptions> options = OptionsFromArgs(*args);
-  if (!options.ok()) return usage(std::string(options.status().message()));
+  if (int code; StrayArgument(kName, args, &code)) return code;
+  const std::vector<std::string> inputs = absl::GetFlag(FLAGS_ngsim);
+  const std::string out = absl::GetFlag(FLAGS_out), report_path = absl::GetFlag(FLAGS_report);
+  if (inputs.empty()) return CommandUsageError(kName, "--ngsim needs at least one file");
+  for (const std::string& input : inputs) {
+    if (input.empty()) return CommandUsageError(kName, "--ngsim has an empty file name");
+  }
+  if (out.empty()) return CommandUsageError(kName, "--out is required");
+  if (report_path.empty()) return CommandUsageError(kName, "--report is required");
+  absl::StatusOr<DatasetBuildOptions> options = OptionsFromFlags();
+  if (!options.ok()) return CommandUsageError(kName, options.status().message());
 
   auto progress = [&](absl::string_view message) {
     const double t =
@@ -216,26 +224,35 @@ int DatasetCommand(int argc, char** argv, int first) {
     std::fprintf(stderr, "[%7.2f s] %s\n", t, std::string(message).c_str());
   };
   absl::StatusOr<DatasetBuild> build = BuildDataset(inputs, *options, progress);
-  if (!build.ok()) {
-    std::fprintf(stderr, "trajpred dataset: %s\n", build.status().ToString().c_str());
-    return 1;
-  }
-  if (absl::Status s = WriteDatasetFile(args->Get("out"), build->dataset); !s.ok()) {
-    std::fprintf(stderr, "trajpred dataset: %s\n", s.ToString().c_str());
-    return 1;
-  }
+  if (!build.ok()) return CommandFailure(kName, build.status().ToString());
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const std::string report = ReportJson(*build, options->pieces.egos, seconds).dump(1) + "\n";
-  std::ofstream out(args->Get("report"), std::ios::binary);
-  if (!(out << report) || !out.flush()) {
-    std::fprintf(stderr, "trajpred dataset: cannot write report '%s'\n",
-                 args->Get("report").c_str());
-    return 1;
+  if (absl::Status s = WriteFileAtomically(report_path, report); !s.ok()) {
+    return CommandFailure(kName, absl::StrCat("--report: ", s.message()));
+  }
+  if (build->dataset.size() == 0)
+    return CommandFailure(kName, NoPiecesMessage(*build, report_path));
+  if (absl::Status s = WriteDatasetFile(out, build->dataset); !s.ok()) {
+    return CommandFailure(kName, s.ToString());
   }
   progress(absl::StrCat(build->dataset.size(), " pieces (train ", build->report.train, ", test ",
-                        build->report.test, ") written to ", args->Get("out")));
+                        build->report.test, ") written to ", out, ", SHA-256 ",
+                        DatasetSha256(build->dataset)));
   return 0;
+}
+
+}  // namespace
+
+Command DatasetCommand() {
+  return {kName,
+          "build a dataset of pieces from NGSIM files (docs/MODEL.md), with a JSON report",
+          "usage: trajpred dataset --ngsim=FILE[,FILE...] --out=FILE --report=FILE [flags]\n"
+          "Reads NGSIM trajectories, selects egos, cuts pieces (8 neighbours' and the ego's 3 s "
+          "history, the ego's 5 s future) and splits them into train and test.",
+          {"ngsim", "out", "report", "lanes", "frames", "egos", "stride", "split", "test_fraction",
+           "seed", "neighbours", "location", "strict"},
+          Run};
 }
 
 }  // namespace trajpred

@@ -7,30 +7,25 @@
 #include <string>
 #include <vector>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "util/file_io.h"
 #include "model/core/predictor.h"
 #include "model/dataset/dataset_file.h"
 #include "model/training/evaluation.h"
 #include "model/weights/model_file.h"
-#include "model/weights/safetensors.h"
-#include "train/args.h"
 #include "train/commands.h"
+#include "train/shared_flags.h"
+#include "util/file_io.h"
+
+ABSL_FLAG(std::string, json, "", "write the JSON here instead of after the Markdown on stdout");
+ABSL_FLAG(std::string, subset, "test",
+          "which side of the dataset's split to evaluate on: test or train");
 
 namespace trajpred {
 namespace {
 
-const std::vector<FlagSpec>& Flags() {
-  static const std::vector<FlagSpec> kFlags = {
-      {"dataset", "dataset file written by `trajpred dataset` (its test pieces are used)", ""},
-      {"weights", "weights file; repeat it, or list more files as bare words", "", true},
-      {"json", "write the JSON here instead of after the Markdown on stdout", ""},
-      {"split", "test (default) or train", "test"},
-      {"help", "print this help", "", false, true},
-  };
-  return kFlags;
-}
+constexpr char kName[] = "evaluate";
 
 struct Row {
   std::string model;  // architecture
@@ -58,35 +53,19 @@ nlohmann::json RmseJson(const Rmse& r) {
   return {{"pieces", r.pieces}, {"rmse_m", metres}};
 }
 
-}  // namespace
-
-int EvaluateCommand(int argc, char** argv, int first) {
-  absl::StatusOr<Args> args = Args::Parse(argc, argv, first, Flags());
-  std::vector<std::string> files;
-  if (args.ok()) {
-    files = args->GetAll("weights");
-    files.insert(files.end(), args->positionals().begin(), args->positionals().end());
+int Run(const std::vector<std::string>& args) {
+  if (int code; StrayArgument(kName, args, &code)) return code;
+  const std::string dataset_path = absl::GetFlag(FLAGS_dataset);
+  const std::vector<std::string> files = absl::GetFlag(FLAGS_weights);
+  const std::string subset = absl::GetFlag(FLAGS_subset);
+  if (dataset_path.empty()) return CommandUsageError(kName, "--dataset is required");
+  if (subset != "test" && subset != "train") {
+    return CommandUsageError(kName,
+                             absl::StrCat("--subset must be test or train, got '", subset, "'"));
   }
-  const bool usage_error = !args.ok() || (!args->Has("help") && !args->Has("dataset"));
-  if (usage_error || args->Has("help")) {
-    if (!args.ok()) {
-      std::fprintf(stderr, "trajpred evaluate: %s\n", std::string(args.status().message()).c_str());
-    } else if (usage_error) {
-      std::fprintf(stderr, "trajpred evaluate: --dataset is required\n");
-    }
-    std::printf("usage: trajpred evaluate --dataset FILE [--weights A.safetensors [B …]]\n%s",
-                Args::Usage(Flags()).c_str());
-    return usage_error ? 2 : 0;
-  }
-  auto fail = [](const absl::Status& s) {
-    std::fprintf(stderr, "trajpred evaluate: %s\n", std::string(s.message()).c_str());
-    return 1;
-  };
-  if (args->Get("split") != "test" && args->Get("split") != "train") {
-    return fail(absl::InvalidArgumentError("--split must be test or train"));
-  }
-  const Split split = args->Get("split") == "test" ? Split::kTest : Split::kTrain;
-  absl::StatusOr<Dataset> data = ReadDatasetFile(args->Get("dataset"));
+  auto fail = [](const absl::Status& s) { return CommandFailure(kName, s.message()); };
+  const Split split = subset == "test" ? Split::kTest : Split::kTrain;
+  absl::StatusOr<Dataset> data = ReadDatasetFile(dataset_path);
   if (!data.ok()) return fail(data.status());
 
   std::vector<Row> rows;
@@ -101,15 +80,14 @@ int EvaluateCommand(int argc, char** argv, int first) {
   if (!baseline.ok()) return fail(baseline.status());
   rows.push_back({"constant_velocity", "", *baseline});
 
-  std::string md = absl::StrCat("RMSE (m) on the ", args->Get("split"), " pieces of ",
-                                args->Get("dataset"), "\n\n");
+  std::string md = absl::StrCat("RMSE (m) on the ", subset, " pieces of ", dataset_path, "\n\n");
   MarkdownTable(md, rows, -1);
   for (int ph = 0; ph < kPhases; ++ph) {
     absl::StrAppend(&md, "\nPhase: ", PhaseName(static_cast<Phase>(ph)), "\n\n");
     MarkdownTable(md, rows, ph);
   }
-  nlohmann::json json = {{"dataset", args->Get("dataset")},
-                         {"split", args->Get("split")},
+  nlohmann::json json = {{"dataset", dataset_path},
+                         {"subset", subset},
                          {"horizons_s", {1, 2, 3, 4, 5}},
                          {"models", nlohmann::json::array()}};
   for (const Row& r : rows) {
@@ -123,14 +101,26 @@ int EvaluateCommand(int argc, char** argv, int first) {
     json["models"].push_back(entry);
   }
   std::fputs(md.c_str(), stdout);
-  if (args->Has("json")) {
-    if (absl::Status s = WriteFileAtomically(args->Get("json"), json.dump(2) + "\n"); !s.ok()) {
+  if (const std::string json_path = absl::GetFlag(FLAGS_json); !json_path.empty()) {
+    if (absl::Status s = WriteFileAtomically(json_path, json.dump(2) + "\n"); !s.ok()) {
       return fail(s);
     }
   } else {
     std::printf("\n```json\n%s\n```\n", json.dump(2).c_str());
   }
   return 0;
+}
+
+}  // namespace
+
+Command EvaluateCommand() {
+  return {kName,
+          "RMSE table (1-5 s, by lane-change phase) of weights files and the baseline",
+          "usage: trajpred evaluate --dataset=FILE [--weights=A.safetensors,B.safetensors]\n"
+          "RMSE in metres at 1-5 s of each weights file and of the constant-velocity baseline, "
+          "overall and by phase of the lane change, as Markdown and JSON.",
+          {"dataset", "weights", "subset", "json"},
+          Run};
 }
 
 }  // namespace trajpred

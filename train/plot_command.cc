@@ -5,6 +5,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <limits>
 #include <map>
 #include <memory>
@@ -13,32 +14,26 @@
 #include <tuple>
 #include <vector>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "util/file_io.h"
 #include "model/core/predictor.h"
 #include "model/dataset/dataset_file.h"
 #include "model/training/evaluation.h"
 #include "model/weights/model_file.h"
-#include "model/weights/safetensors.h"
-#include "train/args.h"
 #include "train/commands.h"
+#include "train/shared_flags.h"
+#include "util/file_io.h"
+
+ABSL_FLAG(std::string, out_dir, ".",
+          "directory for fig_before.svg, fig_during.svg, fig_after.svg (created if missing)");
+ABSL_FLAG(int32_t, vehicle, 0,
+          "ego vehicle id to draw (default 0: the first test ego seen in all three phases)");
 
 namespace trajpred {
 namespace {
 
-const std::vector<FlagSpec>& Flags() {
-  static const std::vector<FlagSpec> kFlags = {
-      {"dataset", "dataset file with lane-change egos (`trajpred dataset --egos lane-change`)", ""},
-      {"weights", "weights file to draw the prediction of; repeat it or list more as bare words",
-       "", true},
-      {"out-dir", "directory for fig_before.svg, fig_during.svg, fig_after.svg", "."},
-      {"vehicle", "ego vehicle id to draw (default: the first test ego seen in all three phases)",
-       ""},
-      {"help", "print this help", "", false, true},
-  };
-  return kFlags;
-}
+constexpr char kName[] = "plot";
 
 struct Model {
   std::string name;
@@ -168,40 +163,25 @@ std::string Figure(const Dataset& data, size_t piece, Phase phase, const std::ve
   return svg;
 }
 
-}  // namespace
-
-int PlotCommand(int argc, char** argv, int first) {
-  absl::StatusOr<Args> args = Args::Parse(argc, argv, first, Flags());
-  const bool usage_error = !args.ok() || (!args->Has("help") && !args->Has("dataset"));
-  if (usage_error || args->Has("help")) {
-    if (!args.ok()) {
-      std::fprintf(stderr, "trajpred plot: %s\n", std::string(args.status().message()).c_str());
-    } else if (usage_error) {
-      std::fprintf(stderr, "trajpred plot: --dataset is required\n");
-    }
-    std::printf("usage: trajpred plot --dataset FILE --weights A [B …] [--out-dir DIR]\n%s",
-                Args::Usage(Flags()).c_str());
-    return usage_error ? 2 : 0;
+int Run(const std::vector<std::string>& args) {
+  if (int code; StrayArgument(kName, args, &code)) return code;
+  const std::string dataset_path = absl::GetFlag(FLAGS_dataset);
+  if (dataset_path.empty()) return CommandUsageError(kName, "--dataset is required");
+  const int32_t vehicle = absl::GetFlag(FLAGS_vehicle);
+  if (vehicle < 0) {
+    return CommandUsageError(kName, absl::StrCat("--vehicle must be 0 or more, got ", vehicle));
   }
-  auto fail = [](const absl::Status& s) {
-    std::fprintf(stderr, "trajpred plot: %s\n", std::string(s.message()).c_str());
-    return 1;
-  };
-  absl::StatusOr<Dataset> data = ReadDatasetFile(args->Get("dataset"));
+  const std::optional<int> wanted = vehicle > 0 ? std::optional<int>(vehicle) : std::nullopt;
+  const std::string dir = absl::GetFlag(FLAGS_out_dir);
+  if (dir.empty()) return CommandUsageError(kName, "--out_dir is empty");
+  auto fail = [](const absl::Status& s) { return CommandFailure(kName, s.message()); };
+  absl::StatusOr<Dataset> data = ReadDatasetFile(dataset_path);
   if (!data.ok()) return fail(data.status());
-  std::vector<std::string> files = args->GetAll("weights");
-  files.insert(files.end(), args->positionals().begin(), args->positionals().end());
   std::vector<Model> models;
-  for (const std::string& file : files) {
+  for (const std::string& file : absl::GetFlag(FLAGS_weights)) {
     absl::StatusOr<LoadedModel> m = LoadModelFile(file);
     if (!m.ok()) return fail(m.status());
     models.push_back({std::string(ArchitectureName(m->architecture)), m->predictor});
-  }
-  std::optional<int> wanted;
-  if (args->Has("vehicle")) {
-    absl::StatusOr<int64_t> v = args->GetInt("vehicle");
-    if (!v.ok()) return fail(v.status());
-    wanted = static_cast<int>(*v);
   }
 
   // Test pieces of each lane-changing ego, by phase: (source, period, vehicle) → pieces.
@@ -229,7 +209,10 @@ int PlotCommand(int argc, char** argv, int first) {
         " with pieces before, during and after its change (a dataset of --egos lane-change is "
         "needed)")));
   }
-  const std::string dir = args->Get("out-dir");
+  if (std::error_code error; !std::filesystem::create_directories(dir, error) && error) {
+    return fail(absl::InternalError(
+        absl::StrCat("--out_dir: cannot create '", dir, "': ", error.message())));
+  }
   for (int ph = 0; ph < kPhases; ++ph) {
     size_t best = (*chosen)[ph].front();
     for (size_t i : (*chosen)[ph]) {
@@ -259,6 +242,18 @@ int PlotCommand(int argc, char** argv, int first) {
     std::printf("wrote %s\n", path.c_str());
   }
   return 0;
+}
+
+}  // namespace
+
+Command PlotCommand() {
+  return {kName,
+          "figures (SVG) of a lane change: histories, truth, each model's prediction",
+          "usage: trajpred plot --dataset=FILE --weights=A.safetensors[,B...] [--out_dir=DIR]\n"
+          "Draws one lane-changing test ego before, during and after its change, like the "
+          "paper's Figures 2-4.",
+          {"dataset", "weights", "out_dir", "vehicle"},
+          Run};
 }
 
 }  // namespace trajpred

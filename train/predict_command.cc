@@ -1,105 +1,151 @@
-// `trajpred predict`: one scene through one model, printed as a table in feet and metres.
+// `trajpred predict`: one scene through one model. The scene file is the client's and the
+// server's format, converted and checked by the wire codec, so a scene this command accepts is
+// one the server accepts, and the future comes back in the scene's own frame.
+#include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
+#include "model/core/predictor.h"
+#include "model/core/scene_layout.h"
 #include "model/weights/model_file.h"
-#include "train/args.h"
+#include "proto/codec/scene_codec.h"
 #include "train/commands.h"
+#include "train/shared_flags.h"
+#include "trajpred/v1/trajpred.pb.h"
+
+ABSL_FLAG(std::string, scene, "",
+          "JSON scene file, metres in any fixed road frame (the client's format): "
+          "{\"tracks\": [[[x, y], ... 16 points at 0.2 s, oldest first], ... 9 tracks in slot "
+          "order, the ego 5th]}, x lateral, y along the road; without it, a built-in example "
+          "in ego-centred metres");
 
 namespace trajpred {
 namespace {
 
-const std::vector<FlagSpec>& Flags() {
-  static const std::vector<FlagSpec> kFlags = {
-      {"weights", "model file (safetensors); without it, the constant-velocity baseline", ""},
-      {"scene", "JSON file: {\"scene\": [[[x, y] ×16] ×9]}, ego-centred feet; default: an example",
-       ""},
-      {"help", "print this help", "", false, true},
-  };
-  return kFlags;
-}
+constexpr char kName[] = "predict";
 
-absl::StatusOr<std::vector<float>> ReadSceneJson(const std::string& path) {
+// Only the JSON structure is checked here; counts and values are the codec's, as on the server.
+absl::StatusOr<v1::Scene> ReadSceneJson(const std::string& path) {
   std::ifstream in(path);
-  if (!in) return absl::NotFoundError(absl::StrCat("cannot open '", path, "'"));
-  nlohmann::json json = nlohmann::json::parse(in, nullptr, false);
-  if (json.is_discarded() || !json.contains("scene") || !json["scene"].is_array()) {
-    return absl::InvalidArgumentError(absl::StrCat(path, ": expected {\"scene\": [9 tracks]}"));
-  }
-  const nlohmann::json& tracks = json["scene"];
-  if (tracks.size() != kSlots) {
+  if (!in) return absl::NotFoundError(absl::StrCat("--scene: cannot open '", path, "'"));
+  const nlohmann::json json = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  if (json.is_discarded()) return absl::InvalidArgumentError(absl::StrCat(path, ": not JSON"));
+  if (!json.is_object() || !json.contains("tracks") || !json["tracks"].is_array()) {
     return absl::InvalidArgumentError(
-        absl::StrCat(path, ": scene has ", tracks.size(), " tracks, expected 9"));
+        absl::StrCat(path, ": expected {\"tracks\": [9 tracks of 16 [x, y] points]}"));
   }
-  std::vector<float> scene(kSceneFloats);
-  for (int s = 0; s < kSlots; ++s) {
-    if (!tracks[s].is_array() || tracks[s].size() != kHistoryPoints) {
-      return absl::InvalidArgumentError(absl::StrCat(path, ": slot ", s + 1, " needs 16 points"));
+  v1::Scene scene;
+  int slot = 0;
+  for (const nlohmann::json& track : json["tracks"]) {
+    ++slot;
+    if (!track.is_array()) {
+      return absl::InvalidArgumentError(absl::StrCat(path, ": slot ", slot, " is not an array"));
     }
-    for (int t = 0; t < kHistoryPoints; ++t) {
-      const nlohmann::json& p = tracks[s][t];
+    v1::Track* out = scene.add_tracks();
+    int point = 0;
+    for (const nlohmann::json& p : track) {
       if (!p.is_array() || p.size() != 2 || !p[0].is_number() || !p[1].is_number()) {
         return absl::InvalidArgumentError(
-            absl::StrCat(path, ": slot ", s + 1, " point ", t, " is not [x, y]"));
+            absl::StrCat(path, ": slot ", slot, " point ", point, " is not [x, y]"));
       }
-      scene[SceneIndex(s, t, 0)] = p[0].get<float>();
-      scene[SceneIndex(s, t, 1)] = p[1].get<float>();
+      v1::Point* q = out->add_points();
+      q->set_x(p[0].get<double>());
+      q->set_y(p[1].get<double>());
+      ++point;
     }
   }
   return scene;
 }
 
-}  // namespace
+// The built-in example in the wire's form: the canary scene in ego-centred metres.
+v1::Scene ExampleScene() {
+  const std::vector<float> feet = CanaryScene();
+  v1::Scene scene;
+  for (int s = 0; s < kSlots; ++s) {
+    v1::Track* track = scene.add_tracks();
+    for (int t = 0; t < kHistoryPoints; ++t) {
+      v1::Point* p = track->add_points();
+      p->set_x(feet[SceneIndex(s, t, 0)] * kMetresPerFoot);
+      p->set_y(feet[SceneIndex(s, t, 1)] * kMetresPerFoot);
+    }
+  }
+  return scene;
+}
 
-int PredictCommand(int argc, char** argv, int first) {
-  absl::StatusOr<Args> args = Args::Parse(argc, argv, first, Flags());
-  if (!args.ok() || args->Has("help")) {
-    if (!args.ok())
-      std::fprintf(stderr, "trajpred predict: %s\n", std::string(args.status().message()).c_str());
-    std::printf("usage: trajpred predict [flags]\n%s", Args::Usage(Flags()).c_str());
-    return args.ok() ? 0 : 2;
+int Run(const std::vector<std::string>& args) {
+  if (int code; StrayArgument(kName, args, &code)) return code;
+  const std::vector<std::string> weights = absl::GetFlag(FLAGS_weights);
+  if (weights.size() > 1) {
+    return CommandUsageError(kName,
+                             absl::StrCat("--weights takes one file here, got ", weights.size()));
   }
   std::shared_ptr<const Predictor> predictor;
   std::string model_name = "constant_velocity (baseline)";
-  if (args->Has("weights")) {
-    absl::StatusOr<LoadedModel> model = LoadModelFile(args->Get("weights"));
-    if (!model.ok()) {
-      std::fprintf(stderr, "trajpred predict: %s\n", model.status().ToString().c_str());
-      return 1;
-    }
+  if (!weights.empty()) {
+    absl::StatusOr<LoadedModel> model = LoadModelFile(weights[0]);
+    if (!model.ok()) return CommandFailure(kName, model.status().ToString());
     predictor = model->predictor;
     model_name =
         absl::StrCat(ArchitectureName(model->architecture), " ", model->version.substr(0, 12));
   } else {
     predictor = MakeConstantVelocityPredictor();
   }
-  std::vector<float> scene = CanaryScene();
-  if (args->Has("scene")) {
-    absl::StatusOr<std::vector<float>> read = ReadSceneJson(args->Get("scene"));
-    if (!read.ok()) {
-      std::fprintf(stderr, "trajpred predict: %s\n", read.status().ToString().c_str());
-      return 1;
-    }
-    scene = *std::move(read);
+  v1::Scene wire = ExampleScene();
+  const std::string scene_path = absl::GetFlag(FLAGS_scene);
+  if (!scene_path.empty()) {
+    absl::StatusOr<v1::Scene> read = ReadSceneJson(scene_path);
+    if (!read.ok()) return CommandFailure(kName, read.status().message());
+    wire = *std::move(read);
+  }
+  std::vector<float> scene(kSceneFloats);
+  api::EgoOrigin origin;
+  if (std::optional<api::SceneProblem> problem = api::EncodeScene(
+          wire, scene_path.empty() ? "scene" : scene_path, scene.data(), &origin)) {
+    return CommandFailure(kName, problem->message);
   }
   std::vector<float> future(kFutureFloats);
   if (absl::Status s = predictor->Predict(scene, absl::MakeSpan(future)); !s.ok()) {
-    std::fprintf(stderr, "trajpred predict: %s\n", s.ToString().c_str());
-    return 1;
+    return CommandFailure(kName, s.ToString());
   }
-  std::printf("model: %s\nego future (ego-centred; x lateral, y longitudinal):\n",
-              model_name.c_str());
-  std::printf("%6s %10s %10s %10s %10s\n", "t (s)", "x (ft)", "y (ft)", "x (m)", "y (m)");
   for (int k = 0; k < kFuturePoints; ++k) {
-    const float x = future[FutureIndex(k, 0)], y = future[FutureIndex(k, 1)];
-    std::printf("%6.1f %10.3f %10.3f %10.3f %10.3f\n", kFutureStepSeconds * (k + 1), x, y,
-                x * kMetresPerFoot, y * kMetresPerFoot);
+    if (!std::isfinite(future[FutureIndex(k, 0)]) || !std::isfinite(future[FutureIndex(k, 1)])) {
+      return CommandFailure(kName, absl::StrCat(model_name, " predicted a non-finite point at ",
+                                                kFutureStepSeconds * (k + 1),
+                                                " s: the weights or the scene are unusable"));
+    }
+  }
+  v1::Trajectory trajectory;
+  api::DecodeFuture(future.data(), origin, &trajectory);
+  std::printf(
+      "model: %s\nego future: x, y in metres in the scene's frame; dx, dy in feet from the ego "
+      "now (the model's frame)\n",
+      model_name.c_str());
+  std::printf("%6s %12s %12s %10s %10s\n", "t (s)", "x (m)", "y (m)", "dx (ft)", "dy (ft)");
+  for (int k = 0; k < kFuturePoints; ++k) {
+    std::printf("%6.1f %12.3f %12.3f %10.3f %10.3f\n", kFutureStepSeconds * (k + 1),
+                trajectory.points(k).x(), trajectory.points(k).y(), future[FutureIndex(k, 0)],
+                future[FutureIndex(k, 1)]);
   }
   return 0;
+}
+
+}  // namespace
+
+Command PredictCommand() {
+  return {kName,
+          "predict one scene (a JSON file or a built-in example) with a weights file",
+          "usage: trajpred predict [--weights=FILE] [--scene=FILE]\n"
+          "Predicts the ego's next 5 s (10 points at 0.5 s) from one scene; a scene the server "
+          "would refuse is refused with the same message.",
+          {"weights", "scene"},
+          Run};
 }
 
 }  // namespace trajpred

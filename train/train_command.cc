@@ -6,111 +6,92 @@
 #include <string>
 #include <vector>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "util/file_io.h"
 #include "model/core/predictor.h"
 #include "model/dataset/dataset_file.h"
+#include "model/dataset/provenance.h"
 #include "model/training/evaluation.h"
 #include "model/training/trainer.h"
 #include "model/weights/model_file.h"
-#include "model/weights/safetensors.h"
-#include "model/weights/sha256.h"
-#include "train/args.h"
 #include "train/commands.h"
+#include "train/shared_flags.h"
+#include "util/version.h"
+
+ABSL_FLAG(std::string, arch, "",
+          "architecture: cnn_lstm, fc_lstm, interaction_only or vanilla_lstm");
+ABSL_FLAG(int32_t, epochs, 20, "passes over the training pieces (1 to 100000)");
+ABSL_FLAG(int32_t, batch, 8, "pieces per Adam step (1 to 65536)");
+ABSL_FLAG(double, lr, 0.001, "Adam learning rate (positive, finite)");
+ABSL_FLAG(std::string, csv, "",
+          "per-epoch CSV to write (epoch, loss, seconds, test RMSE with --validate)");
+ABSL_FLAG(std::string, checkpoint, "",
+          "checkpoint written after every epoch and resumed from if present");
+ABSL_FLAG(bool, validate, false,
+          "evaluate on the test pieces after every epoch (monitoring only: nothing is chosen by "
+          "it)");
+ABSL_FLAG(bool, quiet, false, "no progress line");
 
 namespace trajpred {
 namespace {
 
-const std::vector<FlagSpec>& Flags() {
-  static const std::vector<FlagSpec> kFlags = {
-      {"dataset", "dataset file written by `trajpred dataset`", ""},
-      {"arch", "cnn_lstm, fc_lstm, interaction_only or vanilla_lstm", ""},
-      {"out", "weights file to write (safetensors)", ""},
-      {"epochs", "passes over the training pieces", "20"},
-      {"batch", "pieces per Adam step", "8"},
-      {"lr", "Adam learning rate", "0.001"},
-      {"seed", "seed of the initialisation and the shuffling", "1"},
-      {"csv", "per-epoch CSV to write (epoch, loss, seconds, test RMSE with --validate)", ""},
-      {"checkpoint", "checkpoint written after every epoch and resumed from if present", ""},
-      {"validate", "evaluate on the test pieces after every epoch (monitoring only)", "", false,
-       true},
-      {"quiet", "no progress line", "", false, true},
-      {"help", "print this help", "", false, true},
-  };
-  return kFlags;
-}
+constexpr char kName[] = "train";
 
 std::string Duration(double seconds) {
   const int s = static_cast<int>(std::lround(seconds));
   return s >= 60 ? absl::StrFormat("%dm%02ds", s / 60, s % 60) : absl::StrFormat("%ds", s);
 }
 
-int Fail(const absl::Status& s) {
-  std::fprintf(stderr, "trajpred train: %s\n", std::string(s.message()).c_str());
-  return 1;
-}
+int Fail(const absl::Status& s) { return CommandFailure(kName, s.message()); }
 
-}  // namespace
-
-int TrainCommand(int argc, char** argv, int first) {
-  absl::StatusOr<Args> args = Args::Parse(argc, argv, first, Flags());
-  const bool usage_error =
-      !args.ok() ||
-      (!args->Has("help") && (!args->Has("dataset") || !args->Has("arch") || !args->Has("out")));
-  if (usage_error || args->Has("help")) {
-    if (!args.ok()) {
-      std::fprintf(stderr, "trajpred train: %s\n", std::string(args.status().message()).c_str());
-    } else if (usage_error) {
-      std::fprintf(stderr, "trajpred train: --dataset, --arch and --out are required\n");
-    }
-    std::printf("usage: trajpred train --dataset FILE --arch ARCH --out FILE [flags]\n%s",
-                Args::Usage(Flags()).c_str());
-    return usage_error ? 2 : 0;
-  }
+int Run(const std::vector<std::string>& args) {
+  if (int code; StrayArgument(kName, args, &code)) return code;
+  const std::string dataset_path = absl::GetFlag(FLAGS_dataset);
+  const std::string out_path = absl::GetFlag(FLAGS_out);
+  if (dataset_path.empty()) return CommandUsageError(kName, "--dataset is required");
+  if (out_path.empty()) return CommandUsageError(kName, "--out is required");
+  if (absl::GetFlag(FLAGS_arch).empty()) return CommandUsageError(kName, "--arch is required");
   TrainOptions options;
-  absl::StatusOr<Architecture> arch = ParseArchitecture(args->Get("arch"));
-  if (!arch.ok()) return Fail(arch.status());
+  absl::StatusOr<Architecture> arch = ParseArchitecture(absl::GetFlag(FLAGS_arch));
+  if (!arch.ok())
+    return CommandUsageError(kName, absl::StrCat("--arch: ", arch.status().message()));
   options.arch = *arch;
-  absl::StatusOr<int64_t> epochs = args->GetInt("epochs"), batch = args->GetInt("batch"),
-                          seed = args->GetInt("seed");
-  absl::StatusOr<double> lr = args->GetDouble("lr");
-  for (const absl::Status& s : {epochs.status(), batch.status(), seed.status(), lr.status()}) {
-    if (!s.ok()) return Fail(s);
+  options.epochs = absl::GetFlag(FLAGS_epochs);
+  options.batch = absl::GetFlag(FLAGS_batch);
+  options.lr = absl::GetFlag(FLAGS_lr);
+  options.seed = absl::GetFlag(FLAGS_seed);
+  if (options.epochs < 1 || options.epochs > 100000) {
+    return CommandUsageError(
+        kName, absl::StrCat("--epochs must be between 1 and 100000, got ", options.epochs));
   }
-  if (*epochs < 1 || *epochs > 100000)
-    return Fail(absl::InvalidArgumentError("--epochs must be 1..100000"));
-  if (*batch < 1 || *batch > 65536)
-    return Fail(absl::InvalidArgumentError("--batch must be 1..65536"));
-  if (*seed < 0) return Fail(absl::InvalidArgumentError("--seed must be ≥ 0"));
-  options.epochs = static_cast<int>(*epochs);
-  options.batch = static_cast<int>(*batch);
-  options.seed = static_cast<uint64_t>(*seed);
-  options.lr = *lr;
-  options.checkpoint_path = args->Get("checkpoint");
-  options.validate = args->Has("validate");
+  if (options.batch < 1 || options.batch > 65536) {
+    return CommandUsageError(
+        kName, absl::StrCat("--batch must be between 1 and 65536, got ", options.batch));
+  }
+  if (!std::isfinite(options.lr) || options.lr <= 0) {
+    return CommandUsageError(kName,
+                             absl::StrCat("--lr must be positive and finite, got ", options.lr));
+  }
+  options.checkpoint_path = absl::GetFlag(FLAGS_checkpoint);
+  options.validate = absl::GetFlag(FLAGS_validate);
 
-  const std::string dataset_path = args->Get("dataset");
-  absl::StatusOr<std::string> bytes = ReadFileBytes(dataset_path);
-  if (!bytes.ok()) return Fail(bytes.status());
-  absl::StatusOr<Dataset> data = ParseDataset(*bytes);
-  if (!data.ok())
-    return Fail(
-        absl::InvalidArgumentError(absl::StrCat(dataset_path, ": ", data.status().message())));
+  absl::StatusOr<Dataset> data = ReadDatasetFile(dataset_path);
+  if (!data.ok()) return Fail(data.status());
   const size_t train_pieces = PiecesOf(*data, Split::kTrain).size();
   const size_t test_pieces = PiecesOf(*data, Split::kTest).size();
 
   std::FILE* csv = nullptr;
-  if (args->Has("csv")) {
-    csv = std::fopen(args->Get("csv").c_str(), "w");
+  if (const std::string csv_path = absl::GetFlag(FLAGS_csv); !csv_path.empty()) {
+    csv = std::fopen(csv_path.c_str(), "w");
     if (csv == nullptr)
-      return Fail(absl::NotFoundError(absl::StrCat("cannot write '", args->Get("csv"), "'")));
+      return Fail(absl::NotFoundError(absl::StrCat("--csv: cannot write '", csv_path, "'")));
     std::fprintf(csv, "epoch,train_loss,seconds%s\n",
                  options.validate
                      ? ",test_rmse_1s_m,test_rmse_2s_m,test_rmse_3s_m,test_rmse_4s_m,test_rmse_5s_m"
                      : "");
   }
-  const bool quiet = args->Has("quiet");
+  const bool quiet = absl::GetFlag(FLAGS_quiet);
   std::fprintf(stderr,
                "trajpred train: %s on %zu training pieces (%zu test), %d epochs, batch %d, lr %g, "
                "seed %llu\n",
@@ -152,8 +133,10 @@ int TrainCommand(int argc, char** argv, int first) {
 
   std::map<std::string, std::string> metadata = {
       {"trainer", "trajpred train (C++, the serving layers)"},
-      {"dataset", dataset_path},
-      {"dataset_sha256", Sha256Hex(*bytes)},
+      {"trainer_version", std::string(ProjectVersion())},
+      {"trainer_commit", std::string(GitCommit())},
+      {"dataset", RecordedPath(dataset_path)},
+      {"dataset_sha256", DatasetSha256(*data)},
       {"dataset_options", nlohmann::json(data->options).dump()},
       {"split", data->options.count("split") ? data->options.at("split") : "unknown"},
       {"train_pieces", absl::StrCat(train_pieces)},
@@ -182,11 +165,26 @@ int TrainCommand(int argc, char** argv, int first) {
     std::fprintf(stderr, "test RMSE (m) at 1–5 s over %zu pieces: %s\n", test_pieces,
                  rmse.dump().c_str());
   }
-  if (absl::Status s = SaveModelFile(args->Get("out"), result->params, metadata); !s.ok()) {
+  if (absl::Status s = SaveModelFile(out_path, result->params, metadata); !s.ok()) {
     return Fail(s);
   }
-  std::fprintf(stderr, "wrote %s\n", args->Get("out").c_str());
+  std::fprintf(stderr, "wrote %s\n", out_path.c_str());
   return 0;
+}
+
+}  // namespace
+
+Command TrainCommand() {
+  return {kName,
+          "train one architecture on a dataset file and write its weights",
+          "usage: trajpred train --dataset=FILE --arch=ARCH --out=FILE [flags]\n"
+          "Trains on the dataset's training pieces (Adam, loss 20 dx^2 + 0.5 dy^2 in feet) and "
+          "writes a servable weights file whose metadata records the dataset (path, SHA-256 of "
+          "its pieces, options, sources), the options, the trainer's version and commit, and the "
+          "test RMSE.",
+          {"dataset", "arch", "out", "epochs", "batch", "lr", "seed", "csv", "checkpoint",
+           "validate", "quiet"},
+          Run};
 }
 
 }  // namespace trajpred

@@ -1,4 +1,5 @@
-// `trajpred dataset` end to end: flags, exit codes, the report's keys, the file it writes.
+// `trajpred dataset` end to end: flags, exit codes, the report's keys, the file it writes and
+// what it records of its inputs.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -10,6 +11,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "model/dataset/dataset_file.h"
+#include "model/dataset/provenance.h"
 #include "tests/ngsim/synthetic_ngsim.h"
 
 namespace trajpred {
@@ -18,10 +20,11 @@ namespace {
 // One directory per test and process: ctest runs tests of this file in parallel.
 std::filesystem::path kDir;
 
-int RunCli(const std::string& args) {
-  const std::string command =
-      absl::StrCat(TRAJPRED_CLI, " dataset ", args, " >", (kDir / "stdout").string(), " 2>",
-                   (kDir / "stderr").string());
+// Runs `trajpred dataset ARGS` in `cwd` (the test's working directory when empty).
+int RunCli(const std::string& args, const std::filesystem::path& cwd = {}) {
+  const std::string command = absl::StrCat(
+      cwd.empty() ? "" : absl::StrCat("cd ", cwd.string(), " && "), TRAJPRED_CLI, " dataset ", args,
+      " >", (kDir / "stdout").string(), " 2>", (kDir / "stderr").string());
   const int status = std::system(command.c_str());
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
@@ -57,7 +60,9 @@ TEST_F(DatasetCommandTest, WritesDatasetAndReport) {
             0)
       << Slurp(kDir / "stderr");
   const nlohmann::json r = nlohmann::json::parse(Slurp(report));
-  EXPECT_EQ(r["selected_vehicles"][input_], nlohmann::json::array({500}));
+  // Inputs outside the working directory are recorded by file name.
+  EXPECT_EQ(r["selected_vehicles"]["in.csv"], nlohmann::json::array({500}));
+  EXPECT_EQ(r["sources"][0]["path"], "in.csv");
   EXPECT_EQ(r["funnel"]["vehicles"], 81);
   EXPECT_EQ(r["funnel"]["divergence_over_10ft"], 1);
   EXPECT_EQ(r["pieces"], 200);
@@ -73,7 +78,72 @@ TEST_F(DatasetCommandTest, WritesDatasetAndReport) {
   EXPECT_EQ(d->size(), 200u);
   EXPECT_EQ(d->options.at("split"), "vehicle");
   EXPECT_EQ(d->options.at("frames"), "200-399");
+  EXPECT_EQ(d->sources.at(0).path, "in.csv");
+  EXPECT_EQ(r["sha256"], DatasetSha256(*d));
   EXPECT_THAT(Slurp(kDir / "stderr"), ::testing::HasSubstr("200 pieces"));
+}
+
+TEST_F(DatasetCommandTest, SameInputSameRecordWhateverItsSpelling) {
+  std::filesystem::create_symlink(kDir, kDir / "via");
+  std::vector<nlohmann::json> reports;
+  std::vector<Dataset> datasets;
+  // Relative, absolute, through a symlinked directory, and from a parent directory.
+  for (const auto& [input, cwd] : std::vector<std::pair<std::string, std::filesystem::path>>{
+           {"./in.csv", kDir},
+           {input_, kDir},
+           {(kDir / "via" / "in.csv").string(), kDir},
+           {absl::StrCat("../", kDir.filename().string(), "/in.csv"), kDir}}) {
+    const std::string n = absl::StrCat(reports.size());
+    const std::string out = (kDir / ("o" + n)).string(), report = (kDir / ("r" + n)).string();
+    ASSERT_EQ(RunCli(absl::StrCat("--ngsim=", input, " --out=", out, " --report=", report,
+                                  " --frames=200-399"),
+                     cwd),
+              0)
+        << input << "\n"
+        << Slurp(kDir / "stderr");
+    reports.push_back(nlohmann::json::parse(Slurp(report)));
+    absl::StatusOr<Dataset> d = ReadDatasetFile(out);
+    ASSERT_TRUE(d.ok()) << d.status();
+    EXPECT_EQ(d->sources.at(0).path, "in.csv") << input;
+    EXPECT_EQ(reports.back()["sources"][0]["path"], "in.csv") << input;
+    datasets.push_back(*std::move(d));
+  }
+  for (size_t i = 1; i < reports.size(); ++i) {
+    EXPECT_EQ(reports[i]["sha256"], reports[0]["sha256"]) << i;
+    EXPECT_EQ(DatasetSha256(datasets[i]), DatasetSha256(datasets[0])) << i;
+    EXPECT_EQ(reports[i]["sources"][0]["sha256"], reports[0]["sources"][0]["sha256"]) << i;
+  }
+  EXPECT_EQ(reports[0]["sha256"], DatasetSha256(datasets[0]));
+
+  // From the parent directory the path is relative to it.
+  ASSERT_EQ(RunCli(absl::StrCat("--ngsim=", kDir.filename().string(),
+                                "/in.csv --out=", (kDir / "o").string(),
+                                " --report=", (kDir / "r").string(), " --frames=200-399"),
+                   kDir.parent_path()),
+            0)
+      << Slurp(kDir / "stderr");
+  absl::StatusOr<Dataset> d = ReadDatasetFile((kDir / "o").string());
+  ASSERT_TRUE(d.ok()) << d.status();
+  EXPECT_EQ(d->sources.at(0).path, (kDir.filename() / "in.csv").string());
+  EXPECT_EQ(DatasetSha256(*d), DatasetSha256(datasets[0]));
+}
+
+TEST_F(DatasetCommandTest, ZeroPiecesIsAnError) {
+  const std::filesystem::path not_ngsim = kDir / "notes.csv";
+  std::ofstream(not_ngsim) << "name,value\nalpha,1\nbeta,2\n";
+  const std::filesystem::path out = kDir / "o", report = kDir / "r";
+  EXPECT_EQ(RunCli(absl::StrCat("--ngsim ", not_ngsim.string(), " --out ", out.string(),
+                                " --report ", report.string())),
+            1);
+  EXPECT_THAT(Slurp(kDir / "stderr"), ::testing::HasSubstr("0 pieces from notes.csv"));
+  EXPECT_FALSE(std::filesystem::exists(out));
+  EXPECT_TRUE(std::filesystem::exists(report));  // the counts that say why
+  // NGSIM input whose frame bounds exclude every piece.
+  EXPECT_EQ(RunCli(absl::StrCat("--ngsim ", input_, " --out ", out.string(), " --report ",
+                                report.string(), " --frames 100000-")),
+            1);
+  EXPECT_THAT(Slurp(kDir / "stderr"), ::testing::HasSubstr("0 pieces from in.csv"));
+  EXPECT_FALSE(std::filesystem::exists(out));
 }
 
 TEST_F(DatasetCommandTest, StrictModeFailsWithTheLine) {
@@ -96,6 +166,11 @@ TEST_F(DatasetCommandTest, BadFlagsAreUsageErrors) {
         absl::StrCat("--ngsim ", input_, io, " --neighbours nearest"),
         absl::StrCat("--ngsim ", input_, io, " --stride 0"),
         absl::StrCat("--ngsim ", input_, io, " --seed -1"),
+        absl::StrCat("--ngsim ", input_, io, " --stride 2147483648"),
+        absl::StrCat("--ngsim ", input_, io, " --test_fraction nan"),
+        absl::StrCat("--ngsim ", input_, io, " --test_fraction 1.5"),
+        absl::StrCat("--ngsim ", input_, io, " --epochs 3"),
+        absl::StrCat("--ngsim ", input_, io, " ", input_),
         absl::StrCat("--ngsim ", input_, io, " --bogus 1")}) {
     EXPECT_EQ(RunCli(flags), 2) << flags;
   }

@@ -11,7 +11,7 @@ target_compile_definitions(training_parity_tests PRIVATE TRAJPRED_PYTHON="${Pyth
 
 trajpred_test(training_cli_tests
   SOURCES cli_test.cc
-  LIBS trajpred_training trajpred_dataset
+  LIBS trajpred_training trajpred_dataset trajpred_util
   LABELS "asan")
 target_compile_definitions(training_cli_tests PRIVATE TRAJPRED_BINARY="$<TARGET_FILE:trajpred>")
 add_dependencies(training_cli_tests trajpred)

@@ -1,19 +1,29 @@
 // End to end through the `trajpred` binary: train → evaluate → plot on a small synthetic
-// dataset file, and the errors a user gets for bad flags.
+// dataset file, predict on the client's scene file, what the weights record of their origin,
+// and the errors a user gets for bad flags or unusable results.
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "model/core/model_params.h"
+#include "model/core/predictor.h"
+#include "model/core/scene_layout.h"
 #include "model/dataset/dataset_file.h"
+#include "model/dataset/provenance.h"
 #include "model/training/synthetic_dataset.h"
 #include "model/weights/model_file.h"
+#include "util/version.h"
 
 namespace trajpred {
 namespace {
@@ -47,6 +57,29 @@ class CliTest : public ::testing::Test {
   std::string dir_;
 };
 
+using ::testing::HasSubstr;
+
+// The scene file the client's README uses.
+constexpr char kExampleScene[] = TRAJPRED_SOURCE_DIR "/examples/scene.json";
+using ::testing::Not;
+
+// The rows "t x y dx dy" of `trajpred predict`'s table.
+std::vector<std::vector<double>> PredictRows(const std::string& out) {
+  std::vector<std::vector<double>> rows;
+  for (absl::string_view line : absl::StrSplit(out, '\n')) {
+    std::vector<std::string> cells = absl::StrSplit(line, ' ', absl::SkipWhitespace());
+    std::vector<double> row;
+    for (const std::string& c : cells) {
+      char* end = nullptr;
+      const double v = std::strtod(c.c_str(), &end);
+      if (end == c.c_str() || *end != '\0') break;
+      row.push_back(v);
+    }
+    if (row.size() == 5) rows.push_back(row);
+  }
+  return rows;
+}
+
 TEST_F(CliTest, TrainEvaluatePlot) {
   ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch cnn_lstm --epochs 2 --out ",
                              dir_, "/m.safetensors --csv ", dir_, "/log.csv --checkpoint ", dir_,
@@ -64,6 +97,15 @@ TEST_F(CliTest, TrainEvaluatePlot) {
     EXPECT_TRUE(model->metadata.count(key)) << key;
   }
   EXPECT_EQ(model->metadata["epochs"], "2");
+  // Provenance: the dataset by its pieces and a path that is not this machine's, the trainer by
+  // its version and commit.
+  absl::StatusOr<Dataset> dataset = ReadDatasetFile(dir_ + "/d.tpds");
+  ASSERT_TRUE(dataset.ok()) << dataset.status();
+  EXPECT_EQ(model->metadata["dataset_sha256"], DatasetSha256(*dataset));
+  EXPECT_EQ(model->metadata["dataset"], RecordedPath(dir_ + "/d.tpds"));
+  EXPECT_FALSE(std::filesystem::path(model->metadata["dataset"]).is_absolute());
+  EXPECT_EQ(model->metadata["trainer_version"], ProjectVersion());
+  EXPECT_EQ(model->metadata["trainer_commit"], GitCommit());
 
   // A rerun with the finished checkpoint trains nothing more and writes the same weights.
   ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch cnn_lstm --epochs 2 --out ",
@@ -82,12 +124,24 @@ TEST_F(CliTest, TrainEvaluatePlot) {
   EXPECT_NE(table.find("Phase: during"), std::string::npos) << table;
   EXPECT_NE(Slurp(dir_ + "/t.json").find("\"by_phase\""), std::string::npos);
 
+  // Two weights files as a comma list: two rows besides the baseline.
+  ASSERT_EQ(Run(absl::StrCat("evaluate --dataset=", dir_, "/d.tpds --subset=train --weights=", dir_,
+                             "/m.safetensors,", dir_, "/m2.safetensors")),
+            0)
+      << Slurp(dir_ + "/err");
+  EXPECT_THAT(Slurp(dir_ + "/out"), HasSubstr("on the train pieces"));
+  EXPECT_THAT(Slurp(dir_ + "/out"),
+              HasSubstr(absl::StrCat("| cnn_lstm (", dir_, "/m2.safetensors)")));
+
+  // The figures' directory is created, parents included.
+  const std::string figs = dir_ + "/figs/deeper";
+  ASSERT_FALSE(std::filesystem::exists(dir_ + "/figs"));
   ASSERT_EQ(Run(absl::StrCat("plot --dataset ", dir_, "/d.tpds --weights ", dir_,
-                             "/m.safetensors --out-dir ", dir_)),
+                             "/m.safetensors --out_dir ", figs)),
             0)
       << Slurp(dir_ + "/err");
   for (const char* phase : {"before", "during", "after"}) {
-    const std::string svg = Slurp(absl::StrCat(dir_, "/fig_", phase, ".svg"));
+    const std::string svg = Slurp(absl::StrCat(figs, "/fig_", phase, ".svg"));
     EXPECT_EQ(svg.rfind("<svg", 0), 0u) << phase;
     EXPECT_NE(svg.find("cnn_lstm"), std::string::npos) << phase;
     EXPECT_NE(svg.find("</svg>"), std::string::npos) << phase;
@@ -95,21 +149,132 @@ TEST_F(CliTest, TrainEvaluatePlot) {
 }
 
 TEST_F(CliTest, BadFlagsAreNamed) {
-  EXPECT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch lstm9 --out ", dir_, "/x")),
-            1);
-  EXPECT_NE(Slurp(dir_ + "/err").find("lstm9"), std::string::npos) << Slurp(dir_ + "/err");
+  // Usage errors (exit 2) name the flag.
+  const std::string io = absl::StrCat(" --dataset ", dir_, "/d.tpds --out ", dir_, "/x");
+  for (const auto& [args, named] : std::vector<std::pair<std::string, std::string>>{
+           {absl::StrCat("train", io, " --arch lstm9"), "lstm9"},
+           {absl::StrCat("train", io), "--arch"},
+           {absl::StrCat("train --dataset ", dir_, "/d.tpds --arch cnn_lstm"), "--out"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --epochs 0"), "--epochs"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --epochs 2147483648"), "--epochs"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --batch 65537"), "--batch"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --lr nan"), "--lr"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --lr 0"), "--lr"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --seed -1"), "--seed"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --ngsim x"), "--ngsim"},
+           {absl::StrCat("evaluate --dataset ", dir_, "/d.tpds --subset all"), "--subset"},
+           {absl::StrCat("evaluate --dataset ", dir_, "/d.tpds --weights a b"), "'b'"},
+           {"evaluate", "--dataset"},
+           {absl::StrCat("plot --dataset ", dir_, "/d.tpds --vehicle -3"), "--vehicle"},
+           {"predict --weights a,b", "--weights"},
+           {"predict --bogus 1", "--bogus"},
+       }) {
+    EXPECT_EQ(Run(args), 2) << args;
+    EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr(named)) << args;
+  }
+  // Failures (exit 1) name the file or value.
   EXPECT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/missing.tpds --arch cnn_lstm --out ", dir_,
                              "/x")),
             1);
-  EXPECT_NE(Slurp(dir_ + "/err").find("missing.tpds"), std::string::npos);
-  EXPECT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch cnn_lstm")), 2);
-  EXPECT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch cnn_lstm --epochs 0 --out ",
-                             dir_, "/x")),
-            1);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("missing.tpds"));
   EXPECT_EQ(Run(absl::StrCat("evaluate --dataset ", dir_, "/d.tpds --weights ", dir_, "/d.tpds")),
             1);
   EXPECT_EQ(Run(absl::StrCat("plot --dataset ", dir_, "/d.tpds --vehicle 999999")), 1);
-  EXPECT_NE(Slurp(dir_ + "/err").find("999999"), std::string::npos);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("999999"));
+}
+
+TEST_F(CliTest, HelpListsTheCommandsOwnFlags) {
+  ASSERT_EQ(Run("train --help"), 0);
+  const std::string help = Slurp(dir_ + "/out");
+  EXPECT_THAT(help, HasSubstr("usage: trajpred train"));
+  for (const char* flag :
+       {"--dataset", "--arch", "--epochs (default: 20)", "--seed (default: 1)"}) {
+    EXPECT_THAT(help, HasSubstr(flag));
+  }
+  EXPECT_THAT(help, Not(HasSubstr("--ngsim")));
+  EXPECT_THAT(help, Not(HasSubstr("--scene")));
+  ASSERT_EQ(Run("evaluate --help"), 0);
+  EXPECT_THAT(Slurp(dir_ + "/out"), HasSubstr("comma list"));
+  ASSERT_EQ(Run("--version"), 0);
+  EXPECT_THAT(Slurp(dir_ + "/out"), HasSubstr(absl::StrCat("trajpred ", ProjectVersion())));
+  EXPECT_EQ(Run("fly"), 2);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("fly"));
+}
+
+TEST_F(CliTest, PredictReadsTheClientsSceneFile) {
+  ASSERT_EQ(Run(absl::StrCat("predict --scene ", kExampleScene)), 0) << Slurp(dir_ + "/err");
+  const std::vector<std::vector<double>> rows = PredictRows(Slurp(dir_ + "/out"));
+  ASSERT_EQ(rows.size(), static_cast<size_t>(kFuturePoints)) << Slurp(dir_ + "/out");
+  // The example's ego (slot 5) is at (7.03, 348.55) m now, driving ~23 m/s along y: the future is
+  // in the file's frame, in metres, and its feet columns are the offsets from the ego.
+  EXPECT_DOUBLE_EQ(rows[0][0], 0.5);
+  EXPECT_NEAR(rows[0][1], 7.0, 0.5);
+  EXPECT_NEAR(rows[0][2], 348.5 + 11.6, 2.0);
+  EXPECT_NEAR(rows[9][2], 348.5 + 116, 10.0);
+  for (const std::vector<double>& r : rows) {
+    EXPECT_NEAR(r[2] - 348.546, r[4] * kMetresPerFoot, 0.01);
+  }
+  // The same scene through a trained model.
+  ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch vanilla_lstm --epochs 1 ",
+                             "--quiet --out ", dir_, "/v.safetensors")),
+            0)
+      << Slurp(dir_ + "/err");
+  ASSERT_EQ(Run(absl::StrCat("predict --weights ", dir_, "/v.safetensors --scene ", kExampleScene)),
+            0)
+      << Slurp(dir_ + "/err");
+  EXPECT_THAT(Slurp(dir_ + "/out"), HasSubstr("model: vanilla_lstm"));
+  EXPECT_EQ(PredictRows(Slurp(dir_ + "/out")).size(), static_cast<size_t>(kFuturePoints));
+}
+
+TEST_F(CliTest, PredictRefusesWhatTheServerRefuses) {
+  const std::string old_format = dir_ + "/old.json", short_scene = dir_ + "/short.json";
+  std::ofstream(old_format) << "{\"scene\": []}";
+  std::string eight = Slurp(kExampleScene);
+  eight = eight.substr(0, eight.rfind(",\n  [[")) + "\n]}";  // the last track removed
+  std::ofstream(short_scene) << eight;
+  EXPECT_EQ(Run("predict --scene " + old_format), 1);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("\"tracks\""));
+  EXPECT_EQ(Run("predict --scene " + short_scene), 1);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("8 tracks"));
+  EXPECT_EQ(Run("predict --scene " + dir_ + "/none.json"), 1);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("none.json"));
+}
+
+TEST_F(CliTest, PredictRefusesANonFiniteFuture) {
+  // Weights that pass the loader's canary scene but overflow on a scene of larger coordinates
+  // (every tensor of a vanilla LSTM scaled up).
+  TensorMap tensors = TensorsFromParams(InitParams(Architecture::kVanillaLstm, 1));
+  for (auto& [name, tensor] : tensors) {
+    for (float& v : tensor.data) v *= 2e18f;
+  }
+  absl::StatusOr<ModelParams<float>> params =
+      ParamsFromTensors(Architecture::kVanillaLstm, tensors);
+  ASSERT_TRUE(params.ok()) << params.status();
+  const std::string weights = dir_ + "/overflow.safetensors";
+  ASSERT_TRUE(SaveModelFile(weights, *params, {}).ok());
+  ASSERT_TRUE(LoadModelFile(weights).ok());
+  // Nine tracks 3,000 ft (914 m) long ending at the ego's position now, lanes 12 ft apart.
+  std::vector<float> feet(kSceneFloats);
+  std::string json = "{\"tracks\": [";
+  for (int s = 0; s < kSlots; ++s) {
+    absl::StrAppend(&json, s ? "," : "", "[");
+    for (int t = 0; t < kHistoryPoints; ++t) {
+      const double x = (s / 3 - 1) * 12.0, y = -3000.0 + 200.0 * t;
+      feet[SceneIndex(s, t, 0)] = static_cast<float>(x);
+      feet[SceneIndex(s, t, 1)] = static_cast<float>(y);
+      absl::StrAppend(&json, t ? "," : "", "[", x * kMetresPerFoot, ",", y * kMetresPerFoot, "]");
+    }
+    absl::StrAppend(&json, "]");
+  }
+  absl::StrAppend(&json, "]}");
+  std::vector<float> future(kFutureFloats);
+  ASSERT_TRUE(MakePredictor(*params)->Predict(feet, absl::MakeSpan(future)).ok());
+  ASSERT_FALSE(std::isfinite(future[0]));  // the premise of the test
+  std::ofstream(dir_ + "/far.json") << json;
+
+  EXPECT_EQ(Run(absl::StrCat("predict --weights ", weights, " --scene ", dir_, "/far.json")), 1);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("non-finite"));
+  EXPECT_THAT(Slurp(dir_ + "/out"), Not(HasSubstr("nan")));
 }
 
 }  // namespace
