@@ -191,13 +191,10 @@ Json ReportJson(const DatasetBuild& build, EgoMode mode, double seconds) {
 
 // Zero pieces is never a dataset anyone wants; most often the input is not NGSIM, or the frame
 // or lane bounds exclude everything. The report says which.
-std::string NoPiecesMessage(const DatasetBuild& build, const std::string& report) {
-  std::vector<std::string> inputs;
+std::string NoPiecesMessage(const std::vector<std::string>& inputs, const DatasetBuild& build,
+                            const std::string& report) {
   int64_t rows = 0;
-  for (const SourceSummary& s : build.report.sources) {
-    inputs.push_back(s.path);
-    rows += s.read.rows_accepted;
-  }
+  for (const SourceSummary& s : build.report.sources) rows += s.read.rows_accepted;
   return absl::StrCat(
       "0 pieces from ", absl::StrJoin(inputs, ", "), " (", rows, " NGSIM rows accepted",
       rows == 0 ? ": is it an NGSIM trajectory file?" : "; see --lanes, --frames, --egos",
@@ -232,7 +229,7 @@ int Run(const std::vector<std::string>& args) {
     return CommandFailure(kName, absl::StrCat("--report: ", s.message()));
   }
   if (build->dataset.size() == 0)
-    return CommandFailure(kName, NoPiecesMessage(*build, report_path));
+    return CommandFailure(kName, NoPiecesMessage(inputs, *build, report_path));
   if (absl::Status s = WriteDatasetFile(out, build->dataset); !s.ok()) {
     return CommandFailure(kName, s.ToString());
   }

@@ -135,14 +135,14 @@ TEST_F(DatasetCommandTest, ZeroPiecesIsAnError) {
   EXPECT_EQ(RunCli(absl::StrCat("--ngsim ", not_ngsim.string(), " --out ", out.string(),
                                 " --report ", report.string())),
             1);
-  EXPECT_THAT(Slurp(kDir / "stderr"), ::testing::HasSubstr("0 pieces from notes.csv"));
+  EXPECT_THAT(Slurp(kDir / "stderr"), ::testing::HasSubstr("0 pieces from " + not_ngsim.string()));
   EXPECT_FALSE(std::filesystem::exists(out));
   EXPECT_TRUE(std::filesystem::exists(report));  // the counts that say why
   // NGSIM input whose frame bounds exclude every piece.
   EXPECT_EQ(RunCli(absl::StrCat("--ngsim ", input_, " --out ", out.string(), " --report ",
                                 report.string(), " --frames 100000-")),
             1);
-  EXPECT_THAT(Slurp(kDir / "stderr"), ::testing::HasSubstr("0 pieces from in.csv"));
+  EXPECT_THAT(Slurp(kDir / "stderr"), ::testing::HasSubstr("0 pieces from " + input_));
   EXPECT_FALSE(std::filesystem::exists(out));
 }
 
