@@ -1,9 +1,4 @@
 # The offline CLI `trajpred`: predict, dataset, train, evaluate, plot.
-add_library(trajpred_cli_args args.cc)
-target_include_directories(trajpred_cli_args PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(trajpred_cli_args PUBLIC absl::statusor absl::strings absl::str_format)
-trajpred_target(trajpred_cli_args)
-
 add_executable(trajpred main.cc shared_flags.cc predict_command.cc dataset_command.cc
   train_command.cc evaluate_command.cc plot_command.cc)
 target_link_libraries(trajpred PRIVATE trajpred_model trajpred_ngsim trajpred_training
