@@ -2,6 +2,7 @@
 // servable weights file whose metadata records where it came from and how well it does.
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -150,7 +151,10 @@ int Run(const std::vector<std::string>& args) {
   };
   nlohmann::json sources = nlohmann::json::array();
   for (const DatasetSource& src : data->sources) {
-    sources.push_back({{"path", src.path}, {"sha256", src.sha256}});
+    // Datasets written before paths were recorded portably may hold absolute ones.
+    const std::filesystem::path path(src.path);
+    sources.push_back({{"path", path.is_absolute() ? path.filename().string() : src.path},
+                       {"sha256", src.sha256}});
   }
   metadata["dataset_sources"] = sources.dump();
   double seconds = 0;

@@ -107,6 +107,18 @@ TEST_F(CliTest, TrainEvaluatePlot) {
   EXPECT_EQ(model->metadata["trainer_version"], ProjectVersion());
   EXPECT_EQ(model->metadata["trainer_commit"], GitCommit());
 
+  // A dataset written with an absolute source path (as older builds did) is not passed on.
+  Dataset absolute = *dataset;
+  absolute.sources[0].path = "/home/someone/data/x.csv";
+  ASSERT_TRUE(WriteDatasetFile(dir_ + "/abs.tpds", absolute).ok());
+  ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/abs.tpds --arch vanilla_lstm --epochs 1 ",
+                             "--quiet --out ", dir_, "/abs.safetensors")),
+            0)
+      << Slurp(dir_ + "/err");
+  const std::string sources = LoadModelFile(dir_ + "/abs.safetensors")->metadata["dataset_sources"];
+  EXPECT_THAT(sources, HasSubstr("\"path\":\"x.csv\""));
+  EXPECT_THAT(sources, Not(HasSubstr("/home")));
+
   // A rerun with the finished checkpoint trains nothing more and writes the same weights.
   ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch cnn_lstm --epochs 2 --out ",
                              dir_, "/m2.safetensors --checkpoint ", dir_, "/m.ckpt --quiet")),
