@@ -1,5 +1,7 @@
 #include "server/metrics.h"
 
+#include <utility>
+
 #include "absl/status/status.h"
 
 namespace trajpred::server {
@@ -19,6 +21,23 @@ prometheus::Histogram::BucketBoundaries LatencyBuckets() {
 
 prometheus::Histogram::BucketBoundaries BatchBuckets() {
   return {1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024, 2048, 4096};
+}
+
+prometheus::Gauge* AddGauge(prometheus::Registry& registry, const std::string& name,
+                            const std::string& help) {
+  return &prometheus::BuildGauge().Name(name).Help(help).Register(registry).Add({});
+}
+
+prometheus::Counter* AddCounter(prometheus::Registry& registry, const std::string& name,
+                                const std::string& help) {
+  return &prometheus::BuildCounter().Name(name).Help(help).Register(registry).Add({});
+}
+
+prometheus::Histogram* AddHistogram(prometheus::Registry& registry, const std::string& name,
+                                    const std::string& help,
+                                    prometheus::Histogram::BucketBoundaries buckets) {
+  return &prometheus::BuildHistogram().Name(name).Help(help).Register(registry).Add(
+      {}, std::move(buckets));
 }
 
 }  // namespace
@@ -51,7 +70,30 @@ Metrics::Metrics()
                    .Name("trajpred_queued_scenes")
                    .Help("Scenes waiting for an inference worker")
                    .Register(*registry_)
-                   .Add({})) {
+                   .Add({})),
+      capacity_(AddGauge(*registry_, "trajpred_queue_capacity_scenes",
+                         "Scenes the inference queue holds at most (--max_queued_scenes)")),
+      serving_(AddGauge(*registry_, "trajpred_serving",
+                        "1 while health is SERVING (the default model has weights and the server "
+                        "is not draining), else 0")),
+      streams_open_(
+          AddGauge(*registry_, "trajpred_stream_open_streams", "SceneStream calls open now")),
+      frames_received_(AddCounter(*registry_, "trajpred_stream_frames_received_total",
+                                  "SceneStream frames read")),
+      frames_predicted_(AddCounter(*registry_, "trajpred_stream_frames_predicted_total",
+                                   "SceneStream frames answered with predictions")),
+      frames_refused_(AddCounter(*registry_, "trajpred_stream_frames_refused_total",
+                                 "SceneStream frames answered with an error (a bad frame, or its "
+                                 "prediction could not run)")),
+      frames_skipped_(AddCounter(*registry_, "trajpred_stream_frames_skipped_total",
+                                 "SceneStream frames used for the tracks but not predicted (a "
+                                 "newer frame superseded them)")),
+      stream_vehicles_(AddHistogram(*registry_, "trajpred_stream_frame_vehicles",
+                                    "Vehicles in each predicted SceneStream frame",
+                                    BatchBuckets())),
+      frame_latency_(AddHistogram(*registry_, "trajpred_stream_frame_latency_seconds",
+                                  "SceneStream frame arrival to its result ready to write",
+                                  LatencyBuckets())) {
   for (int m = 0; m < kMethods; ++m) {
     for (int c = 0; c < kStatusCodes; ++c) {
       // grpc::StatusCode and absl::StatusCode number the codes alike.
@@ -104,5 +146,25 @@ void Metrics::SetModelVersion(absl::string_view model, absl::string_view version
 }
 
 void Metrics::SetQueuedScenes(double scenes) { queued_->Set(scenes); }
+
+void Metrics::SetQueueCapacity(double scenes) { capacity_->Set(scenes); }
+
+void Metrics::SetServing(bool serving) { serving_->Set(serving ? 1 : 0); }
+
+void Metrics::StreamOpened() { streams_open_->Increment(); }
+
+void Metrics::StreamClosed() { streams_open_->Decrement(); }
+
+void Metrics::RecordStreamFrameReceived() { frames_received_->Increment(); }
+
+void Metrics::RecordStreamFramePredicted(int vehicles, absl::Duration latency) {
+  frames_predicted_->Increment();
+  stream_vehicles_->Observe(vehicles);
+  frame_latency_->Observe(absl::ToDoubleSeconds(latency));
+}
+
+void Metrics::RecordStreamFrameRefused() { frames_refused_->Increment(); }
+
+void Metrics::RecordStreamFrameSkipped() { frames_skipped_->Increment(); }
 
 }  // namespace trajpred::server

@@ -1,6 +1,8 @@
 // The server's Prometheus metrics (served on their own port by main): requests by method and
 // status code, latency histograms for queue / compute / total, forward-pass batch sizes, reloads
-// and refusals by model, and the version each model serves. Thread-safe.
+// and refusals by model, the version each model serves, the queue's depth and bound, whether health
+// says SERVING, and the SceneStream's open streams, frames by fate, vehicles per frame and frame
+// latency. Thread-safe.
 #ifndef TRAJPRED_SERVER_METRICS_H_
 #define TRAJPRED_SERVER_METRICS_H_
 
@@ -43,6 +45,23 @@ class Metrics {
   void SetModelVersion(absl::string_view model, absl::string_view version,
                        absl::string_view architecture);
   void SetQueuedScenes(double scenes);
+  // The queue's bound (--max_queued_scenes), so that alerts can compare the depth with it.
+  void SetQueueCapacity(double scenes);
+  // Mirrors the health service: 1 while SERVING, 0 while NOT_SERVING.
+  void SetServing(bool serving);
+
+  // SceneStream. A frame read is received; it then ends predicted (a result without error, even
+  // with no vehicle to predict), refused (a result with an error: a bad frame, or its prediction
+  // could not run) or skipped (superseded by a newer frame, or an error that found the stream's
+  // result queue full).
+  void StreamOpened();
+  void StreamClosed();
+  void RecordStreamFrameReceived();
+  // vehicles: the frame's vehicles; latency: from the frame's arrival to its result being ready
+  // to write.
+  void RecordStreamFramePredicted(int vehicles, absl::Duration latency);
+  void RecordStreamFrameRefused();
+  void RecordStreamFrameSkipped();
 
  private:
   std::shared_ptr<prometheus::Registry> registry_;
@@ -52,6 +71,15 @@ class Metrics {
   prometheus::Family<prometheus::Counter>& reloads_;
   prometheus::Family<prometheus::Gauge>& versions_;
   prometheus::Gauge* queued_;
+  prometheus::Gauge* capacity_;
+  prometheus::Gauge* serving_;
+  prometheus::Gauge* streams_open_;
+  prometheus::Counter* frames_received_;
+  prometheus::Counter* frames_predicted_;
+  prometheus::Counter* frames_refused_;
+  prometheus::Counter* frames_skipped_;
+  prometheus::Histogram* stream_vehicles_;
+  prometheus::Histogram* frame_latency_;
   std::array<std::array<prometheus::Counter*, kStatusCodes>, kMethods> request_counters_{};
   std::array<std::array<prometheus::Histogram*, 3>, kMethods> latency_histograms_{};
   prometheus::Histogram* batch_histogram_;

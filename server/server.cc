@@ -190,6 +190,7 @@ class Server::HealthAndLog : public ReloadListener {
     const bool serving = registry->DefaultReady() && !draining_.load();
     health->SetServingStatus(serving);
     health->SetServingStatus("trajpred.v1.TrajectoryPredictor", serving);
+    metrics_->SetServing(serving);
   }
 
   Metrics* const metrics_;
@@ -242,6 +243,7 @@ absl::Status Server::Serve() {
   queue_options.max_queued_scenes = options_.max_queued_scenes;
   queue_options.inline_when_idle = options_.inline_when_idle;
   Metrics* metrics = metrics_.get();
+  metrics->SetQueueCapacity(static_cast<double>(options_.max_queued_scenes));
   queue_ = std::make_unique<InferenceQueue>(
       queue_options, [metrics](int scenes) { metrics->RecordBatch(scenes); },
       [metrics](int64_t queued) { metrics->SetQueuedScenes(static_cast<double>(queued)); });
@@ -257,8 +259,8 @@ absl::Status Server::Serve() {
   stream_options.tracks.max_tracked = options_.stream_max_vehicles * 4;
   stream_options.tracks.forget_after_us = absl::ToInt64Microseconds(options_.stream_forget_after);
   stream_options.bearer_token = options_.bearer_token;
-  stream_service_ =
-      std::make_unique<StreamService>(registry_.get(), queue_.get(), std::move(stream_options));
+  stream_service_ = std::make_unique<StreamService>(registry_.get(), queue_.get(), metrics,
+                                                    std::move(stream_options));
 
   std::shared_ptr<grpc::ServerCredentials> credentials = grpc::InsecureServerCredentials();
   if (!options_.tls_cert.empty()) {

@@ -8,6 +8,7 @@
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
 #include "model/core/scene_layout.h"
 #include "proto/codec/scene_codec.h"
 #include "server/rpc_common.h"
@@ -31,6 +32,7 @@ struct FrameCall {
   std::vector<float> futures;
   std::vector<float> fallback_futures;
   v1::FrameResult result;  // skipped frames and model already filled
+  absl::Time arrived;      // when the frame was read, for the latency metric
   std::atomic<int> pending{0};
   std::mutex mu;
   absl::Status error;  // the first failed job's
@@ -58,6 +60,7 @@ class StreamService::Reactor final
       return;
     }
     counted_ = true;
+    service_->metrics_->StreamOpened();
     StartRead(&request_);
   }
 
@@ -98,7 +101,10 @@ class StreamService::Reactor final
   }
 
   void OnDone() override {
-    if (counted_) service_->active_.fetch_sub(1);
+    if (counted_) {
+      service_->metrics_->StreamClosed();
+      service_->active_.fetch_sub(1);
+    }
     delete this;
   }
 
@@ -123,6 +129,7 @@ class StreamService::Reactor final
   }
 
   void Skip(int64_t frame_id) {
+    service_->metrics_->RecordStreamFrameSkipped();
     ++skipped_;
     if (static_cast<int>(skipped_ids_.size()) < kMaxSkippedIdsReported) {
       skipped_ids_.push_back(frame_id);
@@ -146,6 +153,7 @@ class StreamService::Reactor final
       End(grpc::StatusCode::INVALID_ARGUMENT, "a StreamRequest holds neither config nor frame");
       return;
     }
+    service_->metrics_->RecordStreamFrameReceived();
     const v1::SceneFrame& f = request_.frame();
     StreamFrameIn in;
     in.frame_id = f.frame_id();
@@ -170,12 +178,14 @@ class StreamService::Reactor final
       r.mutable_error()->set_code(static_cast<int>(s.code()));
       r.mutable_error()->set_message(std::string(s.message()));
       r.set_tracked_vehicles(tracks_.tracked());
+      service_->metrics_->RecordStreamFrameRefused();
       outbox_.push_back(std::move(r));
       return;
     }
     if (have_pending_) Skip(pending_frame_id_);
     have_pending_ = true;
     pending_frame_id_ = in.frame_id;
+    pending_arrived_ = absl::Now();
   }
 
   void Configure(const v1::StreamConfig& config) {
@@ -249,6 +259,7 @@ class StreamService::Reactor final
   bool StartPrediction(Actions* actions) {
     have_pending_ = false;
     auto call = std::make_shared<FrameCall>();
+    call->arrived = pending_arrived_;
     call->batch = tracks_.Build();
     v1::FrameResult& r = call->result;
     r.set_frame_id(call->batch.frame_id);
@@ -264,6 +275,7 @@ class StreamService::Reactor final
       r.mutable_error()->set_code(static_cast<int>(model.status().code()));
       r.mutable_error()->set_message(
           absl::StrCat("frame ", call->batch.frame_id, ": ", model.status().message()));
+      service_->metrics_->RecordStreamFrameRefused();
       outbox_.push_back(std::move(r));
       return false;
     }
@@ -276,6 +288,7 @@ class StreamService::Reactor final
     const int jobs = (call->batch.scene_of.empty() ? 0 : 1) + (call->fallback ? 1 : 0);
     if (jobs == 0) {
       Complete(*call);
+      CountResult(*call);
       outbox_.push_back(std::move(call->result));
       return false;
     }
@@ -331,6 +344,16 @@ class StreamService::Reactor final
     }
   }
 
+  // A completed frame is predicted or, when its prediction failed, refused.
+  void CountResult(const FrameCall& call) const {
+    if (call.result.has_error()) {
+      service_->metrics_->RecordStreamFrameRefused();
+      return;
+    }
+    service_->metrics_->RecordStreamFramePredicted(static_cast<int>(call.batch.vehicles.size()),
+                                                   absl::Now() - call.arrived);
+  }
+
   // Submits a frame's jobs; called without mu_.
   void Submit(const std::shared_ptr<FrameCall>& call) {
     auto job_for = [&](std::shared_ptr<const ServedModel> model, const std::vector<float>& scenes,
@@ -372,6 +395,7 @@ class StreamService::Reactor final
       std::lock_guard<std::mutex> lock(call->mu);
       Complete(*call);
     }
+    CountResult(*call);
     Actions actions;
     {
       std::lock_guard<std::mutex> lock(mu_);
@@ -405,6 +429,7 @@ class StreamService::Reactor final
   std::string fallback_name_;
   bool have_pending_ = false;  // the newest ingested frame awaits prediction
   int64_t pending_frame_id_ = 0;
+  absl::Time pending_arrived_;
   int64_t skipped_ = 0;
   std::vector<int64_t> skipped_ids_;
   std::deque<v1::FrameResult> outbox_;
@@ -417,8 +442,9 @@ class StreamService::Reactor final
   grpc::Status status_;
 };
 
-StreamService::StreamService(ModelRegistry* registry, InferenceQueue* queue, Options options)
-    : registry_(registry), queue_(queue), options_(std::move(options)) {
+StreamService::StreamService(ModelRegistry* registry, InferenceQueue* queue, Metrics* metrics,
+                             Options options)
+    : registry_(registry), queue_(queue), metrics_(metrics), options_(std::move(options)) {
   auto cv = std::make_shared<ServedModel>();
   cv->name = kConstantVelocity;
   cv->source_path = "(built in)";

@@ -16,6 +16,7 @@
 
 #include "grpcpp/grpcpp.h"
 #include "server/inference_queue.h"
+#include "server/metrics.h"
 #include "server/model_registry.h"
 #include "server/stream_tracks.h"
 #include "trajpred/v1/stream.grpc.pb.h"
@@ -30,7 +31,8 @@ class StreamService final : public trajpred::v1::SceneStream::CallbackService {
     std::string bearer_token;  // non-empty: "authorization: Bearer <token>" required
   };
 
-  StreamService(ModelRegistry* registry, InferenceQueue* queue, Options options);
+  // metrics counts the streams and their frames (see Metrics); it must outlive the service.
+  StreamService(ModelRegistry* registry, InferenceQueue* queue, Metrics* metrics, Options options);
 
   grpc::ServerBidiReactor<trajpred::v1::StreamRequest, trajpred::v1::FrameResult>* StreamScene(
       grpc::CallbackServerContext* ctx) override;
@@ -41,6 +43,7 @@ class StreamService final : public trajpred::v1::SceneStream::CallbackService {
   std::shared_ptr<const ServedModel> builtin_constant_velocity_;
   ModelRegistry* const registry_;
   InferenceQueue* const queue_;
+  Metrics* const metrics_;
   const Options options_;
   std::atomic<int> active_{0};
 };
