@@ -1,0 +1,291 @@
+"""The trajpred.v1 client: numpy scenes in metres in, numpy futures out, typed errors."""
+import dataclasses
+import random
+import time
+from typing import Dict, Iterable, Iterator, List, Optional, Tuple, Union
+
+import grpc
+import numpy as np
+
+from . import errors
+from ._proto.grpc.health.v1 import health_pb2, health_pb2_grpc
+from ._proto.trajpred.v1 import stream_pb2, stream_pb2_grpc, trajpred_pb2, trajpred_pb2_grpc
+
+SCENE_SHAPE = (9, 16, 2)  # slots in the order of docs/API.md, 16 points 0.2 s apart, (x, y) m
+FUTURE_SHAPE = (10, 2)  # t+0.5 s ... t+5.0 s, (x, y) m, the caller's frame
+_RETRYABLE = (grpc.StatusCode.UNAVAILABLE, grpc.StatusCode.RESOURCE_EXHAUSTED)
+
+
+@dataclasses.dataclass(frozen=True)
+class TlsConfig:
+    """TLS to the server. ca: PEM file of the server's CA (None: the system's roots);
+    cert/key: PEM files of a client certificate (mTLS); server_name: the name to check in the
+    server's certificate instead of the target's host."""
+
+    ca: Optional[str] = None
+    cert: Optional[str] = None
+    key: Optional[str] = None
+    server_name: Optional[str] = None
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelRef:
+    name: str
+    version: str  # SHA-256 of the weights file
+    architecture: str
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelInfo:
+    name: str
+    is_default: bool
+    loaded: bool
+    architecture: str
+    version: str
+    source_path: str
+    loaded_at_unix_ms: int
+    metadata: Dict[str, str]
+    reloads: int
+    reload_failures: int
+    last_reload_error: str
+    last_reload_error_unix_ms: int
+
+
+@dataclasses.dataclass
+class BatchResult:
+    """trajectories[i] is scene i's future ([n, 10, 2]; NaN where errors has i); errors maps
+    the index of each refused scene to its exception (an InvalidArgument with scene, slot,
+    point); model is the one version every trajectory comes from."""
+
+    trajectories: np.ndarray
+    errors: Dict[int, errors.TrajpredError]
+    model: ModelRef
+
+    def raise_for_errors(self):
+        """Raises the first scene's error, if any."""
+        if self.errors:
+            raise self.errors[min(self.errors)]
+
+
+@dataclasses.dataclass(frozen=True)
+class VehiclePrediction:
+    future: np.ndarray  # [10, 2] metres, the caller's frame
+    neighbour_ids: Tuple[int, ...]  # slot order, index 4 the vehicle itself, -1 empty
+    model: ModelRef
+    fallback: bool  # answered by the stream's fallback model
+
+
+@dataclasses.dataclass(frozen=True)
+class FrameResult:
+    """One answered frame. error is set (an exception, not raised) when the frame was refused;
+    the stream goes on."""
+
+    frame_id: int
+    time_us: int
+    predictions: Dict[int, VehiclePrediction]  # by vehicle id
+    incomplete: Dict[int, str]  # vehicle id -> why it was not predicted by the model
+    model: Optional[ModelRef]
+    skipped_frames: int
+    skipped_frame_ids: Tuple[int, ...]
+    tracked_vehicles: int
+    error: Optional[errors.TrajpredError] = None
+
+
+# A frame for stream(): (frame_id, time_us, vehicles), vehicles an iterable of
+# (id, lane, x, y) or an array [k, 4] of them, in metres in a fixed road frame.
+Frame = Tuple[int, int, Union[np.ndarray, Iterable[Tuple[int, int, float, float]]]]
+
+
+class Client:
+    """A connection to a trajpred server.
+
+    target: "host:port". token: the bearer token (--auth_token_file on the server). tls: None
+    for plaintext, True for TLS with the system's roots, or a TlsConfig. timeout: seconds each
+    unary call may take in all, retries and their waits included (a deadline). retries: how
+    many more attempts a call that failed with UNAVAILABLE or RESOURCE_EXHAUSTED gets, waiting
+    backoff, 2 x backoff, ... (at most max_backoff, with jitter) in between. model: the default
+    registry name for calls that name none ("" is the server's default).
+    """
+
+    def __init__(self, target: str = "127.0.0.1:50051", token: Optional[str] = None,
+                 tls: Union[None, bool, TlsConfig] = None, timeout: float = 10.0,
+                 retries: int = 3, backoff: float = 0.05, max_backoff: float = 1.0,
+                 model: str = ""):
+        if timeout is not None and timeout <= 0:
+            raise ValueError(f"timeout: must be > 0 seconds, got {timeout}")
+        if retries < 0:
+            raise ValueError(f"retries: must be >= 0, got {retries}")
+        self.timeout, self.retries = timeout, retries
+        self.backoff, self.max_backoff = backoff, max_backoff
+        self.model = model
+        self._metadata = (("authorization", f"Bearer {token}"),) if token else ()
+        options = [("grpc.max_receive_message_length", 256 << 20)]
+        if tls is None or tls is False:
+            self._channel = grpc.insecure_channel(target, options=options)
+        else:
+            cfg = TlsConfig() if tls is True else tls
+            credentials = grpc.ssl_channel_credentials(
+                root_certificates=_read(cfg.ca, "tls.ca"),
+                private_key=_read(cfg.key, "tls.key"),
+                certificate_chain=_read(cfg.cert, "tls.cert"))
+            if cfg.server_name:
+                options.append(("grpc.ssl_target_name_override", cfg.server_name))
+            self._channel = grpc.secure_channel(target, credentials, options=options)
+        self._predictor = trajpred_pb2_grpc.TrajectoryPredictorStub(self._channel)
+        self._stream = stream_pb2_grpc.SceneStreamStub(self._channel)
+        self._health = health_pb2_grpc.HealthStub(self._channel)
+
+    def close(self):
+        self._channel.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def predict(self, scene, model: Optional[str] = None, return_model: bool = False):
+        """scene: [9, 16, 2] metres → the ego's future [10, 2] (and its ModelRef when
+        return_model)."""
+        request = trajpred_pb2.PredictRequest(model=self._model(model),
+                                              scene=_scene_pb(np.asarray(scene), "scene"))
+        reply = self._call(self._predictor.Predict, request)
+        future = _points(reply.trajectory.points)
+        return (future, _model_ref(reply.model)) if return_model else future
+
+    def batch_predict(self, scenes, model: Optional[str] = None) -> BatchResult:
+        """scenes: [n, 9, 16, 2] metres (or a sequence of [9, 16, 2]) → a BatchResult. A bad
+        scene fails only itself; call-level errors (unknown model, too many scenes, queue full)
+        raise."""
+        scenes = np.asarray(scenes, dtype=np.float64)
+        if scenes.ndim != 4 or scenes.shape[1:] != SCENE_SHAPE:
+            raise ValueError(f"scenes: expected shape (n, 9, 16, 2), got {scenes.shape}")
+        request = trajpred_pb2.BatchPredictRequest(
+            model=self._model(model),
+            scenes=[_scene_pb(s, f"scenes[{i}]") for i, s in enumerate(scenes)])
+        reply = self._call(self._predictor.BatchPredict, request)
+        trajectories = np.full((len(scenes),) + FUTURE_SHAPE, np.nan)
+        errs = {}
+        for i, r in enumerate(reply.results):
+            if r.WhichOneof("result") == "trajectory":
+                trajectories[i] = _points(r.trajectory.points)
+            else:
+                errs[i] = errors.from_wire_code(
+                    r.error.code, r.error.message, scene=i,
+                    slot=r.error.slot if r.error.slot > 0 else None,
+                    point=r.error.point if r.error.point >= 0 else None)
+        return BatchResult(trajectories, errs, _model_ref(reply.model))
+
+    def stream(self, frames: Iterable[Frame], model: Optional[str] = None,
+               fallback_model: str = "", timeout: Optional[float] = None
+               ) -> Iterator[FrameResult]:
+        """Streams road frames (see Frame) and yields one FrameResult per answered frame, as
+        they come. The server predicts the newest frame when it is free and reports the others
+        as skipped; frames are read from `frames` as gRPC sends them, so a generator that waits
+        for the previous result gives a lock-step replay. No retries: a failed stream raises."""
+        config = stream_pb2.StreamConfig(model=self._model(model), fallback_model=fallback_model)
+
+        def requests():
+            yield stream_pb2.StreamRequest(config=config)
+            for frame_id, time_us, vehicles in frames:
+                yield stream_pb2.StreamRequest(frame=_frame_pb(frame_id, time_us, vehicles))
+
+        call = self._stream.StreamScene(requests(), timeout=timeout, metadata=self._metadata)
+        try:
+            for r in call:
+                yield _frame_result(r)
+        except grpc.RpcError as e:
+            raise errors.from_rpc_error(e) from None
+        finally:
+            call.cancel()
+
+    def model_info(self, model: Optional[str] = None) -> ModelInfo:
+        reply = self._call(self._predictor.GetModelInfo,
+                           trajpred_pb2.GetModelInfoRequest(model=self._model(model)))
+        return _model_info(reply.info)
+
+    def list_models(self) -> List[ModelInfo]:
+        """Every registry entry, sorted by name; the default one has is_default."""
+        reply = self._call(self._predictor.ListModels, trajpred_pb2.ListModelsRequest())
+        return [_model_info(m) for m in reply.models]
+
+    def health(self, service: str = "") -> str:
+        """The grpc.health.v1 status name: "SERVING", "NOT_SERVING", ..."""
+        reply = self._call(self._health.Check, health_pb2.HealthCheckRequest(service=service))
+        return health_pb2.HealthCheckResponse.ServingStatus.Name(reply.status)
+
+    def _model(self, model):
+        return self.model if model is None else model
+
+    def _call(self, method, request):
+        deadline = None if self.timeout is None else time.monotonic() + self.timeout
+        wait = self.backoff
+        for attempt in range(self.retries + 1):
+            remaining = None if deadline is None else deadline - time.monotonic()
+            if remaining is not None and remaining <= 0:
+                raise errors.DeadlineExceeded(f"the {self.timeout} s deadline passed")
+            try:
+                return method(request, timeout=remaining, metadata=self._metadata)
+            except grpc.RpcError as e:
+                if e.code() not in _RETRYABLE or attempt == self.retries:
+                    raise errors.from_rpc_error(e) from None
+                pause = random.uniform(0.5, 1.0) * min(wait, self.max_backoff)
+                if deadline is not None and time.monotonic() + pause >= deadline:
+                    raise errors.from_rpc_error(e) from None
+                time.sleep(pause)
+                wait *= 2
+
+
+def _read(path, what):
+    if path is None:
+        return None
+    try:
+        with open(path, "rb") as f:
+            return f.read()
+    except OSError as e:
+        raise ValueError(f"{what}: cannot read {path}: {e.strerror}") from None
+
+
+def _scene_pb(scene, what):
+    if scene.shape != SCENE_SHAPE:
+        raise ValueError(f"{what}: expected shape {SCENE_SHAPE} (slots, points, x/y in metres), "
+                         f"got {scene.shape}")
+    Point, Track = trajpred_pb2.Point, trajpred_pb2.Track
+    return trajpred_pb2.Scene(tracks=[Track(points=[Point(x=x, y=y) for x, y in track.tolist()])
+                                      for track in scene])
+
+
+def _frame_pb(frame_id, time_us, vehicles):
+    Vehicle = stream_pb2.VehicleObservation
+    rows = vehicles.tolist() if isinstance(vehicles, np.ndarray) else vehicles
+    return stream_pb2.SceneFrame(
+        frame_id=int(frame_id), time_us=int(time_us),
+        vehicles=[Vehicle(id=int(i), lane=int(lane), x=x, y=y) for i, lane, x, y in rows])
+
+
+def _points(points):
+    return np.array([(p.x, p.y) for p in points], dtype=np.float64).reshape(-1, 2)
+
+
+def _model_ref(m):
+    return ModelRef(m.name, m.version, m.architecture)
+
+
+def _model_info(m):
+    return ModelInfo(m.name, m.is_default, m.loaded, m.architecture, m.version, m.source_path,
+                     m.loaded_at_unix_ms, dict(m.metadata), m.reloads, m.reload_failures,
+                     m.last_reload_error, m.last_reload_error_unix_ms)
+
+
+def _frame_result(r):
+    error = errors.from_wire_code(r.error.code, r.error.message) if r.HasField("error") else None
+    return FrameResult(
+        frame_id=r.frame_id, time_us=r.time_us,
+        predictions={p.vehicle_id: VehiclePrediction(_points(p.future.points),
+                                                     tuple(p.neighbour_ids),
+                                                     _model_ref(p.model), p.fallback)
+                     for p in r.predictions},
+        incomplete={v.vehicle_id: v.reason for v in r.incomplete},
+        model=_model_ref(r.model) if r.HasField("model") else None,
+        skipped_frames=r.skipped_frames, skipped_frame_ids=tuple(r.skipped_frame_ids),
+        tracked_vehicles=r.tracked_vehicles, error=error)

@@ -1,0 +1,155 @@
+"""trajpred_client.stream against the real server: a lock-step replay of the shared NGSIM
+chunk's first frames (predictions equal the C++ client's offline scene for the same vehicle and
+frame), frame and config errors, and the stream metrics on the live server's /metrics."""
+import csv
+import json
+import queue
+import subprocess
+import threading
+import time
+from collections import defaultdict
+
+import numpy as np
+import pytest
+
+import trajpred_client as tc
+
+FT = 0.3048
+FIRST_FRAME, LAST_FRAME = 8, 180  # the road fills up from about frame 140
+
+
+def ngsim_frames(path, first, last):
+    """(frame_id, time_us, [(id, lane, x, y)] in metres) for NGSIM frames first..last."""
+    by_frame = defaultdict(list)
+    with open(path, newline="") as f:
+        for row in csv.DictReader(f):
+            frame = int(row["Frame_ID"])
+            if first <= frame <= last:
+                by_frame[frame].append((int(row["Vehicle_ID"]), int(row["Lane_ID"]),
+                                        float(row["Local_X"]) * FT, float(row["Local_Y"]) * FT))
+    return [(f, f * 100_000, sorted(by_frame[f])) for f in sorted(by_frame)]
+
+
+def lockstep(client, frames, **kwargs):
+    """Sends each frame once the previous one's result has arrived."""
+    ready = queue.Queue()
+
+    def requests():
+        for frame in frames:
+            yield frame
+            ready.get(timeout=30)
+
+    results = []
+    for r in client.stream(requests(), **kwargs):
+        results.append(r)
+        ready.put(None)
+    return results
+
+
+def test_replay_of_the_shared_chunk(server, client_binary, ngsim_csv):
+    frames = ngsim_frames(ngsim_csv, FIRST_FRAME, LAST_FRAME)
+    assert len(frames) == LAST_FRAME - FIRST_FRAME + 1
+    with tc.Client(server.target) as client:
+        results = lockstep(client, frames, fallback_model="vanilla_lstm")
+    assert [r.frame_id for r in results] == [f[0] for f in frames]
+    assert all(r.error is None and r.skipped_frames == 0 for r in results)
+    # 3 s of history (30 frames) before the first complete neighbourhood can be predicted.
+    predicted = [(r.frame_id, v, p) for r in results for v, p in r.predictions.items()
+                 if not p.fallback]
+    assert predicted and min(f for f, _, _ in predicted) >= FIRST_FRAME + 30
+    assert all(p.model.name == "cnn_lstm" and p.neighbour_ids[4] == v for _, v, p in predicted)
+    assert any(p.fallback and p.model.name == "vanilla_lstm"
+               for r in results for p in r.predictions.values())
+    # The stream's scene of a vehicle is the offline pipeline's: the same future to 1e-3 m.
+    for frame, vehicle, p in predicted[:: max(1, len(predicted) // 5)]:
+        out = subprocess.run([client_binary, "predict", f"--ngsim={ngsim_csv}",
+                              f"--vehicle={vehicle}", f"--frame={frame}", "--json",
+                              f"--target={server.target}"], check=True, capture_output=True,
+                             text=True, timeout=60).stdout
+        np.testing.assert_allclose(p.future, np.array(json.loads(out)["trajectory"]), rtol=0,
+                                   atol=1e-3, err_msg=f"vehicle {vehicle} frame {frame}")
+
+
+def test_frame_errors_do_not_end_the_stream(server):
+    frames = [(1, 100_000, [(1, 1, 0.0, 0.0)]),
+              (2, 100_000, [(1, 1, 0.0, 1.0)]),  # time not after the previous frame's
+              (3, 200_000, [(1, 1, 0.0, float("nan"))]),
+              (4, 300_000, np.array([[1, 1, 0.0, 2.0]]))]
+    with tc.Client(server.target) as client:
+        results = {r.frame_id: r for r in lockstep(client, frames)}
+    assert isinstance(results[2].error, tc.InvalidArgument)
+    assert "frame 2" in results[2].error.details
+    assert isinstance(results[3].error, tc.InvalidArgument)
+    assert results[1].error is None and results[4].error is None
+    assert results[4].incomplete and 1 in results[4].incomplete
+
+
+def test_bad_config_ends_the_stream(server):
+    frames = [(1, 0, [(1, 1, 0.0, 0.0)])]
+    with tc.Client(server.target) as client:
+        with pytest.raises(tc.NotFound, match="config.model"):
+            list(client.stream(frames, model="nope"))
+        with pytest.raises(tc.InvalidArgument, match="config.fallback_model"):
+            list(client.stream(frames, fallback_model="cnn_lstm"))
+
+
+def highway(n_frames, lanes=3, per_lane=4):
+    """Synthetic traffic: per_lane vehicles in each lane, 25 m apart, at 30 m/s, 10 Hz."""
+    for k in range(n_frames):
+        vehicles = [(lane * 100 + i + 1, lane, 3.7 * (lane - 0.5), 25.0 * i + 3.0 * k)
+                    for lane in range(1, lanes + 1) for i in range(per_lane)]
+        yield (k, k * 100_000, vehicles)
+
+
+def wait_for(condition, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.05)
+    return True
+
+
+def test_stream_metrics(server):
+    names = ["received", "predicted", "skipped", "refused"]
+
+    def counts():
+        m = server.metrics()
+        c = {n: m[f"trajpred_stream_frames_{n}_total"] for n in names}
+        c["latency"] = m["trajpred_stream_frame_latency_seconds_count"]
+        c["vehicles"] = m["trajpred_stream_frame_vehicles_sum"]
+        c["open"] = m["trajpred_stream_open_streams"]
+        return c
+
+    assert wait_for(lambda: counts()["open"] == 0)
+    before = counts()
+    frames = list(highway(40))
+    frames.insert(20, (999, frames[19][1], frames[19][2]))  # refused: time not increasing
+    opened = threading.Event()
+    go = threading.Event()
+
+    def requests():
+        yield frames[0]
+        opened.set()
+        go.wait(30)
+        yield from frames[1:]  # as fast as gRPC sends: some are skipped
+
+    with tc.Client(server.target) as client:
+        results = []
+        consumer = threading.Thread(target=lambda: results.extend(client.stream(requests())))
+        consumer.start()
+        assert opened.wait(30)
+        assert wait_for(lambda: counts()["open"] == before["open"] + 1)
+        go.set()
+        consumer.join(60)
+        assert not consumer.is_alive()
+    assert wait_for(lambda: counts()["open"] == before["open"])
+    after = counts()
+    d = {k: after[k] - before[k] for k in after}
+    assert d["received"] == len(frames)
+    assert d["predicted"] + d["skipped"] + d["refused"] == len(frames)
+    assert d["refused"] == 1
+    assert d["predicted"] == sum(1 for r in results if r.error is None)
+    assert d["skipped"] == sum(r.skipped_frames for r in results)
+    assert d["latency"] == d["predicted"]
+    assert d["vehicles"] == 12 * d["predicted"]
