@@ -10,6 +10,8 @@ packages=(
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   nlohmann-json3-dev zlib1g-dev libssl-dev openssl prometheus-cpp-dev
   python3 python3-torch python3-numpy python3-grpcio python3-protobuf
+  python3-pytest python3-yaml python3-venv python3-pip python3-setuptools python3-wheel
+  prometheus
 )
 
 missing=()

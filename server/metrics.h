@@ -53,7 +53,7 @@ class Metrics {
   // SceneStream. A frame read is received; it then ends predicted (a result without error, even
   // with no vehicle to predict), refused (a result with an error: a bad frame, or its prediction
   // could not run) or skipped (superseded by a newer frame, or an error that found the stream's
-  // result queue full).
+  // result queue full). A frame still waiting when its stream is cancelled is none of these.
   void StreamOpened();
   void StreamClosed();
   void RecordStreamFrameReceived();

@@ -191,3 +191,15 @@ def test_bad_client_arguments():
         tc.Client("127.0.0.1:1", timeout=0)
     with pytest.raises(ValueError, match="tls.ca: cannot read /nonexistent.pem"):
         tc.Client("127.0.0.1:1", tls=tc.TlsConfig(ca="/nonexistent.pem"))
+
+
+def test_readme_example_runs(server, capsys, monkeypatch):
+    with open(os.path.join(SOURCE_DIR, "README.md")) as f:
+        readme = f.read()
+    start = readme.index("```python\n", readme.index("## Python client")) + len("```python\n")
+    example = readme[start:readme.index("```", start)]
+    assert "127.0.0.1:50051" in example
+    monkeypatch.chdir(SOURCE_DIR)
+    exec(compile(example.replace("127.0.0.1:50051", server.target), "README.md", "exec"), {})
+    out = capsys.readouterr().out
+    assert "NOT_FOUND: no model named 'nope'" in out and "\n39 {1: array(" in out, out

@@ -1,7 +1,7 @@
 # The server's tests: the concurrent core in-process (TSan), the Server in-process and the real
 # binary end to end (ASan+UBSan: gRPC from Debian is not TSan-instrumented, and its hand-offs
-# between threads, through its own uninstrumented locks, would read as races), and a Python
-# client.
+# between threads, through its own uninstrumented locks, would read as races). The Python
+# client's tests are in tests/kit.
 add_library(trajpred_server_testing server_process.cc)
 target_link_libraries(trajpred_server_testing PUBLIC trajpred_model trajpred_proto GTest::gtest)
 target_compile_definitions(trajpred_server_testing PRIVATE
@@ -37,16 +37,6 @@ trajpred_test(server_reload_tests
   LIBS trajpred_server_testing trajpred_server_lib trajpred_client_lib
   LABELS "asan")
 add_dependencies(server_reload_tests trajpred-server)
-
-# A client in another language: Python's gRPC with stubs from our proto, answers checked against
-# the PyTorch reference (skipped, exit 77, without python3-grpcio or python3-torch).
-if(Python3_EXECUTABLE)
-  add_test(NAME server_python_client
-    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python_client_test.py
-            $<TARGET_FILE:trajpred-server>)
-  set_tests_properties(server_python_client PROPERTIES
-    LABELS "asan" SKIP_RETURN_CODE 77 TIMEOUT 120)
-endif()
 
 trajpred_test(server_security_tests
   SOURCES security_test.cc
