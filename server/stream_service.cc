@@ -394,8 +394,8 @@ class StreamService::Reactor final
     {
       std::lock_guard<std::mutex> lock(call->mu);
       Complete(*call);
+      CountResult(*call);
     }
-    CountResult(*call);
     Actions actions;
     {
       std::lock_guard<std::mutex> lock(mu_);

@@ -184,17 +184,26 @@ class Client:
         as skipped; frames are read from `frames` as gRPC sends them, so a generator that waits
         for the previous result gives a lock-step replay. No retries: a failed stream raises."""
         config = stream_pb2.StreamConfig(model=self._model(model), fallback_model=fallback_model)
+        # gRPC reads `frames` on its own thread and only cancels the call when that raises: the
+        # exception is kept to be raised here instead of a bare CANCELLED.
+        failure = []
 
         def requests():
             yield stream_pb2.StreamRequest(config=config)
-            for frame_id, time_us, vehicles in frames:
-                yield stream_pb2.StreamRequest(frame=_frame_pb(frame_id, time_us, vehicles))
+            try:
+                for k, frame in enumerate(frames):
+                    yield stream_pb2.StreamRequest(frame=_frame_pb(k, frame))
+            except Exception as e:
+                failure.append(e)
+                raise
 
         call = self._stream.StreamScene(requests(), timeout=timeout, metadata=self._metadata)
         try:
             for r in call:
                 yield _frame_result(r)
         except grpc.RpcError as e:
+            if failure:
+                raise failure[0] from None
             raise errors.from_rpc_error(e) from None
         finally:
             call.cancel()
@@ -255,12 +264,18 @@ def _scene_pb(scene, what):
                                       for track in scene])
 
 
-def _frame_pb(frame_id, time_us, vehicles):
-    Vehicle = stream_pb2.VehicleObservation
-    rows = vehicles.tolist() if isinstance(vehicles, np.ndarray) else vehicles
-    return stream_pb2.SceneFrame(
-        frame_id=int(frame_id), time_us=int(time_us),
-        vehicles=[Vehicle(id=int(i), lane=int(lane), x=x, y=y) for i, lane, x, y in rows])
+def _frame_pb(k, frame):
+    try:
+        frame_id, time_us, vehicles = frame
+        rows = vehicles.tolist() if isinstance(vehicles, np.ndarray) else vehicles
+        Vehicle = stream_pb2.VehicleObservation
+        return stream_pb2.SceneFrame(
+            frame_id=int(frame_id), time_us=int(time_us),
+            vehicles=[Vehicle(id=int(i), lane=int(lane), x=float(x), y=float(y))
+                      for i, lane, x, y in rows])
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"frames[{k}]: expected (frame_id, time_us, [(id, lane, x, y), ...]): "
+                         f"{e}") from None
 
 
 def _points(points):

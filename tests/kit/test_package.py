@@ -24,11 +24,12 @@ def test_pip_install_in_a_fresh_venv(server, tmp_path):
                              text=True, timeout=300, env=env, cwd=tmp_path)
     assert install.returncode == 0, install.stdout + install.stderr
     probe = ("import trajpred_client as tc, numpy as np, json, sys\n"
-             f"scene = np.array(json.load(open({os.path.join(SOURCE_DIR, 'examples', 'scene.json')!r}))['tracks'])\n"
-             f"c = tc.Client({server.target!r})\n"
+             "scene = np.array(json.load(open(sys.argv[1]))['tracks'])\n"
+             "c = tc.Client(sys.argv[2])\n"
              "print(tc.__file__, c.predict(scene).shape, c.health())\n")
-    run = subprocess.run([str(venv / "bin" / "python"), "-c", probe], capture_output=True,
-                         text=True, timeout=60, env=env, cwd=tmp_path)
+    scene = os.path.join(SOURCE_DIR, "examples", "scene.json")
+    run = subprocess.run([str(venv / "bin" / "python"), "-c", probe, scene, server.target],
+                         capture_output=True, text=True, timeout=60, env=env, cwd=tmp_path)
     assert run.returncode == 0, run.stderr
     path, shape = run.stdout.split()[0], " ".join(run.stdout.split()[1:3])
     assert path.startswith(str(venv)), path

@@ -153,3 +153,10 @@ def test_stream_metrics(server):
     assert d["skipped"] == sum(r.skipped_frames for r in results)
     assert d["latency"] == d["predicted"]
     assert d["vehicles"] == 12 * d["predicted"]
+
+
+def test_a_malformed_frame_raises_in_the_caller(server):
+    frames = [(1, 0, [(1, 1, 0.0, 0.0)]), (2, 100_000, [(1, 1, 0.0)])]
+    with tc.Client(server.target) as client:
+        with pytest.raises(ValueError, match=r"frames\[1\]: expected \(frame_id, time_us"):
+            list(client.stream(frames))
