@@ -1,5 +1,5 @@
-# The clients: trajpred-client (predict, batch, info, list, health, example-scene, replay) and
-# trajpred-load.
+# The clients: trajpred-client (predict, batch, info, list, health, example-scene, replay,
+# score) and trajpred-load.
 
 # Scenes on the wire: generated ones and JSON files.
 add_library(trajpred_client_lib generated_scenes.cc scene_json.cc)
@@ -21,7 +21,8 @@ target_include_directories(trajpred_replay_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(trajpred_replay_lib PUBLIC trajpred_ngsim trajpred_proto)
 trajpred_target(trajpred_replay_lib)
 
-add_executable(trajpred-client client_main.cc shared_flags.cc ngsim_scene.cc replay.cc)
+add_executable(trajpred-client client_main.cc shared_flags.cc ngsim_scene.cc replay.cc
+  replay_progress.cc replay_predictions.cc replay_rmse.cc)
 target_link_libraries(trajpred-client PRIVATE trajpred_client_connection trajpred_client_lib
   trajpred_replay_lib trajpred_ngsim trajpred_util nlohmann_json::nlohmann_json)
 trajpred_target(trajpred-client)

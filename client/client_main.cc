@@ -357,6 +357,7 @@ int Run(int argc, char** argv) {
        {"seed"},
        ExampleScene},
       ReplayCommand(),
+      ScoreCommand(),
   };
   for (Command& command : commands)
     command.run = NoPositionals(command.name, std::move(command.run));

@@ -1,11 +1,14 @@
 #include "client/replay.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -19,6 +22,9 @@
 #include "absl/strings/str_split.h"
 #include "client/connection.h"
 #include "client/replay_frames.h"
+#include "client/replay_predictions.h"
+#include "client/replay_progress.h"
+#include "client/replay_rmse.h"
 #include "client/shared_flags.h"
 #include "model/ngsim/ngsim_reader.h"
 #include "model/ngsim/pieces.h"
@@ -38,6 +44,15 @@ ABSL_FLAG(std::string, fallback_model, "",
 ABSL_FLAG(std::string, offline_model, "",
           "also run the offline pipeline (every-vehicle pieces of the same frames, all lanes) "
           "through this weights file and print its RMSE next to the stream's");
+ABSL_FLAG(std::string, out, "",
+          "write every prediction to this file, CSV (.csv) or JSON Lines (.jsonl): frame, time_us, "
+          "vehicle, model, version, fallback, x1,y1 … x10,y10 (metres, point k at t + 0.5·k s), "
+          "neighbour0 … neighbour8 (slot order, -1 empty)");
+ABSL_FLAG(std::string, out_format, "", "csv or jsonl (default: from the extension of --out)");
+ABSL_FLAG(std::string, progress, "auto",
+          "on: a progress line on stderr (rewritten every second on a terminal, a new line every "
+          "5 s otherwise); auto: on when stderr is a terminal; off");
+ABSL_FLAG(std::string, predictions, "", "score: the predictions file replay --out wrote");
 
 namespace trajpred::client {
 namespace {
@@ -46,9 +61,10 @@ namespace v1 = trajpred::v1;
 using Clock = std::chrono::steady_clock;
 
 constexpr char kWho[] = "trajpred-client replay";
+constexpr char kScoreWho[] = "trajpred-client score";
 
-int Fail(const std::string& what) {
-  std::fprintf(stderr, "%s: %s\n", kWho, what.c_str());
+int Fail(const char* who, const std::string& what) {
+  std::fprintf(stderr, "%s: %s\n", who, what.c_str());
   return 1;
 }
 
@@ -86,47 +102,60 @@ absl::StatusOr<std::optional<std::pair<int32_t, int32_t>>> ParseFrames(const std
   return std::make_pair(a, b);
 }
 
-double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  // Nearest rank.
-  const size_t rank = static_cast<size_t>(std::ceil(p * static_cast<double>(v.size())));
-  return v[std::clamp<size_t>(rank, 1, v.size()) - 1];
+// --progress against whether stderr is a terminal.
+absl::StatusOr<ProgressStyle> ParseProgress(const std::string& progress) {
+  const bool terminal = isatty(STDERR_FILENO) == 1;
+  if (progress == "off") return ProgressStyle::kNone;
+  if (progress == "on") return terminal ? ProgressStyle::kInPlace : ProgressStyle::kLines;
+  // A pipe or a log gets the report at the end only unless asked: periodic lines would be
+  // interleaved with whatever else the caller captures there.
+  if (progress == "auto") return terminal ? ProgressStyle::kInPlace : ProgressStyle::kNone;
+  return absl::InvalidArgumentError(
+      absl::StrCat("--progress '", progress, "' is not auto, on or off"));
 }
 
-// Squared errors at 1…5 s (future indices 1, 3, 5, 7, 9) against the file's own future.
-struct Rmse {
-  int64_t n = 0;
-  double sum[5] = {};
-  void Add(const NgsimRecording& rec, const v1::VehiclePrediction& p, int32_t frame) {
-    const NgsimTrack* t = rec.FindTrack(p.vehicle_id());
-    if (t == nullptr || !t->has_frame(frame + kFutureFrames) || p.future().points_size() != 10) {
-      return;
-    }
-    ++n;
-    for (int h = 0; h < 5; ++h) {
-      const int k = 2 * h + 1;
-      const NgsimRow& r = rec.row(*t, frame + kFutureStepFrames * (k + 1));
-      const double dx = p.future().points(k).x() - r.x * kMetresPerFoot;
-      const double dy = p.future().points(k).y() - r.y * kMetresPerFoot;
-      sum[h] += dx * dx + dy * dy;
-    }
+// --period, checked before the file is read.
+absl::StatusOr<int32_t> ParsePeriod() {
+  const int32_t period = absl::GetFlag(FLAGS_period).value_or(0);
+  if (period < 0) {
+    return absl::InvalidArgumentError(absl::StrCat("--period must be >= 0, got ", period));
   }
-  void AddPiece(const float* future, const float* truth) {
-    ++n;
-    for (int h = 0; h < 5; ++h) {
-      const int k = 2 * h + 1;
-      const double dx = (future[FutureIndex(k, 0)] - truth[FutureIndex(k, 0)]) * kMetresPerFoot;
-      const double dy = (future[FutureIndex(k, 1)] - truth[FutureIndex(k, 1)]) * kMetresPerFoot;
-      sum[h] += dx * dx + dy * dy;
-    }
+  return period;
+}
+
+// The --ngsim file, of which recording --period is replayed or scored against.
+absl::StatusOr<NgsimFile> ReadRecordings(const std::string& ngsim, int32_t period) {
+  absl::StatusOr<std::string> bytes = ReadFileBytes(ngsim);
+  if (!bytes.ok()) return absl::NotFoundError(absl::StrCat("--ngsim: ", bytes.status().message()));
+  NgsimReadOptions read_options;
+  read_options.location = absl::GetFlag(FLAGS_location);
+  absl::StatusOr<NgsimFile> file = ParseNgsim(ngsim, *bytes, read_options);
+  if (!file.ok()) return file.status();
+  if (period >= static_cast<int64_t>(file->recordings.size())) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--period ", period, ": the file holds ", file->recordings.size(), " recording period(s)"));
   }
-  void Print(const char* who) const {
-    std::printf("| %s | %lld |", who, static_cast<long long>(n));
-    for (double s : sum) std::printf(" %.4f |", n ? std::sqrt(s / n) : NAN);
-    std::printf("\n");
+  if (file->recordings[period].tracks.empty()) {
+    return absl::InvalidArgumentError("the recording period holds no tracks");
   }
-};
+  if (file->report.tracks_dropped > 0) {
+    std::fprintf(stderr, "note: %lld tracks with problems were dropped while reading\n",
+                 static_cast<long long>(file->report.tracks_dropped));
+  }
+  return file;
+}
+
+// The 20 values HorizonRmse takes, from a streamed prediction (empty unless it has 10 points).
+std::vector<double> FuturePoints(const v1::VehiclePrediction& p) {
+  std::vector<double> xy;
+  if (p.future().points_size() != 10) return xy;
+  xy.reserve(20);
+  for (const v1::Point& point : p.future().points()) {
+    xy.push_back(point.x());
+    xy.push_back(point.y());
+  }
+  return xy;
+}
 
 int Replay(const std::vector<std::string>&) {
   const std::string ngsim = absl::GetFlag(FLAGS_ngsim);
@@ -137,24 +166,34 @@ int Replay(const std::vector<std::string>&) {
   const absl::StatusOr<std::optional<std::pair<int32_t, int32_t>>> range =
       ParseFrames(absl::GetFlag(FLAGS_frames));
   if (!range.ok()) return UsageError(kWho, range.status().message());
-  const int32_t period = absl::GetFlag(FLAGS_period).value_or(0);
-  if (period < 0) return UsageError(kWho, absl::StrCat("--period must be >= 0, got ", period));
+  const absl::StatusOr<int32_t> period = ParsePeriod();
+  if (!period.ok()) return UsageError(kWho, period.status().message());
+  const absl::StatusOr<ProgressStyle> progress_style = ParseProgress(absl::GetFlag(FLAGS_progress));
+  if (!progress_style.ok()) return UsageError(kWho, progress_style.status().message());
+  const std::string out_path = absl::GetFlag(FLAGS_out);
+  std::optional<PredictionsFormat> out_format;
+  if (!out_path.empty() || !absl::GetFlag(FLAGS_out_format).empty()) {
+    if (out_path.empty()) return UsageError(kWho, "--out_format goes with --out FILE");
+    absl::StatusOr<PredictionsFormat> format =
+        ChoosePredictionsFormat(out_path, absl::GetFlag(FLAGS_out_format));
+    if (!format.ok()) return UsageError(kWho, format.status().message());
+    out_format = *format;
+  }
   absl::StatusOr<Connection> connection = Connection::FromFlags();
   if (!connection.ok()) return UsageError(kWho, connection.status().message());
   const std::string offline_model = absl::GetFlag(FLAGS_offline_model);
 
-  absl::StatusOr<std::string> bytes = ReadFileBytes(ngsim);
-  if (!bytes.ok()) return Fail(absl::StrCat("--ngsim: ", bytes.status().message()));
-  NgsimReadOptions read_options;
-  read_options.location = absl::GetFlag(FLAGS_location);
-  absl::StatusOr<NgsimFile> file = ParseNgsim(ngsim, *bytes, read_options);
-  if (!file.ok()) return Fail(std::string(file.status().message()));
-  if (period >= static_cast<int64_t>(file->recordings.size())) {
-    return Fail(absl::StrCat("--period ", period, ": the file holds ", file->recordings.size(),
-                             " recording period(s)"));
+  // Before the file is read, so that a bad path fails at once.
+  std::unique_ptr<PredictionsWriter> out;
+  if (out_format) {
+    absl::StatusOr<std::unique_ptr<PredictionsWriter>> opened =
+        PredictionsWriter::Open(out_path, *out_format);
+    if (!opened.ok()) return Fail(kWho, std::string(opened.status().message()));
+    out = *std::move(opened);
   }
-  const NgsimRecording& rec = file->recordings[period];
-  if (rec.tracks.empty()) return Fail("the recording period holds no tracks");
+  absl::StatusOr<NgsimFile> file = ReadRecordings(ngsim, *period);
+  if (!file.ok()) return Fail(kWho, std::string(file.status().message()));
+  const NgsimRecording& rec = file->recordings[*period];
   const FrameIndex frames(rec);
   int32_t first = INT32_MAX;
   int32_t last = INT32_MIN;
@@ -164,16 +203,12 @@ int Replay(const std::vector<std::string>&) {
   }
   if (*range) {
     if ((*range)->first > last || (*range)->second < first) {
-      return Fail(absl::StrCat("--frames ", absl::GetFlag(FLAGS_frames),
-                               " selects no frame of the recording (frames ", first, "-", last,
-                               ")"));
+      return Fail(
+          kWho, absl::StrCat("--frames ", absl::GetFlag(FLAGS_frames),
+                             " selects no frame of the recording (frames ", first, "-", last, ")"));
     }
     first = std::max(first, (*range)->first);
     last = std::min(last, (*range)->second);
-  }
-  if (file->report.tracks_dropped > 0) {
-    std::fprintf(stderr, "note: %lld tracks with problems were dropped while reading\n",
-                 static_cast<long long>(file->report.tracks_dropped));
   }
 
   auto stub = v1::SceneStream::NewStub(connection->NewChannel());
@@ -185,16 +220,15 @@ int Replay(const std::vector<std::string>&) {
     v1::StreamRequest config;
     config.mutable_config()->set_model(absl::GetFlag(FLAGS_model));
     config.mutable_config()->set_fallback_model(absl::GetFlag(FLAGS_fallback_model));
-    if (!stream->Write(config)) return Fail(Describe(stream->Finish()));
+    if (!stream->Write(config)) return Fail(kWho, Describe(stream->Finish()));
   }
 
   const int64_t total = last - first + 1;
-  std::vector<Clock::time_point> sent_at(total);
-  std::mutex mu;  // guards sent_at between the writer and the reader
   std::mutex step_mu;
   std::condition_variable step_cv;
   int64_t answered_upto = first - 1;  // lockstep: the newest frame with a result
   bool reader_done = false;
+  ReplayProgress progress(stderr, *progress_style, first, total, pace->speedup);
   const Clock::time_point start = Clock::now();
   std::thread writer([&] {
     for (int32_t f = first; f <= last; ++f) {
@@ -208,16 +242,12 @@ int Replay(const std::vector<std::string>&) {
       }
       v1::StreamRequest r;
       *r.mutable_frame() = NgsimSceneFrame(frames, f);
-      {
-        std::lock_guard<std::mutex> lock(mu);
-        sent_at[f - first] = Clock::now();
-      }
+      progress.Sent(f);
       if (!stream->Write(r)) break;
     }
     stream->WritesDone();
   });
 
-  std::vector<double> latency_ms;
   std::vector<double> predicted_per_frame;
   std::vector<double> incomplete_per_frame;
   int64_t fallback = 0;
@@ -225,19 +255,15 @@ int Replay(const std::vector<std::string>&) {
   int64_t skipped = 0;
   int64_t errors = 0;
   std::map<std::string, int64_t> versions;
-  Rmse model_rmse;
-  Rmse fallback_rmse;
+  HorizonRmse model_rmse;
+  HorizonRmse fallback_rmse;
   std::string first_error;
+  absl::Status out_status;
   v1::FrameResult r;
   while (stream->Read(&r)) {
-    const Clock::time_point now = Clock::now();
+    progress.Read(r);
     ++results;
     skipped += r.skipped_frames();
-    const int64_t i = r.frame_id() - first;
-    if (i >= 0 && i < total) {
-      std::lock_guard<std::mutex> lock(mu);
-      latency_ms.push_back(std::chrono::duration<double, std::milli>(now - sent_at[i]).count());
-    }
     if (r.has_error()) {
       ++errors;
       if (first_error.empty()) first_error = r.error().message();
@@ -246,16 +272,21 @@ int Replay(const std::vector<std::string>&) {
       for (const v1::VehiclePrediction& p : r.predictions()) {
         if (p.fallback()) {
           ++fallback;
-          fallback_rmse.Add(rec, p, static_cast<int32_t>(r.frame_id()));
+          fallback_rmse.Add(rec, p.vehicle_id(), r.frame_id(), FuturePoints(p));
         } else {
           ++predicted;
-          model_rmse.Add(rec, p, static_cast<int32_t>(r.frame_id()));
+          model_rmse.Add(rec, p.vehicle_id(), r.frame_id(), FuturePoints(p));
         }
       }
       ++versions[absl::StrCat(r.model().name(), " ", r.model().architecture(), " ",
                               r.model().version().substr(0, 12))];
       predicted_per_frame.push_back(static_cast<double>(predicted));
       incomplete_per_frame.push_back(static_cast<double>(r.incomplete_size()));
+    }
+    if (out != nullptr && out_status.ok()) {
+      out_status = out->Add(r);
+      // Predictions that cannot be saved are not worth computing.
+      if (!out_status.ok()) ctx.TryCancel();
     }
     if (pace->lockstep) {
       std::lock_guard<std::mutex> lock(step_mu);
@@ -269,8 +300,11 @@ int Replay(const std::vector<std::string>&) {
     step_cv.notify_all();
   }
   writer.join();
+  progress.Finish();
   const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
   grpc::Status status = stream->Finish();
+  if (out != nullptr && out_status.ok()) out_status = out->Close();
+  if (!out_status.ok()) return Fail(kWho, std::string(out_status.message()));
 
   auto mean = [](const std::vector<double>& v) {
     double s = 0;
@@ -301,17 +335,20 @@ int Replay(const std::vector<std::string>&) {
           : *std::max_element(predicted_per_frame.begin(), predicted_per_frame.end()),
       mean(incomplete_per_frame), static_cast<long long>(fallback));
   std::printf("per-frame latency (send -> result) ms: p50 %.2f p90 %.2f p99 %.2f max %.2f\n",
-              Percentile(latency_ms, 0.5), Percentile(latency_ms, 0.9),
-              Percentile(latency_ms, 0.99), Percentile(latency_ms, 1.0));
-  std::printf(
-      "\nRMSE (m) against the file's own future (predictions whose 5 s future is in the file):\n"
-      "| predictions | n | 1 s | 2 s | 3 s | 4 s | 5 s |\n|---|---|---|---|---|---|---|\n");
-  model_rmse.Print("model");
-  if (fallback_rmse.n > 0) fallback_rmse.Print("fallback");
+              progress.LatencyMs(0.5), progress.LatencyMs(0.9), progress.LatencyMs(0.99),
+              progress.LatencyMs(1.0));
+  if (out != nullptr) {
+    std::printf("wrote %lld predictions to %s\n", static_cast<long long>(out->rows()),
+                out_path.c_str());
+  }
+  std::printf("\n%s%s\n", kRmseTableHeader, model_rmse.Row("model").c_str());
+  if (fallback_rmse.n() > 0) std::printf("%s\n", fallback_rmse.Row("fallback").c_str());
   if (!offline_model.empty()) {
     // The dataset builder's pieces of the same frames, every vehicle, all lanes.
     absl::StatusOr<LoadedModel> offline = LoadModelFile(offline_model);
-    if (!offline.ok()) return Fail(absl::StrCat("--offline_model: ", offline.status().message()));
+    if (!offline.ok()) {
+      return Fail(kWho, absl::StrCat("--offline_model: ", offline.status().message()));
+    }
     std::vector<Ego> egos;
     for (const NgsimTrack& t : rec.tracks) egos.push_back(Ego{&t, -1});
     PieceOptions options;
@@ -326,36 +363,82 @@ int Replay(const std::vector<std::string>&) {
     std::vector<float> futures(pieces.size() * kFutureFloats);
     if (absl::Status s = offline->predictor->Predict(pieces.scenes, absl::MakeSpan(futures));
         !s.ok()) {
-      return Fail(std::string(s.message()));
+      return Fail(kWho, std::string(s.message()));
     }
-    Rmse offline_rmse;
+    HorizonRmse offline_rmse;
     for (size_t i = 0; i < pieces.size(); ++i) {
       offline_rmse.AddPiece(futures.data() + i * kFutureFloats, pieces.future(i));
     }
-    offline_rmse.Print(absl::StrCat("offline pieces, ", ArchitectureName(offline->architecture),
-                                    " ", offline->version.substr(0, 12))
-                           .c_str());
+    std::printf("%s\n",
+                offline_rmse
+                    .Row(absl::StrCat("offline pieces, ", ArchitectureName(offline->architecture),
+                                      " ", offline->version.substr(0, 12)))
+                    .c_str());
   }
-  if (!status.ok()) return Fail(Describe(status));
+  if (!status.ok()) return Fail(kWho, Describe(status));
+  return 0;
+}
+
+int Score(const std::vector<std::string>&) {
+  const std::string path = absl::GetFlag(FLAGS_predictions);
+  if (path.empty()) return UsageError(kScoreWho, "--predictions FILE is required");
+  const std::string ngsim = absl::GetFlag(FLAGS_ngsim);
+  if (ngsim.empty()) return UsageError(kScoreWho, "--ngsim FILE is required");
+  const absl::StatusOr<int32_t> period = ParsePeriod();
+  if (!period.ok()) return UsageError(kScoreWho, period.status().message());
+
+  absl::StatusOr<std::vector<PredictionRow>> rows = ReadPredictions(path);
+  if (!rows.ok()) return Fail(kScoreWho, absl::StrCat("--predictions: ", rows.status().message()));
+  absl::StatusOr<NgsimFile> file = ReadRecordings(ngsim, *period);
+  if (!file.ok()) return Fail(kScoreWho, std::string(file.status().message()));
+  const NgsimRecording& rec = file->recordings[*period];
+  HorizonRmse model_rmse;
+  HorizonRmse fallback_rmse;
+  const int64_t n = static_cast<int64_t>(rows->size());
+  int64_t fallback = 0;
+  for (const PredictionRow& row : *rows) {
+    fallback += row.fallback;
+    (row.fallback ? fallback_rmse : model_rmse).Add(rec, row.vehicle, row.frame, row.future);
+  }
+  std::printf("scored %s: %lld predictions (model %lld, fallback %lld) against %s\n", path.c_str(),
+              static_cast<long long>(n), static_cast<long long>(n - fallback),
+              static_cast<long long>(fallback), ngsim.c_str());
+  std::printf("\n%s%s\n", kRmseTableHeader, model_rmse.Row("model").c_str());
+  if (fallback_rmse.n() > 0) std::printf("%s\n", fallback_rmse.Row("fallback").c_str());
   return 0;
 }
 
 }  // namespace
 
 Command ReplayCommand() {
-  std::vector<std::string> flags = {"ngsim",    "rate",  "frames",         "period",
-                                    "location", "model", "fallback_model", "offline_model"};
+  std::vector<std::string> flags = {"ngsim",    "rate",       "frames",         "period",
+                                    "location", "model",      "fallback_model", "offline_model",
+                                    "out",      "out_format", "progress"};
   for (std::string& name : ConnectionFlagNames()) {
     if (name != "timeout") flags.push_back(std::move(name));
   }
   return {"replay",
           "stream an NGSIM file to SceneStream and report RMSE, vehicles per frame and latency",
           "usage: trajpred-client replay --ngsim FILE [--rate 1x|Nx|max|lockstep] [--frames A-B] "
-          "[flags]\n"
+          "[--out FILE.csv|FILE.jsonl] [flags]\n"
           "Streams every vehicle of every frame to SceneStream and reports RMSE at 1-5 s against\n"
           "the file's own future, vehicles predicted per frame and per-frame latency. The stream\n"
-          "has no deadline: it lasts as long as the file.",
+          "has no deadline: it lasts as long as the file. --out saves every prediction, one row\n"
+          "per vehicle and frame (columns: see --out; JSON Lines has \"future\": [[x, y] x 10]\n"
+          "and \"neighbours\": [9 ids] instead of the numbered columns); `trajpred-client score`\n"
+          "computes the same RMSE from that file.",
           std::move(flags), Replay};
+}
+
+Command ScoreCommand() {
+  return {"score",
+          "RMSE at 1-5 s of a replay's saved predictions against an NGSIM file's recorded future",
+          "usage: trajpred-client score --predictions FILE --ngsim FILE [--period N] "
+          "[--location L]\n"
+          "Reads the CSV or JSON Lines file `trajpred-client replay --out` wrote and prints the\n"
+          "RMSE table replay prints, model and fallback predictions apart. Calls no server.",
+          {"predictions", "ngsim", "period", "location"},
+          Score};
 }
 
 }  // namespace trajpred::client
