@@ -1,5 +1,8 @@
 #include "client/replay_progress.h"
 
+#include <sys/ioctl.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -81,7 +84,13 @@ void ReplayProgress::Run() {
   std::unique_lock<std::mutex> lock(mu_);
   for (Clock::time_point next = start_ + interval;; next += interval) {
     const bool stopped = stop_cv_.wait_until(lock, next, [this] { return stop_; });
-    const std::string line = Line(stopped);
+    std::string line = Line(stopped);
+    // A line longer than the terminal would wrap, and \r would then rewrite only its last part.
+    winsize size = {};
+    if (style_ == ProgressStyle::kInPlace && ioctl(fileno(out_), TIOCGWINSZ, &size) == 0 &&
+        size.ws_col > 1 && line.size() >= size.ws_col) {
+      line.resize(size.ws_col - 1);
+    }
     std::fprintf(out_, "%s%s%s%s", begin, line.c_str(), end,
                  stopped && style_ == ProgressStyle::kInPlace ? "\n" : "");
     std::fflush(out_);
@@ -91,13 +100,8 @@ void ReplayProgress::Run() {
 
 std::string ReplayProgress::Line(bool done) const {
   const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
-  const int64_t predicted = results_ - errors_;
-  std::string line = absl::StrFormat(
-      "sent %d/%d frames, predicted %d (%.1f frames/s), skipped %d", sent_, total_, predicted,
-      elapsed > 0 ? static_cast<double>(predicted) / elapsed : 0.0, skipped_);
-  if (errors_ > 0) absl::StrAppendFormat(&line, ", frame errors %d", errors_);
-  absl::StrAppendFormat(&line, ", latency p50 %.2f ms p99 %.2f ms", Percentile(latency_ms_, 0.5),
-                        Percentile(latency_ms_, 0.99));
+  std::string line = absl::StrFormat("sent %d/%d frames", sent_, total_);
+  // The time left comes first: a narrow terminal cuts the line's end.
   if (done) {
     absl::StrAppend(&line, ", done in ", MinutesSeconds(elapsed));
   } else if (speedup_ > 0) {
@@ -109,6 +113,12 @@ std::string ReplayProgress::Line(bool done) const {
     const double left = static_cast<double>(total_ - sent_) * elapsed / static_cast<double>(sent_);
     absl::StrAppend(&line, ", ETA ", MinutesSeconds(left));
   }
+  const int64_t predicted = results_ - errors_;
+  absl::StrAppendFormat(&line, ", predicted %d (%.1f/s), skipped %d", predicted,
+                        elapsed > 0 ? static_cast<double>(predicted) / elapsed : 0.0, skipped_);
+  if (errors_ > 0) absl::StrAppendFormat(&line, ", frame errors %d", errors_);
+  absl::StrAppendFormat(&line, ", latency p50 %.1f ms p99 %.1f ms", Percentile(latency_ms_, 0.5),
+                        Percentile(latency_ms_, 0.99));
   return line;
 }
 

@@ -1,10 +1,11 @@
 // What a replay has done so far, kept while it runs: frames sent, results read (predicted, frame
 // errors, frames the server skipped) and each frame's latency from its send to its result. The
-// end-of-replay report reads it, and it can print a progress line while the replay runs:
-//   sent 120/533 frames, predicted 118 (22.6 frames/s), skipped 0, latency p50 3.91 ms
-//   p99 30.04 ms, ETA 0:18
-// (one line) to a terminal, rewritten in place (\r) every second, or to a pipe or file as a new
-// line every five seconds. A last line ("…, done in 0:23") is printed when the replay ends.
+// end-of-replay report reads it, and it can print a progress line while the replay runs,
+//   sent 120/533 frames, ETA 0:41, predicted 118 (22.6/s), skipped 0, latency p50 3.9 ms …
+// (… p99 30.0 ms), to a terminal, rewritten in place (\r) every second and cut to the terminal's
+// width, or to a pipe or a file as a new line every five seconds. The time left follows the send
+// schedule of a finite rate, or else the send rate so far. A last line ("sent 533/533 frames,
+// done in 0:53, …") is printed when the replay ends.
 #ifndef TRAJPRED_CLIENT_REPLAY_PROGRESS_H_
 #define TRAJPRED_CLIENT_REPLAY_PROGRESS_H_
 

@@ -12,7 +12,7 @@ add_dependencies(stream_e2e_tests trajpred-server)
 
 trajpred_test(replay_cli_tests
   SOURCES replay_cli_test.cc
-  LIBS trajpred_server_testing
+  LIBS trajpred_server_testing trajpred_ngsim
   LABELS "asan")
 target_compile_definitions(replay_cli_tests PRIVATE
   TRAJPRED_CLIENT_BINARY="$<TARGET_FILE:trajpred-client>")
