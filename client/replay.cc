@@ -38,7 +38,8 @@ ABSL_FLAG(std::string, rate, "1x",
           "cannot keep up with are skipped) or lockstep (each frame after the previous result)");
 ABSL_FLAG(std::string, frames, "",
           "A-B: replay NGSIM frames A to B inclusive (default: the whole period)");
-ABSL_FLAG(std::string, location, "us-101", "combined CSVs: the location to replay");
+ABSL_FLAG(std::string, location, "us-101",
+          "combined CSVs: the location replayed or scored against");
 ABSL_FLAG(std::string, fallback_model, "",
           "answer incomplete neighbourhoods with this model (e.g. constant_velocity)");
 ABSL_FLAG(std::string, offline_model, "",
@@ -52,7 +53,7 @@ ABSL_FLAG(std::string, out_format, "", "csv or jsonl (default: from the extensio
 ABSL_FLAG(std::string, progress, "auto",
           "on: a progress line on stderr (rewritten every second on a terminal, a new line every "
           "5 s otherwise); auto: on when stderr is a terminal; off");
-ABSL_FLAG(std::string, predictions, "", "score: the predictions file replay --out wrote");
+ABSL_FLAG(std::string, predictions, "", "the CSV or JSON Lines file `replay --out` wrote");
 
 namespace trajpred::client {
 namespace {
