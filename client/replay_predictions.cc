@@ -95,53 +95,63 @@ std::string JsonLine(const PredictionRow& row) {
   return j.dump() + "\n";
 }
 
-// The records of a CSV text (RFC 4180: quoted fields may hold commas, quotes and line breaks),
-// each with the line it starts on.
-absl::StatusOr<std::vector<std::pair<int64_t, std::vector<std::string>>>> CsvRecords(
-    absl::string_view text, const std::string& path) {
-  std::vector<std::pair<int64_t, std::vector<std::string>>> records;
-  int64_t line = 1;
-  size_t i = 0;
-  while (i < text.size()) {
-    const int64_t start = line;
-    std::vector<std::string> fields(1);
-    bool end = false;
-    while (!end) {
-      if (i < text.size() && text[i] == '"') {
-        for (++i;; ++i) {
-          if (i >= text.size()) {
-            return absl::InvalidArgumentError(
-                absl::StrCat(path, " line ", start, ": a quoted field is not closed"));
-          }
-          if (text[i] == '"') {
-            if (i + 1 < text.size() && text[i + 1] == '"') {
-              fields.back() += '"';
-              ++i;
-            } else {
-              ++i;
-              break;
-            }
-          } else {
-            if (text[i] == '\n') ++line;
-            fields.back() += text[i];
-          }
+// Reads a CSV text one record at a time (RFC 4180: quoted fields may hold commas, quotes and
+// line breaks), so that a large file is never held as strings all at once.
+class CsvReader {
+ public:
+  CsvReader(absl::string_view text, const std::string& path) : text_(text), path_(path) {}
+
+  // The next non-blank record into *fields and the line it starts on into *line; false at the
+  // end of the text.
+  absl::StatusOr<bool> Next(std::vector<std::string>* fields, int64_t* line) {
+    for (;;) {
+      if (i_ >= text_.size()) return false;
+      *line = line_;
+      fields->assign(1, std::string());
+      for (bool end = false; !end; ++i_) {
+        if (i_ < text_.size() && text_[i_] == '"') {
+          if (absl::Status s = Quoted(&fields->back(), *line); !s.ok()) return s;
+        }
+        while (i_ < text_.size() && text_[i_] != ',' && text_[i_] != '\n') {
+          fields->back() += text_[i_++];
+        }
+        if (i_ >= text_.size() || text_[i_] == '\n') {
+          end = true;
+          ++line_;
+        } else {
+          fields->emplace_back();
         }
       }
-      while (i < text.size() && text[i] != ',' && text[i] != '\n') fields.back() += text[i++];
-      if (i >= text.size() || text[i] == '\n') {
-        end = true;
-        ++line;
-      } else {
-        fields.emplace_back();
-      }
-      ++i;
+      std::string& last = fields->back();
+      if (!last.empty() && last.back() == '\r') last.pop_back();
+      if (fields->size() > 1 || !fields->front().empty()) return true;
     }
-    if (!fields.back().empty() && fields.back().back() == '\r') fields.back().pop_back();
-    if (fields.size() == 1 && fields[0].empty()) continue;  // a blank line
-    records.emplace_back(start, std::move(fields));
   }
-  return records;
-}
+
+ private:
+  // The quoted field starting at i_, appended to *field; i_ ends after the closing quote.
+  absl::Status Quoted(std::string* field, int64_t line) {
+    for (++i_; i_ < text_.size(); ++i_) {
+      if (text_[i_] != '"') {
+        if (text_[i_] == '\n') ++line_;
+        *field += text_[i_];
+      } else if (i_ + 1 < text_.size() && text_[i_ + 1] == '"') {
+        *field += '"';
+        ++i_;
+      } else {
+        ++i_;
+        return absl::OkStatus();
+      }
+    }
+    return absl::InvalidArgumentError(
+        absl::StrCat(path_, " line ", line, ": a quoted field is not closed"));
+  }
+
+  absl::string_view text_;
+  const std::string& path_;
+  size_t i_ = 0;
+  int64_t line_ = 1;
+};
 
 absl::Status ColumnError(const std::string& path, int64_t line, const std::string& column,
                          absl::string_view value, absl::string_view expected) {
@@ -151,18 +161,21 @@ absl::Status ColumnError(const std::string& path, int64_t line, const std::strin
 
 absl::StatusOr<std::vector<PredictionRow>> ReadCsv(absl::string_view text,
                                                    const std::string& path) {
-  absl::StatusOr<std::vector<std::pair<int64_t, std::vector<std::string>>>> records =
-      CsvRecords(text, path);
-  if (!records.ok()) return records.status();
+  CsvReader reader(text, path);
   const std::vector<std::string> columns = CsvColumns();
-  if (records->empty() || records->front().second != columns) {
+  std::vector<std::string> fields;
+  int64_t line = 0;
+  absl::StatusOr<bool> more = reader.Next(&fields, &line);
+  if (!more.ok()) return more.status();
+  if (!*more || fields != columns) {
     return absl::InvalidArgumentError(
         absl::StrCat(path, " line 1: the header is not ", absl::StrJoin(columns, ",")));
   }
   std::vector<PredictionRow> rows;
-  rows.reserve(records->size() - 1);
-  for (size_t r = 1; r < records->size(); ++r) {
-    const auto& [line, fields] = (*records)[r];
+  while (true) {
+    more = reader.Next(&fields, &line);
+    if (!more.ok()) return more.status();
+    if (!*more) break;
     if (fields.size() != columns.size()) {
       return absl::InvalidArgumentError(absl::StrCat(path, " line ", line, ": ", fields.size(),
                                                      " fields, expected ", columns.size()));
