@@ -156,17 +156,18 @@ TEST(ClientCliTest, TheCommandListShowsEveryCommandAndReplaysHelpListsItsFlags) 
   const std::string list = RunClient("--help", &code);
   EXPECT_EQ(code, 0);
   for (const char* command :
-       {"predict", "batch", "info", "list", "health", "example-scene", "replay"}) {
+       {"predict", "batch", "info", "list", "health", "example-scene", "replay", "score"}) {
     EXPECT_THAT(list, HasSubstr(std::string("\n  ") + command + " ")) << list;
   }
   const std::string help = RunClient("replay --help", &code);
   EXPECT_EQ(code, 0);
   // No --timeout: the stream has no deadline.
-  EXPECT_EQ(ListedFlags(help),
-            std::vector<std::string>({"--ngsim", "--rate", "--frames", "--period", "--location",
-                                      "--model", "--fallback_model", "--offline_model", "--target",
-                                      "--tls", "--tls_ca", "--tls_cert", "--tls_key",
-                                      "--tls_server_name", "--token_file"}))
+  EXPECT_EQ(
+      ListedFlags(help),
+      std::vector<std::string>({"--ngsim", "--rate", "--frames", "--period", "--location",
+                                "--model", "--fallback_model", "--offline_model", "--out",
+                                "--out_format", "--progress", "--target", "--tls", "--tls_ca",
+                                "--tls_cert", "--tls_key", "--tls_server_name", "--token_file"}))
       << help;
 }
 
