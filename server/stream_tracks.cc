@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "absl/strings/string_view.h"
 
 namespace trajpred::server {
 namespace {
@@ -22,10 +23,30 @@ std::string CoordinateProblem(double v) {
   return "";
 }
 
+// Why a grid history (metres) lies too far from `from` to be one neighbourhood, or "".
+std::string FarPoint(const double* xy, const VehicleState& from, absl::string_view whose) {
+  for (int k = 0; k < kHistoryPoints; ++k) {
+    for (int c = 0; c < kCoords; ++c) {
+      const double d = std::fabs(xy[2 * k + c] - (c == 0 ? from.x : from.y));
+      if (d > kStreamMaxDistanceFromEgoMetres) {
+        return absl::StrCat("history point ", k, " ", c == 0 ? "x" : "y", " is ", d, " m from ",
+                            whose, " (at most ", kStreamMaxDistanceFromEgoMetres,
+                            " m; mixed frames or units?)");
+      }
+    }
+  }
+  return "";
+}
+
 }  // namespace
 
 absl::Status StreamTracks::Ingest(const StreamFrameIn& frame) {
   const std::string label = absl::StrCat("frame ", frame.frame_id);
+  if (frame.time_us < -kStreamMaxAbsTimeUs || frame.time_us > kStreamMaxAbsTimeUs) {
+    return absl::InvalidArgumentError(absl::StrCat(label, ": time_us ", frame.time_us,
+                                                   " is beyond ±", kStreamMaxAbsTimeUs,
+                                                   " µs (±31,700 years) from the clock's zero"));
+  }
   if (started_ && frame.time_us <= last_time_) {
     return absl::InvalidArgumentError(absl::StrCat(
         label, ": time_us ", frame.time_us, frame.time_us == last_time_ ? " repeats" : " is before",
@@ -145,8 +166,9 @@ StreamBatch StreamTracks::Build() const {
   std::vector<double> histories(static_cast<size_t>(n) * kHistoryPoints * kCoords);
   std::vector<std::string> problems(n);
   for (int i = 0; i < n; ++i) {
-    problems[i] = History(tracks_.at(frame_[i].id), last_time_,
-                          histories.data() + static_cast<size_t>(i) * kHistoryPoints * kCoords);
+    double* h = histories.data() + static_cast<size_t>(i) * kHistoryPoints * kCoords;
+    problems[i] = History(tracks_.at(frame_[i].id), last_time_, h);
+    if (problems[i].empty()) problems[i] = FarPoint(h, frame_[i], "its own position now");
   }
   constexpr double kFeetPerMetre = 1.0 / kMetresPerFoot;
   auto write = [&](int slot, int vehicle, const VehicleState& ego, float* scene) {
@@ -177,6 +199,14 @@ StreamBatch StreamTracks::Build() const {
       for (int s = 0; s < kSlots && v.reason.empty(); ++s) {
         const std::string& p = problems[nb.index[s]];
         if (!p.empty()) {
+          v.reason =
+              absl::StrCat("slot ", s + 1, " (", SlotName(s), ") vehicle ", nb.ids[s], ": ", p);
+        }
+      }
+      for (int s = 0; s < kSlots && v.reason.empty(); ++s) {
+        const double* h =
+            histories.data() + static_cast<size_t>(nb.index[s]) * kHistoryPoints * kCoords;
+        if (std::string p = FarPoint(h, ego, "the ego's position now"); !p.empty()) {
           v.reason =
               absl::StrCat("slot ", s + 1, " (", SlotName(s), ") vehicle ", nb.ids[s], ": ", p);
         }

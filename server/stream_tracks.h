@@ -2,9 +2,10 @@
 // model's ego-centred scenes of every vehicle out. No gRPC and no threads here (the caller
 // serialises), so it is tested in-process.
 //
-// Ingest checks a frame as a whole (time strictly after the previous frame's, ids > 0 and unique,
-// lanes ≥ 0, finite positions within kStreamMaxAbsMetres, at most max_vehicles) and refuses
-// it without touching the state, naming the frame and the vehicle. Each vehicle keeps only the
+// Ingest checks a frame as a whole (time within ±kStreamMaxAbsTimeUs and strictly after the
+// previous frame's, ids > 0 and unique, lanes ≥ 0, finite positions within kStreamMaxAbsMetres,
+// at most max_vehicles) and refuses it without touching the state, naming the frame and the
+// vehicle. Each vehicle keeps only the
 // samples its 3 s history still needs; vehicles not seen for `forget_after` are dropped, and
 // beyond `max_tracked` the least recently seen go first, so memory is bounded per stream.
 //
@@ -12,7 +13,8 @@
 // time (linear interpolation between the samples around each grid time; a grid time at most
 // `jitter` before the first sample takes the first sample), finds its eight neighbours with
 // FindNeighboursAt (geometric mode, the dataset builder's search) and, when all nine vehicles
-// have a gap-free 3 s history, writes the ego-centred scene in feet, as a dataset piece holds it.
+// have a gap-free 3 s history with every point within kStreamMaxDistanceFromEgoMetres of the
+// ego now, writes the ego-centred scene in feet, as a dataset piece holds it.
 #ifndef TRAJPRED_SERVER_STREAM_TRACKS_H_
 #define TRAJPRED_SERVER_STREAM_TRACKS_H_
 
@@ -29,8 +31,13 @@
 
 namespace trajpred::server {
 
-// As for unary scenes (scene_codec.h): further from the origin is not a road coordinate.
+// As for unary scenes (scene_codec.h): further from the origin is not a road coordinate, and no
+// track of a neighbourhood lies further than this from the ego now (per axis).
 inline constexpr double kStreamMaxAbsMetres = 1e7;
+inline constexpr double kStreamMaxDistanceFromEgoMetres = 1000.0;
+// Frame times beyond ±1e18 µs (±31,700 years) are refused: then the difference of any two
+// accepted times, and a time minus any of the options' durations, fits in int64.
+inline constexpr int64_t kStreamMaxAbsTimeUs = 1'000'000'000'000'000'000;
 
 struct StreamObservation {
   int32_t id = 0;
@@ -45,6 +52,7 @@ struct StreamFrameIn {
   std::vector<StreamObservation> vehicles;
 };
 
+// The durations are ≥ 0 and at most kStreamMaxAbsTimeUs.
 struct StreamTracksOptions {
   int max_vehicles = 1000;              // per frame
   int max_tracked = 4000;               // vehicles held at once

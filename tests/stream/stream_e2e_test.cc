@@ -5,6 +5,7 @@
 #include <cmath>
 #include <csignal>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <memory>
 #include <string>
@@ -16,7 +17,6 @@
 #include "gmock/gmock.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
-#include "util/file_io.h"
 #include "model/ngsim/ngsim_reader.h"
 #include "model/ngsim/pieces.h"
 #include "model/weights/model_file.h"
@@ -24,6 +24,7 @@
 #include "tests/server/server_process.h"
 #include "tests/server/test_models.h"
 #include "trajpred/v1/stream.grpc.pb.h"
+#include "util/file_io.h"
 
 namespace trajpred::testing {
 namespace {
@@ -289,6 +290,39 @@ TEST_F(StreamE2e, DisconnectingClientsFreeTheirStreamSlots) {
     a.stream->Finish();
     b.stream->Finish();
   }
+}
+
+TEST_F(StreamE2e, AFrameAtTheEndOfTimeIsRefusedAndNeverWedgesTheServer) {
+  StartServer({"--stream_max_streams", "16", "--grace_period", "1s"});
+  v1::SceneFrame hostile = Traffic(1, 0);
+  hostile.set_time_us(std::numeric_limits<int64_t>::min());
+  // More such streams than there are slots, one after the other: each is answered and frees its
+  // slot.
+  for (int i = 0; i < 17; ++i) {
+    grpc::ClientContext ctx;
+    std::unique_ptr<Stream> stream = Open(&ctx, 10);
+    ASSERT_TRUE(Send(*stream, hostile)) << i;
+    v1::FrameResult r;
+    ASSERT_TRUE(stream->Read(&r)) << "stream " << i << " got no answer";
+    EXPECT_EQ(r.error().code(), static_cast<int>(grpc::StatusCode::INVALID_ARGUMENT));
+    EXPECT_THAT(r.error().message(), HasSubstr("frame 1: time_us -9223372036854775808 is beyond"));
+    stream->WritesDone();
+    ASSERT_TRUE(stream->Finish().ok()) << i;
+  }
+  // A stream that got one goes on with sane frames, and is still open when the drain starts.
+  grpc::ClientContext ctx;
+  std::unique_ptr<Stream> stream = Open(&ctx, 30);
+  v1::FrameResult r;
+  ASSERT_TRUE(Send(*stream, hostile));
+  ASSERT_TRUE(stream->Read(&r));
+  EXPECT_TRUE(r.has_error());
+  ASSERT_TRUE(Send(*stream, Traffic(2, 1'000'000)));
+  ASSERT_TRUE(stream->Read(&r));
+  EXPECT_FALSE(r.has_error()) << r.error().message();
+  EXPECT_EQ(r.frame_id(), 2);
+  EXPECT_EQ(r.tracked_vehicles(), 9);
+  server_->Signal(SIGTERM);
+  EXPECT_EQ(server_->Wait(20), 0) << server_->Log();
 }
 
 TEST_F(StreamE2e, AHotReloadAppliesBetweenFramesAndEachResultNamesItsVersion) {

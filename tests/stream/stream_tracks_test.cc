@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "absl/strings/str_cat.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 
@@ -150,6 +151,82 @@ TEST(StreamTracks, BackwardsAndRepeatedTimesAreRefusedNamingTheFrame) {
   EXPECT_EQ(after.vehicles.size(), before.vehicles.size());
   // The stream goes on after a refused frame.
   EXPECT_TRUE(tracks.Ingest(Traffic(11, 11'100'000)).ok());
+}
+
+// Traffic's positions at any time: where the vehicles are at time 0.
+StreamFrameIn TrafficAt(int64_t frame_id, int64_t time_us) {
+  StreamFrameIn f = Traffic(frame_id, 0);
+  f.time_us = time_us;
+  return f;
+}
+
+TEST(StreamTracks, TimesBeyondTheRangeAreRefusedAndTheStreamGoesOn) {
+  StreamTracks tracks;
+  for (int64_t t :
+       {std::numeric_limits<int64_t>::min(), std::numeric_limits<int64_t>::min() + 1,
+        -kStreamMaxAbsTimeUs - 1, kStreamMaxAbsTimeUs + 1, std::numeric_limits<int64_t>::max()}) {
+    absl::Status s = tracks.Ingest(TrafficAt(9, t));
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << t;
+    EXPECT_THAT(s.message(), HasSubstr(absl::StrCat("frame 9: time_us ", t, " is beyond")));
+    EXPECT_EQ(tracks.tracked(), 0);
+  }
+  // The extremes themselves are times: the tracks survive them and Build answers.
+  ASSERT_TRUE(tracks.Ingest(TrafficAt(1, -kStreamMaxAbsTimeUs)).ok());
+  StreamBatch b = tracks.Build();
+  ASSERT_EQ(b.vehicles.size(), 9u);
+  EXPECT_THAT(Vehicle(b, 21).reason, HasSubstr("seen for 0 s of the 3 s history"));
+}
+
+TEST(StreamTracks, FramesFarApartBreakTheHistory) {
+  // 2·10^18 µs between two frames: the gap is reported, not wrapped around into a small one.
+  StreamTracks tracks;
+  ASSERT_TRUE(tracks.Ingest(TrafficAt(1, -kStreamMaxAbsTimeUs)).ok());
+  ASSERT_TRUE(tracks.Ingest(TrafficAt(2, kStreamMaxAbsTimeUs)).ok());
+  StreamBatch b = tracks.Build();
+  EXPECT_FALSE(Vehicle(b, 21).complete);
+  EXPECT_FALSE(Vehicle(b, 21).ego_history);
+  EXPECT_THAT(Vehicle(b, 21).reason, HasSubstr("its history has a gap of 2e+12 s"));
+
+  // 10^19 µs apart does not fit in int64: refused, rather than wrapped into a gap that passes.
+  StreamTracks wide;
+  EXPECT_TRUE(wide.Ingest(TrafficAt(1, -5'000'000'000'000'000'000)).code() ==
+              absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(wide.Ingest(TrafficAt(2, 5'000'000'000'000'000'000)).message(),
+              HasSubstr("frame 2: time_us 5000000000000000000 is beyond"));
+  for (const StreamVehicleScene& v : wide.Build().vehicles) EXPECT_FALSE(v.ego_history);
+}
+
+TEST(StreamTracks, ANeighbourFarFromTheEgoIsRefusedAsForUnaryScenes) {
+  // Vehicle 22 (the ego's preceding) drives 9,000 km ahead of the others: a full history, but
+  // not one neighbourhood.
+  StreamTracks tracks;
+  for (int i = 0; i <= 30; ++i) {
+    StreamFrameIn f = Traffic(i, 1'000'000 + i * 100'000);
+    f.vehicles[5].y += 9e6;
+    ASSERT_TRUE(tracks.Ingest(f).ok());
+  }
+  StreamBatch b = tracks.Build();
+  const StreamVehicleScene& ego = Vehicle(b, 21);
+  EXPECT_EQ(ego.neighbour_ids[5], 22);
+  EXPECT_FALSE(ego.complete);
+  EXPECT_THAT(ego.reason,
+              HasSubstr("slot 6 (own-lane preceding) vehicle 22: history point 0 y is"));
+  EXPECT_THAT(ego.reason, HasSubstr("m from the ego's position now (at most 1000 m"));
+  EXPECT_TRUE(ego.ego_history);  // the ego alone is fine for a fallback
+
+  // A vehicle whose own history jumps 9,000 km has no usable history at all.
+  StreamTracks jump;
+  for (int i = 0; i <= 30; ++i) {
+    StreamFrameIn f = Traffic(i, 1'000'000 + i * 100'000);
+    if (i == 30) f.vehicles[4].x += 9e6;
+    ASSERT_TRUE(jump.Ingest(f).ok());
+  }
+  const StreamBatch jumped_batch = jump.Build();
+  const StreamVehicleScene& jumped = Vehicle(jumped_batch, 21);
+  EXPECT_FALSE(jumped.complete);
+  EXPECT_FALSE(jumped.ego_history);
+  EXPECT_THAT(jumped.reason, HasSubstr("vehicle 21: history point 0 x is"));
+  EXPECT_THAT(jumped.reason, HasSubstr("m from its own position now"));
 }
 
 TEST(StreamTracks, BadVehiclesAreRefusedNamingTheVehicle) {
