@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <deque>
+#include <exception>
 #include <mutex>
 #include <utility>
 #include <vector>
@@ -16,6 +17,10 @@ namespace trajpred::server {
 namespace {
 
 namespace v1 = trajpred::v1;
+
+static_assert(kStreamMaxAbsMetres == api::kMaxAbsCoordinateMetres &&
+                  kStreamMaxDistanceFromEgoMetres == api::kMaxDistanceFromEgoMetres,
+              "streamed frames and unary scenes accept the same coordinates");
 
 // Frame errors waiting to be written beyond this are counted as skipped frames instead.
 constexpr size_t kMaxQueuedResults = 8;
@@ -68,7 +73,11 @@ class StreamService::Reactor final
       if (!ok) {
         reads_done_ = true;
       } else {
-        Handle();
+        try {
+          Handle();
+        } catch (const std::exception& e) {
+          Fail(e);
+        }
         if (!ending_ && !cancelled_) actions.read = true;
       }
       Advance(&actions);
@@ -120,6 +129,12 @@ class StreamService::Reactor final
     if (ending_) return;
     ending_ = true;
     status_ = grpc::Status(code, std::move(message));
+  }
+
+  // An exception here is a server bug, never the client's input; escaping into gRPC it would
+  // leave the stream unanswered and its slot held forever (and the drain waiting for it).
+  void Fail(const std::exception& e) {
+    End(grpc::StatusCode::INTERNAL, absl::StrCat("the server failed on this stream: ", e.what()));
   }
 
   void Skip(int64_t frame_id) {
@@ -227,15 +242,21 @@ class StreamService::Reactor final
       }
       return;
     }
-    for (;;) {
-      if (!writing_ && !outbox_.empty()) {
-        writing_msg_ = std::move(outbox_.front());
-        outbox_.pop_front();
-        writing_ = true;
-        actions->write = true;
+    try {
+      for (;;) {
+        if (!writing_ && !outbox_.empty()) {
+          writing_msg_ = std::move(outbox_.front());
+          outbox_.pop_front();
+          writing_ = true;
+          actions->write = true;
+        }
+        if (predicting_ || !have_pending_ || !outbox_.empty()) break;
+        if (StartPrediction(actions)) break;  // else its result went to the outbox: write it
       }
-      if (predicting_ || !have_pending_ || !outbox_.empty()) break;
-      if (StartPrediction(actions)) break;  // else its result went to the outbox: write it
+    } catch (const std::exception& e) {
+      Fail(e);
+      Advance(actions);  // now ending: finishes once the write in flight, if any, is done
+      return;
     }
     if (!writing_ && !predicting_ && outbox_.empty() && !have_pending_ && reads_done_) {
       finished_ = true;
