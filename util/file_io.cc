@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -14,8 +15,9 @@
 
 namespace trajpred {
 
-absl::StatusOr<std::string> ReadFileBytes(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+absl::StatusOr<std::string> ReadFileBytes(const std::string& path, int64_t max_bytes) {
+  // O_NONBLOCK: opening a FIFO for reading would otherwise wait for a writer, forever.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
   if (fd < 0) {
     const int err = errno;
     const std::string message = absl::StrCat("cannot open '", path, "': ", std::strerror(err));
@@ -26,10 +28,29 @@ absl::StatusOr<std::string> ReadFileBytes(const std::string& path) {
     ::close(fd);
     return absl::DataLossError(absl::StrCat("'", path, "' is not a regular file"));
   }
+  const int flags = ::fcntl(fd, F_GETFL);
+  if (flags < 0 || ::fcntl(fd, F_SETFL, flags & ~O_NONBLOCK) != 0) {
+    const int err = errno;
+    ::close(fd);
+    return absl::DataLossError(absl::StrCat("cannot read '", path, "': ", std::strerror(err)));
+  }
+  const uint64_t limit = static_cast<uint64_t>(std::max<int64_t>(max_bytes, 0));
+  auto too_large = [&](const std::string& what) {
+    ::close(fd);
+    return absl::ResourceExhaustedError(
+        absl::StrCat("'", path, "' ", what, " the limit of ", limit, " bytes"));
+  };
+  if (static_cast<uint64_t>(st.st_size) > limit) {
+    return too_large(absl::StrCat("is ", st.st_size, " bytes, more than"));
+  }
   std::string bytes(static_cast<size_t>(st.st_size), '\0');
   size_t done = 0;
   while (true) {
-    if (done == bytes.size()) bytes.resize(bytes.size() + (1 << 16));  // the file grew
+    if (done == bytes.size()) {
+      // The file grew: read on, but never hold more than one byte past the limit.
+      if (done > limit) return too_large("grew while being read past");
+      bytes.resize(static_cast<size_t>(std::min<uint64_t>(done + (1 << 16), limit + 1)));
+    }
     const ssize_t n = ::read(fd, bytes.data() + done, bytes.size() - done);
     if (n < 0 && errno == EINTR) continue;
     if (n < 0) {

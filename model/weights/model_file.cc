@@ -1,6 +1,7 @@
 #include "model/weights/model_file.h"
 
 #include <cmath>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "model/weights/safetensors.h"
@@ -24,11 +25,18 @@ std::vector<float> CanaryScene() {
   return scene;
 }
 
-absl::StatusOr<LoadedModel> LoadModelFromBytes(absl::string_view bytes) {
-  absl::StatusOr<SafetensorsContents> contents = ParseSafetensors(bytes);
-  if (!contents.ok()) return contents.status();
-  auto arch_it = contents->metadata.find("architecture");
-  if (arch_it == contents->metadata.end()) {
+namespace {
+
+absl::StatusOr<LoadedModel> LoadParsed(SafetensorsContents contents, std::string version) {
+  size_t metadata_bytes = 0;
+  for (const auto& [key, value] : contents.metadata) metadata_bytes += key.size() + value.size();
+  if (metadata_bytes > kMaxModelMetadataBytes) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "model file: __metadata__ holds ", metadata_bytes, " bytes, more than the limit of ",
+        kMaxModelMetadataBytes, " (a served model's info must fit in a reply)"));
+  }
+  auto arch_it = contents.metadata.find("architecture");
+  if (arch_it == contents.metadata.end()) {
     return absl::InvalidArgumentError(
         "model file: __metadata__ has no 'architecture' (cnn_lstm, fc_lstm, interaction_only, "
         "vanilla_lstm or constant_velocity)");
@@ -36,15 +44,16 @@ absl::StatusOr<LoadedModel> LoadModelFromBytes(absl::string_view bytes) {
   absl::StatusOr<Architecture> arch = ParseArchitecture(arch_it->second);
   if (!arch.ok())
     return absl::InvalidArgumentError(absl::StrCat("model file: ", arch.status().message()));
-  auto units = contents->metadata.find("units");
-  if (units != contents->metadata.end() && units->second != "ft") {
+  auto units = contents.metadata.find("units");
+  if (units != contents.metadata.end() && units->second != "ft") {
     return absl::InvalidArgumentError(
         absl::StrCat("model file: units are '", units->second, "', the model works in 'ft'"));
   }
-  absl::StatusOr<ModelParams<float>> params = ParamsFromTensors(*arch, contents->tensors);
+  absl::StatusOr<ModelParams<float>> params = ParamsFromTensors(*arch, contents.tensors);
   if (!params.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("model file: ", params.status().message()));
   }
+  contents.tensors.clear();  // the parameters hold their own copy
   std::shared_ptr<const Predictor> predictor = MakePredictor(*std::move(params));
 
   // Finite weights can still overflow; a model must answer a normal scene with finite numbers.
@@ -57,13 +66,29 @@ absl::StatusOr<LoadedModel> LoadModelFromBytes(absl::string_view bytes) {
           "model file: the canary scene's prediction is not finite (weights overflow)");
     }
   }
-  return LoadedModel{*arch, std::move(predictor), std::move(contents->metadata), Sha256Hex(bytes)};
+  return LoadedModel{*arch, std::move(predictor), std::move(contents.metadata), std::move(version)};
+}
+
+}  // namespace
+
+absl::StatusOr<LoadedModel> LoadModelFromBytes(absl::string_view bytes) {
+  absl::StatusOr<SafetensorsContents> contents = ParseSafetensors(bytes);
+  if (!contents.ok()) return contents.status();
+  return LoadParsed(*std::move(contents), Sha256Hex(bytes));
+}
+
+absl::StatusOr<LoadedModel> LoadModelFromBytes(std::string&& bytes) {
+  absl::StatusOr<SafetensorsContents> contents = ParseSafetensors(bytes);
+  if (!contents.ok()) return contents.status();
+  std::string version = Sha256Hex(bytes);
+  std::string().swap(bytes);
+  return LoadParsed(*std::move(contents), std::move(version));
 }
 
 absl::StatusOr<LoadedModel> LoadModelFile(const std::string& path) {
   absl::StatusOr<std::string> bytes = ReadFileBytes(path);
   if (!bytes.ok()) return bytes.status();
-  absl::StatusOr<LoadedModel> model = LoadModelFromBytes(*bytes);
+  absl::StatusOr<LoadedModel> model = LoadModelFromBytes(*std::move(bytes));
   if (!model.ok()) {
     return absl::Status(model.status().code(), absl::StrCat(path, ": ", model.status().message()));
   }

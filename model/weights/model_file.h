@@ -3,6 +3,7 @@
 #ifndef TRAJPRED_MODEL_WEIGHTS_MODEL_FILE_H_
 #define TRAJPRED_MODEL_WEIGHTS_MODEL_FILE_H_
 
+#include <cstddef>
 #include <map>
 #include <memory>
 #include <string>
@@ -23,9 +24,15 @@ struct LoadedModel {
   std::string version;  // SHA-256 of the file's bytes, hex
 };
 
+// Metadata beyond this many bytes (keys and values) is refused, so that a served model's info
+// always fits in a reply.
+inline constexpr size_t kMaxModelMetadataBytes = 64 << 10;
+
 // Parses and checks a model file's bytes. Errors: InvalidArgument naming the problem. The
 // metadata must hold `architecture`, and `units` if present must be "ft".
 absl::StatusOr<LoadedModel> LoadModelFromBytes(absl::string_view bytes);
+// The same, taking the bytes: they are freed once parsed, so a large file is not held twice.
+absl::StatusOr<LoadedModel> LoadModelFromBytes(std::string&& bytes);
 
 // ReadFileBytes + LoadModelFromBytes; errors are prefixed with the path.
 absl::StatusOr<LoadedModel> LoadModelFile(const std::string& path);

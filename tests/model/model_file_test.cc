@@ -1,10 +1,16 @@
 #include "model/weights/model_file.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <future>
 #include <limits>
+#include <map>
+#include <string>
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -106,6 +112,57 @@ TEST(ModelFileTest, RefusesMissingOrUnknownArchitectureAndWrongUnits) {
                 "units are 'm'");
   // The tensors of one architecture under the name of another.
   ExpectRefused(CnnLstmBytes(tensors, {{"architecture", "fc_lstm"}}), "fc_lstm");
+}
+
+TEST(ModelFileTest, RefusesMetadataTooLargeForAReply) {
+  const TensorMap tensors = TensorsFromParams(InitParams(Architecture::kCnnLstm, 1));
+  std::map<std::string, std::string> metadata = {{"architecture", "cnn_lstm"}};
+  metadata["notes"] = std::string(kMaxModelMetadataBytes - 12 - 5 - 8, 'x');  // exactly at it
+  ASSERT_TRUE(LoadModelFromBytes(CnnLstmBytes(tensors, metadata)).ok());
+  metadata["notes"] += "x";
+  ExpectRefused(CnnLstmBytes(tensors, metadata),
+                "__metadata__ holds 65537 bytes, more than the limit of 65536");
+}
+
+TEST(ModelFileTest, TheOwningLoadGivesTheSameModel) {
+  const std::string bytes = SerializeModel(InitParams(Architecture::kFcLstm, 2), {});
+  absl::StatusOr<LoadedModel> viewed = LoadModelFromBytes(absl::string_view(bytes));
+  absl::StatusOr<LoadedModel> owned = LoadModelFromBytes(std::string(bytes));
+  ASSERT_TRUE(viewed.ok() && owned.ok());
+  EXPECT_EQ(owned->version, viewed->version);
+  EXPECT_EQ(owned->version, Sha256Hex(bytes));
+  EXPECT_EQ(owned->metadata, viewed->metadata);
+}
+
+TEST(ModelFileTest, AFifoIsRefusedWithoutWaitingForAWriter) {
+  const std::string path = ::testing::TempDir() + "/fifo_" + std::to_string(getpid());
+  ASSERT_EQ(mkfifo(path.c_str(), 0600), 0);
+  // Without a writer, a blocking open would never return: the load runs aside, bounded.
+  std::future<absl::StatusOr<LoadedModel>> load =
+      std::async(std::launch::async, [&] { return LoadModelFile(path); });
+  if (load.wait_for(std::chrono::seconds(10)) != std::future_status::ready) {
+    ADD_FAILURE() << "loading a FIFO blocked";
+    const int unblock = open(path.c_str(), O_WRONLY | O_NONBLOCK);
+    if (unblock >= 0) close(unblock);
+  }
+  absl::StatusOr<LoadedModel> model = load.get();
+  EXPECT_EQ(model.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_THAT(model.status().message(), HasSubstr("'" + path + "' is not a regular file"));
+  std::filesystem::remove(path);
+}
+
+TEST(ModelFileTest, AFileOverTheReadLimitIsRefusedNamingIt) {
+  const std::string path =
+      ::testing::TempDir() + "/limit_" + std::to_string(getpid()) + ".safetensors";
+  ASSERT_TRUE(WriteFileAtomically(path, std::string(1000, 'a')).ok());
+  absl::StatusOr<std::string> over = ReadFileBytes(path, 999);
+  EXPECT_EQ(over.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_THAT(over.status().message(),
+              HasSubstr("is 1000 bytes, more than the limit of 999 bytes"));
+  absl::StatusOr<std::string> at = ReadFileBytes(path, 1000);
+  ASSERT_TRUE(at.ok());
+  EXPECT_EQ(at->size(), 1000u);
+  std::filesystem::remove(path);
 }
 
 TEST(ModelFileTest, MissingFileIsNotFoundAndNamesThePath) {
