@@ -41,6 +41,9 @@ ABSL_FLAG(absl::Duration, reload_interval, Defaults().reload_interval,
 ABSL_FLAG(absl::Duration, reload_settle, Defaults().reload_settle,
           "a weights file modified less than this long ago is left for the next check (it may be "
           "half-written), 0-1m; SIGHUP does not wait");
+ABSL_FLAG(int64_t, max_weights_bytes, Defaults().max_weights_bytes,
+          "largest weights file read, in bytes, 1024-17179869184; a larger file (or one that is "
+          "not a regular file) is refused unread");
 ABSL_FLAG(int32_t, workers, Defaults().workers, "inference threads, 0-256; 0: one per core");
 ABSL_FLAG(int32_t, max_batch, Defaults().max_batch,
           "most scenes one forward pass takes when batching concurrent Predict calls, 1-65536");
@@ -110,6 +113,7 @@ absl::StatusOr<Server::Options> OptionsFromFlags() {
   o.metrics_address = absl::GetFlag(FLAGS_metrics_address);
   o.reload_interval = absl::GetFlag(FLAGS_reload_interval);
   o.reload_settle = absl::GetFlag(FLAGS_reload_settle);
+  o.max_weights_bytes = absl::GetFlag(FLAGS_max_weights_bytes);
   o.workers = absl::GetFlag(FLAGS_workers);
   o.max_batch = absl::GetFlag(FLAGS_max_batch);
   o.max_delay = absl::GetFlag(FLAGS_max_delay);

@@ -5,11 +5,12 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
-#include "util/file_io.h"
 #include "model/weights/safetensors.h"
 #include "model/weights/sha256.h"
+#include "util/file_io.h"
 
 namespace trajpred::server {
 namespace {
@@ -101,7 +102,24 @@ bool ModelRegistry::PollEntry(Entry& entry, bool ignore_settle) {
           options_.settle) {
     return false;  // still being written, perhaps: the next poll looks again
   }
-  absl::StatusOr<std::string> bytes = ReadFileBytes(entry.path);
+  // Judged from the stat alone: reading a FIFO blocks, and a huge file costs its size in memory.
+  std::string unreadable;
+  if (!S_ISREG(st.st_mode)) {
+    unreadable = absl::StrCat(entry.path, ": not a regular file (weights must be a file)");
+  } else if (identity.size > options_.max_file_bytes) {
+    unreadable = absl::StrCat(entry.path, ": ", identity.size, " bytes is more than the limit of ",
+                              options_.max_file_bytes, " (--max_weights_bytes)");
+  }
+  if (!unreadable.empty()) {
+    entry.seen = true;
+    entry.identity = identity;
+    if (entry.last_bytes_hash != unreadable) {
+      entry.last_bytes_hash = unreadable;
+      Refuse(entry, absl::InvalidArgumentError(unreadable));
+    }
+    return false;
+  }
+  absl::StatusOr<std::string> bytes = ReadFileBytes(entry.path, options_.max_file_bytes);
   if (!bytes.ok()) {
     const std::string why(bytes.status().message());
     if (entry.last_bytes_hash != why) {
@@ -129,7 +147,7 @@ bool ModelRegistry::PollEntry(Entry& entry, bool ignore_settle) {
   }
   if (previous != nullptr && previous->model.version == hash) return false;
 
-  absl::StatusOr<LoadedModel> loaded = LoadModelFromBytes(*bytes);
+  absl::StatusOr<LoadedModel> loaded = LoadModelFromBytes(*std::move(bytes));
   if (!loaded.ok()) {
     Refuse(entry, absl::Status(loaded.status().code(),
                                absl::StrCat(entry.path, ": ", loaded.status().message())));

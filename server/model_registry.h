@@ -4,8 +4,10 @@
 // Get() and finishes on those weights however many swaps happen meanwhile. Poll() looks at every
 // entry's file (a symlink is followed, so a Kubernetes ConfigMap swap is seen); a changed file is
 // read, checked in full by LoadModelFromBytes beside the serving model and swapped in only if it
-// passes. A refused file leaves the old model serving, is reported to the listener and shown in
-// the entry's status; the same bytes are not retried, but any later change is. Thread-safe.
+// passes. A path that is not a regular file (a FIFO would block the reader) or is larger than
+// Options::max_file_bytes is refused without being read. A refused file leaves the old model
+// serving, is reported to the listener and shown in the entry's status; the same bytes are not
+// retried, but any later change is. Thread-safe.
 #ifndef TRAJPRED_SERVER_MODEL_REGISTRY_H_
 #define TRAJPRED_SERVER_MODEL_REGISTRY_H_
 
@@ -61,6 +63,8 @@ class ModelRegistry {
     // written (cp, an editor), and a half-written file would only be refused. Also covers
     // coarse file timestamps (a few ms).
     absl::Duration settle = absl::Milliseconds(100);
+    // A weights file larger than this is refused before it is read (--max_weights_bytes).
+    int64_t max_file_bytes = int64_t{256} << 20;
   };
   explicit ModelRegistry(ReloadListener* listener = nullptr) : ModelRegistry(Options(), listener) {}
   ModelRegistry(Options options, ReloadListener* listener)

@@ -105,6 +105,7 @@ absl::Status Server::Options::Validate() const {
   for (const absl::Status& s : {
            InRange("reload_interval", reload_interval, absl::ZeroDuration(), absl::Hours(24)),
            InRange("reload_settle", reload_settle, absl::ZeroDuration(), absl::Minutes(1)),
+           InRange("max_weights_bytes", max_weights_bytes, 1024, int64_t{16} << 30),
            InRange("workers", workers, 0, 256),
            InRange("max_batch", max_batch, 1, 65536),
            InRange("max_delay", max_delay, absl::ZeroDuration(), absl::Seconds(1)),
@@ -219,6 +220,7 @@ absl::Status Server::Serve() {
   health_ = std::make_unique<HealthAndLog>(metrics_.get());
   ModelRegistry::Options registry_options;
   registry_options.settle = options_.reload_settle;
+  registry_options.max_file_bytes = options_.max_weights_bytes;
   registry_ = std::make_unique<ModelRegistry>(registry_options, health_.get());
   for (const Model& m : options_.models) {
     if (absl::Status s = registry_->Add(m.name, m.path); !s.ok()) {

@@ -76,6 +76,10 @@ class Server {
     // half-written, 0–1 min. TriggerReload() does not wait.
     absl::Duration reload_settle = absl::Milliseconds(100);
 
+    // Largest weights file read, 1 KiB – 16 GiB (bytes); a larger one is refused unread, as
+    // is a path that is not a regular file.
+    int64_t max_weights_bytes = int64_t{256} << 20;
+
     // Inference threads, 0–256. Zero: one per core.
     int workers = 0;
 

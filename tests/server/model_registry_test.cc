@@ -1,15 +1,20 @@
 // The registry in-process (runs under TSan): loads, swaps, refusals, and readers racing reloads.
 #include "server/model_registry.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <future>
 #include <map>
 #include <mutex>
 #include <thread>
 
+#include "absl/strings/str_cat.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "model/weights/sha256.h"
@@ -120,6 +125,71 @@ TEST(ModelRegistryTest, RefusedFilesKeepTheOldModelAndAreNotRejudged) {
   EXPECT_EQ((*registry.Get("m"))->model.version, Sha256Hex(next));
   EXPECT_EQ(recorder.loaded.size(), 2u);
   EXPECT_EQ(recorder.refused.size(), bad.size());
+}
+
+// Polls aside, bounded: a poll blocked on a FIFO is failed and unblocked by opening writers.
+int PollBounded(ModelRegistry& registry, const std::vector<std::string>& fifos) {
+  std::future<int> poll = std::async(std::launch::async, [&] { return registry.Poll(); });
+  while (poll.wait_for(std::chrono::seconds(10)) != std::future_status::ready) {
+    ADD_FAILURE() << "a poll blocked on a FIFO";
+    for (const std::string& fifo : fifos) {
+      const int unblock = open(fifo.c_str(), O_WRONLY | O_NONBLOCK);
+      if (unblock >= 0) close(unblock);
+    }
+  }
+  return poll.get();
+}
+
+TEST(ModelRegistryTest, AFifoIsRefusedUnreadAtStartAndOverAServedFile) {
+  const std::string dir = MakeTempDir("registry");
+  const std::string fifo = dir + "/a.safetensors";
+  const std::string served = dir + "/b.safetensors";
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  const std::string good = ModelBytes(Architecture::kCnnLstm, 1);
+  WriteFile(served, good);
+  Recorder recorder;
+  ModelRegistry registry(NoSettle(), &recorder);
+  ASSERT_TRUE(registry.Add("a", fifo).ok());
+  ASSERT_TRUE(registry.Add("b", served).ok());
+  EXPECT_EQ(PollBounded(registry, {fifo, served}), 1);
+  EXPECT_THAT(registry.Get("a").status().message(),
+              HasSubstr(fifo + ": not a regular file (weights must be a file)"));
+  EXPECT_EQ(PollBounded(registry, {fifo, served}), 0);
+  EXPECT_EQ(recorder.refused.size(), 1u) << "reported once, not every poll";
+
+  // A FIFO renamed over the served file: refused, and the old weights keep serving.
+  const std::string fifo2 = dir + "/next";
+  ASSERT_EQ(mkfifo(fifo2.c_str(), 0600), 0);
+  ASSERT_EQ(std::rename(fifo2.c_str(), served.c_str()), 0);
+  EXPECT_EQ(PollBounded(registry, {fifo, served}), 0);
+  absl::StatusOr<ModelStatus> b = registry.Status("b");
+  ASSERT_TRUE(b.ok());
+  EXPECT_THAT(b->last_error, HasSubstr("not a regular file"));
+  EXPECT_EQ(b->current->model.version, Sha256Hex(good));
+  // Watching goes on for every model.
+  AtomicWrite(fifo, ModelBytes(Architecture::kCnnLstm, 2));
+  EXPECT_EQ(PollBounded(registry, {fifo, served}), 1);
+  EXPECT_TRUE(registry.Get("a").ok());
+}
+
+TEST(ModelRegistryTest, AFileOverTheSizeLimitIsRefusedUnreadNamingTheLimit) {
+  const std::string dir = MakeTempDir("registry");
+  const std::string path = dir + "/m.safetensors";
+  const std::string good = ModelBytes(Architecture::kVanillaLstm, 1);
+  ModelRegistry::Options options = NoSettle();
+  options.max_file_bytes = static_cast<int64_t>(good.size());
+  ModelRegistry registry(options, nullptr);
+  ASSERT_TRUE(registry.Add("m", path).ok());
+  AtomicWrite(path, good);
+  EXPECT_EQ(registry.Poll(), 1);  // exactly at the limit
+  AtomicWrite(path, good + " ");
+  EXPECT_EQ(registry.Poll(), 0);
+  absl::StatusOr<ModelStatus> status = registry.Status("m");
+  ASSERT_TRUE(status.ok());
+  EXPECT_THAT(status->last_error, HasSubstr(absl::StrCat(path, ": ", good.size() + 1,
+                                                         " bytes is more than the limit of ",
+                                                         good.size(), " (--max_weights_bytes)")));
+  EXPECT_EQ(status->current->model.version, Sha256Hex(good));
 }
 
 TEST(ModelRegistryTest, AFreshlyWrittenFileWaitsToSettle) {

@@ -3,13 +3,16 @@
 // it names gives.
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <map>
 #include <mutex>
 #include <random>
+#include <string>
 #include <thread>
 
 #include "client/generated_scenes.h"
@@ -133,20 +136,24 @@ class Load {
   std::vector<std::thread> threads_;
 };
 
-v1::ModelInfo Info(const ServerProcess& server) {
+v1::ModelInfo Info(const ServerProcess& server, const std::string& model = "") {
   auto stub = server.Stub();
+  v1::GetModelInfoRequest request;
+  request.set_model(model);
   v1::GetModelInfoResponse response;
   grpc::ClientContext ctx;
-  EXPECT_TRUE(stub->GetModelInfo(&ctx, v1::GetModelInfoRequest(), &response).ok());
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  EXPECT_TRUE(stub->GetModelInfo(&ctx, request, &response).ok());
   return response.info();
 }
 
-// Waits ≤ 15 s until `done` holds for the model's info.
+// Waits ≤ 15 s until `done` holds for the model's info ("": the default model).
 template <typename Pred>
-v1::ModelInfo WaitFor(const ServerProcess& server, Pred done, const char* what) {
+v1::ModelInfo WaitFor(const ServerProcess& server, Pred done, const char* what,
+                      const std::string& model = "") {
   v1::ModelInfo info;
   for (int i = 0; i < 600; ++i) {
-    info = Info(server);
+    info = Info(server, model);
     if (done(info)) return info;
     std::this_thread::sleep_for(std::chrono::milliseconds(25));
   }
@@ -260,6 +267,53 @@ TEST(ReloadTest, EveryReplacementIsPickedUpAndEveryBadFileRefusedUnderLoad) {
   EXPECT_THAT(metrics, HasSubstr("trajpred_model_reloads_total{model=\"m\",result=\"refused\"} " +
                                  std::to_string(failures)));
   EXPECT_THAT(server.Log(), HasSubstr("model_refused"));
+}
+
+TEST(ReloadTest, FifosAndOversizeFilesAreRefusedUnreadAndBlockNeitherTheWatcherNorTheDrain) {
+  const std::string dir = MakeTempDir("reload");
+  const std::string a = dir + "/a.safetensors";
+  const std::string b = dir + "/b.safetensors";
+  ASSERT_EQ(mkfifo(a.c_str(), 0600), 0);  // no writer ever opens it
+  const std::string good = ModelBytes(Architecture::kCnnLstm, 1);
+  WriteFile(b, good);
+  ServerProcess server({"--model", "a=" + a + ",b=" + b, "--default_model", "b",
+                        "--reload_interval", "50ms", "--reload_settle", "0", "--grace_period", "1s",
+                        "--max_weights_bytes", std::to_string(good.size())});
+  v1::ModelInfo info = Info(server, "a");
+  EXPECT_FALSE(info.loaded());
+  EXPECT_THAT(info.last_reload_error(), HasSubstr("not a regular file"));
+  EXPECT_EQ(Info(server).version(), Sha256Hex(good));
+
+  // A FIFO renamed over the served file: refused, the old weights keep serving.
+  ASSERT_EQ(mkfifo((dir + "/fifo").c_str(), 0600), 0);
+  fs::rename(dir + "/fifo", b);
+  info = WaitFor(
+      server, [](const v1::ModelInfo& i) { return i.reload_failures() >= 1; }, "FIFO refusal");
+  EXPECT_THAT(info.last_reload_error(), HasSubstr(b + ": not a regular file"));
+  EXPECT_EQ(info.version(), Sha256Hex(good));
+  // The watcher still serves every model: a good file for a is loaded.
+  const std::string two = ModelBytes(Architecture::kCnnLstm, 2);
+  WriteFile(dir + "/tmp", two);
+  fs::rename(dir + "/tmp", a);
+  WaitFor(
+      server, [&](const v1::ModelInfo& i) { return i.version() == Sha256Hex(two); }, "a loaded",
+      "a");
+  // One byte over --max_weights_bytes: refused naming the flag.
+  WriteFile(dir + "/tmp", good + " ");
+  fs::rename(dir + "/tmp", b);
+  info = WaitFor(
+      server, [](const v1::ModelInfo& i) { return i.reload_failures() >= 2; }, "size refusal");
+  EXPECT_THAT(info.last_reload_error(),
+              HasSubstr(std::to_string(good.size() + 1) + " bytes is more than the limit of " +
+                        std::to_string(good.size()) + " (--max_weights_bytes)"));
+  EXPECT_EQ(info.version(), Sha256Hex(good));
+  // Back to a FIFO, then the drain completes.
+  ASSERT_EQ(mkfifo((dir + "/fifo").c_str(), 0600), 0);
+  fs::rename(dir + "/fifo", b);
+  WaitFor(
+      server, [](const v1::ModelInfo& i) { return i.reload_failures() >= 3; }, "FIFO again");
+  server.Signal(SIGTERM);
+  EXPECT_EQ(server.Wait(20), 0) << server.Log();
 }
 
 TEST(ReloadTest, SighupReloadsAtOnceWithoutPolling) {

@@ -52,6 +52,7 @@ TEST_F(ServerCliTest, EveryBadFlagIsAUsageErrorNamingIt) {
       {"--workers=-1", "--workers must be between 0 and 256, got -1"},
       {"--max_queued_scenes=0", "--max_queued_scenes must be between 1 and 16777216"},
       {"--max_message_bytes=100", "--max_message_bytes must be between 1024 and 2147483647"},
+      {"--max_weights_bytes=100", "--max_weights_bytes must be between 1024 and 17179869184"},
       {"--stream_max_vehicles=0", "--stream_max_vehicles must be between 1 and 100000"},
       // Durations: NaN busy-looped the watcher.
       {"--reload_interval nan", "--reload_interval=nan: Illegal value"},
