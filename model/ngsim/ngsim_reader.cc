@@ -28,8 +28,6 @@ constexpr int32_t kMaxFrame = 1'000'000;                // 27 hours at 10 Hz
 constexpr int64_t kMaxGlobalTimeMs = int64_t{1} << 50;  // year 37648
 constexpr double kMaxCoordinateFt = 1e7;
 constexpr int32_t kMaxLane = 10'000;
-// Output beyond this is refused rather than exhausting memory on a hostile gzip stream.
-constexpr size_t kMaxInflatedBytes = size_t{16} << 30;
 
 // The 18 columns of the original files, in their order.
 constexpr std::array<const char*, 18> kStandardColumns = {
@@ -250,7 +248,10 @@ const NgsimTrack* NgsimRecording::FindTrack(int32_t vehicle_id) const {
   return it != tracks.end() && it->vehicle_id == vehicle_id ? &*it : nullptr;
 }
 
-absl::StatusOr<std::string> Gunzip(absl::string_view name, absl::string_view gz) {
+absl::StatusOr<std::string> Gunzip(absl::string_view name, absl::string_view gz,
+                                   int64_t max_bytes) {
+  constexpr size_t kSlack = 1 << 16;  // room inflate needs beyond the output so far
+  const size_t limit = static_cast<size_t>(std::max<int64_t>(max_bytes, 0));
   z_stream zs{};
   if (inflateInit2(&zs, 15 + 16) != Z_OK) return absl::InternalError("zlib inflateInit2 failed");
   // The gzip trailer holds the size mod 2^32 of the (last) member: a good first guess.
@@ -261,7 +262,7 @@ absl::StatusOr<std::string> Gunzip(absl::string_view name, absl::string_view gz)
     if (isize > guess && isize < gz.size() * size_t{1032}) guess = isize;
   }
   std::string out;
-  out.resize(std::max<size_t>(guess + (1 << 16), 1 << 16));
+  out.resize(std::min(guess, limit) + kSlack);
   size_t in_pos = 0;
   size_t out_pos = 0;
   absl::Status status;
@@ -272,18 +273,17 @@ absl::StatusOr<std::string> Gunzip(absl::string_view name, absl::string_view gz)
       zs.avail_in = static_cast<uInt>(n);
       in_pos += n;
     }
-    if (out.size() - out_pos < (1 << 16)) {
-      if (out.size() >= kMaxInflatedBytes) {
-        status = absl::InvalidArgumentError(absl::StrCat(name, ": inflates to over 16 GiB"));
-        break;
-      }
-      out.resize(out.size() * 2);
-    }
+    if (out.size() - out_pos < kSlack) out.resize(std::min(out.size() * 2, limit + kSlack));
     const size_t room = std::min<size_t>(out.size() - out_pos, 1u << 30);
     zs.next_out = reinterpret_cast<Bytef*>(out.data() + out_pos);
     zs.avail_out = static_cast<uInt>(room);
     const int ret = inflate(&zs, Z_NO_FLUSH);
     out_pos += room - zs.avail_out;
+    if (out_pos > limit) {
+      status = absl::ResourceExhaustedError(
+          absl::StrCat(name, ": gzip data inflates to more than the limit of ", limit, " bytes"));
+      break;
+    }
     if (ret == Z_STREAM_END) {
       if (zs.avail_in == 0 && in_pos == gz.size()) break;
       // Another gzip member follows (files joined with cat), or trailing garbage.
@@ -320,7 +320,7 @@ absl::StatusOr<NgsimFile> ParseNgsim(absl::string_view name, absl::string_view b
   absl::string_view text = bytes;
   if (bytes.size() >= 2 && static_cast<unsigned char>(bytes[0]) == 0x1f &&
       static_cast<unsigned char>(bytes[1]) == 0x8b) {
-    absl::StatusOr<std::string> out = Gunzip(name, bytes);
+    absl::StatusOr<std::string> out = Gunzip(name, bytes, options.max_inflated_bytes);
     if (!out.ok()) return out.status();
     inflated = std::move(*out);
     text = inflated;

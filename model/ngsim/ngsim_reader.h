@@ -80,6 +80,9 @@ inline constexpr size_t kMaxReportedProblems = 100;
 struct NgsimReadOptions {
   bool strict = false;
   std::string location = "us-101";  // for combined CSVs; compared case-insensitively
+  // Gzip input inflating to more than this is refused (a decompression bomb would otherwise
+  // take all memory); the whole combined NGSIM CSV is about 1.6 GB.
+  int64_t max_inflated_bytes = int64_t{2} << 30;
 };
 
 struct NgsimFile {
@@ -92,8 +95,10 @@ struct NgsimFile {
 absl::StatusOr<NgsimFile> ParseNgsim(absl::string_view name, absl::string_view bytes,
                                      const NgsimReadOptions& options);
 
-// Inflates gzip data (several members allowed); InvalidArgument on corrupt or truncated data.
-absl::StatusOr<std::string> Gunzip(absl::string_view name, absl::string_view gz);
+// Inflates gzip data (several members allowed); InvalidArgument on corrupt or truncated data,
+// ResourceExhausted naming `name` and the limit when it inflates to more than `max_bytes` (no
+// more than max_bytes + 64 KiB is ever held).
+absl::StatusOr<std::string> Gunzip(absl::string_view name, absl::string_view gz, int64_t max_bytes);
 
 }  // namespace trajpred
 

@@ -104,6 +104,26 @@ TEST(NgsimReaderTest, TruncatedOrCorruptGzipIsAnError) {
   EXPECT_THAT(corrupt.status().message(), HasSubstr("f.gz"));
 }
 
+TEST(NgsimReaderTest, GzipInflatingBeyondTheLimitIsRefusedNamingTheFile) {
+  // 16 MiB of one byte repeated compresses about a thousandfold: a small bomb.
+  const std::string bomb = testing::Gzip(std::string(size_t{16} << 20, '7'));
+  ASSERT_LT(bomb.size(), size_t{64} << 10);
+  NgsimReadOptions options;
+  EXPECT_EQ(options.max_inflated_bytes, int64_t{2} << 30);
+  options.max_inflated_bytes = int64_t{1} << 20;
+  absl::StatusOr<NgsimFile> file = ParseNgsim("bomb.gz", bomb, options);
+  EXPECT_EQ(file.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_THAT(file.status().message(),
+              HasSubstr("bomb.gz: gzip data inflates to more than the limit of 1048576 bytes"));
+  // A file that inflates to exactly the limit is read.
+  const std::string text = Render(SmallTraffic(), {});
+  options.max_inflated_bytes = static_cast<int64_t>(text.size());
+  ExpectSmallTraffic(ParseOrDie(testing::Gzip(text), options));
+  options.max_inflated_bytes -= 1;
+  EXPECT_EQ(ParseNgsim("f.gz", testing::Gzip(text), options).status().code(),
+            absl::StatusCode::kResourceExhausted);
+}
+
 TEST(NgsimReaderTest, CombinedCsvKeepsOneLocationAndSplitsPeriods) {
   // The same vehicle ids in two periods 15 minutes apart, and an i-80 period in between.
   RenderOptions a, b, c;
