@@ -81,7 +81,7 @@ struct NgsimReadOptions {
   bool strict = false;
   std::string location = "us-101";  // for combined CSVs; compared case-insensitively
   // Gzip input inflating to more than this is refused (a decompression bomb would otherwise
-  // take all memory); the whole combined NGSIM CSV is about 1.6 GB.
+  // take all memory); above the size of any one NGSIM file.
   int64_t max_inflated_bytes = int64_t{2} << 30;
 };
 
