@@ -2,8 +2,8 @@
 # binary end to end (ASan+UBSan: gRPC from Debian is not TSan-instrumented, and its hand-offs
 # between threads, through its own uninstrumented locks, would read as races). The Python
 # client's tests are in tests/kit.
-add_library(trajpred_server_testing server_process.cc)
-target_link_libraries(trajpred_server_testing PUBLIC trajpred_model trajpred_proto GTest::gtest)
+add_library(trajpred_server_testing server_process.cc batch_load.cc)
+target_link_libraries(trajpred_server_testing PUBLIC trajpred_model trajpred_proto trajpred_client_lib GTest::gtest)
 target_compile_definitions(trajpred_server_testing PRIVATE
   TRAJPRED_SERVER_BINARY="$<TARGET_FILE:trajpred-server>")
 trajpred_target(trajpred_server_testing)

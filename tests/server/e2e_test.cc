@@ -17,6 +17,7 @@
 #include "model/weights/model_file.h"
 #include "model/weights/sha256.h"
 #include "proto/codec/scene_codec.h"
+#include "tests/server/batch_load.h"
 #include "tests/server/server_process.h"
 
 namespace trajpred::testing {
@@ -320,44 +321,17 @@ TEST_F(E2eTest, BearerTokenIsRequiredWhenConfigured) {
 // client; every other one must come back OK.
 TEST_F(E2eTest, SigtermUnderLoadCompletesAcceptedCallsAndExitsZero) {
   ServerProcess server(ModelArgs());
-  std::atomic<bool> stop{false};
-  std::atomic<int> ok{0}, not_accepted{0}, broken{0};
-  std::vector<std::thread> clients;
-  for (int c = 0; c < 4; ++c) {
-    clients.emplace_back([&, c] {
-      auto stub = server.Stub();
-      std::mt19937_64 rng(100 + c);
-      v1::BatchPredictRequest request;
-      for (int i = 0; i < 64; ++i) *request.add_scenes() = client::GenerateScene(rng);
-      while (!stop.load()) {
-        v1::BatchPredictResponse response;
-        grpc::ClientContext ctx;
-        ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
-        grpc::Status status = stub->BatchPredict(&ctx, request, &response);
-        if (status.ok() && response.results_size() == 64) {
-          ok++;
-        } else if (status.error_code() == grpc::StatusCode::UNAVAILABLE ||
-                   status.error_code() == grpc::StatusCode::CANCELLED) {
-          not_accepted++;
-          std::this_thread::sleep_for(std::chrono::milliseconds(5));
-        } else {
-          broken++;
-          ADD_FAILURE() << status.error_code() << " " << status.error_message();
-        }
-      }
-    });
-  }
-  while (ok.load() < 20) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  BatchLoad load([&server] { return server.Stub(); });
+  load.WaitForOk(20);
   server.Signal(SIGTERM);
   EXPECT_EQ(server.Wait(20), 0) << server.Log();
-  stop = true;
-  for (std::thread& t : clients) t.join();
-  EXPECT_EQ(broken.load(), 0);
+  load.Stop();
+  EXPECT_EQ(load.broken(), 0);
   const std::string log = server.Log();
   EXPECT_THAT(log, HasSubstr("drain_started"));
   // The calls before the load (none) plus the load's: every started call finished and was OK.
-  EXPECT_THAT(log, HasSubstr("drained calls_started=" + std::to_string(ok.load()) +
-                             " calls_finished=" + std::to_string(ok.load())));
+  EXPECT_THAT(log, HasSubstr("drained calls_started=" + std::to_string(load.ok()) +
+                             " calls_finished=" + std::to_string(load.ok())));
 }
 
 }  // namespace

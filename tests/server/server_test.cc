@@ -17,6 +17,7 @@
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
 #include "model/weights/sha256.h"
+#include "tests/server/batch_load.h"
 #include "tests/server/server_process.h"
 #include "tests/server/test_models.h"
 #include "trajpred/v1/trajpred.grpc.pb.h"
@@ -226,42 +227,16 @@ TEST_F(ServerTest, QueuedScenesGaugeFollowsTheQueue) {
 TEST_F(ServerTest, ShutdownUnderLoadCompletesAcceptedCalls) {
   std::unique_ptr<Server> server = Start(Options());
   ASSERT_NE(server, nullptr);
-  std::atomic<bool> stop{false};
-  std::atomic<int> ok{0}, broken{0};
-  std::vector<std::thread> clients;
-  for (int c = 0; c < 4; ++c) {
-    clients.emplace_back([&, c] {
-      auto stub = Stub(*server);
-      std::mt19937_64 rng(100 + c);
-      v1::BatchPredictRequest request;
-      for (int i = 0; i < 64; ++i) *request.add_scenes() = client::GenerateScene(rng);
-      while (!stop.load()) {
-        v1::BatchPredictResponse response;
-        grpc::ClientContext ctx;
-        ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
-        grpc::Status status = stub->BatchPredict(&ctx, request, &response);
-        if (status.ok() && response.results_size() == 64) {
-          ok++;
-        } else if (status.error_code() == grpc::StatusCode::UNAVAILABLE ||
-                   status.error_code() == grpc::StatusCode::CANCELLED) {
-          std::this_thread::sleep_for(std::chrono::milliseconds(5));
-        } else {
-          broken++;
-          ADD_FAILURE() << status.error_code() << " " << status.error_message();
-        }
-      }
-    });
-  }
-  while (ok.load() < 20) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  BatchLoad load([&server] { return Stub(*server); });
+  load.WaitForOk(20);
   std::thread waiter([&] { server->Wait(); });
   const auto start = std::chrono::steady_clock::now();
   server->Shutdown();
   waiter.join();
   EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(10))
       << "the drain needs no grace period when every call completes";
-  stop = true;
-  for (std::thread& t : clients) t.join();
-  EXPECT_EQ(broken.load(), 0);
+  load.Stop();
+  EXPECT_EQ(load.broken(), 0);
   const std::string metrics = HttpGet(server->metrics_port(), "/metrics");
   const std::regex line(
       "trajpred_requests_total\\{code=\"([A-Z_]+)\",method=\"BatchPredict\"\\} ([0-9]+)");
@@ -271,7 +246,7 @@ TEST_F(ServerTest, ShutdownUnderLoadCompletesAcceptedCalls) {
     const std::string code = (*it)[1].str();
     const int count = std::stoi((*it)[2].str());
     if (code == "OK") {
-      EXPECT_EQ(count, ok.load()) << "every call the clients saw OK, and no other, was answered OK";
+      EXPECT_EQ(count, load.ok()) << "every call the clients saw OK, and no other, was answered OK";
     } else {
       EXPECT_EQ(count, 0) << code << ": an accepted call did not complete";
     }

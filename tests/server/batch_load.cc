@@ -1,0 +1,53 @@
+#include "tests/server/batch_load.h"
+
+#include <chrono>
+#include <random>
+
+#include "client/generated_scenes.h"
+#include "gtest/gtest.h"
+
+namespace trajpred::testing {
+
+namespace v1 = trajpred::v1;
+
+BatchLoad::BatchLoad(StubFactory new_stub) {
+  for (int c = 0; c < 4; ++c) {
+    callers_.emplace_back([this, c, new_stub] {
+      auto stub = new_stub();
+      std::mt19937_64 rng(100 + c);
+      v1::BatchPredictRequest request;
+      for (int i = 0; i < 64; ++i) *request.add_scenes() = client::GenerateScene(rng);
+      while (!stop_.load()) {
+        v1::BatchPredictResponse response;
+        grpc::ClientContext ctx;
+        ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+        grpc::Status status = stub->BatchPredict(&ctx, request, &response);
+        if (status.ok() && response.results_size() == 64) {
+          ok_++;
+        } else if (status.error_code() == grpc::StatusCode::UNAVAILABLE ||
+                   status.error_code() == grpc::StatusCode::CANCELLED) {
+          not_accepted_++;
+          std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        } else {
+          broken_++;
+          ADD_FAILURE() << status.error_code() << " " << status.error_message();
+        }
+      }
+    });
+  }
+}
+
+BatchLoad::~BatchLoad() { Stop(); }
+
+void BatchLoad::WaitForOk(int calls) const {
+  while (ok_.load() < calls) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+}
+
+void BatchLoad::Stop() {
+  stop_ = true;
+  for (std::thread& t : callers_) {
+    if (t.joinable()) t.join();
+  }
+}
+
+}  // namespace trajpred::testing
