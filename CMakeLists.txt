@@ -26,6 +26,12 @@ if(TRAJPRED_SANITIZE)
   # Under the sanitizers GCC 12 also reports -Wuninitialized inside those intrinsics headers;
   # the release build keeps the warning as an error for our code.
   list(APPEND TRAJPRED_WARNINGS -Wno-uninitialized)
+  # Abseil's flag storage (SequenceLock, inlined into every absl::GetFlag of a Duration) uses
+  # atomic_thread_fence, which GCC's -Wtsan reports as unsupported: TSan does not model fences,
+  # and Abseil's own TSan builds annotate that path instead. The warning is about Abseil's code.
+  if(TRAJPRED_SANITIZE MATCHES "thread")
+    list(APPEND TRAJPRED_WARNINGS -Wno-tsan)
+  endif()
   add_compile_options(-fsanitize=${TRAJPRED_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${TRAJPRED_SANITIZE})
 endif()
