@@ -283,6 +283,10 @@ absl::Status Server::Serve() {
   // gRPC sets SO_REUSEPORT by default, so a second server on a taken port would start and the
   // kernel would split the connections between the two.
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
+  // A compressed request would be inflated before the message size limit applies (a 1 MB gzip
+  // body can become 1 GB), so the server accepts identity-encoded messages only.
+  builder.SetCompressionAlgorithmSupportStatus(GRPC_COMPRESS_DEFLATE, false);
+  builder.SetCompressionAlgorithmSupportStatus(GRPC_COMPRESS_GZIP, false);
   builder.AddListeningPort(options_.address, credentials, &port_);
   builder.SetMaxReceiveMessageSize(options_.max_message_bytes);
   builder.SetMaxSendMessageSize(options_.max_message_bytes);

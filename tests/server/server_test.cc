@@ -117,6 +117,33 @@ TEST_F(ServerTest, ValidateNamesTheFlagOfTheOptionOutOfRange) {
   }
 }
 
+// A gzip request is refused before it is inflated: 64 MiB of one repeated byte compresses to
+// ~64 KiB, and the server must answer at once without holding the inflated message, while
+// plain calls go on.
+TEST_F(ServerTest, RefusesCompressedRequestsWithoutInflatingThem) {
+  std::unique_ptr<Server> server = Start(Options());
+  ASSERT_NE(server, nullptr);
+  v1::PredictRequest bomb;
+  bomb.set_model(std::string(64 << 20, 'a'));
+  v1::PredictResponse response;
+  grpc::ClientContext ctx;
+  ctx.set_compression_algorithm(GRPC_COMPRESS_GZIP);
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
+  grpc::ChannelArguments args;
+  args.SetMaxSendMessageSize(-1);
+  auto stub = v1::TrajectoryPredictor::NewStub(grpc::CreateCustomChannel(
+      "127.0.0.1:" + std::to_string(server->port()), grpc::InsecureChannelCredentials(), args));
+  const grpc::Status status = stub->Predict(&ctx, bomb, &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNIMPLEMENTED) << status.error_message();
+  EXPECT_THAT(status.error_message(), HasSubstr("gzip"));
+
+  std::mt19937_64 rng(1);
+  v1::PredictRequest request;
+  *request.mutable_scene() = client::GenerateScene(rng);
+  grpc::ClientContext plain;
+  EXPECT_TRUE(Stub(*server)->Predict(&plain, request, &response).ok());
+}
+
 TEST_F(ServerTest, ServesOnTheChosenPortsAndRefusesToShareThem) {
   std::unique_ptr<Server> server = Start(Options());
   ASSERT_NE(server, nullptr);
