@@ -308,7 +308,12 @@ absl::Status Server::Serve() {
 
   if (!options_.metrics_address.empty()) {
     try {
-      exposer_ = std::make_unique<prometheus::Exposer>(options_.metrics_address);
+      // civetweb's defaults (2 threads, 30 s read timeout) let two idle connections block every
+      // scrape for half a minute: more threads, and a connection that sends no request within
+      // 3 s is closed.
+      exposer_ = std::make_unique<prometheus::Exposer>(
+          std::vector<std::string>{"listening_ports", options_.metrics_address, "num_threads", "8",
+                                   "request_timeout_ms", "3000"});
     } catch (const std::exception& e) {
       // civetweb only says "null context when constructing CivetServer".
       std::string why = WhyCannotListen(options_.metrics_address);

@@ -3,6 +3,11 @@
 // and a Shutdown under load that answers every call it accepted.
 #include "server/server.h"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
@@ -142,6 +147,31 @@ TEST_F(ServerTest, RefusesCompressedRequestsWithoutInflatingThem) {
   *request.mutable_scene() = client::GenerateScene(rng);
   grpc::ClientContext plain;
   EXPECT_TRUE(Stub(*server)->Predict(&plain, request, &response).ok());
+}
+
+// Stuck connections (a request whose headers never end) must not hold the metrics port's threads:
+// with civetweb's defaults two of them blocked every scrape for ~30 s (HttpGet gives up after
+// 5 s and returns "").
+TEST_F(ServerTest, IdleConnectionsDoNotBlockTheMetricsEndpoint) {
+  std::unique_ptr<Server> server = Start(Options());
+  ASSERT_NE(server, nullptr);
+  std::vector<int> idle;
+  for (int i = 0; i < 4; ++i) {
+    const int fd = socket(AF_INET, SOCK_STREAM, 0);
+    ASSERT_GE(fd, 0);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_port = htons(static_cast<uint16_t>(server->metrics_port()));
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ASSERT_EQ(connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+    // A request line whose headers never end, as a slow or stuck client would leave it.
+    const char partial[] = "GET /metrics HTTP/1.1\r\nHost: x\r\n";
+    ASSERT_EQ(write(fd, partial, sizeof partial - 1), static_cast<ssize_t>(sizeof partial - 1));
+    idle.push_back(fd);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // let the server accept them
+  EXPECT_THAT(HttpGet(server->metrics_port(), "/metrics"), HasSubstr("trajpred_requests_total"));
+  for (int fd : idle) close(fd);
 }
 
 TEST_F(ServerTest, ServesOnTheChosenPortsAndRefusesToShareThem) {
