@@ -4,14 +4,13 @@
 #include <random>
 
 #include "client/generated_scenes.h"
-#include "gtest/gtest.h"
 
 namespace trajpred::testing {
 
 namespace v1 = trajpred::v1;
 
-BatchLoad::BatchLoad(StubFactory new_stub) {
-  for (int c = 0; c < 4; ++c) {
+BatchLoad::BatchLoad(StubFactory new_stub, int callers) {
+  for (int c = 0; c < callers; ++c) {
     callers_.emplace_back([this, c, new_stub] {
       auto stub = new_stub();
       std::mt19937_64 rng(100 + c);
@@ -20,7 +19,7 @@ BatchLoad::BatchLoad(StubFactory new_stub) {
       while (!stop_.load()) {
         v1::BatchPredictResponse response;
         grpc::ClientContext ctx;
-        ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+        ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
         grpc::Status status = stub->BatchPredict(&ctx, request, &response);
         if (status.ok() && response.results_size() == 64) {
           ok_++;
@@ -29,8 +28,10 @@ BatchLoad::BatchLoad(StubFactory new_stub) {
           not_accepted_++;
           std::this_thread::sleep_for(std::chrono::milliseconds(5));
         } else {
-          broken_++;
-          ADD_FAILURE() << status.error_code() << " " << status.error_message();
+          if (broken_++ == 0) {
+            std::lock_guard<std::mutex> lock(mu_);
+            first_broken_ = std::to_string(status.error_code()) + " " + status.error_message();
+          }
         }
       }
     });
@@ -48,6 +49,11 @@ void BatchLoad::Stop() {
   for (std::thread& t : callers_) {
     if (t.joinable()) t.join();
   }
+}
+
+std::string BatchLoad::first_broken() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return first_broken_;
 }
 
 }  // namespace trajpred::testing

@@ -3,7 +3,6 @@
 // status code and a message naming the field.
 #include <signal.h>
 
-#include <atomic>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -326,7 +325,7 @@ TEST_F(E2eTest, SigtermUnderLoadCompletesAcceptedCallsAndExitsZero) {
   server.Signal(SIGTERM);
   EXPECT_EQ(server.Wait(20), 0) << server.Log();
   load.Stop();
-  EXPECT_EQ(load.broken(), 0);
+  EXPECT_EQ(load.broken(), 0) << load.first_broken();
   const std::string log = server.Log();
   EXPECT_THAT(log, HasSubstr("drain_started"));
   // The calls before the load (none) plus the load's: every started call finished and was OK.

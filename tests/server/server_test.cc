@@ -8,7 +8,6 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
-#include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <random>
@@ -248,33 +247,16 @@ TEST_F(ServerTest, QueuedScenesGaugeFollowsTheQueue) {
   std::unique_ptr<Server> server = Start(o);
   ASSERT_NE(server, nullptr);
   EXPECT_EQ(Metric(HttpGet(server->metrics_port(), "/metrics"), "trajpred_queued_scenes"), 0);
-  std::atomic<bool> stop{false};
-  std::atomic<int> failed{0};
-  std::vector<std::thread> clients;
-  for (int c = 0; c < 6; ++c) {
-    clients.emplace_back([&, c] {
-      auto stub = Stub(*server);
-      std::mt19937_64 rng(20 + c);
-      v1::BatchPredictRequest request;
-      for (int i = 0; i < 64; ++i) *request.add_scenes() = client::GenerateScene(rng);
-      while (!stop.load()) {
-        v1::BatchPredictResponse response;
-        grpc::ClientContext ctx;
-        ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
-        if (!stub->BatchPredict(&ctx, request, &response).ok()) failed++;
-      }
-    });
-  }
+  BatchLoad load([&server] { return Stub(*server); }, /*callers=*/6);
   double most = 0;
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
   while (most <= 0 && std::chrono::steady_clock::now() < until) {
     most = std::max(most,
                     Metric(HttpGet(server->metrics_port(), "/metrics"), "trajpred_queued_scenes"));
   }
-  stop = true;
-  for (std::thread& t : clients) t.join();
+  load.Stop();
   EXPECT_GT(most, 0) << "never saw a queued scene under load";
-  EXPECT_EQ(failed.load(), 0);
+  EXPECT_EQ(load.broken() + load.not_accepted(), 0) << load.first_broken();
   EXPECT_EQ(Metric(HttpGet(server->metrics_port(), "/metrics"), "trajpred_queued_scenes"), 0);
 }
 
@@ -293,7 +275,7 @@ TEST_F(ServerTest, ShutdownUnderLoadCompletesAcceptedCalls) {
   EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(10))
       << "the drain needs no grace period when every call completes";
   load.Stop();
-  EXPECT_EQ(load.broken(), 0);
+  EXPECT_EQ(load.broken(), 0) << load.first_broken();
   const std::string metrics = HttpGet(server->metrics_port(), "/metrics");
   const std::regex line(
       "trajpred_requests_total\\{code=\"([A-Z_]+)\",method=\"BatchPredict\"\\} ([0-9]+)");
