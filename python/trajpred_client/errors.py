@@ -66,6 +66,8 @@ class DeadlineExceeded(TrajpredError):
 
 
 class Cancelled(TrajpredError):
+    """The call was cancelled, by the caller or by a server shutting down."""
+
     code = grpc.StatusCode.CANCELLED
 
 
