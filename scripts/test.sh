@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs what is missing, builds, and runs the tests: `scripts/test.sh [release|asan|tsan]`.
 # release (default): every test; asan: the tests labelled asan under ASan+UBSan; tsan: the
-# concurrent core under TSan.
+# concurrent core under TSan (its build preset builds only those test binaries).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 preset=${1:-release}
