@@ -1,4 +1,5 @@
-# Generic helpers every layer may use: whole-file I/O, the build's version, command lines.
+# Generic helpers every layer may use: whole-file I/O, the build's version, command lines, the
+# CPUs a container may use.
 set(TRAJPRED_GIT_COMMIT "" CACHE STRING
     "Commit to report in --version and provenance when the source is not a git checkout")
 set(build_info_dir ${CMAKE_CURRENT_BINARY_DIR}/gen)
@@ -9,7 +10,7 @@ add_custom_target(trajpred_build_info
   BYPRODUCTS ${build_info_dir}/util/build_info.h
   COMMENT "build info (version, git commit)")
 
-add_library(trajpred_util file_io.cc flags.cc version.cc)
+add_library(trajpred_util cpu_limit.cc file_io.cc flags.cc version.cc)
 add_dependencies(trajpred_util trajpred_build_info)
 target_include_directories(trajpred_util PUBLIC ${PROJECT_SOURCE_DIR}
   PRIVATE ${build_info_dir})
