@@ -1,0 +1,9 @@
+# Voluntary evictions (node drains, upgrades) take one replica at a time.
+apiVersion: policy/v1
+kind: PodDisruptionBudget
+metadata:
+  name: trajpred
+spec:
+  maxUnavailable: 1
+  selector:
+    matchLabels: {app.kubernetes.io/name: trajpred}

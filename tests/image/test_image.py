@@ -1,0 +1,131 @@
+"""The container image, built from this checkout by deploy/build-image.sh and run with podman:
+checked through the image's own client (podman exec): health SERVING, a prediction for
+examples/scene.json equal to the host binary's from a host server on the same weights, a hot
+reload of a weights file mounted into the container, and SIGTERM -> exit 0 within the grace
+period. Needs root, podman, runc and debootstrap (scripts/install-deps.sh installs them)."""
+import os
+import shlex
+import shutil
+import socket
+import subprocess
+import time
+
+import pytest
+
+SOURCE_DIR = os.environ["TRAJPRED_SOURCE_DIR"]
+HOST_SERVER = os.environ["TRAJPRED_SERVER"]
+HOST_CLIENT = os.environ["TRAJPRED_CLIENT"]
+MODELS = os.path.join(SOURCE_DIR, "models")
+TAG = "localhost/trajpred-server:test"
+PODMAN = ["podman"] + shlex.split(os.environ.get("PODMAN_OPTS", "--storage-driver vfs --runtime runc"))
+LIMITS = ["--ulimit", "nofile=1024:1024", "--ulimit", "nproc=1024:1024"]
+GRACE_S = 5
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def podman(*args, timeout=120, check=True):
+    return subprocess.run(PODMAN + list(args), capture_output=True, text=True, timeout=timeout,
+                          check=check)
+
+
+@pytest.fixture(scope="module")
+def image():
+    if os.geteuid() != 0 or not shutil.which("podman"):
+        pytest.skip("needs root and podman (scripts/install-deps.sh installs podman)")
+    started = time.monotonic()
+    build = subprocess.run(["bash", os.path.join(SOURCE_DIR, "deploy", "build-image.sh"), TAG],
+                           capture_output=True, text=True, timeout=2400)
+    assert build.returncode == 0, build.stdout[-4000:] + build.stderr[-4000:]
+    size = int(podman("image", "inspect", "--format", "{{.Size}}", TAG).stdout)
+    print(f"image {TAG}: {size / 1e6:.0f} MB, built in {time.monotonic() - started:.0f} s")
+    return TAG
+
+
+@pytest.fixture
+def container(image, tmp_path):
+    """The image serving a weights directory mounted at /models, on the host's network."""
+    models = tmp_path / "models"
+    models.mkdir()
+    shutil.copy(os.path.join(MODELS, "cnn_lstm_us101.safetensors"), models / "model.safetensors")
+    port, metrics_port = free_port(), free_port()
+    name = f"trajpred-test-{os.getpid()}-{port}"
+    podman("run", "-d", "--name", name, "--network", "host", *LIMITS, "--read-only",
+           "-v", f"{models}:/models:ro", image,
+           f"--address=127.0.0.1:{port}", f"--metrics_address=127.0.0.1:{metrics_port}",
+           "--model=cnn_lstm=/models/model.safetensors", "--reload_interval=200ms",
+           f"--grace_period={GRACE_S}s")
+    c = {"name": name, "port": port, "models": models}
+    try:
+        wait_for(lambda: exec_client(c, "health", check=False).returncode == 0, 60, c)
+        yield c
+    finally:
+        podman("rm", "-f", name, check=False)
+
+
+def exec_client(c, *args, check=True):
+    return podman("exec", c["name"], "trajpred-client", *args, f"--target=127.0.0.1:{c['port']}",
+                  check=check)
+
+
+def wait_for(condition, seconds, c):
+    deadline = time.monotonic() + seconds
+    while not condition():
+        if time.monotonic() > deadline:
+            logs = podman("logs", c["name"], check=False)
+            pytest.fail(f"timed out; container log:\n{logs.stdout}{logs.stderr}")
+        time.sleep(0.2)
+
+
+def test_runs_as_a_non_root_user_with_the_shipped_models(image):
+    user = podman("image", "inspect", "--format", "{{.Config.User}}", image).stdout.strip()
+    assert user and not user.startswith(("0", "root")), user
+    listing = podman("run", "--rm", *LIMITS, "--entrypoint", "ls", image, "/opt/trajpred/models")
+    assert "cnn_lstm_us101.safetensors" in listing.stdout
+
+
+def test_health_and_a_prediction_equal_to_the_host_binary(container, tmp_path):
+    assert "SERVING" in exec_client(container, "health").stdout
+    scene = os.path.join(SOURCE_DIR, "examples", "scene.json")
+    podman("cp", scene, f"{container['name']}:/tmp/scene.json", check=False)
+    # --read-only: /tmp is a tmpfs podman mounts, so the copy lands there.
+    in_image = exec_client(container, "predict", "--scene=/tmp/scene.json").stdout
+    port_file = tmp_path / "ports"
+    host = subprocess.Popen([HOST_SERVER, "--address=127.0.0.1:0", "--metrics_address=",
+                             f"--port_file={port_file}",
+                             f"--model=cnn_lstm={container['models']}/model.safetensors"])
+    try:
+        deadline = time.monotonic() + 30
+        while not port_file.exists() or not port_file.read_text().endswith("\n"):
+            assert host.poll() is None and time.monotonic() < deadline, "host server did not start"
+            time.sleep(0.05)
+        port = port_file.read_text().split()[0]
+        on_host = subprocess.run([HOST_CLIENT, "predict", f"--scene={scene}",
+                                  f"--target=127.0.0.1:{port}"], capture_output=True, text=True,
+                                 timeout=60, check=True).stdout
+    finally:
+        host.terminate()
+        host.wait(timeout=30)
+    assert in_image and in_image == on_host
+
+
+def test_hot_reload_of_a_mounted_weights_file(container):
+    assert "cnn_lstm" in exec_client(container, "info").stdout
+    staged = container["models"] / "model.safetensors.new"
+    shutil.copy(os.path.join(MODELS, "vanilla_lstm_us101.safetensors"), staged)
+    os.rename(staged, container["models"] / "model.safetensors")
+    wait_for(lambda: "vanilla_lstm" in exec_client(container, "info", check=False).stdout, 30,
+             container)
+
+
+def test_sigterm_exits_zero_within_the_grace_period(container):
+    started = time.monotonic()
+    podman("kill", "--signal", "TERM", container["name"])
+    code = podman("wait", container["name"], timeout=GRACE_S + 30).stdout.strip()
+    elapsed = time.monotonic() - started
+    assert code == "0", podman("logs", container["name"], check=False).stderr
+    assert elapsed < GRACE_S + 10, f"took {elapsed:.1f} s"
