@@ -21,3 +21,17 @@ add_executable(stream_bench stream_bench.cc)
 target_link_libraries(stream_bench PRIVATE trajpred_server trajpred_replay_lib trajpred_util)
 target_compile_definitions(stream_bench PRIVATE TRAJPRED_SHARED_DATA_DIR="${TRAJPRED_SHARED_DATA_DIR}")
 trajpred_target(stream_bench)
+
+# The soak: the real trajpred-server under every kind of load at once, failing on a leak or a
+# wrong answer (tests/soak runs it for 60 s; docs/BENCHMARKS.md, "## Soak", for 30 minutes).
+add_library(trajpred_soak_lib soak_frames.cc soak_growth.cc soak_load.cc soak_metrics.cc
+  soak_reloads.cc soak_server.cc soak_tally.cc)
+target_include_directories(trajpred_soak_lib PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(trajpred_soak_lib PUBLIC trajpred_replay_lib trajpred_client_lib
+  trajpred_model trajpred_util trajpred_proto absl::status absl::statusor absl::time)
+trajpred_target(trajpred_soak_lib)
+
+add_executable(trajpred-soak soak.cc)
+target_link_libraries(trajpred-soak PRIVATE trajpred_soak_lib absl::flags)
+trajpred_target(trajpred-soak)
+add_dependencies(trajpred-soak trajpred-server)
