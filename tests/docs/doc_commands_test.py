@@ -23,6 +23,7 @@ BINARIES = {
     "trajpred-server": "server/trajpred-server",
     "trajpred-client": "client/trajpred-client",
     "trajpred-load": "client/trajpred-load",
+    "trajpred-soak": "bench/trajpred-soak",
 }
 
 
@@ -84,6 +85,9 @@ def invocations(path):
                 name, value = words[0].split("=", 1)
                 variables[name] = value
                 words = words[1:]
+            # Wrappers that run the command after them.
+            while words and words[0] in ("nice", "time"):
+                words = words[3:] if words[:2] == ["nice", "-n"] else words[1:]
             if not words:
                 continue
             words = [re.sub(r"\$\{?([A-Za-z_][A-Za-z0-9_]*)\}?",
