@@ -17,7 +17,9 @@ add_library(trajpred_server_lib
   event_log.cc
   metrics.cc
   prediction_service.cc
+  protobuf_log.cc
   rpc_common.cc
+  unary_call.cc
 )
 target_include_directories(trajpred_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(trajpred_server_lib

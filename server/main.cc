@@ -2,6 +2,7 @@
 // trajpred.v1.SceneStream), hot-reloading their weights files, with health, reflection and
 // Prometheus metrics. The flags fill Server::Options; this file adds only signals.
 #include <signal.h>
+#include <sys/resource.h>
 
 #include <cstdint>
 #include <memory>
@@ -59,7 +60,22 @@ ABSL_FLAG(int32_t, max_batch_scenes, Defaults().max_batch_scenes,
 ABSL_FLAG(int32_t, max_message_bytes, Defaults().max_message_bytes,
           "largest request or response message in bytes, 1024-2147483647");
 ABSL_FLAG(absl::Duration, grace_period, Defaults().grace_period,
-          "how long SIGTERM/SIGINT lets calls in flight finish before cancelling them, 0-1h");
+          "how long SIGTERM/SIGINT lets calls in flight finish, 0-1h; unary calls still running "
+          "then get UNAVAILABLE, streams are cancelled");
+ABSL_FLAG(int32_t, max_concurrent_calls, Defaults().max_concurrent_calls,
+          "unary calls in flight beyond which calls get RESOURCE_EXHAUSTED, 1-1048576");
+ABSL_FLAG(int32_t, max_concurrent_streams, Defaults().max_concurrent_streams,
+          "calls one connection may have open at once (HTTP/2 streams), 1-1048576");
+ABSL_FLAG(int64_t, grpc_memory_bytes, Defaults().grpc_memory_bytes,
+          "gRPC's memory quota over all connections and calls, in bytes, 16777216-1099511627776");
+ABSL_FLAG(int32_t, grpc_max_threads, Defaults().grpc_max_threads,
+          "the gRPC memory quota's cap on gRPC's own threads, 8-65536");
+ABSL_FLAG(absl::Duration, keepalive_min_ping_interval, Defaults().keepalive_min_ping_interval,
+          "a client's pings closer than this with no call open are strikes, 1s-24h");
+ABSL_FLAG(int32_t, keepalive_max_ping_strikes, Defaults().keepalive_max_ping_strikes,
+          "strikes after which a connection is closed (GOAWAY too_many_pings), 1-100");
+ABSL_FLAG(absl::Duration, max_connection_idle, Defaults().max_connection_idle,
+          "a connection with no call open this long is closed, 0-24h; 0: never");
 ABSL_FLAG(std::string, log_format, "text", "text or json (one line per event on stderr)");
 ABSL_FLAG(std::string, tls_cert, "", "PEM certificate chain file: serve TLS instead of plaintext");
 ABSL_FLAG(std::string, tls_key, "", "PEM private key file of --tls_cert");
@@ -122,6 +138,13 @@ absl::StatusOr<Server::Options> OptionsFromFlags() {
   o.max_batch_scenes = absl::GetFlag(FLAGS_max_batch_scenes);
   o.max_message_bytes = absl::GetFlag(FLAGS_max_message_bytes);
   o.grace_period = absl::GetFlag(FLAGS_grace_period);
+  o.max_concurrent_calls = absl::GetFlag(FLAGS_max_concurrent_calls);
+  o.max_concurrent_streams = absl::GetFlag(FLAGS_max_concurrent_streams);
+  o.grpc_memory_bytes = absl::GetFlag(FLAGS_grpc_memory_bytes);
+  o.grpc_max_threads = absl::GetFlag(FLAGS_grpc_max_threads);
+  o.keepalive_min_ping_interval = absl::GetFlag(FLAGS_keepalive_min_ping_interval);
+  o.keepalive_max_ping_strikes = absl::GetFlag(FLAGS_keepalive_max_ping_strikes);
+  o.max_connection_idle = absl::GetFlag(FLAGS_max_connection_idle);
   o.stream_max_streams = absl::GetFlag(FLAGS_stream_max_streams);
   o.stream_max_vehicles = absl::GetFlag(FLAGS_stream_max_vehicles);
   o.stream_forget_after = absl::GetFlag(FLAGS_stream_forget_after);
@@ -162,6 +185,26 @@ absl::Status ReadFlagFiles(Server::Options* o) {
   return absl::OkStatus();
 }
 
+// Every connection is a file descriptor, and gRPC 1.51 stops accepting for good after an
+// accept() that fails with EMFILE (it logs "Failed accept4: Too many open files"; connections
+// already open go on), so the soft limit is raised to the hard one, which the kernel allows
+// without privileges.
+void RaiseFileDescriptorLimit() {
+  rlimit limit{};
+  if (getrlimit(RLIMIT_NOFILE, &limit) != 0) return;
+  const rlim_t before = limit.rlim_cur;
+  if (limit.rlim_cur < limit.rlim_max) {
+    limit.rlim_cur = limit.rlim_max;
+    if (setrlimit(RLIMIT_NOFILE, &limit) != 0) limit.rlim_cur = before;
+  }
+  auto text = [](rlim_t v) {
+    return v == RLIM_INFINITY ? std::string("unlimited") : absl::StrCat(v);
+  };
+  LogEvent("fd_limit", {{"soft", text(limit.rlim_cur)},
+                        {"hard", text(limit.rlim_max)},
+                        {"soft_before", text(before)}});
+}
+
 int Run(int argc, char** argv) {
   // Signals are taken by one thread with sigwait, so handlers never run on arbitrary threads.
   // They are blocked first of all, before gRPC (even creating credentials) starts threads, so
@@ -195,6 +238,7 @@ int Run(int argc, char** argv) {
   // A file that cannot be read is the environment's fault, not the command line's.
   if (absl::Status s = ReadFlagFiles(&*options); !s.ok()) return startup_failed(s);
   if (absl::Status s = options->Validate(); !s.ok()) return UsageError(kProgram, s.message());
+  RaiseFileDescriptorLimit();
   absl::StatusOr<std::unique_ptr<Server>> server = Server::Start(*std::move(options));
   if (!server.ok()) return startup_failed(server.status());
 

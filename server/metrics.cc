@@ -107,6 +107,11 @@ Metrics::Metrics()
     }
   }
   batch_histogram_ = &batch_.Add({}, BatchBuckets());
+  calls_in_flight_ = AddGauge(*registry_, "trajpred_calls_in_flight",
+                              "Unary calls received and not yet answered and sent");
+  calls_capacity_ = AddGauge(*registry_, "trajpred_calls_capacity",
+                             "Unary calls in flight beyond which calls get RESOURCE_EXHAUSTED "
+                             "(--max_concurrent_calls)");
 }
 
 void Metrics::RecordRequest(Method method, int code, absl::Duration total) {
@@ -166,5 +171,9 @@ void Metrics::RecordStreamFramePredicted(int vehicles, absl::Duration latency) {
 void Metrics::RecordStreamFrameRefused() { frames_refused_->Increment(); }
 
 void Metrics::RecordStreamFrameSkipped() { frames_skipped_->Increment(); }
+
+void Metrics::AddCallsInFlight(double delta) { calls_in_flight_->Increment(delta); }
+
+void Metrics::SetCallsCapacity(double calls) { calls_capacity_->Set(calls); }
 
 }  // namespace trajpred::server

@@ -63,6 +63,11 @@ class Metrics {
   void RecordStreamFrameRefused();
   void RecordStreamFrameSkipped();
 
+  // Unary calls begun and not yet done with (trajpred_calls_in_flight), and their bound
+  // (--max_concurrent_calls).
+  void AddCallsInFlight(double delta);
+  void SetCallsCapacity(double calls);
+
  private:
   std::shared_ptr<prometheus::Registry> registry_;
   prometheus::Family<prometheus::Counter>& requests_;
@@ -83,6 +88,8 @@ class Metrics {
   std::array<std::array<prometheus::Counter*, kStatusCodes>, kMethods> request_counters_{};
   std::array<std::array<prometheus::Histogram*, 3>, kMethods> latency_histograms_{};
   prometheus::Histogram* batch_histogram_;
+  prometheus::Gauge* calls_in_flight_ = nullptr;
+  prometheus::Gauge* calls_capacity_ = nullptr;
   absl::Mutex mu_;
   std::map<std::string, prometheus::Gauge*, std::less<>> version_gauges_ ABSL_GUARDED_BY(mu_);
 };

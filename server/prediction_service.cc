@@ -21,19 +21,14 @@ using api::EgoOrigin;
 using api::EncodeScene;
 using api::SceneProblem;
 
-grpc::Status ToGrpc(const absl::Status& s) {
-  if (s.ok()) return grpc::Status::OK;
-  return grpc::Status(static_cast<grpc::StatusCode>(s.code()), std::string(s.message()));
-}
-
 absl::Time DeadlineOf(const grpc::CallbackServerContext& ctx) {
   const auto deadline = ctx.deadline();
   if (deadline == std::chrono::system_clock::time_point::max()) return absl::InfiniteFuture();
   return absl::FromChrono(deadline);
 }
 
+// Per-call state, on the call's arena (so freed with it).
 struct PredictCall {
-  absl::Time start;
   std::shared_ptr<const ServedModel> model;
   EgoOrigin origin;
   float scene[kSceneFloats];
@@ -41,7 +36,6 @@ struct PredictCall {
 };
 
 struct BatchCall {
-  absl::Time start;
   std::shared_ptr<const ServedModel> model;
   std::vector<float> scenes;
   std::vector<float> futures;
@@ -54,109 +48,144 @@ struct BatchCall {
 
 }  // namespace
 
-PredictionService::PredictionService(ModelRegistry* registry, InferenceQueue* queue,
-                                     Metrics* metrics, Options options)
-    : registry_(registry), queue_(queue), metrics_(metrics), options_(std::move(options)) {
-  SetMessageAllocatorFor_Predict(&predict_arena_);
-  SetMessageAllocatorFor_BatchPredict(&batch_arena_);
+grpc::Status ShuttingDownStatus() {
+  return grpc::Status(grpc::StatusCode::UNAVAILABLE,
+                      "the server is shutting down; retry the call (on another replica)");
 }
 
-grpc::Status PredictionService::Authorize(const grpc::CallbackServerContext& ctx) const {
+PredictionService::PredictionService(ModelRegistry* registry, InferenceQueue* queue,
+                                     Metrics* metrics, Options options)
+    : registry_(registry),
+      queue_(queue),
+      metrics_(metrics),
+      options_(std::move(options)),
+      calls_(metrics, [metrics](Method method, absl::Time start, const grpc::Status& status) {
+        metrics->RecordRequest(method, status.error_code(), absl::Now() - start);
+      }) {
+  metrics_->SetCallsCapacity(options_.max_concurrent_calls);
+}
+
+grpc::Status PredictionService::Admit(const grpc::CallbackServerContext& ctx) const {
+  if (calls_.draining()) return ShuttingDownStatus();
+  // The count includes this call.
+  if (calls_.in_flight() > options_.max_concurrent_calls) {
+    return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                        absl::StrCat("the server has ", options_.max_concurrent_calls,
+                                     " calls in flight, its limit (--max_concurrent_calls); retry "
+                                     "with backoff"));
+  }
   return CheckBearerToken(ctx, options_.bearer_token);
 }
 
-void PredictionService::Finish(grpc::ServerUnaryReactor* reactor, Method method, absl::Time start,
-                               const grpc::Status& status) {
-  metrics_->RecordRequest(method, status.error_code(), absl::Now() - start);
-  finished_.fetch_add(1);
-  reactor->Finish(status);
+bool PredictionService::Finish(UnaryCall& call, const grpc::Status& status,
+                               const google::protobuf::MessageLite* response) {
+  if (!call.Claim()) return false;
+  call.Finish(status, response);
+  return true;
+}
+
+int PredictionService::Drain(absl::Time deadline) {
+  calls_.StartDrain();
+  if (calls_.AwaitUnclaimed(deadline)) return 0;
+  return calls_.FinishUnclaimed(ShuttingDownStatus());
 }
 
 grpc::ServerUnaryReactor* PredictionService::Predict(grpc::CallbackServerContext* ctx,
-                                                     const v1::PredictRequest* request,
-                                                     v1::PredictResponse* response) {
-  auto call = std::make_shared<PredictCall>();
-  call->start = absl::Now();
-  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
-  started_.fetch_add(1);
-  if (grpc::Status auth = Authorize(*ctx); !auth.ok()) {
-    Finish(reactor, Method::kPredict, call->start, auth);
-    return reactor;
+                                                     const grpc::ByteBuffer* raw,
+                                                     grpc::ByteBuffer* raw_response) {
+  std::shared_ptr<UnaryCall> call = calls_.Begin(Method::kPredict, raw_response);
+  if (grpc::Status admit = Admit(*ctx); !admit.ok()) {
+    Finish(*call, admit);
+    return call.get();
+  }
+  grpc::Status parsed;
+  const auto* request = call->Parse<v1::PredictRequest>(*raw, &parsed);
+  if (request == nullptr) {
+    Finish(*call, parsed);
+    return call.get();
   }
   absl::StatusOr<std::shared_ptr<const ServedModel>> model = registry_->Get(request->model());
   if (!model.ok()) {
-    Finish(reactor, Method::kPredict, call->start, ToGrpc(model.status()));
-    return reactor;
+    Finish(*call, ToGrpcStatus(model.status(), request->model()));
+    return call.get();
   }
-  call->model = *std::move(model);
+  auto* state = google::protobuf::Arena::Create<PredictCall>(call->arena());
+  state->model = *std::move(model);
   if (std::optional<SceneProblem> problem =
-          EncodeScene(request->scene(), "scene", call->scene, &call->origin)) {
-    Finish(reactor, Method::kPredict, call->start,
-           grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, problem->message));
-    return reactor;
+          EncodeScene(request->scene(), "scene", state->scene, &state->origin)) {
+    Finish(*call, grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, problem->message));
+    return call.get();
   }
   InferenceJob job;
-  job.model = call->model;
-  job.scenes = call->scene;
-  job.futures = call->future;
+  job.model = state->model;
+  job.scenes = state->scene;
+  job.futures = state->future;
   job.n = 1;
   job.may_run_inline = true;
   job.deadline = DeadlineOf(*ctx);
-  if (job.deadline <= call->start) {
-    Finish(reactor, Method::kPredict, call->start,
+  if (job.deadline <= call->start()) {
+    Finish(*call,
            grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED, "the deadline had passed on arrival"));
-    return reactor;
+    return call.get();
   }
-  job.cancelled = [ctx] { return ctx->IsCancelled(); };
-  job.done = [this, call, reactor, response](const absl::Status& s, const JobTiming& timing) {
+  UnaryCall* c = call.get();
+  job.cancelled = [c] { return c->cancelled(); };  // the job holds `call` in `done`
+  job.done = [this, call, state](const absl::Status& s, const JobTiming& timing) {
     metrics_->RecordQueue(Method::kPredict, timing.queued);
-    if (s.ok()) {
-      metrics_->RecordCompute(Method::kPredict, timing.compute);
-      DecodeFuture(call->future, call->origin, response->mutable_trajectory());
-      FillModelRef(*call->model, response->mutable_model());
+    if (!call->Claim()) return;  // the drain answered it
+    if (!s.ok()) {
+      call->Finish(ToGrpcStatus(s), nullptr);
+      return;
     }
-    Finish(reactor, Method::kPredict, call->start, ToGrpc(s));
+    metrics_->RecordCompute(Method::kPredict, timing.compute);
+    auto* response = google::protobuf::Arena::CreateMessage<v1::PredictResponse>(call->arena());
+    DecodeFuture(state->future, state->origin, response->mutable_trajectory());
+    FillModelRef(*state->model, response->mutable_model());
+    call->Finish(grpc::Status::OK, response);
   };
-  if (absl::Status s = queue_->Submit(std::move(job)); !s.ok()) {
-    Finish(reactor, Method::kPredict, call->start, ToGrpc(s));
-  }
-  return reactor;
+  if (absl::Status s = queue_->Submit(std::move(job)); !s.ok()) Finish(*call, ToGrpcStatus(s));
+  return call.get();
 }
 
 grpc::ServerUnaryReactor* PredictionService::BatchPredict(grpc::CallbackServerContext* ctx,
-                                                          const v1::BatchPredictRequest* request,
-                                                          v1::BatchPredictResponse* response) {
-  auto call = std::make_shared<BatchCall>();
-  call->start = absl::Now();
-  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
-  started_.fetch_add(1);
-  if (grpc::Status auth = Authorize(*ctx); !auth.ok()) {
-    Finish(reactor, Method::kBatchPredict, call->start, auth);
-    return reactor;
+                                                          const grpc::ByteBuffer* raw,
+                                                          grpc::ByteBuffer* raw_response) {
+  std::shared_ptr<UnaryCall> call = calls_.Begin(Method::kBatchPredict, raw_response);
+  if (grpc::Status admit = Admit(*ctx); !admit.ok()) {
+    Finish(*call, admit);
+    return call.get();
+  }
+  grpc::Status parsed;
+  const auto* request = call->Parse<v1::BatchPredictRequest>(*raw, &parsed);
+  if (request == nullptr) {
+    Finish(*call, parsed);
+    return call.get();
   }
   const int n = request->scenes_size();
   if (n > options_.max_batch_scenes) {
-    Finish(reactor, Method::kBatchPredict, call->start,
+    Finish(*call,
            grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
                         absl::StrCat("scenes: ", n, " scenes is more than this server's limit of ",
                                      options_.max_batch_scenes, " per call (--max_batch_scenes)")));
-    return reactor;
+    return call.get();
   }
   absl::StatusOr<std::shared_ptr<const ServedModel>> model = registry_->Get(request->model());
   if (!model.ok()) {
-    Finish(reactor, Method::kBatchPredict, call->start, ToGrpc(model.status()));
-    return reactor;
+    Finish(*call, ToGrpcStatus(model.status(), request->model()));
+    return call.get();
   }
-  call->model = *std::move(model);
-  FillModelRef(*call->model, response->mutable_model());
-  call->scenes.resize(static_cast<size_t>(n) * kSceneFloats);
-  call->origins.reserve(n);
-  call->index.reserve(n);
+  auto* state = google::protobuf::Arena::Create<BatchCall>(call->arena());
+  auto* response = google::protobuf::Arena::CreateMessage<v1::BatchPredictResponse>(call->arena());
+  state->model = *std::move(model);
+  FillModelRef(*state->model, response->mutable_model());
+  state->scenes.resize(static_cast<size_t>(n) * kSceneFloats);
+  state->origins.reserve(n);
+  state->index.reserve(n);
   response->mutable_results()->Reserve(n);
   for (int i = 0; i < n; ++i) {
     v1::SceneResult* result = response->add_results();
     EgoOrigin origin;
-    float* out = call->scenes.data() + call->index.size() * kSceneFloats;
+    float* out = state->scenes.data() + state->index.size() * kSceneFloats;
     if (std::optional<SceneProblem> problem =
             EncodeScene(request->scenes(i), absl::StrCat("scenes[", i, "]"), out, &origin)) {
       v1::SceneError* error = result->mutable_error();
@@ -166,57 +195,59 @@ grpc::ServerUnaryReactor* PredictionService::BatchPredict(grpc::CallbackServerCo
       error->set_point(problem->point);
       continue;
     }
-    call->origins.push_back(origin);
-    call->index.push_back(i);
+    state->origins.push_back(origin);
+    state->index.push_back(i);
   }
-  const int valid = static_cast<int>(call->index.size());
+  const int valid = static_cast<int>(state->index.size());
   if (valid == 0) {
-    Finish(reactor, Method::kBatchPredict, call->start, grpc::Status::OK);
-    return reactor;
+    Finish(*call, grpc::Status::OK, response);
+    return call.get();
   }
-  call->scenes.resize(static_cast<size_t>(valid) * kSceneFloats);
-  call->futures.resize(static_cast<size_t>(valid) * kFutureFloats);
+  state->scenes.resize(static_cast<size_t>(valid) * kSceneFloats);
+  state->futures.resize(static_cast<size_t>(valid) * kFutureFloats);
   const absl::Time deadline = DeadlineOf(*ctx);
-  if (deadline <= call->start) {
-    Finish(reactor, Method::kBatchPredict, call->start,
+  if (deadline <= call->start()) {
+    Finish(*call,
            grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED, "the deadline had passed on arrival"));
-    return reactor;
+    return call.get();
   }
   // One chunk per worker, so a large batch uses every core; small batches stay whole.
   const int workers = std::max(1, queue_->options().workers);
   const int chunks =
       std::clamp((valid + options_.min_chunk_scenes - 1) / options_.min_chunk_scenes, 1, workers);
   const int per_chunk = (valid + chunks - 1) / chunks;
-  call->pending.store(chunks);
-  auto chunk_done = [this, call, reactor, response](const absl::Status& s) {
+  state->pending.store(chunks);
+  auto chunk_done = [call, state, response](const absl::Status& s) {
     if (!s.ok()) {
-      std::lock_guard<std::mutex> lock(call->mu);
-      if (call->error.ok()) call->error = s;
+      std::lock_guard<std::mutex> lock(state->mu);
+      if (state->error.ok()) state->error = s;
     }
-    if (call->pending.fetch_sub(1) != 1) return;
+    if (state->pending.fetch_sub(1) != 1) return;
+    if (!call->Claim()) return;  // the drain answered it
     absl::Status error;
     {
-      std::lock_guard<std::mutex> lock(call->mu);
-      error = call->error;
+      std::lock_guard<std::mutex> lock(state->mu);
+      error = state->error;
     }
     if (error.ok()) {
-      for (size_t k = 0; k < call->index.size(); ++k) {
-        DecodeFuture(call->futures.data() + k * kFutureFloats, call->origins[k],
-                     response->mutable_results(call->index[k])->mutable_trajectory());
+      for (size_t k = 0; k < state->index.size(); ++k) {
+        DecodeFuture(state->futures.data() + k * kFutureFloats, state->origins[k],
+                     response->mutable_results(state->index[k])->mutable_trajectory());
       }
     }
-    Finish(reactor, Method::kBatchPredict, call->start, ToGrpc(error));
+    call->Finish(ToGrpcStatus(error), response);
   };
-  for (int c = 0; c < chunks; ++c) {
-    const int first = c * per_chunk;
+  UnaryCall* c = call.get();
+  for (int ch = 0; ch < chunks; ++ch) {
+    const int first = ch * per_chunk;
     const int count = std::min(per_chunk, valid - first);
     InferenceJob job;
-    job.model = call->model;
-    job.scenes = call->scenes.data() + static_cast<size_t>(first) * kSceneFloats;
-    job.futures = call->futures.data() + static_cast<size_t>(first) * kFutureFloats;
+    job.model = state->model;
+    job.scenes = state->scenes.data() + static_cast<size_t>(first) * kSceneFloats;
+    job.futures = state->futures.data() + static_cast<size_t>(first) * kFutureFloats;
     job.n = count;
     job.deadline = deadline;
-    job.cancelled = [ctx] { return ctx->IsCancelled(); };
+    job.cancelled = [c] { return c->cancelled(); };  // the job holds `call` in `done`
     job.done = [this, chunk_done](const absl::Status& s, const JobTiming& timing) {
       metrics_->RecordQueue(Method::kBatchPredict, timing.queued);
       if (s.ok()) metrics_->RecordCompute(Method::kBatchPredict, timing.compute);
@@ -224,43 +255,52 @@ grpc::ServerUnaryReactor* PredictionService::BatchPredict(grpc::CallbackServerCo
     };
     if (absl::Status s = queue_->Submit(std::move(job)); !s.ok()) {
       // The chunks already queued finish on their own; the ones never queued count as done.
-      for (int rest = c; rest < chunks; ++rest) chunk_done(s);
+      for (int rest = ch; rest < chunks; ++rest) chunk_done(s);
       break;
     }
   }
-  return reactor;
+  return call.get();
 }
 
 grpc::ServerUnaryReactor* PredictionService::GetModelInfo(grpc::CallbackServerContext* ctx,
-                                                          const v1::GetModelInfoRequest* request,
-                                                          v1::GetModelInfoResponse* response) {
-  const absl::Time start = absl::Now();
-  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
-  started_.fetch_add(1);
-  if (grpc::Status auth = Authorize(*ctx); !auth.ok()) {
-    Finish(reactor, Method::kGetModelInfo, start, auth);
-    return reactor;
+                                                          const grpc::ByteBuffer* raw,
+                                                          grpc::ByteBuffer* raw_response) {
+  std::shared_ptr<UnaryCall> call = calls_.Begin(Method::kGetModelInfo, raw_response);
+  if (grpc::Status admit = Admit(*ctx); !admit.ok()) {
+    Finish(*call, admit);
+    return call.get();
+  }
+  grpc::Status parsed;
+  const auto* request = call->Parse<v1::GetModelInfoRequest>(*raw, &parsed);
+  if (request == nullptr) {
+    Finish(*call, parsed);
+    return call.get();
   }
   absl::StatusOr<ModelStatus> status = registry_->Status(request->model());
+  auto* response = google::protobuf::Arena::CreateMessage<v1::GetModelInfoResponse>(call->arena());
   if (status.ok()) FillModelInfo(*status, response->mutable_info());
-  Finish(reactor, Method::kGetModelInfo, start, ToGrpc(status.status()));
-  return reactor;
+  Finish(*call, ToGrpcStatus(status.status(), request->model()), response);
+  return call.get();
 }
 
 grpc::ServerUnaryReactor* PredictionService::ListModels(grpc::CallbackServerContext* ctx,
-                                                        const v1::ListModelsRequest*,
-                                                        v1::ListModelsResponse* response) {
-  const absl::Time start = absl::Now();
-  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
-  started_.fetch_add(1);
-  if (grpc::Status auth = Authorize(*ctx); !auth.ok()) {
-    Finish(reactor, Method::kListModels, start, auth);
-    return reactor;
+                                                        const grpc::ByteBuffer* raw,
+                                                        grpc::ByteBuffer* raw_response) {
+  std::shared_ptr<UnaryCall> call = calls_.Begin(Method::kListModels, raw_response);
+  if (grpc::Status admit = Admit(*ctx); !admit.ok()) {
+    Finish(*call, admit);
+    return call.get();
   }
+  grpc::Status parsed;
+  if (call->Parse<v1::ListModelsRequest>(*raw, &parsed) == nullptr) {
+    Finish(*call, parsed);
+    return call.get();
+  }
+  auto* response = google::protobuf::Arena::CreateMessage<v1::ListModelsResponse>(call->arena());
   for (const ModelStatus& s : registry_->List()) FillModelInfo(s, response->add_models());
   response->set_default_model(registry_->default_name());
-  Finish(reactor, Method::kListModels, start, grpc::Status::OK);
-  return reactor;
+  Finish(*call, grpc::Status::OK, response);
+  return call.get();
 }
 
 void FillModelInfo(const ModelStatus& status, v1::ModelInfo* info) {

@@ -17,6 +17,7 @@
 #include "grpcpp/ext/proto_server_reflection_plugin.h"
 #include "grpcpp/grpcpp.h"
 #include "grpcpp/health_check_service_interface.h"
+#include "grpcpp/resource_quota.h"
 #include "prometheus/exposer.h"
 #include "server/event_log.h"
 #include "server/inference_queue.h"
@@ -25,10 +26,15 @@
 #include "server/model_registry.h"
 #include "server/model_watcher.h"
 #include "server/prediction_service.h"
+#include "server/protobuf_log.h"
 #include "server/stream_service.h"
 
 namespace trajpred::server {
 namespace {
+
+// How long after the grace period gRPC cancels what is left; the unary calls answered at the end
+// of the grace period are sent meanwhile.
+constexpr absl::Duration kCancelAfterGrace = absl::Seconds(1);
 
 absl::Status InRange(absl::string_view flag, int64_t value, int64_t low, int64_t high) {
   if (value >= low && value <= high) return absl::OkStatus();
@@ -69,6 +75,24 @@ absl::Status WritePortFile(const std::string& path, int port, int metrics_port) 
     return failed("");
   }
   return absl::OkStatus();
+}
+
+// Every gRPC-level bound of `options` (the calls-in-flight bound is the service's).
+void AddResourceBounds(const Server::Options& options, grpc::ServerBuilder* builder) {
+  grpc::ResourceQuota quota("trajpred-server");
+  quota.Resize(static_cast<size_t>(options.grpc_memory_bytes));
+  quota.SetMaxThreads(options.grpc_max_threads);
+  builder->SetResourceQuota(quota);
+  builder->AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS, options.max_concurrent_streams);
+  builder->AddChannelArgument(
+      GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS,
+      static_cast<int>(absl::ToInt64Milliseconds(options.keepalive_min_ping_interval)));
+  builder->AddChannelArgument(GRPC_ARG_HTTP2_MAX_PING_STRIKES, options.keepalive_max_ping_strikes);
+  if (options.max_connection_idle > absl::ZeroDuration()) {
+    builder->AddChannelArgument(
+        GRPC_ARG_MAX_CONNECTION_IDLE_MS,
+        static_cast<int>(absl::ToInt64Milliseconds(options.max_connection_idle)));
+  }
 }
 
 }  // namespace
@@ -114,6 +138,15 @@ absl::Status Server::Options::Validate() const {
            InRange("max_message_bytes", max_message_bytes, 1024, (int64_t{1} << 31) - 1),
            InRange("grace_period", grace_period, absl::ZeroDuration(), absl::Hours(1)),
            InRange("stream_max_streams", stream_max_streams, 0, 4096),
+           InRange("max_concurrent_calls", max_concurrent_calls, 1, 1 << 20),
+           InRange("max_concurrent_streams", max_concurrent_streams, 1, 1 << 20),
+           InRange("grpc_memory_bytes", grpc_memory_bytes, int64_t{16} << 20, int64_t{1} << 40),
+           InRange("grpc_max_threads", grpc_max_threads, 8, 65536),
+           InRange("keepalive_min_ping_interval", keepalive_min_ping_interval, absl::Seconds(1),
+                   absl::Hours(24)),
+           InRange("keepalive_max_ping_strikes", keepalive_max_ping_strikes, 1, 100),
+           InRange("max_connection_idle", max_connection_idle, absl::ZeroDuration(),
+                   absl::Hours(24)),
            InRange("stream_max_vehicles", stream_max_vehicles, 1, 100000),
        }) {
     if (!s.ok()) return s;
@@ -252,6 +285,7 @@ absl::Status Server::Serve() {
 
   PredictionService::Options service_options;
   service_options.max_batch_scenes = options_.max_batch_scenes;
+  service_options.max_concurrent_calls = options_.max_concurrent_calls;
   service_options.bearer_token = options_.bearer_token;
   service_ =
       std::make_unique<PredictionService>(registry_.get(), queue_.get(), metrics, service_options);
@@ -276,6 +310,7 @@ absl::Status Server::Serve() {
   }
   static std::once_flag grpc_plugins;
   std::call_once(grpc_plugins, [] {
+    InstallProtobufLogHandler();
     grpc::EnableDefaultHealthCheckService(true);
     grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   });
@@ -287,6 +322,7 @@ absl::Status Server::Serve() {
   // body can become 1 GB), so the server accepts identity-encoded messages only.
   builder.SetCompressionAlgorithmSupportStatus(GRPC_COMPRESS_DEFLATE, false);
   builder.SetCompressionAlgorithmSupportStatus(GRPC_COMPRESS_GZIP, false);
+  AddResourceBounds(options_, &builder);
   builder.AddListeningPort(options_.address, credentials, &port_);
   builder.SetMaxReceiveMessageSize(options_.max_message_bytes);
   builder.SetMaxSendMessageSize(options_.max_message_bytes);
@@ -366,15 +402,25 @@ void Server::Shutdown() {
               {"grace_period", absl::FormatDuration(options_.grace_period)}});
   }
   if (health_ != nullptr) health_->Drain();
+  int unary_cut = 0;
   if (grpc_server_ != nullptr) {
-    grpc_server_->Shutdown(std::chrono::system_clock::now() +
-                           absl::ToChronoMicroseconds(options_.grace_period));
+    const absl::Time grace_end = absl::Now() + options_.grace_period;
+    // grpc::Server::Shutdown stops accepting at once and waits for the calls in flight; at its
+    // deadline it cancels what is left, which clients see as CANCELLED. The unary calls are
+    // answered UNAVAILABLE (which clients retry) at grace_end instead, so gRPC's own deadline
+    // comes a little later and only ever cuts streams.
+    std::thread grpc_shutdown([this, grace_end] {
+      grpc_server_->Shutdown(absl::ToChronoTime(grace_end + kCancelAfterGrace));
+    });
+    unary_cut = service_->Drain(grace_end);
+    grpc_shutdown.join();
   }
   if (watcher_ != nullptr) watcher_->Stop();
   if (queue_ != nullptr) queue_->Stop();
   if (serving_) {
     LogEvent("drained", {{"calls_started", absl::StrCat(service_->calls_started())},
-                         {"calls_finished", absl::StrCat(service_->calls_finished())}});
+                         {"calls_finished", absl::StrCat(service_->calls_finished())},
+                         {"calls_cut", absl::StrCat(unary_cut)}});
   }
   {
     std::lock_guard<std::mutex> lock(shutdown_mu_);

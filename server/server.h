@@ -102,8 +102,32 @@ class Server {
     // Largest request or response message, 1 KiB – 2 GiB-1 (bytes).
     int max_message_bytes = 16 << 20;
 
-    // How long Shutdown() lets calls in flight finish before cancelling them, 0–1 h.
+    // How long Shutdown() lets calls in flight finish, 0–1 h; the unary calls still running
+    // then are answered UNAVAILABLE (and open streams are cancelled).
     absl::Duration grace_period = absl::Seconds(10);
+
+    // Resource bounds (docs/OPERATIONS.md, "Resource bounds").
+    // Unary calls in flight (received, not yet answered and sent) beyond which a call gets
+    // RESOURCE_EXHAUSTED, 1–1048576.
+    int max_concurrent_calls = 4096;
+    // HTTP/2 streams (calls) one connection may have open; a client beyond it waits on its own
+    // side. 1–1048576.
+    int max_concurrent_streams = 256;
+    // gRPC's memory quota (grpc::ResourceQuota) over all connections and calls, 16 MiB – 1 TiB
+    // (bytes); under pressure gRPC shrinks its buffers and then refuses or closes calls.
+    int64_t grpc_memory_bytes = int64_t{1} << 30;
+    // The quota's cap on gRPC's threads (those serving synchronous services: reflection),
+    // 8–65536.
+    int grpc_max_threads = 256;
+    // A client's keepalive pings closer together than this while no call is open are strikes,
+    // 1 s – 24 h; after keepalive_max_ping_strikes (1–100) strikes the connection is closed
+    // (GOAWAY "too_many_pings").
+    absl::Duration keepalive_min_ping_interval = absl::Minutes(1);
+    int keepalive_max_ping_strikes = 2;
+    // A connection with no call open for this long is closed (GOAWAY; a client reconnects when
+    // it next calls), so abandoned connections give their file descriptors back, 0–24 h
+    // (0: never).
+    absl::Duration max_connection_idle = absl::Minutes(5);
 
     // TLS, as PEM text (the contents, not file names: trajpred-server reads the files its flags
     // name). tls_cert (the chain) and tls_key together serve TLS instead of plaintext;

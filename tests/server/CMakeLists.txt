@@ -43,3 +43,9 @@ trajpred_test(server_security_tests
   LIBS trajpred_server_testing trajpred_client_lib
   LABELS "asan")
 add_dependencies(server_security_tests trajpred-server)
+
+trajpred_test(server_hardening_tests
+  SOURCES hardening_test.cc
+  LIBS trajpred_server trajpred_server_testing trajpred_client_lib
+  LABELS "asan")
+add_dependencies(server_hardening_tests trajpred-server)

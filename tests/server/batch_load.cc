@@ -23,6 +23,10 @@ BatchLoad::BatchLoad(StubFactory new_stub, int callers) {
         grpc::Status status = stub->BatchPredict(&ctx, request, &response);
         if (status.ok() && response.results_size() == 64) {
           ok_++;
+        } else if (status.error_code() == grpc::StatusCode::UNAVAILABLE &&
+                   status.error_message().find("shutting down") != std::string::npos) {
+          drained_++;
+          std::this_thread::sleep_for(std::chrono::milliseconds(5));
         } else if (status.error_code() == grpc::StatusCode::UNAVAILABLE ||
                    status.error_code() == grpc::StatusCode::CANCELLED) {
           not_accepted_++;

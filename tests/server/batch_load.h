@@ -1,7 +1,8 @@
 // Test support: callers sending BatchPredict(64) in a loop until stopped, counting what a load or
-// drain test asserts on. A call that comes back OK with every result counts as ok; UNAVAILABLE or
-// CANCELLED (a call racing a shutdown that no handler saw) as not accepted; anything else as
-// broken, its first status kept for the test's message.
+// drain test asserts on. A call that comes back OK with every result counts as ok; UNAVAILABLE
+// saying the server is shutting down (a call the server's handler saw during the drain) as
+// drained; any other UNAVAILABLE or CANCELLED (a call racing a shutdown that no handler saw) as
+// not accepted; anything else as broken, its first status kept for the test's message.
 #ifndef TRAJPRED_TESTS_SERVER_BATCH_LOAD_H_
 #define TRAJPRED_TESTS_SERVER_BATCH_LOAD_H_
 
@@ -30,6 +31,7 @@ class BatchLoad {
   void Stop();
 
   int ok() const { return ok_.load(); }
+  int drained() const { return drained_.load(); }
   int not_accepted() const { return not_accepted_.load(); }
   int broken() const { return broken_.load(); }
   // "CODE message" of the first broken call, or "".
@@ -37,7 +39,7 @@ class BatchLoad {
 
  private:
   std::atomic<bool> stop_{false};
-  std::atomic<int> ok_{0}, not_accepted_{0}, broken_{0};
+  std::atomic<int> ok_{0}, drained_{0}, not_accepted_{0}, broken_{0};
   mutable std::mutex mu_;
   std::string first_broken_;  // guarded by mu_
   std::vector<std::thread> callers_;

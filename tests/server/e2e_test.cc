@@ -315,9 +315,10 @@ TEST_F(E2eTest, BearerTokenIsRequiredWhenConfigured) {
   }
 }
 
-// "Accepted" is a call whose handler ran: the server logs how many it started and finished.
-// Calls racing the shutdown that the handler never saw fail with UNAVAILABLE or CANCELLED at the
-// client; every other one must come back OK.
+// "Accepted" is a call whose handler ran before the drain: the server logs how many it started and
+// finished. Calls whose handler ran during the drain get UNAVAILABLE saying the server is shutting
+// down; calls racing the shutdown that the handler never saw fail with UNAVAILABLE or CANCELLED at
+// the client; every other one must come back OK.
 TEST_F(E2eTest, SigtermUnderLoadCompletesAcceptedCallsAndExitsZero) {
   ServerProcess server(ModelArgs());
   BatchLoad load([&server] { return server.Stub(); });
@@ -328,9 +329,10 @@ TEST_F(E2eTest, SigtermUnderLoadCompletesAcceptedCallsAndExitsZero) {
   EXPECT_EQ(load.broken(), 0) << load.first_broken();
   const std::string log = server.Log();
   EXPECT_THAT(log, HasSubstr("drain_started"));
-  // The calls before the load (none) plus the load's: every started call finished and was OK.
-  EXPECT_THAT(log, HasSubstr("drained calls_started=" + std::to_string(load.ok()) +
-                             " calls_finished=" + std::to_string(load.ok())));
+  // The calls before the load (none) plus the load's: every started call finished, OK or drained.
+  const std::string handled = std::to_string(load.ok() + load.drained());
+  EXPECT_THAT(log, HasSubstr("drained calls_started=" + handled + " calls_finished=" + handled +
+                             " calls_cut=0"));
 }
 
 }  // namespace

@@ -9,7 +9,9 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <condition_variable>
 #include <cstdlib>
+#include <mutex>
 #include <random>
 #include <regex>
 #include <string>
@@ -109,6 +111,18 @@ TEST_F(ServerTest, ValidateNamesTheFlagOfTheOptionOutOfRange) {
        },
        "--tls_cert holds no PEM block"},
       {[](Server::Options& o) { o.bearer_token = "two words"; }, "--auth_token_file"},
+      {[](Server::Options& o) { o.max_concurrent_calls = 0; },
+       "--max_concurrent_calls must be between 1 and 1048576, got 0"},
+      {[](Server::Options& o) { o.max_concurrent_streams = 1 << 21; },
+       "--max_concurrent_streams must be"},
+      {[](Server::Options& o) { o.grpc_memory_bytes = 1 << 20; }, "--grpc_memory_bytes must be"},
+      {[](Server::Options& o) { o.grpc_max_threads = 1; }, "--grpc_max_threads must be"},
+      {[](Server::Options& o) { o.keepalive_min_ping_interval = absl::Milliseconds(10); },
+       "--keepalive_min_ping_interval must be between 1s and 24h, got 10ms"},
+      {[](Server::Options& o) { o.keepalive_max_ping_strikes = 0; },
+       "--keepalive_max_ping_strikes must be"},
+      {[](Server::Options& o) { o.max_connection_idle = absl::Hours(25); },
+       "--max_connection_idle must be"},
   };
   EXPECT_TRUE(Options().Validate().ok());
   for (const Case& c : cases) {
@@ -260,9 +274,10 @@ TEST_F(ServerTest, QueuedScenesGaugeFollowsTheQueue) {
   EXPECT_EQ(Metric(HttpGet(server->metrics_port(), "/metrics"), "trajpred_queued_scenes"), 0);
 }
 
-// "Accepted" is a call whose handler ran: the server counts every one it answers by status code,
-// so after the drain its OK count must equal the clients' and no accepted call may have failed.
-// Calls racing the shutdown that no handler saw fail with UNAVAILABLE or CANCELLED.
+// "Accepted" is a call whose handler ran before the drain: the server counts every call it answers
+// by status code, so after the drain its OK count must equal the clients' and no accepted call may
+// have failed. Calls whose handler ran during the drain are answered UNAVAILABLE saying so (and
+// counted); calls racing the shutdown that no handler saw fail with UNAVAILABLE or CANCELLED.
 TEST_F(ServerTest, ShutdownUnderLoadCompletesAcceptedCalls) {
   std::unique_ptr<Server> server = Start(Options());
   ASSERT_NE(server, nullptr);
@@ -286,11 +301,69 @@ TEST_F(ServerTest, ShutdownUnderLoadCompletesAcceptedCalls) {
     const int count = std::stoi((*it)[2].str());
     if (code == "OK") {
       EXPECT_EQ(count, load.ok()) << "every call the clients saw OK, and no other, was answered OK";
+    } else if (code == "UNAVAILABLE") {
+      EXPECT_EQ(count, load.drained()) << "the calls that arrived during the drain";
     } else {
       EXPECT_EQ(count, 0) << code << ": an accepted call did not complete";
     }
   }
   EXPECT_EQ(codes, 17) << metrics;
+}
+
+// Calls still running when the grace period ends are answered UNAVAILABLE saying the server is
+// shutting down (gRPC's own cancellation reaches the client as CANCELLED, which clients do not
+// retry). One worker waiting up to 1 s for a fuller batch holds the calls in the queue.
+TEST_F(ServerTest, CallsCutByTheGracePeriodEndUnavailable) {
+  Server::Options o = Options();
+  o.workers = 1;
+  o.inline_when_idle = false;
+  o.max_delay = absl::Seconds(1);
+  o.grace_period = absl::ZeroDuration();
+  std::unique_ptr<Server> server = Start(o);
+  ASSERT_NE(server, nullptr);
+  auto stub = Stub(*server);
+  std::mt19937_64 rng(5);
+  v1::PredictRequest request;
+  *request.mutable_scene() = client::GenerateScene(rng);
+  constexpr int kCalls = 8;
+  struct Call {
+    grpc::ClientContext ctx;
+    v1::PredictResponse response;
+    grpc::Status status;
+  };
+  std::vector<std::unique_ptr<Call>> calls;
+  std::mutex mu;
+  std::condition_variable cv;
+  int done = 0;
+  for (int i = 0; i < kCalls; ++i) {
+    calls.push_back(std::make_unique<Call>());
+    Call* c = calls.back().get();
+    c->ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+    stub->async()->Predict(&c->ctx, &request, &c->response, [&, c](grpc::Status s) {
+      std::lock_guard<std::mutex> lock(mu);
+      c->status = std::move(s);
+      ++done;
+      cv.notify_all();
+    });
+  }
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (Metric(HttpGet(server->metrics_port(), "/metrics"), "trajpred_calls_in_flight") < kCalls &&
+         std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  server->Shutdown();
+  {
+    std::unique_lock<std::mutex> lock(mu);
+    ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(30), [&] { return done == kCalls; }));
+  }
+  for (const auto& c : calls) {
+    EXPECT_EQ(c->status.error_code(), grpc::StatusCode::UNAVAILABLE) << c->status.error_message();
+    EXPECT_THAT(c->status.error_message(), HasSubstr("shutting down"));
+  }
+  const std::string metrics = HttpGet(server->metrics_port(), "/metrics");
+  EXPECT_THAT(metrics,
+              HasSubstr("trajpred_requests_total{code=\"UNAVAILABLE\",method=\"Predict\"} " +
+                        std::to_string(kCalls)));
 }
 
 }  // namespace

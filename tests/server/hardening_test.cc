@@ -1,0 +1,255 @@
+// What a hostile client or a starved process must not do to the server: bodies that do not parse
+// and strings that are not UTF-8 get a counted INVALID_ARGUMENT naming the message (and no log
+// line per call), a client's long string is not echoed whole (so the status reaches the client
+// unchanged), calls beyond the in-flight bound are refused and counted, and the file descriptor
+// limit is raised at start.
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "client/generated_scenes.h"
+#include "gmock/gmock.h"
+#include "grpcpp/generic/generic_stub.h"
+#include "grpcpp/grpcpp.h"
+#include "gtest/gtest.h"
+#include "server/server.h"
+#include "tests/server/server_process.h"
+#include "tests/server/test_models.h"
+#include "trajpred/v1/trajpred.grpc.pb.h"
+
+namespace trajpred::testing {
+namespace {
+
+namespace v1 = trajpred::v1;
+using server::Server;
+using ::testing::HasSubstr;
+
+std::string CountLine(const std::string& method, const std::string& code) {
+  return "trajpred_requests_total{code=\"" + code + "\",method=\"" + method + "\"} ";
+}
+
+// The status of one call of `method` with `body` as its raw request bytes.
+grpc::Status RawCall(const std::shared_ptr<grpc::Channel>& channel, const std::string& method,
+                     const std::string& body) {
+  grpc::GenericStub stub(channel);
+  grpc::Slice slice(body);
+  grpc::ByteBuffer request(&slice, 1);
+  grpc::ByteBuffer response;
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  std::mutex mu;
+  std::condition_variable cv;
+  bool done = false;
+  grpc::Status status;
+  stub.UnaryCall(&ctx, method, grpc::StubOptions(), &request, &response, [&](grpc::Status s) {
+    std::lock_guard<std::mutex> lock(mu);
+    status = std::move(s);
+    done = true;
+    cv.notify_all();
+  });
+  std::unique_lock<std::mutex> lock(mu);
+  cv.wait(lock, [&] { return done; });
+  return status;
+}
+
+// A PredictRequest whose model (field 1) holds `model` as it is, valid UTF-8 or not.
+std::string PredictBodyWithModel(const std::string& model) {
+  std::string body = "\x0a";
+  body.push_back(static_cast<char>(model.size()));  // the tests keep it under 128 bytes
+  return body + model;
+}
+
+class HardeningTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = MakeTempDir("hardening");
+    WriteFile(dir_ + "/cnn.safetensors", ModelBytes(Architecture::kCnnLstm, 3));
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  Server::Options Options() const {
+    Server::Options o;
+    o.models = {{"cnn", dir_ + "/cnn.safetensors"}};
+    o.address = "127.0.0.1:0";
+    o.metrics_address = "127.0.0.1:0";
+    o.workers = 2;
+    o.reload_interval = absl::ZeroDuration();
+    return o;
+  }
+  static std::unique_ptr<Server> Start(Server::Options options) {
+    absl::StatusOr<std::unique_ptr<Server>> server = Server::Start(std::move(options));
+    EXPECT_TRUE(server.ok()) << server.status();
+    return server.ok() ? *std::move(server) : nullptr;
+  }
+  static std::shared_ptr<grpc::Channel> Channel(int port) {
+    grpc::ChannelArguments args;
+    args.SetInt("grpc.use_local_subchannel_pool", 1);  // a connection of its own per channel
+    return grpc::CreateCustomChannel("127.0.0.1:" + std::to_string(port),
+                                     grpc::InsecureChannelCredentials(), args);
+  }
+
+  std::string dir_;
+};
+
+// gRPC's typed handlers answered these UNIMPLEMENTED with an empty message, uncounted.
+TEST_F(HardeningTest, AnUnparsableBodyIsInvalidArgumentNamingTheMessageAndIsCounted) {
+  std::unique_ptr<Server> server = Start(Options());
+  ASSERT_NE(server, nullptr);
+  auto channel = Channel(server->port());
+  // Field 2 (scene) as a length-delimited field claiming more bytes than follow.
+  const std::string garbage = "\x12\x7f\x01\x02";
+  for (const std::string method : {"Predict", "BatchPredict", "GetModelInfo", "ListModels"}) {
+    const grpc::Status status =
+        RawCall(channel, "/trajpred.v1.TrajectoryPredictor/" + method, garbage);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << method;
+    EXPECT_THAT(status.error_message(),
+                HasSubstr("the request body is not a valid trajpred.v1." + method + "Request"));
+  }
+  const std::string metrics = HttpGet(server->metrics_port(), "/metrics");
+  for (const char* method : {"Predict", "BatchPredict", "GetModelInfo", "ListModels"}) {
+    EXPECT_THAT(metrics, HasSubstr(CountLine(method, "INVALID_ARGUMENT") + "1")) << method;
+  }
+}
+
+// A name over ~8 KiB echoed in the NOT_FOUND message made the status trailer exceed the client's
+// metadata limit, and the client saw RESOURCE_EXHAUSTED ("retry") while the server counted
+// NOT_FOUND.
+TEST_F(HardeningTest, ALongModelNameIsNotFoundWithTheNameShortened) {
+  std::unique_ptr<Server> server = Start(Options());
+  ASSERT_NE(server, nullptr);
+  auto stub = v1::TrajectoryPredictor::NewStub(Channel(server->port()));
+  std::mt19937_64 rng(1);
+  v1::PredictRequest request;
+  *request.mutable_scene() = client::GenerateScene(rng);
+  request.set_model(std::string(9000, 'x'));
+  v1::PredictResponse response;
+  grpc::ClientContext ctx;
+  const grpc::Status status = stub->Predict(&ctx, request, &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::NOT_FOUND) << status.error_message();
+  EXPECT_THAT(status.error_message(), HasSubstr("(9000 bytes)"));
+  EXPECT_THAT(status.error_message(), HasSubstr("serving: cnn"));
+  EXPECT_LT(status.error_message().size(), 200u);
+
+  v1::GetModelInfoRequest info;
+  info.set_model(std::string(20000, 'y'));
+  v1::GetModelInfoResponse info_response;
+  grpc::ClientContext info_ctx;
+  EXPECT_EQ(stub->GetModelInfo(&info_ctx, info, &info_response).error_code(),
+            grpc::StatusCode::NOT_FOUND);
+}
+
+// One worker computing, many clients calling at once: the calls beyond the bound must come back
+// RESOURCE_EXHAUSTED naming it and be counted as such; every other call is answered OK.
+TEST_F(HardeningTest, CallsBeyondTheInFlightBoundAreRefusedAndCounted) {
+  Server::Options o = Options();
+  o.workers = 1;
+  o.inline_when_idle = false;
+  o.max_concurrent_calls = 16;
+  std::unique_ptr<Server> server = Start(o);
+  ASSERT_NE(server, nullptr);
+  std::vector<std::unique_ptr<v1::TrajectoryPredictor::Stub>> stubs;
+  for (int i = 0; i < 4; ++i)
+    stubs.push_back(v1::TrajectoryPredictor::NewStub(Channel(server->port())));
+  std::mt19937_64 rng(2);
+  v1::BatchPredictRequest request;
+  for (int i = 0; i < 32; ++i) *request.add_scenes() = client::GenerateScene(rng);
+  constexpr int kCalls = 1000;
+  struct Call {
+    grpc::ClientContext ctx;
+    v1::BatchPredictResponse response;
+    grpc::Status status;
+  };
+  std::vector<std::unique_ptr<Call>> calls;
+  std::mutex mu;
+  std::condition_variable cv;
+  int done = 0;
+  for (int i = 0; i < kCalls; ++i) {
+    calls.push_back(std::make_unique<Call>());
+    Call* c = calls.back().get();
+    c->ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+    stubs[i % stubs.size()]->async()->BatchPredict(&c->ctx, &request, &c->response,
+                                                   [&, c](grpc::Status s) {
+                                                     std::lock_guard<std::mutex> lock(mu);
+                                                     c->status = std::move(s);
+                                                     ++done;
+                                                     cv.notify_all();
+                                                   });
+  }
+  {
+    std::unique_lock<std::mutex> lock(mu);
+    ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(90), [&] { return done == kCalls; }));
+  }
+  int ok = 0, refused = 0;
+  for (const auto& c : calls) {
+    if (c->status.ok()) {
+      ++ok;
+      continue;
+    }
+    EXPECT_EQ(c->status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED)
+        << c->status.error_message();
+    EXPECT_THAT(c->status.error_message(), HasSubstr("16 calls in flight"));
+    EXPECT_THAT(c->status.error_message(), HasSubstr("--max_concurrent_calls"));
+    ++refused;
+  }
+  EXPECT_GT(refused, 0) << "1000 calls at once on one worker should pass 16 in flight";
+  EXPECT_GE(ok, 16);
+  const std::string metrics = HttpGet(server->metrics_port(), "/metrics");
+  EXPECT_THAT(metrics,
+              HasSubstr(CountLine("BatchPredict", "RESOURCE_EXHAUSTED") + std::to_string(refused)));
+  EXPECT_THAT(metrics, HasSubstr(CountLine("BatchPredict", "OK") + std::to_string(ok)));
+  EXPECT_THAT(metrics, HasSubstr("trajpred_calls_capacity 16"));
+}
+
+// Protobuf logged a line for every such call (5 MB in 5 s from one client). The status says
+// which field; the server's log stays quiet.
+TEST_F(HardeningTest, InvalidUtf8IsInvalidArgumentWithoutALogLinePerCall) {
+  ServerProcess server({"--model=cnn=" + dir_ + "/cnn.safetensors"});
+  auto channel = server.Channel();
+  constexpr int kCalls = 200;
+  for (int i = 0; i < kCalls; ++i) {
+    const grpc::Status status = RawCall(channel, "/trajpred.v1.TrajectoryPredictor/Predict",
+                                        PredictBodyWithModel("bad\xc3\x28name"));
+    ASSERT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << status.error_message();
+    ASSERT_THAT(status.error_message(),
+                HasSubstr("not a valid trajpred.v1.PredictRequest: field "
+                          "trajpred.v1.PredictRequest.model is not valid UTF-8"));
+  }
+  const std::string log = server.Log();
+  size_t lines = 0;
+  for (size_t at = log.find("UTF-8"); at != std::string::npos; at = log.find("UTF-8", at + 1)) {
+    ++lines;
+  }
+  EXPECT_LE(lines, 1u) << log.substr(0, 2000);
+  EXPECT_THAT(HttpGet(server.metrics_port(), "/metrics"),
+              HasSubstr(CountLine("Predict", "INVALID_ARGUMENT") + std::to_string(kCalls)));
+}
+
+// Every connection is a file descriptor: the server raises its soft limit to the hard one (a
+// child inherits the limits of the test, lowered here for the start only).
+TEST_F(HardeningTest, TheFileDescriptorLimitIsRaisedToTheHardLimit) {
+  rlimit saved{};
+  ASSERT_EQ(getrlimit(RLIMIT_NOFILE, &saved), 0);
+  if (saved.rlim_max != RLIM_INFINITY && saved.rlim_max <= 256) {
+    GTEST_SKIP() << "the hard limit leaves nothing to raise";
+  }
+  rlimit low = saved;
+  low.rlim_cur = 200;
+  ASSERT_EQ(setrlimit(RLIMIT_NOFILE, &low), 0);
+  std::unique_ptr<ServerProcess> server;
+  server = std::make_unique<ServerProcess>(
+      std::vector<std::string>{"--model=cnn=" + dir_ + "/cnn.safetensors"});
+  ASSERT_EQ(setrlimit(RLIMIT_NOFILE, &saved), 0);
+  const std::string hard =
+      saved.rlim_max == RLIM_INFINITY ? "unlimited" : std::to_string(saved.rlim_max);
+  EXPECT_THAT(server->Log(),
+              HasSubstr("fd_limit soft=" + hard + " hard=" + hard + " soft_before=200"));
+}
+
+}  // namespace
+}  // namespace trajpred::testing
