@@ -31,6 +31,7 @@ include(stream.cmake)
 
 add_library(trajpred_server
   listen_address.cc
+  listener_watch.cc
   server.cc
 )
 target_link_libraries(trajpred_server

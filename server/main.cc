@@ -3,6 +3,7 @@
 // Prometheus metrics. The flags fill Server::Options; this file adds only signals.
 #include <signal.h>
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <cstdint>
 #include <memory>
@@ -101,7 +102,9 @@ constexpr char kUsage[] =
     "usage: trajpred-server [flags]\n"
     "Serves trajpred.v1.TrajectoryPredictor and trajpred.v1.SceneStream (docs/API.md); operations\n"
     "in docs/OPERATIONS.md. SIGHUP re-checks the weights files now; SIGTERM/SIGINT drain and exit\n"
-    "0. Exit 2: the command line is wrong; exit 1: the server could not start.";
+    "0. Exit 2: the command line is wrong; exit 1: the server could not start; exit 3: gRPC "
+    "stopped\n"
+    "accepting connections (out of file descriptors), so the server drained for a restart.";
 
 // The contents of the file a flag names.
 absl::StatusOr<std::string> ReadFlagFile(const char* flag, const std::string& path) {
@@ -214,6 +217,7 @@ int Run(int argc, char** argv) {
   sigaddset(&signals, SIGTERM);
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGHUP);
+  sigaddset(&signals, SIGUSR1);  // sent by the server itself when its listener fails
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
   const std::vector<std::string> positional = ParseFlagsOrExit(argc, argv, kProgram, kUsage);
@@ -239,6 +243,7 @@ int Run(int argc, char** argv) {
   if (absl::Status s = ReadFlagFiles(&*options); !s.ok()) return startup_failed(s);
   if (absl::Status s = options->Validate(); !s.ok()) return UsageError(kProgram, s.message());
   RaiseFileDescriptorLimit();
+  options->on_listener_failed = [] { kill(getpid(), SIGUSR1); };
   absl::StatusOr<std::unique_ptr<Server>> server = Server::Start(*std::move(options));
   if (!server.ok()) return startup_failed(server.status());
 
@@ -249,6 +254,12 @@ int Run(int argc, char** argv) {
       LogEvent("reload_requested", {{"signal", "SIGHUP"}});
       (*server)->TriggerReload();
       continue;
+    }
+    if (sig == SIGUSR1) {
+      // New clients can no longer connect; a new process gets a new listener.
+      LogEvent("shutdown_requested", {{"reason", "listener_failed"}, {"exit_code", "3"}});
+      (*server)->Shutdown();
+      return 3;
     }
     LogEvent("shutdown_requested", {{"signal", sig == SIGTERM ? "SIGTERM" : "SIGINT"}});
     break;

@@ -22,6 +22,7 @@
 #include "server/event_log.h"
 #include "server/inference_queue.h"
 #include "server/listen_address.h"
+#include "server/listener_watch.h"
 #include "server/metrics.h"
 #include "server/model_registry.h"
 #include "server/model_watcher.h"
@@ -341,6 +342,12 @@ absl::Status Server::Serve() {
     return absl::UnavailableError(absl::StrCat("cannot listen on ", options_.address, ": ", why));
   }
   health_->Attach(registry_.get(), grpc_server_->GetHealthCheckService());
+  listener_hook_ = AddListenerFailureHook([this] {
+    LogEvent("listener_failed",
+             {{"address", options_.address},
+              {"error", "gRPC stopped accepting connections: out of file descriptors"}});
+    if (options_.on_listener_failed) options_.on_listener_failed();
+  });
 
   if (!options_.metrics_address.empty()) {
     try {
@@ -401,6 +408,7 @@ void Server::Shutdown() {
              {{"in_flight", absl::StrCat(service_->calls_started() - service_->calls_finished())},
               {"grace_period", absl::FormatDuration(options_.grace_period)}});
   }
+  if (listener_hook_ != 0) RemoveListenerFailureHook(listener_hook_);
   if (health_ != nullptr) health_->Drain();
   int unary_cut = 0;
   if (grpc_server_ != nullptr) {

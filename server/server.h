@@ -16,6 +16,7 @@
 
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -150,6 +151,11 @@ class Server {
     // ≤ 1 h.
     absl::Duration stream_forget_after = absl::Seconds(1);
 
+    // Called when gRPC stops accepting connections for want of file descriptors
+    // (server/listener_watch.h), on a gRPC thread with its locks held: it must return at once.
+    // trajpred-server's sends it SIGUSR1 to drain and exit 3. Empty: the failure is only logged.
+    std::function<void()> on_listener_failed;
+
     // Non-empty: once serving, "<grpc port> <metrics port>\n" is written to this file (by
     // rename, so a reader never sees half of it), for scripts and tests.
     std::string port_file;
@@ -205,6 +211,7 @@ class Server {
   int port_ = 0;
   int metrics_port_ = 0;
   int workers_ = 0;
+  int listener_hook_ = 0;  // AddListenerFailureHook's id, 0 before Serve registers it
 
   bool serving_ = false;  // Start succeeded; set before the Server is handed out
   // std::mutex rather than absl::Mutex: Debian's Abseil is not built for TSan.

@@ -3,7 +3,11 @@
 // line per call), a client's long string is not echoed whole (so the status reaches the client
 // unchanged), calls beyond the in-flight bound are refused and counted, and the file descriptor
 // limit is raised at start.
+#include <arpa/inet.h>
+#include <netinet/in.h>
 #include <sys/resource.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -249,6 +253,40 @@ TEST_F(HardeningTest, TheFileDescriptorLimitIsRaisedToTheHardLimit) {
       saved.rlim_max == RLIM_INFINITY ? "unlimited" : std::to_string(saved.rlim_max);
   EXPECT_THAT(server->Log(),
               HasSubstr("fd_limit soft=" + hard + " hard=" + hard + " soft_before=200"));
+}
+
+// gRPC 1.51 stops accepting for good after an accept() fails with EMFILE, while the port still
+// completes TCP handshakes (a TCP probe passes, every RPC times out). The server must notice,
+// drain and exit 3 for its supervisor to start a fresh listener, which then serves.
+TEST_F(HardeningTest, RunningOutOfFileDescriptorsDrainsAndExitsForARestart) {
+  const std::vector<std::string> args = {"--model=cnn=" + dir_ + "/cnn.safetensors",
+                                         "--grace_period=1s"};
+  ServerProcess server(args, /*max_fds=*/64);
+  std::vector<int> sockets;
+  for (int i = 0; i < 100; ++i) {
+    const int fd = socket(AF_INET, SOCK_STREAM, 0);
+    ASSERT_GE(fd, 0);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_port = htons(static_cast<uint16_t>(server.port()));
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
+      close(fd);
+      break;
+    }
+    sockets.push_back(fd);
+  }
+  const int code = server.Wait(20);
+  for (int fd : sockets) close(fd);
+  EXPECT_EQ(code, 3) << server.Log();
+  EXPECT_THAT(server.Log(), HasSubstr("listener_failed"));
+
+  ServerProcess restarted(args);
+  auto stub = v1::TrajectoryPredictor::NewStub(restarted.Channel());
+  v1::ListModelsResponse models;
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  EXPECT_TRUE(stub->ListModels(&ctx, v1::ListModelsRequest(), &models).ok());
 }
 
 }  // namespace

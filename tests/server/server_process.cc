@@ -4,6 +4,7 @@
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -23,9 +24,11 @@
 
 namespace trajpred::testing {
 
-ServerProcess::ServerProcess(const std::vector<std::string>& args) { Start(args); }
+ServerProcess::ServerProcess(const std::vector<std::string>& args, int max_fds) {
+  Start(args, max_fds);
+}
 
-void ServerProcess::Start(const std::vector<std::string>& args) {
+void ServerProcess::Start(const std::vector<std::string>& args, int max_fds) {
   dir_ = MakeTempDir("server");
   const std::string port_file = dir_ + "/ports";
   const std::string log_file = dir_ + "/log";
@@ -38,6 +41,10 @@ void ServerProcess::Start(const std::vector<std::string>& args) {
     int fd = open(log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     dup2(fd, 2);
     dup2(fd, 1);
+    if (max_fds > 0) {
+      const rlimit limit{static_cast<rlim_t>(max_fds), static_cast<rlim_t>(max_fds)};
+      if (setrlimit(RLIMIT_NOFILE, &limit) != 0) _exit(126);
+    }
     std::vector<char*> cargv;
     for (std::string& a : argv) cargv.push_back(a.data());
     cargv.push_back(nullptr);

@@ -19,8 +19,9 @@ namespace trajpred::testing {
 class ServerProcess {
  public:
   // Starts the server with `args` plus --address/--metrics_address on free loopback ports and
-  // waits (≤ 20 s) until it serves. Fails the test otherwise.
-  explicit ServerProcess(const std::vector<std::string>& args);
+  // waits (≤ 20 s) until it serves. Fails the test otherwise. max_fds > 0: the server runs with
+  // that file descriptor limit, soft and hard.
+  explicit ServerProcess(const std::vector<std::string>& args, int max_fds = 0);
   ~ServerProcess();  // SIGKILL if still running
 
   int port() const { return port_; }
@@ -36,7 +37,8 @@ class ServerProcess {
   std::string Log() const;
 
  private:
-  void Start(const std::vector<std::string>& args);  // gtest assertions need a void function
+  // gtest assertions need a void function
+  void Start(const std::vector<std::string>& args, int max_fds);
 
   pid_t pid_ = -1;
   int port_ = 0;
