@@ -33,9 +33,14 @@ spec:
           readinessProbe:
             grpc: {port: 50051, service: trajpred.v1.TrajectoryPredictor}
             periodSeconds: 2
-          livenessProbe:  # TCP, not health: NOT_SERVING while a model is missing is not a crash
-            tcpSocket: {port: 50051}
+          # A real RPC, not TCP: a server whose gRPC listener stopped accepting still completes TCP
+          # handshakes. "liveness" is SERVING whenever the server serves RPCs, even while a model
+          # is missing (NOT_SERVING for "" then, which is not a crash).
+          livenessProbe:
+            grpc: {port: 50051, service: liveness}
             periodSeconds: 10
+            timeoutSeconds: 2
+            failureThreshold: 3
           lifecycle:
             preStop:
               exec: {command: ["sleep", "5"]}  # let the readiness probe see NOT_SERVING first

@@ -225,6 +225,8 @@ class Server::HealthAndLog : public ReloadListener {
     const bool serving = registry->DefaultReady() && !draining_.load();
     health->SetServingStatus(serving);
     health->SetServingStatus("trajpred.v1.TrajectoryPredictor", serving);
+    // For liveness probes: an answer at all means the server's RPC path works.
+    health->SetServingStatus("liveness", !draining_.load());
     metrics_->SetServing(serving);
   }
 

@@ -19,6 +19,7 @@
 
 #include "client/generated_scenes.h"
 #include "gmock/gmock.h"
+#include "grpc/health/v1/health.grpc.pb.h"
 #include "grpcpp/generic/generic_stub.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
@@ -253,6 +254,26 @@ TEST_F(HardeningTest, TheFileDescriptorLimitIsRaisedToTheHardLimit) {
       saved.rlim_max == RLIM_INFINITY ? "unlimited" : std::to_string(saved.rlim_max);
   EXPECT_THAT(server->Log(),
               HasSubstr("fd_limit soft=" + hard + " hard=" + hard + " soft_before=200"));
+}
+
+// A liveness probe must make a real RPC (a TCP probe passes on a dead listener) yet not fail while
+// a model is missing: "liveness" is SERVING whenever the server answers, "" only with weights.
+TEST_F(HardeningTest, LivenessIsServingWhileTheDefaultModelIsMissing) {
+  Server::Options o = Options();
+  o.models = {{"missing", dir_ + "/missing.safetensors"}};
+  std::unique_ptr<Server> server = Start(o);
+  ASSERT_NE(server, nullptr);
+  auto health = grpc::health::v1::Health::NewStub(Channel(server->port()));
+  auto status_of = [&](const std::string& service) {
+    grpc::health::v1::HealthCheckRequest request;
+    request.set_service(service);
+    grpc::health::v1::HealthCheckResponse response;
+    grpc::ClientContext ctx;
+    EXPECT_TRUE(health->Check(&ctx, request, &response).ok()) << service;
+    return response.status();
+  };
+  EXPECT_EQ(status_of(""), grpc::health::v1::HealthCheckResponse::NOT_SERVING);
+  EXPECT_EQ(status_of("liveness"), grpc::health::v1::HealthCheckResponse::SERVING);
 }
 
 // gRPC 1.51 stops accepting for good after an accept() fails with EMFILE, while the port still
