@@ -183,10 +183,11 @@ class Server {
   // SIGHUP asks for. Returns at once; the check runs on the watcher's thread.
   void TriggerReload();
 
-  // The drain: health turns NOT_SERVING, the port stops accepting, calls in flight get up to
-  // grace_period to finish (then are cancelled), the watcher stops and the workers finish the
-  // queue; logs "drained" with the calls started and finished. Metrics stay served until the
-  // Server is destroyed. Later calls return at once.
+  // The drain: health turns NOT_SERVING, the port stops accepting, unary calls arriving from now
+  // on are answered UNAVAILABLE, calls in flight get up to grace_period to finish (then unary
+  // calls are answered UNAVAILABLE and streams cancelled), the watcher stops and the workers
+  // finish the queue; logs "drained" with the calls started, finished and cut. Metrics stay
+  // served until the Server is destroyed. Later calls return at once.
   void Shutdown();
 
   // Blocks until Shutdown() (from another thread) has finished.
