@@ -16,6 +16,7 @@
 
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -102,8 +103,32 @@ class Server {
     // Largest request or response message, 1 KiB – 2 GiB-1 (bytes).
     int max_message_bytes = 16 << 20;
 
-    // How long Shutdown() lets calls in flight finish before cancelling them, 0–1 h.
+    // How long Shutdown() lets calls in flight finish, 0–1 h; the unary calls still running
+    // then are answered UNAVAILABLE (and open streams are cancelled).
     absl::Duration grace_period = absl::Seconds(10);
+
+    // Resource bounds (docs/OPERATIONS.md, "Resource bounds").
+    // Unary calls in flight (received, not yet answered and sent) beyond which a call gets
+    // RESOURCE_EXHAUSTED, 1–1048576.
+    int max_concurrent_calls = 4096;
+    // HTTP/2 streams (calls) one connection may have open; a client beyond it waits on its own
+    // side. 1–1048576.
+    int max_concurrent_streams = 256;
+    // gRPC's memory quota (grpc::ResourceQuota) over all connections and calls, 16 MiB – 1 TiB
+    // (bytes); under pressure gRPC shrinks its buffers and then refuses or closes calls.
+    int64_t grpc_memory_bytes = int64_t{1} << 30;
+    // The quota's cap on gRPC's threads (those serving synchronous services: reflection),
+    // 8–65536.
+    int grpc_max_threads = 256;
+    // A client's keepalive pings closer together than this while no call is open are strikes,
+    // 1 s – 24 h; after keepalive_max_ping_strikes (1–100) strikes the connection is closed
+    // (GOAWAY "too_many_pings").
+    absl::Duration keepalive_min_ping_interval = absl::Minutes(1);
+    int keepalive_max_ping_strikes = 2;
+    // A connection with no call open for this long is closed (GOAWAY; a client reconnects when
+    // it next calls), so abandoned connections give their file descriptors back, 0–24 h
+    // (0: never).
+    absl::Duration max_connection_idle = absl::Minutes(5);
 
     // TLS, as PEM text (the contents, not file names: trajpred-server reads the files its flags
     // name). tls_cert (the chain) and tls_key together serve TLS instead of plaintext;
@@ -125,6 +150,11 @@ class Server {
     // A streamed vehicle not seen for this long is dropped from its stream's tracks, > 0 and
     // ≤ 1 h.
     absl::Duration stream_forget_after = absl::Seconds(1);
+
+    // Called when gRPC stops accepting connections for want of file descriptors
+    // (server/listener_watch.h), on a gRPC thread with its locks held: it must return at once.
+    // trajpred-server's sends it SIGUSR1 to drain and exit 3. Empty: the failure is only logged.
+    std::function<void()> on_listener_failed;
 
     // Non-empty: once serving, "<grpc port> <metrics port>\n" is written to this file (by
     // rename, so a reader never sees half of it), for scripts and tests.
@@ -153,10 +183,11 @@ class Server {
   // SIGHUP asks for. Returns at once; the check runs on the watcher's thread.
   void TriggerReload();
 
-  // The drain: health turns NOT_SERVING, the port stops accepting, calls in flight get up to
-  // grace_period to finish (then are cancelled), the watcher stops and the workers finish the
-  // queue; logs "drained" with the calls started and finished. Metrics stay served until the
-  // Server is destroyed. Later calls return at once.
+  // The drain: health turns NOT_SERVING, the port stops accepting, unary calls arriving from now
+  // on are answered UNAVAILABLE, calls in flight get up to grace_period to finish (then unary
+  // calls are answered UNAVAILABLE and streams cancelled), the watcher stops and the workers
+  // finish the queue; logs "drained" with the calls started, finished and cut. Metrics stay
+  // served until the Server is destroyed. Later calls return at once.
   void Shutdown();
 
   // Blocks until Shutdown() (from another thread) has finished.
@@ -181,6 +212,7 @@ class Server {
   int port_ = 0;
   int metrics_port_ = 0;
   int workers_ = 0;
+  int listener_hook_ = 0;  // AddListenerFailureHook's id, 0 before Serve registers it
 
   bool serving_ = false;  // Start succeeded; set before the Server is handed out
   // std::mutex rather than absl::Mutex: Debian's Abseil is not built for TSan.
