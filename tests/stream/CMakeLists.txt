@@ -17,3 +17,8 @@ trajpred_test(replay_cli_tests
 target_compile_definitions(replay_cli_tests PRIVATE
   TRAJPRED_CLIENT_BINARY="$<TARGET_FILE:trajpred-client>")
 add_dependencies(replay_cli_tests trajpred-server trajpred-client)
+
+trajpred_test(neighbour_search_tests
+  SOURCES neighbour_search_test.cc
+  LIBS trajpred_scene
+  LABELS "asan")
