@@ -363,18 +363,23 @@ void Server::Shutdown() {
   if (serving_) {
     LogEvent("drain_started",
              {{"in_flight", absl::StrCat(service_->calls_started() - service_->calls_finished())},
+              {"streams_open", absl::StrCat(stream_service_->open_streams())},
               {"grace_period", absl::FormatDuration(options_.grace_period)}});
   }
   if (health_ != nullptr) health_->Drain();
-  if (grpc_server_ != nullptr) {
-    grpc_server_->Shutdown(std::chrono::system_clock::now() +
-                           absl::ToChronoMicroseconds(options_.grace_period));
-  }
+  const absl::Time deadline = absl::Now() + options_.grace_period;
+  // Streams never finish by themselves: they are told to end before gRPC stops accepting.
+  if (stream_service_ != nullptr) stream_service_->Drain(deadline);
+  if (grpc_server_ != nullptr) grpc_server_->Shutdown(absl::ToChronoTime(deadline));
   if (watcher_ != nullptr) watcher_->Stop();
   if (queue_ != nullptr) queue_->Stop();
   if (serving_) {
+    const StreamService::DrainCounts streams = stream_service_->drain_counts();
     LogEvent("drained", {{"calls_started", absl::StrCat(service_->calls_started())},
-                         {"calls_finished", absl::StrCat(service_->calls_finished())}});
+                         {"calls_finished", absl::StrCat(service_->calls_finished())},
+                         {"streams_open_at_drain", absl::StrCat(streams.open_at_start)},
+                         {"streams_refused_in_drain", absl::StrCat(streams.refused)},
+                         {"streams_ended_in_drain", absl::StrCat(streams.ended)}});
   }
   {
     std::lock_guard<std::mutex> lock(shutdown_mu_);

@@ -1,6 +1,7 @@
 #include "server/stream_service.h"
 
 #include <algorithm>
+#include <chrono>
 #include <deque>
 #include <exception>
 #include <mutex>
@@ -12,6 +13,7 @@
 #include "absl/time/clock.h"
 #include "model/core/scene_layout.h"
 #include "proto/codec/scene_codec.h"
+#include "server/event_log.h"
 #include "server/rpc_common.h"
 
 namespace trajpred::server {
@@ -28,9 +30,10 @@ constexpr size_t kMaxQueuedResults = 8;
 constexpr int kMaxSkippedIdsReported = 64;
 constexpr char kConstantVelocity[] = "constant_velocity";
 
-// One frame's prediction: the batch, the weights it runs on and the futures, shared by the
-// (at most two) inference jobs of the frame.
+// One frame's prediction: its snapshot, then its batch, the weights it runs on and the futures,
+// shared by the frame's inference jobs (its chunks and the fallback's).
 struct FrameCall {
+  StreamSnapshot snapshot;  // released once the batch is built
   StreamBatch batch;
   std::shared_ptr<const ServedModel> model;
   std::shared_ptr<const ServedModel> fallback;  // null: no fallback answers
@@ -38,7 +41,10 @@ struct FrameCall {
   std::vector<float> fallback_futures;
   v1::FrameResult result;  // skipped frames and model already filled
   absl::Time arrived;      // when the frame was read, for the latency metric
-  std::atomic<int> pending{0};
+  int chunk_scenes = 0;
+  int chunks = 0;
+  std::atomic<int> next_chunk{0};  // the next chunk to submit (may run past `chunks`)
+  std::atomic<int> pending{0};     // jobs not done yet, submitted or not
   std::mutex mu;
   absl::Status error;  // the first failed job's
   absl::Status fallback_error;
@@ -49,6 +55,15 @@ struct FrameCall {
 class StreamService::Reactor final
     : public grpc::ServerBidiReactor<v1::StreamRequest, v1::FrameResult> {
  public:
+  // What to do once the lock is released: gRPC and the queue are never called under mu_.
+  struct Actions {
+    bool read = false;
+    bool write = false;
+    bool finish = false;
+    grpc::Status status;
+    std::shared_ptr<FrameCall> call;  // its batch to build and jobs to submit
+    bool any() const { return read || write || finish || call != nullptr; }
+  };
   Reactor(StreamService* service, grpc::CallbackServerContext* ctx)
       : service_(service), tracks_(service->options_.tracks) {
     if (grpc::Status auth = Authorize(*ctx); !auth.ok()) {
@@ -56,12 +71,9 @@ class StreamService::Reactor final
       Finish(auth);
       return;
     }
-    if (service_->active_.fetch_add(1) >= service_->options_.max_streams) {
-      service_->active_.fetch_sub(1);
+    if (grpc::Status admitted = service_->Admit(this); !admitted.ok()) {
       finished_ = true;
-      Finish(grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
-                          absl::StrCat("this server takes at most ", service_->options_.max_streams,
-                                       " concurrent streams (--stream_max_streams); retry later")));
+      Finish(admitted);
       return;
     }
     counted_ = true;
@@ -75,13 +87,13 @@ class StreamService::Reactor final
       std::lock_guard<std::mutex> lock(mu_);
       if (!ok) {
         reads_done_ = true;
-      } else {
+      } else if (!draining_) {
         try {
           Handle();
         } catch (const std::exception& e) {
           Fail(e);
         }
-        if (!ending_ && !cancelled_) actions.read = true;
+        if (!ending_ && !cancelled_ && !draining_) actions.read = true;
       }
       Advance(&actions);
     }
@@ -110,23 +122,51 @@ class StreamService::Reactor final
   }
 
   void OnDone() override {
+    bool last_reference;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      done_ = true;
+      last_reference = !predicting_;
+    }
     if (counted_) {
       service_->metrics_->StreamClosed();
-      service_->active_.fetch_sub(1);
+      service_->Remove(this);
     }
-    delete this;
+    // A stream ended by the drain's deadline may still have a frame computing: FrameDone then
+    // deletes it.
+    if (last_reference) delete this;
+  }
+
+  // The drain: no more frames are taken; ends UNAVAILABLE once the frame in flight is answered.
+  // Under the service's lock.
+  void Drain(Actions* actions) {
+    std::lock_guard<std::mutex> lock(mu_);
+    draining_ = true;
+    Advance(actions);
+  }
+
+  // The drain's deadline: ends the stream now, whatever is in flight. Under the service's lock.
+  void EndNow(Actions* actions) {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (finished_) return;
+    finished_ = true;
+    actions->finish = true;
+    actions->status = grpc::Status(grpc::StatusCode::UNAVAILABLE, kStreamDrainMessage);
+  }
+
+  // Submit goes last: a job failing to queue completes inline, and may finish the stream. Until
+  // a frame's jobs are done the stream cannot be deleted, so `this` stays alive through Submit.
+  void Run(Actions& actions) {
+    if (actions.write) StartWrite(&writing_msg_);
+    if (actions.read) StartRead(&request_);
+    if (actions.finish) {
+      Finish(actions.status);
+      return;
+    }
+    if (actions.call) Dispatch(actions.call);
   }
 
  private:
-  // What to do once the lock is released: gRPC and the queue are never called under mu_.
-  struct Actions {
-    bool read = false;
-    bool write = false;
-    bool finish = false;
-    grpc::Status status;
-    std::shared_ptr<FrameCall> call;  // its jobs to submit
-  };
-
   grpc::Status Authorize(const grpc::CallbackServerContext& ctx) const {
     return CheckBearerToken(ctx, service_->options_.bearer_token);
   }
@@ -260,7 +300,7 @@ class StreamService::Reactor final
           writing_ = true;
           actions->write = true;
         }
-        if (predicting_ || !have_pending_ || !outbox_.empty()) break;
+        if (predicting_ || !have_pending_ || !outbox_.empty() || draining_) break;
         if (StartPrediction(actions)) break;  // else its result went to the outbox: write it
       }
     } catch (const std::exception& e) {
@@ -268,23 +308,31 @@ class StreamService::Reactor final
       Advance(actions);  // now ending: finishes once the write in flight, if any, is done
       return;
     }
-    if (!writing_ && !predicting_ && outbox_.empty() && !have_pending_ && reads_done_) {
-      finished_ = true;
-      actions->finish = true;
-      actions->status = grpc::Status::OK;
+    if (!writing_ && !predicting_ && outbox_.empty()) {
+      // Draining, a frame that arrived after the last answer is not predicted: the client
+      // resends it to the server it reconnects to.
+      if (draining_) {
+        finished_ = true;
+        actions->finish = true;
+        actions->status = grpc::Status(grpc::StatusCode::UNAVAILABLE, kStreamDrainMessage);
+      } else if (!have_pending_ && reads_done_) {
+        finished_ = true;
+        actions->finish = true;
+        actions->status = grpc::Status::OK;
+      }
     }
   }
 
-  // Builds the newest frame's batch; true when jobs were queued in `actions`, false when the
-  // result is already complete (in the outbox).
+  // Takes the newest frame's snapshot; true when its batch is to be built (in `actions`), false
+  // when the result is already complete (in the outbox).
   bool StartPrediction(Actions* actions) {
     have_pending_ = false;
     auto call = std::make_shared<FrameCall>();
     call->arrived = pending_arrived_;
-    call->batch = tracks_.Build();
+    call->snapshot = tracks_.Snapshot();
     v1::FrameResult& r = call->result;
-    r.set_frame_id(call->batch.frame_id);
-    r.set_time_us(call->batch.time_us);
+    r.set_frame_id(call->snapshot.frame_id);
+    r.set_time_us(call->snapshot.time_us);
     r.set_skipped_frames(skipped_);
     for (int64_t id : skipped_ids_) r.add_skipped_frame_ids(id);
     skipped_ = 0;
@@ -295,28 +343,90 @@ class StreamService::Reactor final
     if (!model.ok()) {
       r.mutable_error()->set_code(static_cast<int>(model.status().code()));
       r.mutable_error()->set_message(
-          absl::StrCat("frame ", call->batch.frame_id, ": ", model.status().message()));
+          absl::StrCat("frame ", call->snapshot.frame_id, ": ", model.status().message()));
       service_->metrics_->RecordStreamFrameRefused();
       outbox_.push_back(std::move(r));
       return false;
     }
     call->model = *std::move(model);
     FillModelRef(*call->model, r.mutable_model());
-    if (!fallback_name_.empty() && !call->batch.ego_scene_of.empty()) {
+    if (!fallback_name_.empty()) {
       absl::StatusOr<std::shared_ptr<const ServedModel>> fb = Fallback();
       if (fb.ok()) call->fallback = *std::move(fb);
     }
-    const int jobs = (call->batch.scene_of.empty() ? 0 : 1) + (call->fallback ? 1 : 0);
-    if (jobs == 0) {
-      Complete(*call);
-      CountResult(*call);
-      outbox_.push_back(std::move(call->result));
-      return false;
-    }
-    call->pending.store(jobs);
     predicting_ = true;
     actions->call = std::move(call);
     return true;
+  }
+
+  // Hands the frame to the StreamWorkers; called without mu_.
+  void Dispatch(const std::shared_ptr<FrameCall>& call) {
+    if (!service_->workers_.Run([this, call] { BuildAndSubmit(call); })) {
+      call->error = absl::UnavailableError(kStreamDrainMessage);
+      FrameDone(call);
+    }
+  }
+
+  // On a StreamWorkers thread: the neighbour search and the scenes, then the first jobs.
+  void BuildAndSubmit(const std::shared_ptr<FrameCall>& call) {
+    try {
+      call->batch = BuildStreamBatch(call->snapshot);
+    } catch (const std::exception& e) {
+      call->error =
+          absl::InternalError(absl::StrCat("the server failed on this frame: ", e.what()));
+      FrameDone(call);
+      return;
+    }
+    call->snapshot = StreamSnapshot();
+    const int n = static_cast<int>(call->batch.scene_of.size());
+    call->futures.resize(static_cast<size_t>(n) * kFutureFloats);
+    call->chunk_scenes = std::max(1, service_->options_.chunk_scenes);
+    call->chunks = (n + call->chunk_scenes - 1) / call->chunk_scenes;
+    if (call->batch.ego_scene_of.empty()) call->fallback.reset();
+    const bool has_fallback = call->fallback != nullptr;
+    call->pending.store(call->chunks + (has_fallback ? 1 : 0));
+    if (call->pending.load() == 0) {
+      FrameDone(call);
+      return;
+    }
+    // One chunk per inference worker at a time: the frame uses every core, and a unary call
+    // queued meanwhile waits for at most one chunk per worker, not for the whole frame.
+    const int first = std::min(call->chunks, service_->inference_workers_);
+    call->next_chunk.store(first);
+    for (int k = 0; k < first; ++k) SubmitChunk(call, k);
+    if (has_fallback) {
+      const int m = static_cast<int>(call->batch.ego_scene_of.size());
+      call->fallback_futures.resize(static_cast<size_t>(m) * kFutureFloats);
+      Submit(call, call->fallback, call->batch.ego_scenes.data(), call->fallback_futures.data(), m,
+             /*is_fallback=*/true);
+    }
+  }
+
+  void SubmitChunk(const std::shared_ptr<FrameCall>& call, int k) {
+    const size_t first = static_cast<size_t>(k) * call->chunk_scenes;
+    const int n =
+        static_cast<int>(std::min<size_t>(call->chunk_scenes, call->batch.scene_of.size() - first));
+    Submit(call, call->model, call->batch.scenes.data() + first * kSceneFloats,
+           call->futures.data() + first * kFutureFloats, n, /*is_fallback=*/false);
+  }
+
+  void Submit(const std::shared_ptr<FrameCall>& call, std::shared_ptr<const ServedModel> model,
+              const float* scenes, float* futures, int n, bool is_fallback) {
+    InferenceJob job;
+    job.model = std::move(model);
+    job.scenes = scenes;
+    job.futures = futures;
+    job.n = n;
+    job.cancelled = [this] {
+      std::lock_guard<std::mutex> lock(mu_);
+      return cancelled_ || finished_;
+    };
+    job.done = [this, call, is_fallback](const absl::Status& s, const JobTiming&) {
+      JobDone(call, is_fallback, s);
+    };
+    if (absl::Status s = service_->queue_->Submit(std::move(job)); !s.ok()) {
+      JobDone(call, is_fallback, s);
+    }
   }
 
   // Fills the result's predictions and incomplete vehicles from the finished jobs.
@@ -325,7 +435,7 @@ class StreamService::Reactor final
     if (!call.error.ok()) {
       r.mutable_error()->set_code(static_cast<int>(call.error.code()));
       r.mutable_error()->set_message(
-          absl::StrCat("frame ", call.batch.frame_id, ": ", call.error.message()));
+          absl::StrCat("frame ", r.frame_id(), ": ", call.error.message()));
       return;
     }
     const std::vector<StreamVehicleScene>& vehicles = call.batch.vehicles;
@@ -375,68 +485,48 @@ class StreamService::Reactor final
                                                    absl::Now() - call.arrived);
   }
 
-  // Submits a frame's jobs; called without mu_.
-  void Submit(const std::shared_ptr<FrameCall>& call) {
-    auto job_for = [&](std::shared_ptr<const ServedModel> model, const std::vector<float>& scenes,
-                       std::vector<float>* futures, bool is_fallback) {
-      const int n = static_cast<int>(scenes.size() / kSceneFloats);
-      futures->resize(static_cast<size_t>(n) * kFutureFloats);
-      InferenceJob job;
-      job.model = std::move(model);
-      job.scenes = scenes.data();
-      job.futures = futures->data();
-      job.n = n;
-      job.cancelled = [this] {
-        std::lock_guard<std::mutex> lock(mu_);
-        return cancelled_;
-      };
-      job.done = [this, call, is_fallback](const absl::Status& s, const JobTiming&) {
-        JobDone(call, is_fallback, s);
-      };
-      if (absl::Status s = service_->queue_->Submit(std::move(job)); !s.ok()) {
-        JobDone(call, is_fallback, s);
-      }
-    };
-    const bool has_main = !call->batch.scene_of.empty();
-    const bool has_fallback = call->fallback != nullptr;
-    if (has_main) job_for(call->model, call->batch.scenes, &call->futures, false);
-    if (has_fallback) {
-      job_for(call->fallback, call->batch.ego_scenes, &call->fallback_futures, true);
-    }
-  }
-
   void JobDone(const std::shared_ptr<FrameCall>& call, bool is_fallback, const absl::Status& s) {
     if (!s.ok()) {
       std::lock_guard<std::mutex> lock(call->mu);
       absl::Status& slot = is_fallback ? call->fallback_error : call->error;
       if (slot.ok()) slot = s;
     }
-    if (call->pending.fetch_sub(1) != 1) return;
+    // The next chunk is submitted before this job counts as done, so `pending` cannot reach zero
+    // while chunks are left.
+    if (!is_fallback) {
+      const int next = call->next_chunk.fetch_add(1);
+      if (next < call->chunks) SubmitChunk(call, next);
+    }
+    if (call->pending.fetch_sub(1) == 1) FrameDone(call);
+  }
+
+  // Every job of the frame is done (or none was needed): its result goes to the outbox.
+  void FrameDone(const std::shared_ptr<FrameCall>& call) {
     {
       std::lock_guard<std::mutex> lock(call->mu);
-      Complete(*call);
+      try {
+        Complete(*call);
+      } catch (const std::exception& e) {
+        const int64_t frame_id = call->result.frame_id();
+        call->result.Clear();
+        call->result.set_frame_id(frame_id);
+        call->result.mutable_error()->set_code(static_cast<int>(absl::StatusCode::kInternal));
+        call->result.mutable_error()->set_message(
+            absl::StrCat("frame ", frame_id, ": the server failed: ", e.what()));
+      }
       CountResult(*call);
     }
     Actions actions;
+    bool last_reference;
     {
       std::lock_guard<std::mutex> lock(mu_);
       predicting_ = false;
-      outbox_.push_back(std::move(call->result));
+      if (!finished_) outbox_.push_back(std::move(call->result));
       Advance(&actions);
+      last_reference = done_;
     }
     Run(actions);
-  }
-
-  // Submit goes last: a job failing to queue completes inline, and may finish the stream. Until
-  // a frame's jobs are done the stream cannot finish, so `this` stays alive through Submit.
-  void Run(Actions& actions) {
-    if (actions.write) StartWrite(&writing_msg_);
-    if (actions.read) StartRead(&request_);
-    if (actions.finish) {
-      Finish(actions.status);
-      return;
-    }
-    if (actions.call) Submit(actions.call);
+    if (last_reference) delete this;
   }
 
   StreamService* const service_;
@@ -460,12 +550,19 @@ class StreamService::Reactor final
   bool cancelled_ = false;
   bool ending_ = false;
   bool finished_ = false;
+  bool draining_ = false;
+  bool done_ = false;  // OnDone has run: the last of the frame's jobs deletes the reactor
   grpc::Status status_;
 };
 
 StreamService::StreamService(ModelRegistry* registry, InferenceQueue* queue, Metrics* metrics,
                              Options options)
-    : registry_(registry), queue_(queue), metrics_(metrics), options_(std::move(options)) {
+    : registry_(registry),
+      queue_(queue),
+      metrics_(metrics),
+      options_(std::move(options)),
+      inference_workers_(std::max(1, queue->options().workers)),
+      workers_(inference_workers_) {
   auto cv = std::make_shared<ServedModel>();
   cv->name = kConstantVelocity;
   cv->source_path = "(built in)";
@@ -476,9 +573,94 @@ StreamService::StreamService(ModelRegistry* registry, InferenceQueue* queue, Met
   builtin_constant_velocity_ = std::move(cv);
 }
 
+StreamService::~StreamService() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    stopping_ = true;
+  }
+  changed_.notify_all();
+  if (straggler_thread_.joinable()) straggler_thread_.join();
+  workers_.Stop();
+}
+
 grpc::ServerBidiReactor<v1::StreamRequest, v1::FrameResult>* StreamService::StreamScene(
     grpc::CallbackServerContext* ctx) {
   return new Reactor(this, ctx);
+}
+
+grpc::Status StreamService::Admit(Reactor* reactor) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (draining_) {
+    ++drain_.refused;
+    return grpc::Status(grpc::StatusCode::UNAVAILABLE, kStreamDrainMessage);
+  }
+  if (static_cast<int>(reactors_.size()) >= options_.max_streams) {
+    return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                        absl::StrCat("this server takes at most ", options_.max_streams,
+                                     " concurrent streams (--stream_max_streams); retry later"));
+  }
+  reactors_.insert(reactor);
+  return grpc::Status::OK;
+}
+
+void StreamService::Remove(Reactor* reactor) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    reactors_.erase(reactor);
+    if (draining_) ++drain_.ended;
+  }
+  changed_.notify_all();
+}
+
+void StreamService::Drain(absl::Time deadline) {
+  std::vector<std::pair<Reactor*, Reactor::Actions>> todo;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (draining_) return;
+    draining_ = true;
+    drain_.open_at_start = static_cast<int>(reactors_.size());
+    for (Reactor* r : reactors_) {
+      Reactor::Actions actions;
+      r->Drain(&actions);
+      if (actions.any()) todo.emplace_back(r, std::move(actions));
+    }
+  }
+  // A reactor with actions to run has not finished, so it is alive until they have run.
+  for (auto& [r, actions] : todo) r->Run(actions);
+  // Ahead of gRPC cancelling the calls at `deadline`: a tenth of the time left, at most 1 s.
+  const absl::Duration left = std::max(absl::ZeroDuration(), deadline - absl::Now());
+  const absl::Time when = deadline - std::min(absl::Seconds(1), left / 10);
+  straggler_thread_ = std::thread([this, when] { EndStragglersAt(when); });
+}
+
+void StreamService::EndStragglersAt(absl::Time when) {
+  std::vector<std::pair<Reactor*, Reactor::Actions>> todo;
+  {
+    std::unique_lock<std::mutex> lock(mu_);
+    const auto until =
+        std::chrono::system_clock::now() +
+        absl::ToChronoMicroseconds(std::max(absl::ZeroDuration(), when - absl::Now()));
+    changed_.wait_until(lock, until, [this] { return reactors_.empty() || stopping_; });
+    for (Reactor* r : reactors_) {
+      Reactor::Actions actions;
+      r->EndNow(&actions);
+      if (actions.any()) todo.emplace_back(r, std::move(actions));
+    }
+  }
+  if (!todo.empty()) {
+    LogEvent("streams_ended_at_deadline", {{"streams", absl::StrCat(todo.size())}});
+  }
+  for (auto& [r, actions] : todo) r->Run(actions);
+}
+
+int StreamService::open_streams() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return static_cast<int>(reactors_.size());
+}
+
+StreamService::DrainCounts StreamService::drain_counts() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return drain_;
 }
 
 }  // namespace trajpred::server

@@ -1,27 +1,42 @@
 // The gRPC service trajpred.v1.SceneStream (proto/trajpred/v1/stream.proto), callback API.
 //
 // One reactor per stream keeps a StreamTracks. Every frame read is checked and ingested on the
-// network thread; prediction runs on the server's InferenceQueue, one frame at a time per stream,
-// with the registry's current weights taken when the frame's prediction starts (so a hot reload
-// applies between frames). While a frame is being predicted or its result has not been written
-// (the client is not reading), newer frames only feed the tracks: the newest is predicted next
-// and the rest are reported as skipped. So a stream holds at most one batch in flight, one result
-// waiting to be written and a few frame errors, whatever the client does.
+// network thread (O(n) in its vehicles); the newest frame's histories are copied out there too,
+// and its neighbour search and scenes are built on the service's StreamWorkers. Its scenes then
+// go to the server's InferenceQueue in jobs of `chunk_scenes`, at most one per inference worker
+// at a time, so a large frame uses every core while other calls' jobs still get in between;
+// results are reassembled in order. One frame computes at a time per stream, on the registry's
+// current weights taken when it starts (a hot reload applies between frames). While a frame is
+// being predicted or its result has not been written (the client is not reading), newer frames
+// only feed the tracks: the newest is predicted next and the rest are reported as skipped. So a
+// stream holds at most one frame in flight, one result waiting to be written and a few frame
+// errors, whatever the client does.
 #ifndef TRAJPRED_SERVER_STREAM_SERVICE_H_
 #define TRAJPRED_SERVER_STREAM_SERVICE_H_
 
-#include <atomic>
+#include <condition_variable>
+#include <cstdint>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <thread>
+#include <unordered_set>
 
+#include "absl/time/time.h"
 #include "grpcpp/grpcpp.h"
 #include "server/inference_queue.h"
 #include "server/metrics.h"
 #include "server/model_registry.h"
 #include "server/stream_tracks.h"
+#include "server/stream_workers.h"
 #include "trajpred/v1/stream.grpc.pb.h"
 
 namespace trajpred::server {
+
+// The message of the UNAVAILABLE that ends a stream when the server drains.
+inline constexpr char kStreamDrainMessage[] =
+    "the server is shutting down; reconnect (a new stream needs 3 s of frames before its first "
+    "predictions)";
 
 class StreamService final : public trajpred::v1::SceneStream::CallbackService {
  public:
@@ -29,23 +44,60 @@ class StreamService final : public trajpred::v1::SceneStream::CallbackService {
     int max_streams = 16;  // more concurrent streams are RESOURCE_EXHAUSTED
     StreamTracksOptions tracks;
     std::string bearer_token;  // non-empty: "authorization: Bearer <token>" required
+    // Scenes per inference job of a frame, ≥ 1; a multiple of the predictor's chunk (64) keeps
+    // the answers bit-identical to one job per frame.
+    int chunk_scenes = 128;
   };
 
-  // metrics counts the streams and their frames (see Metrics); it must outlive the service.
+  // What the drain did, for its log line.
+  struct DrainCounts {
+    int open_at_start = 0;  // streams open when Drain was called
+    int64_t refused = 0;    // streams opened during the drain (refused UNAVAILABLE)
+    int64_t ended = 0;      // streams that ended during the drain
+  };
+
+  // metrics counts the streams and their frames (see Metrics); it must outlive the service, as
+  // must the queue (whose workers also size the StreamWorkers).
   StreamService(ModelRegistry* registry, InferenceQueue* queue, Metrics* metrics, Options options);
+  ~StreamService();  // the streams must be over (the gRPC server shut down)
 
   grpc::ServerBidiReactor<trajpred::v1::StreamRequest, trajpred::v1::FrameResult>* StreamScene(
       grpc::CallbackServerContext* ctx) override;
 
+  // The drain: new streams are refused UNAVAILABLE; every open one stops taking frames, answers
+  // the frame it is computing and ends UNAVAILABLE with kStreamDrainMessage. A stream still open
+  // shortly before `deadline` (its client does not read, or its frame outlasts the grace period)
+  // is ended so then, whatever is in flight, ahead of gRPC cancelling the calls. Returns at once;
+  // later calls do nothing.
+  void Drain(absl::Time deadline);
+
+  int open_streams() const;
+  DrainCounts drain_counts() const;
+
  private:
   class Reactor;
+  // Admits a new stream into reactors_, or says why not.
+  grpc::Status Admit(Reactor* reactor);
+  void Remove(Reactor* reactor);
+  void EndStragglersAt(absl::Time when);
+
   // The built-in constant_velocity fallback, for registries that do not serve one.
   std::shared_ptr<const ServedModel> builtin_constant_velocity_;
   ModelRegistry* const registry_;
   InferenceQueue* const queue_;
   Metrics* const metrics_;
   const Options options_;
-  std::atomic<int> active_{0};
+  const int inference_workers_;
+  StreamWorkers workers_;
+
+  // std::mutex rather than absl::Mutex: Debian's Abseil is not built for TSan.
+  mutable std::mutex mu_;  // taken before any reactor's own lock, never after
+  std::condition_variable changed_;
+  std::unordered_set<Reactor*> reactors_;  // the open streams, guarded by mu_
+  bool draining_ = false;                  // guarded by mu_
+  bool stopping_ = false;                  // guarded by mu_
+  DrainCounts drain_;                      // guarded by mu_
+  std::thread straggler_thread_;           // started by Drain
 };
 
 }  // namespace trajpred::server

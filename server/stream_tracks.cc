@@ -157,19 +157,30 @@ std::string StreamTracks::History(const Track& track, int64_t now, double* xy) c
   return "";
 }
 
-StreamBatch StreamTracks::Build() const {
-  StreamBatch batch;
-  batch.frame_id = last_frame_id_;
-  batch.time_us = last_time_;
+StreamSnapshot StreamTracks::Snapshot() const {
+  StreamSnapshot snap;
+  snap.frame_id = last_frame_id_;
+  snap.time_us = last_time_;
+  snap.frame = frame_;
   const int n = static_cast<int>(frame_.size());
-  // Every vehicle's grid history once (metres), or why it has none.
-  std::vector<double> histories(static_cast<size_t>(n) * kHistoryPoints * kCoords);
-  std::vector<std::string> problems(n);
+  snap.histories.resize(static_cast<size_t>(n) * kHistoryPoints * kCoords);
+  snap.problems.resize(n);
   for (int i = 0; i < n; ++i) {
-    double* h = histories.data() + static_cast<size_t>(i) * kHistoryPoints * kCoords;
-    problems[i] = History(tracks_.at(frame_[i].id), last_time_, h);
-    if (problems[i].empty()) problems[i] = FarPoint(h, frame_[i], "its own position now");
+    double* h = snap.histories.data() + static_cast<size_t>(i) * kHistoryPoints * kCoords;
+    snap.problems[i] = History(tracks_.at(frame_[i].id), last_time_, h);
+    if (snap.problems[i].empty()) snap.problems[i] = FarPoint(h, frame_[i], "its own position now");
   }
+  return snap;
+}
+
+StreamBatch BuildStreamBatch(const StreamSnapshot& snap) {
+  StreamBatch batch;
+  batch.frame_id = snap.frame_id;
+  batch.time_us = snap.time_us;
+  const std::vector<VehicleState>& frame = snap.frame;
+  const std::vector<double>& histories = snap.histories;
+  const std::vector<std::string>& problems = snap.problems;
+  const int n = static_cast<int>(frame.size());
   constexpr double kFeetPerMetre = 1.0 / kMetresPerFoot;
   auto write = [&](int slot, int vehicle, const VehicleState& ego, float* scene) {
     const double* h = histories.data() + static_cast<size_t>(vehicle) * kHistoryPoints * kCoords;
@@ -178,10 +189,11 @@ StreamBatch StreamTracks::Build() const {
       scene[SceneIndex(slot, k, 1)] = static_cast<float>((h[2 * k + 1] - ego.y) * kFeetPerMetre);
     }
   };
+  const FrameNeighbours search(frame);
   batch.vehicles.reserve(n);
   for (int i = 0; i < n; ++i) {
-    const VehicleState& ego = frame_[i];
-    const Neighbours nb = FindNeighboursAt(frame_, i, NeighbourMode::kGeometric);
+    const VehicleState& ego = frame[i];
+    const Neighbours nb = search.At(i, NeighbourMode::kGeometric);
     StreamVehicleScene v;
     v.vehicle_id = ego.id;
     v.neighbour_ids = nb.ids;

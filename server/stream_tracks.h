@@ -9,12 +9,14 @@
 // samples its 3 s history still needs; vehicles not seen for `forget_after` are dropped, and
 // beyond `max_tracked` the least recently seen go first, so memory is bounded per stream.
 //
-// Build resamples each vehicle of the newest frame onto the 0.2 s grid ending at that frame's
+// Snapshot resamples each vehicle of the newest frame onto the 0.2 s grid ending at that frame's
 // time (linear interpolation between the samples around each grid time; a grid time at most
-// `jitter` before the first sample takes the first sample), finds its eight neighbours with
-// FindNeighboursAt (geometric mode, the dataset builder's search) and, when all nine vehicles
-// have a gap-free 3 s history with every point within kStreamMaxDistanceFromEgoMetres of the
-// ego now, writes the ego-centred scene in feet, as a dataset piece holds it.
+// `jitter` before the first sample takes the first sample), O(n) in the frame's vehicles, and
+// copies it out so that the tracks can take more frames meanwhile. BuildStreamBatch then finds
+// each vehicle's eight neighbours (geometric mode, the dataset builder's slots, O(n log n) for
+// the frame) and, when all nine vehicles have a gap-free 3 s history with every point within
+// kStreamMaxDistanceFromEgoMetres of the ego now, writes the ego-centred scene in feet, as a
+// dataset piece holds it.
 #ifndef TRAJPRED_SERVER_STREAM_TRACKS_H_
 #define TRAJPRED_SERVER_STREAM_TRACKS_H_
 
@@ -86,6 +88,20 @@ struct StreamBatch {
   std::vector<int> ego_scene_of;
 };
 
+// The newest frame with every vehicle's grid history, independent of the tracks.
+struct StreamSnapshot {
+  int64_t frame_id = 0;
+  int64_t time_us = 0;
+  std::vector<VehicleState> frame;  // sorted by id
+  // kHistoryPoints (x, y) per vehicle of `frame`, metres; meaningful where `problems` is empty.
+  std::vector<double> histories;
+  std::vector<std::string> problems;  // per vehicle: why it has no usable history, or ""
+};
+
+// The scenes of every vehicle of the snapshot's frame. Needs no StreamTracks, so it runs on any
+// thread.
+StreamBatch BuildStreamBatch(const StreamSnapshot& snapshot);
+
 class StreamTracks {
  public:
   explicit StreamTracks(StreamTracksOptions options = {}) : options_(options) {}
@@ -95,8 +111,10 @@ class StreamTracks {
   // Ingest's check of the vehicle count alone, for callers that check before copying a frame.
   absl::Status CheckCount(int64_t frame_id, int64_t vehicles) const;
 
-  // The scenes of every vehicle of the last ingested frame. Empty before the first frame.
-  StreamBatch Build() const;
+  // The last ingested frame and its histories, O(n). Empty before the first frame.
+  StreamSnapshot Snapshot() const;
+  // The scenes of every vehicle of the last ingested frame: BuildStreamBatch(Snapshot()).
+  StreamBatch Build() const { return BuildStreamBatch(Snapshot()); }
 
   int tracked() const { return static_cast<int>(tracks_.size()); }
 
