@@ -43,8 +43,7 @@ struct FrameCall {
   absl::Time arrived;      // when the frame was read, for the latency metric
   int chunk_scenes = 0;
   int chunks = 0;
-  std::atomic<int> next_chunk{0};  // the next chunk to submit (may run past `chunks`)
-  std::atomic<int> pending{0};     // jobs not done yet, submitted or not
+  std::atomic<int> pending{0};  // jobs not done yet, submitted or not
   std::mutex mu;
   absl::Status error;  // the first failed job's
   absl::Status fallback_error;
@@ -389,11 +388,12 @@ class StreamService::Reactor final
       FrameDone(call);
       return;
     }
-    // One chunk per inference worker at a time: the frame uses every core, and a unary call
-    // queued meanwhile waits for at most one chunk per worker, not for the whole frame.
-    const int first = std::min(call->chunks, service_->inference_workers_);
-    call->next_chunk.store(first);
-    for (int k = 0; k < first; ++k) SubmitChunk(call, k);
+    // The service runs at most one chunk per inference worker at a time, over all streams: a
+    // frame uses every core, and a unary call queued meanwhile waits for one chunk per worker at
+    // most, not for whole frames.
+    for (int k = 0; k < call->chunks; ++k) {
+      service_->QueueChunk([this, call, k] { SubmitChunk(call, k); });
+    }
     if (has_fallback) {
       const int m = static_cast<int>(call->batch.ego_scene_of.size());
       call->fallback_futures.resize(static_cast<size_t>(m) * kFutureFloats);
@@ -491,12 +491,7 @@ class StreamService::Reactor final
       absl::Status& slot = is_fallback ? call->fallback_error : call->error;
       if (slot.ok()) slot = s;
     }
-    // The next chunk is submitted before this job counts as done, so `pending` cannot reach zero
-    // while chunks are left.
-    if (!is_fallback) {
-      const int next = call->next_chunk.fetch_add(1);
-      if (next < call->chunks) SubmitChunk(call, next);
-    }
+    if (!is_fallback) service_->ReleaseChunk();
     if (call->pending.fetch_sub(1) == 1) FrameDone(call);
   }
 
@@ -651,6 +646,42 @@ void StreamService::EndStragglersAt(absl::Time when) {
     LogEvent("streams_ended_at_deadline", {{"streams", absl::StrCat(todo.size())}});
   }
   for (auto& [r, actions] : todo) r->Run(actions);
+}
+
+void StreamService::QueueChunk(std::function<void()> submit) {
+  {
+    std::lock_guard<std::mutex> lock(chunk_mu_);
+    waiting_chunks_.push_back(std::move(submit));
+  }
+  PumpChunks();
+}
+
+void StreamService::ReleaseChunk() {
+  {
+    std::lock_guard<std::mutex> lock(chunk_mu_);
+    --running_chunks_;
+  }
+  PumpChunks();
+}
+
+void StreamService::PumpChunks() {
+  // A chunk refused by the queue is done inside its submit, which releases its slot and pumps
+  // again: that nested call leaves the work to this loop instead of recursing once per chunk.
+  thread_local bool pumping = false;
+  if (pumping) return;
+  pumping = true;
+  for (;;) {
+    std::function<void()> submit;
+    {
+      std::lock_guard<std::mutex> lock(chunk_mu_);
+      if (waiting_chunks_.empty() || running_chunks_ >= inference_workers_) break;
+      submit = std::move(waiting_chunks_.front());
+      waiting_chunks_.pop_front();
+      ++running_chunks_;
+    }
+    submit();
+  }
+  pumping = false;
 }
 
 int StreamService::open_streams() const {

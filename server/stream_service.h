@@ -4,18 +4,20 @@
 // network thread (O(n) in its vehicles); the newest frame's histories are copied out there too,
 // and its neighbour search and scenes are built on the service's StreamWorkers. Its scenes then
 // go to the server's InferenceQueue in jobs of `chunk_scenes`, at most one per inference worker
-// at a time, so a large frame uses every core while other calls' jobs still get in between;
-// results are reassembled in order. One frame computes at a time per stream, on the registry's
-// current weights taken when it starts (a hot reload applies between frames). While a frame is
-// being predicted or its result has not been written (the client is not reading), newer frames
-// only feed the tracks: the newest is predicted next and the rest are reported as skipped. So a
-// stream holds at most one frame in flight, one result waiting to be written and a few frame
+// at a time over all streams, so a large frame uses every core while other calls' jobs still
+// get in between; results are reassembled in order. One frame computes at a time per stream, on the
+// registry's current weights taken when it starts (a hot reload applies between frames). While a
+// frame is being predicted or its result has not been written (the client is not reading), newer
+// frames only feed the tracks: the newest is predicted next and the rest are reported as skipped.
+// So a stream holds at most one frame in flight, one result waiting to be written and a few frame
 // errors, whatever the client does.
 #ifndef TRAJPRED_SERVER_STREAM_SERVICE_H_
 #define TRAJPRED_SERVER_STREAM_SERVICE_H_
 
 #include <condition_variable>
 #include <cstdint>
+#include <deque>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -80,6 +82,10 @@ class StreamService final : public trajpred::v1::SceneStream::CallbackService {
   grpc::Status Admit(Reactor* reactor);
   void Remove(Reactor* reactor);
   void EndStragglersAt(absl::Time when);
+  // A frame's chunk waits here for one of inference_workers_ slots; ReleaseChunk frees one.
+  void QueueChunk(std::function<void()> submit);
+  void ReleaseChunk();
+  void PumpChunks();
 
   // The built-in constant_velocity fallback, for registries that do not serve one.
   std::shared_ptr<const ServedModel> builtin_constant_velocity_;
@@ -98,6 +104,10 @@ class StreamService final : public trajpred::v1::SceneStream::CallbackService {
   bool stopping_ = false;                  // guarded by mu_
   DrainCounts drain_;                      // guarded by mu_
   std::thread straggler_thread_;           // started by Drain
+
+  std::mutex chunk_mu_;                               // never held while calling out
+  std::deque<std::function<void()>> waiting_chunks_;  // guarded by chunk_mu_
+  int running_chunks_ = 0;                            // guarded by chunk_mu_
 };
 
 }  // namespace trajpred::server

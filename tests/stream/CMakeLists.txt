@@ -22,3 +22,9 @@ trajpred_test(neighbour_search_tests
   SOURCES neighbour_search_test.cc
   LIBS trajpred_scene
   LABELS "asan")
+
+trajpred_test(stream_scale_tests
+  SOURCES stream_scale_test.cc
+  LIBS trajpred_server_testing trajpred_stream_core trajpred_api trajpred_client_lib
+  LABELS "asan")
+add_dependencies(stream_scale_tests trajpred-server)
