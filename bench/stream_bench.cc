@@ -6,6 +6,10 @@
 // the predictor directly, without gRPC or threads.
 //   stream_bench [--ngsim=FILE] [--frames=A-B] [--model=PATH] [--workers=N] [--repeat=N]
 //                [--write_model=PATH]   (keeps the InitParams weights file used when no --model)
+// With --scale=N,N,...: instead, synthetic frames of N vehicles (8 lanes, every vehicle complete
+// once its 3 s history exists) in lockstep through a server with 1 and with --workers inference
+// workers: frame latency p50/p99 against vehicles per frame, the speedup, and which sizes keep up
+// with 10 Hz; the anchor is each frame's scenes through the predictor directly (one thread).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -18,6 +22,7 @@
 #include <vector>
 
 #include "absl/flags/flag.h"
+#include "absl/status/statusor.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
@@ -43,6 +48,10 @@ ABSL_FLAG(std::string, write_model, "",
           "where the InitParams weights go when no --model (default: a temporary file)");
 ABSL_FLAG(int32_t, workers, 2, "the server's inference threads, 1-256");
 ABSL_FLAG(int32_t, repeat, 3, "runs of each measurement, 1-1000");
+ABSL_FLAG(std::vector<std::string>, scale, {},
+          "vehicles per synthetic frame, comma-separated (e.g. 100,500,1000,2000,5000): measures "
+          "frame latency against frame size instead of replaying --ngsim");
+ABSL_FLAG(int32_t, scale_frames, 30, "with --scale: frames measured per size, 1-100000");
 
 namespace trajpred {
 namespace {
@@ -62,6 +71,132 @@ double Pct(std::vector<double> v, double p) {
 int Fail(const std::string& what) {
   std::fprintf(stderr, "stream_bench: %s\n", what.c_str());
   return 1;
+}
+
+// `vehicles` on 8 lanes, 20 m apart, at 25 m/s with a little lateral sway; frame k at k · 0.2 s.
+v1::StreamRequest SyntheticFrame(int64_t frame_id, int vehicles) {
+  v1::StreamRequest r;
+  v1::SceneFrame* f = r.mutable_frame();
+  f->set_frame_id(frame_id);
+  f->set_time_us(frame_id * 200'000);
+  const double t = static_cast<double>(frame_id) * 0.2;
+  for (int i = 0; i < vehicles; ++i) {
+    const int lane = 1 + i % 8;
+    v1::VehicleObservation* v = f->add_vehicles();
+    v->set_id(1 + i);
+    v->set_lane(lane);
+    v->set_x(3.7 * lane + 0.3 * std::sin(0.7 * t + i));
+    v->set_y(20.0 * (i / 8) + 1.5 * lane + (25.0 + 0.01 * (i % 97)) * t);
+  }
+  return r;
+}
+
+struct Latency {
+  double p50 = 0;
+  double p99 = 0;
+  double predicted = 0;  // vehicles per frame
+};
+
+// Frames 0..15 build the histories; the next `frames` are measured.
+constexpr int kHistoryFrames = 16;
+
+absl::StatusOr<Latency> StreamLatency(v1::SceneStream::Stub& stub, int vehicles, int frames) {
+  grpc::ClientContext ctx;
+  auto stream = stub.StreamScene(&ctx);
+  std::vector<double> lat;
+  int64_t predicted = 0;
+  for (int f = 0; f < kHistoryFrames + frames; ++f) {
+    const v1::StreamRequest r = SyntheticFrame(f, vehicles);
+    const Clock::time_point t0 = Clock::now();
+    v1::FrameResult res;
+    if (!stream->Write(r) || !stream->Read(&res)) {
+      return absl::UnavailableError("scale: the stream broke");
+    }
+    if (res.has_error()) return absl::InternalError(res.error().message());
+    if (f < kHistoryFrames) continue;
+    lat.push_back(Ms(Clock::now() - t0));
+    predicted += res.predictions_size();
+  }
+  stream->WritesDone();
+  if (grpc::Status s = stream->Finish(); !s.ok()) {
+    return absl::UnavailableError(absl::StrCat("scale: ", s.error_message()));
+  }
+  return Latency{Pct(lat, .5), Pct(lat, .99), static_cast<double>(predicted) / frames};
+}
+
+Latency AnchorLatency(const Predictor& predictor, int vehicles, int frames) {
+  server::StreamTracksOptions options;
+  options.max_vehicles = vehicles;
+  options.max_tracked = vehicles;
+  server::StreamTracks tracks(options);
+  std::vector<double> lat;
+  std::vector<float> futures;
+  int64_t predicted = 0;
+  for (int f = 0; f < kHistoryFrames + frames; ++f) {
+    const v1::StreamRequest r = SyntheticFrame(f, vehicles);
+    server::StreamFrameIn in;
+    in.frame_id = r.frame().frame_id();
+    in.time_us = r.frame().time_us();
+    for (const v1::VehicleObservation& v : r.frame().vehicles()) {
+      in.vehicles.push_back({v.id(), v.lane(), v.x(), v.y()});
+    }
+    if (!tracks.Ingest(in).ok()) std::abort();
+    if (f < kHistoryFrames) continue;
+    const server::StreamBatch b = tracks.Build();
+    futures.resize(b.scene_of.size() * kFutureFloats);
+    const Clock::time_point t0 = Clock::now();
+    if (!predictor.Predict(b.scenes, absl::MakeSpan(futures)).ok()) std::abort();
+    lat.push_back(Ms(Clock::now() - t0));
+    predicted += static_cast<int64_t>(b.scene_of.size());
+  }
+  return Latency{Pct(lat, .5), Pct(lat, .99), static_cast<double>(predicted) / frames};
+}
+
+// The --scale table: one row per frame size.
+int RunScale(const std::string& model_path, const std::vector<int>& sizes, int workers, int frames,
+             int repeat) {
+  absl::StatusOr<LoadedModel> model = LoadModelFile(model_path);
+  if (!model.ok()) return Fail(std::string(model.status().message()));
+  const int largest = *std::max_element(sizes.begin(), sizes.end());
+  std::vector<std::unique_ptr<server::Server>> servers;
+  std::vector<std::unique_ptr<v1::SceneStream::Stub>> stubs;
+  for (int w : {1, workers}) {
+    server::Server::Options options;
+    options.models = {{"cnn_lstm", model_path}};
+    options.address = "127.0.0.1:0";
+    options.metrics_address = "";
+    options.workers = w;
+    options.reload_interval = absl::ZeroDuration();
+    options.stream_max_vehicles = largest;
+    options.max_message_bytes = 64 << 20;
+    absl::StatusOr<std::unique_ptr<server::Server>> s = server::Server::Start(options);
+    if (!s.ok()) return Fail(std::string(s.status().message()));
+    stubs.push_back(v1::SceneStream::NewStub(grpc::CreateChannel(
+        absl::StrCat("127.0.0.1:", (*s)->port()), grpc::InsecureChannelCredentials())));
+    servers.push_back(*std::move(s));
+  }
+  std::printf("synthetic frames, 8 lanes, %d measured frames per size, model %s, lockstep\n",
+              frames, model_path.c_str());
+  std::printf(
+      "| vehicles/frame | predicted/frame | anchor: predictor only, 1 thread, p50 / p99 ms | "
+      "stream, 1 worker, p50 / p99 ms | stream, %d workers, p50 / p99 ms | speedup (p50) | "
+      "keeps up with 10 Hz (p99 < 100 ms, %d workers) |\n|---|---|---|---|---|---|---|\n",
+      workers, workers);
+  for (int rep = 0; rep < repeat; ++rep) {
+    for (int n : sizes) {
+      const Latency anchor = AnchorLatency(*model->predictor, n, frames);
+      absl::StatusOr<Latency> one = StreamLatency(*stubs[0], n, frames);
+      if (!one.ok()) return Fail(std::string(one.status().message()));
+      absl::StatusOr<Latency> many = StreamLatency(*stubs[1], n, frames);
+      if (!many.ok()) return Fail(std::string(many.status().message()));
+      std::printf("| %d | %.0f | %.2f / %.2f | %.2f / %.2f | %.2f / %.2f | %.2f× | %s |\n", n,
+                  many->predicted, anchor.p50, anchor.p99, one->p50, one->p99, many->p50, many->p99,
+                  one->p50 / many->p50, many->p99 < 100 ? "yes" : "no");
+      std::fflush(stdout);
+    }
+  }
+  for (auto& s : servers) s->Shutdown();
+  return 0;
 }
 
 int Run(int argc, char** argv) {
@@ -85,6 +220,35 @@ int Run(int argc, char** argv) {
   }
   if (repeat < 1 || repeat > 1000) {
     return UsageError(kProgram, absl::StrCat("--repeat must be between 1 and 1000, got ", repeat));
+  }
+  const std::vector<std::string> scale = absl::GetFlag(FLAGS_scale);
+  const int scale_frames = absl::GetFlag(FLAGS_scale_frames);
+  std::vector<int> sizes;
+  for (const std::string& v : scale) {
+    int n = 0;
+    if (!absl::SimpleAtoi(v, &n) || n < 1 || n > 100000) {
+      return UsageError(
+          kProgram, absl::StrCat("--scale holds vehicle counts from 1 to 100000, got '", v, "'"));
+    }
+    sizes.push_back(n);
+  }
+  if (scale_frames < 1 || scale_frames > 100000) {
+    return UsageError(
+        kProgram, absl::StrCat("--scale_frames must be between 1 and 100000, got ", scale_frames));
+  }
+  if (!sizes.empty()) {
+    if (model_path.empty()) {
+      model_path =
+          write_model.empty()
+              ? (std::filesystem::temp_directory_path() / "stream_bench_init.safetensors").string()
+              : write_model;
+      if (absl::Status s = SaveModelFile(model_path, InitParams(Architecture::kCnnLstm, 1),
+                                         {{"seed", "1"}, {"note", "InitParams, untrained"}});
+          !s.ok()) {
+        return Fail(std::string(s.message()));
+      }
+    }
+    return RunScale(model_path, sizes, workers, scale_frames, repeat);
   }
   absl::StatusOr<std::string> bytes = ReadFileBytes(ngsim);
   if (!bytes.ok()) return Fail(std::string(bytes.status().message()));

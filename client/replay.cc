@@ -259,10 +259,12 @@ int Replay(const std::vector<std::string>&) {
   HorizonRmse fallback_rmse;
   std::string first_error;
   absl::Status out_status;
+  int64_t last_answered = first - 1;
   v1::FrameResult r;
   while (stream->Read(&r)) {
     progress.Read(r);
     ++results;
+    last_answered = std::max<int64_t>(last_answered, r.frame_id());
     skipped += r.skipped_frames();
     if (r.has_error()) {
       ++errors;
@@ -374,6 +376,15 @@ int Replay(const std::vector<std::string>&) {
                     .Row(absl::StrCat("offline pieces, ", ArchitectureName(offline->architecture),
                                       " ", offline->version.substr(0, 12)))
                     .c_str());
+  }
+  if (status.error_code() == grpc::StatusCode::UNAVAILABLE && last_answered < last) {
+    // A draining server ends its streams so: what was answered is above, the rest is to be sent
+    // to a serving one (a new stream starts its tracks afresh).
+    return Fail(kWho, absl::StrCat("the server ended the stream after frame ", last_answered, " (",
+                                   Describe(status),
+                                   "); reconnect and replay the rest with "
+                                   "--frames ",
+                                   last_answered + 1, "-", last));
   }
   if (!status.ok()) return Fail(kWho, Describe(status));
   return 0;

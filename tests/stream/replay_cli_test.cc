@@ -3,11 +3,14 @@
 // back by Python's csv and json modules and checked against the offline pieces through the same
 // model), `score` on that file, and flag and file errors.
 
+#include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <map>
 #include <regex>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -394,6 +397,43 @@ TEST(ReplayCli, ScoreOfABadPredictionsFileNamesTheLineAndColumn) {
   EXPECT_THAT(RunClient("score --ngsim /nonexistent.csv --predictions " + dir + "/p", &code),
               HasSubstr("--ngsim: cannot open '/nonexistent.csv'"));
   EXPECT_EQ(code, 1);
+  std::filesystem::remove_all(dir);
+}
+
+// A server draining mid-replay ends the stream UNAVAILABLE: replay says what was answered and
+// which frames to replay against a serving server, and the server does not wait out its grace.
+TEST(ReplayCli, ADrainingServerIsReportedAsReconnectWithTheFramesLeft) {
+  if (!std::filesystem::exists(kChunk))
+    GTEST_SKIP() << "the shared NGSIM chunk is absent: " << kChunk;
+  const std::string dir = MakeTempDir("replay_drain");
+  const std::string model_path = dir + "/m.safetensors";
+  WriteFile(model_path, ModelBytes(Architecture::kCnnLstm, 3));
+  ServerProcess server({"--model", "m=" + model_path, "--grace_period=60s"});
+  std::thread stopper([&server] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+    server.Signal(SIGTERM);
+  });
+  int code = -1;
+  const auto start = std::chrono::steady_clock::now();
+  const std::string out = RunClient(std::string("replay --ngsim ") + kChunk +
+                                        " --frames 300-399 --rate 1x --target " + server.target(),
+                                    &code);
+  stopper.join();
+  EXPECT_EQ(code, 1) << out;
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(
+      out, m,
+      std::regex(R"(the server ended the stream after frame (\d+) \(UNAVAILABLE: the server is )"
+                 R"(shutting down; reconnect.*\); reconnect and replay the rest with --frames )"
+                 R"((\d+)-399)")))
+      << out;
+  EXPECT_EQ(std::stoi(m[2]), std::stoi(m[1]) + 1);
+  EXPECT_GT(std::stoi(m[1]), 300);
+  EXPECT_LT(std::stoi(m[1]), 399);
+  EXPECT_EQ(server.Wait(30), 0) << server.Log();
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 20)
+      << "the drain waited for the grace period";
+  EXPECT_THAT(server.Log(), HasSubstr("streams_ended_in_drain=1"));
   std::filesystem::remove_all(dir);
 }
 
