@@ -78,6 +78,14 @@ class StreamService::Reactor final
     counted_ = true;
     service_->metrics_->StreamOpened();
     StartRead(&request_);
+    // A drain that began since Admit left this stream to end here, once its first read is out.
+    Actions actions;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      started_ = true;
+      if (draining_) Advance(&actions);
+    }
+    Run(actions);
   }
 
   void OnReadDone(bool ok) override {
@@ -141,13 +149,14 @@ class StreamService::Reactor final
   void Drain(Actions* actions) {
     std::lock_guard<std::mutex> lock(mu_);
     draining_ = true;
-    Advance(actions);
+    if (started_) Advance(actions);
   }
 
   // The drain's deadline: ends the stream now, whatever is in flight. Under the service's lock.
   void EndNow(Actions* actions) {
     std::lock_guard<std::mutex> lock(mu_);
-    if (finished_) return;
+    draining_ = true;
+    if (finished_ || !started_) return;  // the constructor ends it
     finished_ = true;
     actions->finish = true;
     actions->status = grpc::Status(grpc::StatusCode::UNAVAILABLE, kStreamDrainMessage);
@@ -545,6 +554,7 @@ class StreamService::Reactor final
   bool cancelled_ = false;
   bool ending_ = false;
   bool finished_ = false;
+  bool started_ = false;  // the constructor is done: the drain may finish the stream
   bool draining_ = false;
   bool done_ = false;  // OnDone has run: the last of the frame's jobs deletes the reactor
   grpc::Status status_;
