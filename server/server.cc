@@ -408,6 +408,7 @@ void Server::Shutdown() {
   if (serving_) {
     LogEvent("drain_started",
              {{"in_flight", absl::StrCat(service_->calls_started() - service_->calls_finished())},
+              {"streams_open", absl::StrCat(stream_service_->open_streams())},
               {"grace_period", absl::FormatDuration(options_.grace_period)}});
   }
   if (listener_hook_ != 0) RemoveListenerFailureHook(listener_hook_);
@@ -415,10 +416,12 @@ void Server::Shutdown() {
   int unary_cut = 0;
   if (grpc_server_ != nullptr) {
     const absl::Time grace_end = absl::Now() + options_.grace_period;
+    // Streams never finish by themselves: they are told to end before gRPC stops accepting.
+    if (stream_service_ != nullptr) stream_service_->Drain(grace_end);
     // grpc::Server::Shutdown stops accepting at once and waits for the calls in flight; at its
     // deadline it cancels what is left, which clients see as CANCELLED. The unary calls are
-    // answered UNAVAILABLE (which clients retry) at grace_end instead, so gRPC's own deadline
-    // comes a little later and only ever cuts streams.
+    // answered UNAVAILABLE (which clients retry) at grace_end instead, and streams are ended so
+    // shortly before it, so gRPC's own deadline comes a little later and cuts nothing.
     std::thread grpc_shutdown([this, grace_end] {
       grpc_server_->Shutdown(absl::ToChronoTime(grace_end + kCancelAfterGrace));
     });
@@ -428,9 +431,13 @@ void Server::Shutdown() {
   if (watcher_ != nullptr) watcher_->Stop();
   if (queue_ != nullptr) queue_->Stop();
   if (serving_) {
+    const StreamService::DrainCounts streams = stream_service_->drain_counts();
     LogEvent("drained", {{"calls_started", absl::StrCat(service_->calls_started())},
                          {"calls_finished", absl::StrCat(service_->calls_finished())},
-                         {"calls_cut", absl::StrCat(unary_cut)}});
+                         {"calls_cut", absl::StrCat(unary_cut)},
+                         {"streams_open_at_drain", absl::StrCat(streams.open_at_start)},
+                         {"streams_refused_in_drain", absl::StrCat(streams.refused)},
+                         {"streams_ended_in_drain", absl::StrCat(streams.ended)}});
   }
   {
     std::lock_guard<std::mutex> lock(shutdown_mu_);
