@@ -14,11 +14,16 @@ option(TRAJPRED_BUILD_TESTS "Build the tests" ON)
 option(TRAJPRED_BUILD_BENCH "Build the benchmarks" ON)
 option(TRAJPRED_WITH_SERVER "Build the gRPC server and clients" ON)
 set(TRAJPRED_SANITIZE "" CACHE STRING "Sanitizers to build with: '', 'address,undefined' or 'thread'")
+option(TRAJPRED_FUZZ "Build the libFuzzer targets of tests/fuzz (clang, with TRAJPRED_SANITIZE=address,undefined)" OFF)
 
 # Our own code is warning-free; third-party headers are included as SYSTEM.
 # GCC 12 reports -Wmaybe-uninitialized inside its own AVX-512 intrinsics headers when Eigen's
 # vectorised tanh is inlined (a known false positive), so that one warning is not an error.
-set(TRAJPRED_WARNINGS -Wall -Wextra -Werror -Wno-maybe-uninitialized)
+# Clang has no such warning and refuses to be told about it.
+set(TRAJPRED_WARNINGS -Wall -Wextra -Werror)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  list(APPEND TRAJPRED_WARNINGS -Wno-maybe-uninitialized)
+endif()
 if(TRAJPRED_NATIVE)
   add_compile_options(-march=native)
 endif()
@@ -34,6 +39,10 @@ if(TRAJPRED_SANITIZE)
   endif()
   add_compile_options(-fsanitize=${TRAJPRED_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${TRAJPRED_SANITIZE})
+endif()
+if(TRAJPRED_FUZZ)
+  # Coverage instrumentation for every library; the fuzz targets link libFuzzer's main.
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -68,6 +77,9 @@ endif()
 if(TRAJPRED_BUILD_BENCH AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
+endif()
+if(TRAJPRED_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 if(TRAJPRED_BUILD_TESTS)
   enable_testing()
