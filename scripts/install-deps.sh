@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
-# Installs every Debian 12 package trajpred needs to build, test, benchmark and run its
-# PyTorch reference. Idempotent: packages already present are left alone.
+# Installs every Debian 12 package trajpred needs to build, test, benchmark, fuzz (clang-14 and
+# libFuzzer, for scripts/fuzz.sh) and run its PyTorch reference. Idempotent: packages already
+# present are left alone.
 set -euo pipefail
 
 packages=(
-  build-essential cmake ninja-build pkg-config clang-format
+  build-essential cmake ninja-build pkg-config clang-format clang-14 libfuzzer-14-dev
   libeigen3-dev libabsl-dev
   libgrpc++-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc
   libgtest-dev libgmock-dev googletest libbenchmark-dev
