@@ -106,7 +106,11 @@ absl::StatusOr<Entry> ParseEntry(const std::string& name, const nlohmann::json& 
   uint64_t elements = 1;
   for (const nlohmann::json& dim : *shape) {
     if (!dim.is_number_unsigned() || dim.get<uint64_t>() > (uint64_t{1} << 40)) {
-      return Invalid(absl::StrCat("tensor '", name, "' has an invalid dimension ", dim.dump()));
+      // A nested dimension is named by its type: dumping it recurses once per level (a stack
+      // overflow on a hostile header), and a long string would flood the message.
+      std::string shown = dim.is_primitive() ? dim.dump() : std::string(dim.type_name());
+      if (shown.size() > 40) shown = absl::StrCat(shown.substr(0, 40), "...");
+      return Invalid(absl::StrCat("tensor '", name, "' has an invalid dimension ", shown));
     }
     const uint64_t d = dim.get<uint64_t>();
     if (d != 0 && elements > (uint64_t{1} << 40) / d) {

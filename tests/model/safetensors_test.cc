@@ -141,6 +141,21 @@ TEST(SafetensorsTest, RejectsMalformedEntries) {
   ExpectInvalid(File(R"({"__metadata__":{"k":1}})"), "__metadata__ value 'k' is not a string");
 }
 
+// Dumping a deeply nested dimension into the message recursed once per level and overflowed
+// the stack.
+TEST(SafetensorsTest, NamesANestedOrLongDimensionWithoutDumpingIt) {
+  const std::string deep = std::string(1'000'000, '[') + std::string(1'000'000, ']');
+  ExpectInvalid(
+      File(R"({"a":{"dtype":"F32","shape":[)" + deep + R"(],"data_offsets":[0,4]}})", Floats({1})),
+      "tensor 'a' has an invalid dimension array");
+  const std::string long_string = "\"" + std::string(100'000, 'x') + "\"";
+  absl::StatusOr<SafetensorsContents> parsed = ParseSafetensors(
+      File(R"({"a":{"dtype":"F32","shape":[)" + long_string + R"(],"data_offsets":[0,4]}})",
+           Floats({1})));
+  ASSERT_FALSE(parsed.ok());
+  EXPECT_LT(parsed.status().message().size(), 200u);
+}
+
 // Property: no truncation or corruption of a valid file crashes the parser or reads out of
 // bounds (run under ASan in CI); each either parses or returns InvalidArgument.
 TEST(SafetensorsTest, TruncationsAndCorruptionsNeverCrash) {
