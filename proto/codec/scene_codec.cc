@@ -64,12 +64,17 @@ std::optional<SceneProblem> EncodeScene(const trajpred::v1::Scene& scene, absl::
   }
   const EgoOrigin ego{now.x(), now.y()};
   constexpr double kFeetPerMetre = 1.0 / kMetresPerFoot;
+  // Every point is checked before any is written: a refused scene leaves `out` as it was.
   for (int slot = 0; slot < kSlots; ++slot) {
-    const trajpred::v1::Track& track = scene.tracks(slot);
     for (int t = 0; t < kHistoryPoints; ++t) {
-      const trajpred::v1::Point& p = track.points(t);
+      const trajpred::v1::Point& p = scene.tracks(slot).points(t);
       if (auto bad = CheckCoordinate(label, slot, t, "x", p.x(), ego.x)) return bad;
       if (auto bad = CheckCoordinate(label, slot, t, "y", p.y(), ego.y)) return bad;
+    }
+  }
+  for (int slot = 0; slot < kSlots; ++slot) {
+    for (int t = 0; t < kHistoryPoints; ++t) {
+      const trajpred::v1::Point& p = scene.tracks(slot).points(t);
       out[SceneIndex(slot, t, 0)] = static_cast<float>((p.x() - ego.x) * kFeetPerMetre);
       out[SceneIndex(slot, t, 1)] = static_cast<float>((p.y() - ego.y) * kFeetPerMetre);
     }

@@ -43,3 +43,8 @@ trajpred_test(server_security_tests
   LIBS trajpred_server_testing trajpred_client_lib
   LABELS "asan")
 add_dependencies(server_security_tests trajpred-server)
+
+trajpred_test(scene_codec_tests
+  SOURCES scene_codec_test.cc
+  LIBS trajpred_api
+  LABELS "asan")
