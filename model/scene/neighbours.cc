@@ -63,7 +63,7 @@ Neighbours FindNeighboursAt(absl::Span<const VehicleState> frame, int ego, Neigh
   Neighbourhood(frame, ego, mode, &out.index[5], &out.index[3]);
   // Side lanes: row 0 is the left lane (lane − 1), row 2 the right lane (lane + 1).
   for (int row : {0, 2}) {
-    const int32_t lane = e.lane + (row == 0 ? -1 : 1);
+    const int64_t lane = int64_t{e.lane} + (row == 0 ? -1 : 1);
     int nearest = kNoVehicle;
     double best = 0;
     for (int i = 0; i < static_cast<int>(frame.size()); ++i) {

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <limits>
 #include <random>
 
 namespace trajpred {
@@ -103,6 +104,20 @@ TEST(NeighboursTest, AloneOnTheRoad) {
   absl::StatusOr<Neighbours> n = FindNeighbours(f, 1, NeighbourMode::kGeometric);
   EXPECT_EQ(n->missing(), 8);
   EXPECT_EQ(n->ids[kEgoSlot], 1);
+}
+
+// The stream fuzzer's finding: the side lanes of a lane at either end of int32 overflowed
+// (undefined; in practice lane 2147483647's right lane wrapped round to lane -2147483648).
+TEST(NeighboursTest, LanesAtTheEndsOfInt32HaveNoWrappedNeighbours) {
+  constexpr int32_t kMax = std::numeric_limits<int32_t>::max();
+  constexpr int32_t kMin = std::numeric_limits<int32_t>::min();
+  const std::vector<VehicleState> f = {{1, kMax, 0, 0}, {2, kMin, 0, 0}, {3, kMax - 1, 0, 5}};
+  absl::StatusOr<Neighbours> top = FindNeighbours(f, 1, NeighbourMode::kGeometric);
+  ASSERT_TRUE(top.ok());
+  EXPECT_THAT(top->ids, ElementsAre(-1, 3, -1, -1, 1, -1, -1, -1, -1));
+  absl::StatusOr<Neighbours> bottom = FindNeighbours(f, 2, NeighbourMode::kGeometric);
+  ASSERT_TRUE(bottom.ok());
+  EXPECT_EQ(bottom->missing(), 8);
 }
 
 }  // namespace
