@@ -451,18 +451,26 @@ absl::StatusOr<NgsimFile> ParseNgsim(absl::string_view name, absl::string_view b
     rows.push_back(row);
   }
 
-  // Recording periods: clusters of Global_Time − 100 ms × Frame_ID.
+  // Recording periods: clusters of Global_Time − 100 ms × Frame_ID. A row joins the latest
+  // period whose start is within the tolerance, else starts one; so starts lie more than the
+  // tolerance apart and at most two are near any row. They are found in an ordered index: a
+  // scan of every start made a file whose every row starts a period quadratic.
   std::vector<int64_t> starts;
+  std::map<int64_t, uint32_t> start_index;  // start → its index in `starts`
   std::vector<uint32_t> period_of(rows.size());
   size_t last = 0;
   for (size_t i = 0; i < rows.size(); ++i) {
     const int64_t t0 = rows[i].global_time_ms - kFrameMs * rows[i].frame;
     if (starts.empty() || std::llabs(t0 - starts[last]) > kPeriodToleranceMs) {
       last = starts.size();
-      for (size_t k = 0; k < starts.size(); ++k) {
-        if (std::llabs(t0 - starts[k]) <= kPeriodToleranceMs) last = k;
+      for (auto it = start_index.lower_bound(t0 - kPeriodToleranceMs);
+           it != start_index.end() && it->first <= t0 + kPeriodToleranceMs; ++it) {
+        if (last == starts.size() || it->second > last) last = it->second;
       }
-      if (last == starts.size()) starts.push_back(t0);
+      if (last == starts.size()) {
+        start_index.emplace(t0, static_cast<uint32_t>(starts.size()));
+        starts.push_back(t0);
+      }
     }
     period_of[i] = static_cast<uint32_t>(last);
   }

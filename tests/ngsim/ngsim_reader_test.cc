@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <ctime>
 #include <random>
 #include <tuple>
 
@@ -149,6 +150,39 @@ TEST(NgsimReaderTest, CombinedCsvKeepsOneLocationAndSplitsPeriods) {
   NgsimFile other = ParseOrDie(text, i80);
   ASSERT_EQ(other.recordings.size(), 1u);
   EXPECT_EQ(other.recordings[0].start_time_ms, c.start_time_ms);
+}
+
+// One row in NGSIM's header-less text: vehicle `id` at frame 1, Global_Time `time_ms`.
+std::string RowAt(int id, int64_t time_ms) {
+  return absl::StrCat(id, " 1 1 ", time_ms, " 6 100 1 1 14 6 2 50 0 1 0 0 0 0\n");
+}
+
+// A row within the tolerance of two periods joins the one that began last.
+TEST(NgsimReaderTest, ARowNearTwoPeriodsJoinsTheLaterOne) {
+  const int64_t t = 1118846980100;
+  const std::string text =
+      RowAt(1, t) + RowAt(2, t + 70'000) + RowAt(3, t + 200'000) + RowAt(4, t + 35'000);
+  NgsimFile file = ParseOrDie(text);
+  ASSERT_EQ(file.recordings.size(), 3u);
+  EXPECT_EQ(file.recordings[0].tracks.size(), 1u);
+  ASSERT_EQ(file.recordings[1].tracks.size(), 2u);
+  EXPECT_EQ(file.recordings[1].tracks[1].vehicle_id, 4);
+}
+
+// Found while writing the fuzz target: with every row in a period of its own, the reader
+// scanned every period so far for each row (10,000 rows took 11 s under ASan; 100,000 took 3 s
+// of CPU in a release build, this test's 200,000 four times that). Each is found in
+// O(log periods) now: well under a second.
+TEST(NgsimReaderTest, ManyPeriodsAreReadInLinearithmicTime) {
+  constexpr int kRows = 200'000;
+  std::string text;
+  for (int i = 0; i < kRows; ++i) text += RowAt(i + 1, 1118846980100 + int64_t{61'000} * i);
+  const std::clock_t start = std::clock();
+  NgsimFile file = ParseOrDie(text);
+  const double cpu_seconds = static_cast<double>(std::clock() - start) / CLOCKS_PER_SEC;
+  ASSERT_EQ(file.recordings.size(), static_cast<size_t>(kRows));
+  EXPECT_EQ(file.recordings[1].start_time_ms - file.recordings[0].start_time_ms, 61'000);
+  EXPECT_LT(cpu_seconds, 3.0);
 }
 
 TEST(NgsimReaderTest, SortsUnsortedRows) {
