@@ -49,3 +49,8 @@ trajpred_test(server_hardening_tests
   LIBS trajpred_server trajpred_server_testing trajpred_client_lib
   LABELS "asan")
 add_dependencies(server_hardening_tests trajpred-server)
+
+trajpred_test(scene_codec_tests
+  SOURCES scene_codec_test.cc
+  LIBS trajpred_api
+  LABELS "asan")
