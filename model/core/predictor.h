@@ -14,6 +14,7 @@
 #include "model/core/architecture.h"
 #include "model/core/model_params.h"
 #include "model/core/scene_layout.h"
+#include "model/kernels/isa.h"
 
 namespace trajpred {
 
@@ -33,8 +34,16 @@ class Predictor {
   virtual void PredictBatch(const float* scenes, int n, float* futures) const = 0;
 };
 
-// A predictor for the given parameters (for constant_velocity, no parameters are read).
+// A predictor for the given parameters (for constant_velocity, no parameters are read): the
+// weights packed once for the forward kernels of SelectedIsa() (model/kernels/isa.h).
 std::unique_ptr<Predictor> MakePredictor(ModelParams<float> params);
+
+// The same with the kernels of `isa`, which must be supported by this CPU (IsaSupported).
+std::unique_ptr<Predictor> MakePredictor(ModelParams<float> params, Isa isa);
+
+// The forward pass of the layer code (model/layers, which training differentiates) instead of
+// the packed kernels: the reference the kernels are tested against, and slower.
+std::unique_ptr<Predictor> MakeLayerPredictor(ModelParams<float> params);
 
 // The ego's last velocity from its last two history points, held for 5 s.
 std::unique_ptr<Predictor> MakeConstantVelocityPredictor();

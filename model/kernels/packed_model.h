@@ -1,0 +1,47 @@
+// A neural architecture's weights packed once, at load, into the layout the forward kernels of
+// one instruction set read (packed_net.h), and the forward pass over them: no re-packing and,
+// after a thread's first call, no allocation per call. Immutable once built and safe to call
+// from many threads at once (each calling thread has its own scratch space).
+#ifndef TRAJPRED_MODEL_KERNELS_PACKED_MODEL_H_
+#define TRAJPRED_MODEL_KERNELS_PACKED_MODEL_H_
+
+#include <cstddef>
+#include <vector>
+
+#include "model/core/model_params.h"
+#include "model/kernels/isa.h"
+#include "model/kernels/packed_net.h"
+
+namespace trajpred {
+
+class PackedModel {
+ public:
+  // `params` must be of a neural architecture (not constant_velocity), with the shapes of the
+  // layer table (as ParamsFromTensors and InitParams give), and `isa` supported by this CPU.
+  PackedModel(const ModelParams<float>& params, Isa isa);
+
+  PackedModel(const PackedModel&) = delete;
+  PackedModel& operator=(const PackedModel&) = delete;
+
+  Isa isa() const { return isa_; }
+
+  // n ≥ 1 scenes (scene_layout.h) → n futures.
+  void Forward(const float* scenes, int n, float* futures) const;
+
+ private:
+  using ScratchFn = std::size_t (*)(const kernels::PackedNet&, int);
+  using ForwardFn = void (*)(const kernels::PackedNet&, const float*, int, float*, float*);
+
+  // Packed copies of the weights, which net_ points into.
+  float* Store(std::vector<float> packed);
+
+  Isa isa_;
+  ScratchFn scratch_floats_;
+  ForwardFn forward_;
+  std::vector<std::vector<float>> storage_;
+  kernels::PackedNet net_;
+};
+
+}  // namespace trajpred
+
+#endif  // TRAJPRED_MODEL_KERNELS_PACKED_MODEL_H_
