@@ -1,7 +1,13 @@
 // Speed of the model core on one thread: single-scene latency and batched throughput for every
-// architecture (docs/BENCHMARKS.md, "Model core"; bench/run_model_bench.py runs PyTorch beside it).
+// architecture and forward path (docs/BENCHMARKS.md, "Model core"; bench/run_model_bench.py
+// runs PyTorch beside it).
 //
-//   model_bench [--trajpred_inputs=DIR] [Google Benchmark flags]
+//   model_bench [--trajpred_inputs=DIR] [--trajpred_kernels=LIST] [Google Benchmark flags]
+//
+// Benchmarks are named single/ARCH/PATH and batch/ARCH/PATH/BATCH, PATH being one of the
+// packed kernels' instruction sets (baseline, avx2, avx512: those this CPU has) or `layer`, the
+// Eigen layer code the kernels replaced (constant_velocity, which has neither, is path `any`).
+// The set the server would use is the context entry trajpred_isa.
 //
 // With --trajpred_inputs, DIR/ARCH.default.safetensors and DIR/ARCH.scenes.f32 (written by
 // tests/reference/make_parity_case.py torch-models) are used, so that PyTorch runs on the same
@@ -24,12 +30,19 @@
 #include "model/core/architecture.h"
 #include "model/core/model_params.h"
 #include "model/core/predictor.h"
+#include "model/kernels/isa.h"
 #include "model/weights/model_file.h"
+#include "model/weights/safetensors.h"
+#include "util/file_io.h"
 #include "util/flags.h"
 
 ABSL_FLAG(std::string, trajpred_inputs, "",
           "folder of <arch>.default.safetensors and <arch>.scenes.f32 written by "
           "bench/run_model_bench.py (default: weights from InitParams and generated scenes)");
+ABSL_FLAG(std::vector<std::string>, trajpred_kernels, {"all"},
+          "forward paths to measure: baseline, avx2, avx512 (the packed kernels of that "
+          "instruction set), selected (the set this process would serve with), layer (the "
+          "Eigen layer code), or all (layer and every set this CPU has)");
 
 namespace trajpred {
 namespace {
@@ -37,8 +50,15 @@ namespace {
 constexpr int kPoolScenes = 1024;  // distinct scenes; batches cycle through them.
 
 struct Inputs {
-  std::shared_ptr<const Predictor> predictor;
+  ModelParams<float> params;
   std::vector<float> scenes;  // kPoolScenes scenes
+};
+
+// A forward path: the packed kernels of one instruction set, or the layer code.
+struct Path {
+  std::string name;
+  bool layer = false;
+  Isa isa = Isa::kBaseline;
 };
 
 std::string InputsDir() { return absl::GetFlag(FLAGS_trajpred_inputs); }
@@ -75,6 +95,16 @@ std::vector<float> CanaryPool() {
   return scenes;
 }
 
+ModelParams<float> ParamsFromFile(const std::string& path, Architecture arch) {
+  absl::StatusOr<std::string> bytes = ReadFileBytes(path);
+  if (!bytes.ok()) Die(std::string(bytes.status().message()));
+  absl::StatusOr<SafetensorsContents> contents = ParseSafetensors(*bytes);
+  if (!contents.ok()) Die(absl::StrCat(path, ": ", contents.status().message()));
+  absl::StatusOr<ModelParams<float>> params = ParamsFromTensors(arch, contents->tensors);
+  if (!params.ok()) Die(absl::StrCat(path, ": ", params.status().message()));
+  return *std::move(params);
+}
+
 const Inputs& InputsFor(Architecture arch) {
   static std::map<Architecture, Inputs> cache;
   auto it = cache.find(arch);
@@ -82,21 +112,60 @@ const Inputs& InputsFor(Architecture arch) {
   Inputs inputs;
   const std::string name(ArchitectureName(arch));
   if (InputsDir().empty()) {
-    inputs.predictor = MakePredictor(InitParams(arch, 1));
+    inputs.params = InitParams(arch, 1);
     inputs.scenes = CanaryPool();
   } else {
-    absl::StatusOr<LoadedModel> model =
-        LoadModelFile(absl::StrCat(InputsDir(), "/", name, ".default.safetensors"));
-    if (!model.ok()) Die(std::string(model.status().message()));
-    inputs.predictor = model->predictor;
+    inputs.params =
+        ParamsFromFile(absl::StrCat(InputsDir(), "/", name, ".default.safetensors"), arch);
     inputs.scenes = PoolFromFile(absl::StrCat(InputsDir(), "/", name, ".scenes.f32"));
   }
   return cache.emplace(arch, std::move(inputs)).first->second;
 }
 
+std::shared_ptr<const Predictor> PredictorFor(Architecture arch, const Path& path) {
+  const ModelParams<float>& params = InputsFor(arch).params;
+  if (path.layer) return MakeLayerPredictor(params);
+  return MakePredictor(params, path.isa);
+}
+
+// The paths --trajpred_kernels names, in its order; unknown names and sets this CPU lacks exit.
+std::vector<Path> SelectedPaths() {
+  std::vector<Path> paths;
+  const auto add_isa = [&](Isa isa) {
+    if (!IsaSupported(isa)) Die(absl::StrCat("--trajpred_kernels: this CPU has no ", IsaName(isa)));
+    paths.push_back({std::string(IsaName(isa)), false, isa});
+  };
+  for (const std::string& name : absl::GetFlag(FLAGS_trajpred_kernels)) {
+    if (name == "all") {
+      paths.push_back({"layer", true, Isa::kBaseline});
+      for (Isa isa : kAllIsas) {
+        if (IsaSupported(isa)) add_isa(isa);
+      }
+    } else if (name == "layer") {
+      paths.push_back({"layer", true, Isa::kBaseline});
+    } else if (name == "selected") {
+      add_isa(SelectedIsa());
+    } else {
+      bool known = false;
+      for (Isa isa : kAllIsas) {
+        if (name == IsaName(isa)) {
+          add_isa(isa);
+          known = true;
+        }
+      }
+      if (!known) {
+        Die(absl::StrCat("--trajpred_kernels: '", name,
+                         "' is not baseline, avx2, avx512, selected, layer or all"));
+      }
+    }
+  }
+  return paths;
+}
+
 // One scene per call; besides the mean, the median and 99th percentile of the calls.
-void BM_SingleScene(benchmark::State& state, Architecture arch) {
+void BM_SingleScene(benchmark::State& state, Architecture arch, const Path& path) {
   const Inputs& in = InputsFor(arch);
+  const std::shared_ptr<const Predictor> predictor = PredictorFor(arch, path);
   std::vector<float> future(kFutureFloats);
   std::vector<double> micros;
   micros.reserve(1 << 20);
@@ -104,7 +173,7 @@ void BM_SingleScene(benchmark::State& state, Architecture arch) {
   for (auto _ : state) {
     absl::Span<const float> scene(in.scenes.data() + next * kSceneFloats, kSceneFloats);
     const auto start = std::chrono::steady_clock::now();
-    benchmark::DoNotOptimize(in.predictor->Predict(scene, absl::MakeSpan(future)));
+    benchmark::DoNotOptimize(predictor->Predict(scene, absl::MakeSpan(future)));
     const auto end = std::chrono::steady_clock::now();
     benchmark::ClobberMemory();
     if (micros.size() < micros.capacity()) {
@@ -121,8 +190,9 @@ void BM_SingleScene(benchmark::State& state, Architecture arch) {
 }
 
 // `batch` scenes per call, as matrix–matrix products; items_per_second is scenes/s.
-void BM_Batch(benchmark::State& state, Architecture arch) {
+void BM_Batch(benchmark::State& state, Architecture arch, const Path& path) {
   const Inputs& in = InputsFor(arch);
+  const std::shared_ptr<const Predictor> predictor = PredictorFor(arch, path);
   const int batch = static_cast<int>(state.range(0));
   std::vector<float> futures(static_cast<size_t>(batch) * kFutureFloats);
   int next = 0;
@@ -131,7 +201,7 @@ void BM_Batch(benchmark::State& state, Architecture arch) {
     if (next + batch > kPoolScenes) next = 0;
     absl::Span<const float> scenes(in.scenes.data() + static_cast<size_t>(next) * kSceneFloats,
                                    static_cast<size_t>(batch) * kSceneFloats);
-    benchmark::DoNotOptimize(in.predictor->Predict(scenes, absl::MakeSpan(futures)));
+    benchmark::DoNotOptimize(predictor->Predict(scenes, absl::MakeSpan(futures)));
     benchmark::ClobberMemory();
     next += batch;
   }
@@ -139,17 +209,24 @@ void BM_Batch(benchmark::State& state, Architecture arch) {
 }
 
 void RegisterAll() {
+  const std::vector<Path> paths = SelectedPaths();
   for (Architecture arch : AllArchitectures()) {
     const std::string name(ArchitectureName(arch));
-    benchmark::RegisterBenchmark(("single/" + name).c_str(), BM_SingleScene, arch)
-        ->Unit(benchmark::kMicrosecond);
-    benchmark::RegisterBenchmark(("batch/" + name).c_str(), BM_Batch, arch)
-        ->Arg(1)
-        ->Arg(8)
-        ->Arg(64)
-        ->Arg(256)
-        ->Arg(1024)
-        ->Unit(benchmark::kMicrosecond);
+    for (const Path& path : paths) {
+      // constant_velocity has no weights and no kernels: it is measured once, as path "any".
+      const bool weights = TraitsOf(arch).has_weights;
+      if (!weights && &path != &paths.front()) continue;
+      const std::string suffix = "/" + (weights ? path.name : std::string("any"));
+      benchmark::RegisterBenchmark(("single/" + name + suffix).c_str(), BM_SingleScene, arch, path)
+          ->Unit(benchmark::kMicrosecond);
+      benchmark::RegisterBenchmark(("batch/" + name + suffix).c_str(), BM_Batch, arch, path)
+          ->Arg(1)
+          ->Arg(8)
+          ->Arg(64)
+          ->Arg(256)
+          ->Arg(1024)
+          ->Unit(benchmark::kMicrosecond);
+    }
   }
 }
 
@@ -162,6 +239,8 @@ int main(int argc, char** argv) {
   trajpred::ParseFlagsOrExit(argc, argv, "model_bench",
                              "usage: model_bench [--benchmark_* flags] [flags]\nThe model core's "
                              "forward pass per architecture (docs/BENCHMARKS.md, Model core).");
+  benchmark::AddCustomContext("trajpred_isa",
+                              std::string(trajpred::IsaName(trajpred::SelectedIsa())));
   trajpred::RegisterAll();
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

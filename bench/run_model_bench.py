@@ -4,6 +4,8 @@
   /usr/bin/python3 bench/run_model_bench.py [--bench build/release/bench/model_bench]
                                             [--min-time 0.5] [--arch cnn_lstm ...]
 
+trajpred runs its served path (the packed kernels of the instruction set this CPU selects;
+TRAJPRED_ISA overrides) and, as a column beside it, the Eigen layer code they replaced.
 Weights are PyTorch-default random (tests/reference/make_parity_case.py, "default" variant),
 1,024 plausible scenes; batches take consecutive scenes. Both sides run on one thread:
   single scene  median wall-clock time of one call (trajpred: p50 of the calls in model_bench);
@@ -33,20 +35,32 @@ POOL = 1024
 
 
 def run_cpp(bench, inputs, min_time, archs):
-    pattern = "/(" + "|".join(archs) + ")"
-    out = subprocess.run(
+    """trajpred's figures by (path, arch, single or batch) and the instruction set it serves with.
+
+    Paths: "served" (the packed kernels of the set this CPU selects) and "layer" (the Eigen
+    layer code they replaced, the anchor inside trajpred)."""
+    pattern = "/(" + "|".join(archs) + ")/"
+    out = json.loads(subprocess.run(
         [bench, f"--trajpred_inputs={inputs}", f"--benchmark_min_time={min_time}",
-         f"--benchmark_filter={pattern}", "--benchmark_format=json"],
-        check=True, stdout=subprocess.PIPE).stdout
+         f"--benchmark_filter={pattern}", "--benchmark_format=json",
+         "--trajpred_kernels=selected,layer"],
+        check=True, stdout=subprocess.PIPE).stdout)
+    isa = out["context"]["trajpred_isa"]
     results = {}
-    for b in json.loads(out)["benchmarks"]:
-        kind, arch, *rest = b["name"].split("/")
+    for b in out["benchmarks"]:
+        kind, arch, path, *rest = b["name"].split("/")
+        path = "layer" if path == "layer" else "served"
         scale = {"ns": 1e-3, "us": 1.0, "ms": 1e3}[b["time_unit"]]
         if kind == "single":
-            results[(arch, "single")] = b["p50_us"]
+            value = b["p50_us"]
+            key = "single"
         else:
-            results[(arch, int(rest[0]))] = b["cpu_time"] * scale
-    return results
+            value = b["cpu_time"] * scale
+            key = int(rest[0])
+        results[(path, arch, key)] = value
+        if path == "served":  # constant_velocity has the one path ("any") for both columns
+            results.setdefault(("layer", arch, key), value)
+    return results, isa
 
 
 def torch_model(arch, inputs):
@@ -119,28 +133,30 @@ def main():
         for k, arch in enumerate(args.arch):
             make_parity_case.torch_model(arch, POOL, 20201001 + 1000 * k, inputs)
         load_before = os.getloadavg()
-        cpp = run_cpp(args.bench, inputs, args.min_time, args.arch)
+        cpp, isa = run_cpp(args.bench, inputs, args.min_time, args.arch)
         py = run_torch(inputs, args.min_time, args.arch)
         load_after = os.getloadavg()
 
     print(f"PyTorch {torch.__version__}, {os.cpu_count()} CPUs, load average "
           f"{load_before[0]:.2f} before / {load_after[0]:.2f} after, "
-          f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}\n")
-    print("| architecture | call | trajpred µs/call | trajpred scenes/s | PyTorch µs/call "
-          "| PyTorch scenes/s | speed-up |")
-    print("|---|---|---:|---:|---:|---:|---:|")
+          f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; trajpred's packed kernels "
+          f"for {isa}, beside its Eigen layer code\n")
+    print("| architecture | call | trajpred µs/call | trajpred scenes/s | layer code µs/call "
+          "| PyTorch µs/call | PyTorch scenes/s | speed-up over PyTorch |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|")
     for arch in args.arch:
         for key in ["single"] + BATCHES:
-            c, p = cpp[(arch, key)], py[(arch, key)]
+            c, e, p = cpp[("served", arch, key)], cpp[("layer", arch, key)], py[(arch, key)]
             batch = 1 if key == "single" else key
             label = "single (median)" if key == "single" else f"batch {key}"
-            print(f"| {arch} | {label} | {fmt_us(c)} | {fmt_rate(c, batch)} | {fmt_us(p)} | "
-                  f"{fmt_rate(p, batch)} | {p / c:,.1f}× |")
+            print(f"| {arch} | {label} | {fmt_us(c)} | {fmt_rate(c, batch)} | {fmt_us(e)} | "
+                  f"{fmt_us(p)} | {fmt_rate(p, batch)} | {p / c:,.1f}× |")
         for batch in (256, 1024):
             p = py[(arch, batch, 2)]
-            c = cpp[(arch, batch)]
+            c, e = cpp[("served", arch, batch)], cpp[("layer", arch, batch)]
             print(f"| {arch} | batch {batch}, PyTorch on 2 threads | {fmt_us(c)} | "
-                  f"{fmt_rate(c, batch)} | {fmt_us(p)} | {fmt_rate(p, batch)} | {p / c:,.1f}× |")
+                  f"{fmt_rate(c, batch)} | {fmt_us(e)} | {fmt_us(p)} | {fmt_rate(p, batch)} | "
+                  f"{p / c:,.1f}× |")
 
 
 if __name__ == "__main__":
