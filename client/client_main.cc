@@ -291,8 +291,9 @@ int List(const std::vector<std::string>&) {
 }
 
 int Health(const std::vector<std::string>&) {
-  const std::optional<Connection> connection = Connect("health");
+  std::optional<Connection> connection = Connect("health");
   if (!connection) return 2;
+  connection->DisableClientHealthChecking();
   grpc::health::v1::HealthCheckRequest request;
   request.set_service(absl::GetFlag(FLAGS_service));
   grpc::health::v1::HealthCheckResponse response;

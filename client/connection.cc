@@ -1,12 +1,22 @@
 #include "client/connection.h"
 
+#include <algorithm>
+
 #include "absl/flags/flag.h"
 #include "absl/status/status.h"
 #include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "util/file_io.h"
 
-ABSL_FLAG(std::string, target, "127.0.0.1:50051", "server HOST:PORT");
+ABSL_FLAG(std::string, target, "127.0.0.1:50051",
+          "server HOST:PORT, or any gRPC target URI: dns:///NAME:PORT (every address the name "
+          "resolves to), ipv4:A:P,B:Q,... (a list of replicas), unix:PATH");
+ABSL_FLAG(std::string, lb_policy, "auto",
+          "how calls spread over the target's addresses: round_robin, pick_first, or auto "
+          "(round_robin for dns: targets and ipv4:/ipv6: lists of several addresses, pick_first "
+          "otherwise)");
 ABSL_FLAG(bool, tls, false,
           "connect with TLS (the server verified against the system roots or --tls_ca)");
 ABSL_FLAG(std::string, tls_ca, "", "PEM CA bundle to verify the server with (implies --tls)");
@@ -31,17 +41,64 @@ absl::StatusOr<std::string> ReadFlagFile(absl::string_view flag, const std::stri
   return bytes;
 }
 
+// Retries of a call that failed UNAVAILABLE (its replica died, drained or refused the
+// connection; the server computed nothing it kept). Five attempts is gRPC's cap; the backoff
+// (50 ms, then doubling to at most 500 ms, each jittered) lets a killed replica's connection be
+// seen as broken so the retry goes to another one, and keeps the worst case of four retries
+// (about 0.75 s) well inside the default 10 s deadline. No retry throttling: one replica's death
+// fails every call in flight on it at once, which a token bucket would count as an outage.
+constexpr char kRetryPolicy[] =
+    R"("retryPolicy": {"maxAttempts": 5, "initialBackoff": "0.05s", "maxBackoff": "0.5s", )"
+    R"("backoffMultiplier": 2, "retryableStatusCodes": ["UNAVAILABLE"]})";
+
+// A replica that went away is tried again at most this long after its last failed connect
+// (gRPC's default grows to 120 s, which would leave a replica restarted by a rolling update idle
+// for minutes in a long-lived client).
+constexpr int kMaxReconnectBackoffMs = 2000;
+
+// The service the round_robin channel's health watch asks about: the one the calls go to.
+constexpr char kHealthService[] = "trajpred.v1.TrajectoryPredictor";
+
+// How many addresses an ipv4:/ipv6: target lists (0 for any other scheme).
+int ListedAddresses(absl::string_view target) {
+  if (!absl::StartsWith(target, "ipv4:") && !absl::StartsWith(target, "ipv6:")) return 0;
+  return 1 + static_cast<int>(std::count(target.begin(), target.end(), ','));
+}
+
 }  // namespace
 
 std::vector<std::string> ConnectionFlagNames() {
-  return {"target",          "tls",        "tls_ca", "tls_cert", "tls_key",
-          "tls_server_name", "token_file", "timeout"};
+  return {"target",  "lb_policy",       "tls",        "tls_ca", "tls_cert",
+          "tls_key", "tls_server_name", "token_file", "timeout"};
+}
+
+std::string AutoLbPolicy(absl::string_view target) {
+  if (absl::StartsWith(target, "dns:") || ListedAddresses(target) > 1) return "round_robin";
+  return "pick_first";
+}
+
+std::string ServiceConfigJson(absl::string_view lb_policy, bool health_checked) {
+  std::string health;
+  if (health_checked) {
+    health = absl::StrFormat(R"("healthCheckConfig": {"serviceName": "%s"}, )", kHealthService);
+  }
+  return absl::StrFormat(R"({"loadBalancingConfig": [{"%s": {}}], %s"methodConfig": [{"name": [)"
+                         R"({"service": "trajpred.v1.TrajectoryPredictor"}, )"
+                         R"({"service": "grpc.health.v1.Health", "method": "Check"}], %s}]})",
+                         lb_policy, health, kRetryPolicy);
 }
 
 absl::StatusOr<Connection> Connection::FromFlags() {
   Connection c;
   c.target_ = absl::GetFlag(FLAGS_target);
   if (c.target_.empty()) return absl::InvalidArgumentError("--target must not be empty");
+  c.lb_policy_ = absl::GetFlag(FLAGS_lb_policy);
+  if (c.lb_policy_ == "auto") {
+    c.lb_policy_ = AutoLbPolicy(c.target_);
+  } else if (c.lb_policy_ != "round_robin" && c.lb_policy_ != "pick_first") {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--lb_policy must be auto, round_robin or pick_first, got '", c.lb_policy_, "'"));
+  }
   c.timeout_ = absl::GetFlag(FLAGS_timeout);
   if (c.timeout_ <= absl::ZeroDuration() || c.timeout_ == absl::InfiniteDuration()) {
     return absl::InvalidArgumentError(absl::StrCat(
@@ -87,6 +144,11 @@ std::shared_ptr<grpc::Channel> Connection::NewChannel() const {
   channel_args.SetInt("grpc.use_local_subchannel_pool", 1);
   channel_args.SetMaxReceiveMessageSize(64 << 20);
   channel_args.SetMaxSendMessageSize(64 << 20);
+  channel_args.SetInt(GRPC_ARG_ENABLE_RETRIES, 1);
+  // A call can be retried only while its request is still buffered: as large as a request may be.
+  channel_args.SetInt(GRPC_ARG_PER_RPC_RETRY_BUFFER_SIZE, 64 << 20);
+  channel_args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, kMaxReconnectBackoffMs);
+  channel_args.SetServiceConfigJSON(ServiceConfigJson(lb_policy_, health_checked_));
   if (!server_name_.empty()) channel_args.SetSslTargetNameOverride(server_name_);
   return grpc::CreateCustomChannel(target_, credentials_, channel_args);
 }

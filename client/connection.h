@@ -1,6 +1,12 @@
-// How the clients reach a server. The connection flags are defined here once: --target, --tls,
-// --tls_ca, --tls_cert, --tls_key (mTLS), --tls_server_name, --token_file (a bearer token read
-// from a file, so that it does not show in `ps`) and --timeout (the per-call deadline).
+// How the clients reach a server or a set of replicas. The connection flags are defined here
+// once: --target (HOST:PORT or any gRPC target URI), --lb_policy, --tls, --tls_ca, --tls_cert,
+// --tls_key (mTLS), --tls_server_name, --token_file (a bearer token read from a file, so that it
+// does not show in `ps`) and --timeout (the per-call deadline).
+//
+// Every channel carries a service config that retries the idempotent unary calls (Predict,
+// BatchPredict, GetModelInfo, ListModels, health Check) on UNAVAILABLE, so a replica that dies or
+// drains under a call costs a retry on another replica, not a failed call; with round_robin it
+// also asks each replica's health service and sends nothing to one that is NOT_SERVING.
 #ifndef TRAJPRED_CLIENT_CONNECTION_H_
 #define TRAJPRED_CLIENT_CONNECTION_H_
 
@@ -9,6 +15,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "absl/time/time.h"
 #include "grpcpp/grpcpp.h"
 
@@ -24,19 +31,34 @@ class Connection {
   // be read), so callers report it as a usage error.
   static absl::StatusOr<Connection> FromFlags();
 
-  // A new channel (each one its own HTTP/2 connection).
+  // A new channel (its own HTTP/2 connections: one, or with round_robin one per replica).
   std::shared_ptr<grpc::Channel> NewChannel() const;
+  // A health probe must reach a replica that is NOT_SERVING to report it, so the probe's channel
+  // does not leave such replicas out.
+  void DisableClientHealthChecking() { health_checked_ = false; }
   // Sets the deadline (now + --timeout) and the token.
   void Prepare(grpc::ClientContext* ctx) const;
   const std::string& target() const { return target_; }
+  // "pick_first" or "round_robin": --lb_policy, or what auto chose for the target.
+  const std::string& lb_policy() const { return lb_policy_; }
 
  private:
   std::string target_;
+  std::string lb_policy_;
+  bool health_checked_ = true;
   std::shared_ptr<grpc::ChannelCredentials> credentials_;
   std::string server_name_;
   std::string token_;
   absl::Duration timeout_;
 };
+
+// The load-balancing policy --lb_policy=auto takes for `target`: round_robin for a dns: name (a
+// headless Service resolves to every replica) and for an ipv4:/ipv6: list of several addresses,
+// pick_first for anything else (HOST:PORT, one address, unix:).
+std::string AutoLbPolicy(absl::string_view target);
+
+// The service config of every channel for `lb_policy`, as JSON.
+std::string ServiceConfigJson(absl::string_view lb_policy, bool health_checked);
 
 // The name gRPC gives a status code ("NOT_FOUND"); "" for a number outside the code range.
 std::string StatusCodeName(int code);

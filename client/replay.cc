@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
@@ -52,6 +53,10 @@ ABSL_FLAG(std::string, out_format, "", "csv or jsonl (default: from the extensio
 ABSL_FLAG(std::string, progress, "auto",
           "on: a progress line on stderr (rewritten every second on a terminal, a new line every "
           "5 s otherwise); auto: on when stderr is a terminal; off");
+ABSL_FLAG(int32_t, reconnects, 5,
+          "times a stream that ends UNAVAILABLE (its replica stopped or the connection broke) is "
+          "reopened, on any replica of --target, going on from the next frame (0 to 1000; 0: fail "
+          "instead)");
 ABSL_FLAG(std::string, predictions, "", "the CSV or JSON Lines file `replay --out` wrote");
 
 namespace trajpred::client {
@@ -67,6 +72,20 @@ int Fail(const char* who, const std::string& what) {
   std::fprintf(stderr, "%s: %s\n", who, what.c_str());
   return 1;
 }
+
+// A stream's replica went away under it: after which answered frame, how many sent frames were
+// never answered, why, and the first frame the next stream predicted with the model (-1: none).
+// The next replica starts with no tracks, so predictions resume only once vehicles have 3 s of
+// history again.
+struct StreamBreak {
+  int64_t after_frame;
+  int64_t lost;
+  std::string why;
+  int64_t resumed_at;
+};
+
+// How long a reconnect waits for a replica of the target to be ready.
+constexpr auto kReconnectWait = std::chrono::seconds(10);
 
 // How fast to send: lockstep, or `speedup` times real time (0: as fast as possible).
 struct Pace {
@@ -179,6 +198,11 @@ int Replay(const std::vector<std::string>&) {
     if (!format.ok()) return UsageError(kWho, format.status().message());
     out_format = *format;
   }
+  const int32_t max_reconnects = absl::GetFlag(FLAGS_reconnects);
+  if (max_reconnects < 0 || max_reconnects > 1000) {
+    return UsageError(
+        kWho, absl::StrCat("--reconnects must be between 0 and 1000, got ", max_reconnects));
+  }
   absl::StatusOr<Connection> connection = Connection::FromFlags();
   if (!connection.ok()) return UsageError(kWho, connection.status().message());
   const std::string offline_model = absl::GetFlag(FLAGS_offline_model);
@@ -211,42 +235,15 @@ int Replay(const std::vector<std::string>&) {
     last = std::min(last, (*range)->second);
   }
 
-  auto stub = v1::SceneStream::NewStub(connection->NewChannel());
-  grpc::ClientContext ctx;
-  connection->Prepare(&ctx);
-  ctx.set_deadline(std::chrono::system_clock::time_point::max());  // as long as the file lasts
-  auto stream = stub->StreamScene(&ctx);
-  {
-    v1::StreamRequest config;
-    config.mutable_config()->set_model(absl::GetFlag(FLAGS_model));
-    config.mutable_config()->set_fallback_model(absl::GetFlag(FLAGS_fallback_model));
-    if (!stream->Write(config)) return Fail(kWho, Describe(stream->Finish()));
-  }
-
+  std::shared_ptr<grpc::Channel> channel = connection->NewChannel();
+  auto stub = v1::SceneStream::NewStub(channel);
   const int64_t total = last - first + 1;
   std::mutex step_mu;
   std::condition_variable step_cv;
-  int64_t answered_upto = first - 1;  // lockstep: the newest frame with a result
+  int64_t answered_upto = first - 1;  // lockstep: the newest frame with a result on this stream
   bool reader_done = false;
   ReplayProgress progress(stderr, *progress_style, first, total, pace->speedup);
   const Clock::time_point start = Clock::now();
-  std::thread writer([&] {
-    for (int32_t f = first; f <= last; ++f) {
-      if (pace->lockstep) {
-        std::unique_lock<std::mutex> lock(step_mu);
-        step_cv.wait(lock, [&] { return answered_upto >= f - 1 || reader_done; });
-        if (reader_done) break;
-      } else if (pace->speedup > 0) {
-        std::this_thread::sleep_until(start + std::chrono::microseconds(static_cast<int64_t>(
-                                                  (f - first) * kNgsimFrameUs / pace->speedup)));
-      }
-      v1::StreamRequest r;
-      *r.mutable_frame() = NgsimSceneFrame(frames, f);
-      progress.Sent(f);
-      if (!stream->Write(r)) break;
-    }
-    stream->WritesDone();
-  });
 
   std::vector<double> predicted_per_frame;
   std::vector<double> incomplete_per_frame;
@@ -259,50 +256,117 @@ int Replay(const std::vector<std::string>&) {
   HorizonRmse fallback_rmse;
   std::string first_error;
   absl::Status out_status;
-  v1::FrameResult r;
-  while (stream->Read(&r)) {
-    progress.Read(r);
-    ++results;
-    skipped += r.skipped_frames();
-    if (r.has_error()) {
-      ++errors;
-      if (first_error.empty()) first_error = r.error().message();
-    } else {
-      int64_t predicted = 0;
-      for (const v1::VehiclePrediction& p : r.predictions()) {
-        if (p.fallback()) {
-          ++fallback;
-          fallback_rmse.Add(rec, p.vehicle_id(), r.frame_id(), FuturePoints(p));
+  std::vector<StreamBreak> breaks;
+  grpc::Status status;
+  // One stream per pass; a stream that ends UNAVAILABLE is reopened (on whichever replica the
+  // channel picks) and goes on from the first frame it did not send.
+  for (int32_t next = first;;) {
+    grpc::ClientContext ctx;
+    connection->Prepare(&ctx);
+    ctx.set_deadline(std::chrono::system_clock::time_point::max());  // as long as the file lasts
+    auto stream = stub->StreamScene(&ctx);
+    v1::StreamRequest config;
+    config.mutable_config()->set_model(absl::GetFlag(FLAGS_model));
+    config.mutable_config()->set_fallback_model(absl::GetFlag(FLAGS_fallback_model));
+    const int32_t stream_first = next;
+    std::atomic<int64_t> sent_upto{next - 1};
+    int64_t answered = next - 1;  // the newest frame with a result on this stream
+    bool got_result = false;
+    {
+      std::lock_guard<std::mutex> lock(step_mu);
+      answered_upto = next - 1;
+      reader_done = false;
+    }
+    if (stream->Write(config)) {
+      std::thread writer([&] {
+        for (int32_t f = stream_first; f <= last; ++f) {
+          if (pace->lockstep) {
+            std::unique_lock<std::mutex> lock(step_mu);
+            step_cv.wait(lock, [&] { return answered_upto >= f - 1 || reader_done; });
+            if (reader_done) break;
+          } else if (pace->speedup > 0) {
+            std::this_thread::sleep_until(
+                start + std::chrono::microseconds(
+                            static_cast<int64_t>((f - first) * kNgsimFrameUs / pace->speedup)));
+          }
+          v1::StreamRequest r;
+          *r.mutable_frame() = NgsimSceneFrame(frames, f);
+          progress.Sent(f);
+          if (!stream->Write(r)) break;
+          sent_upto = f;
+        }
+        stream->WritesDone();
+      });
+      v1::FrameResult r;
+      while (stream->Read(&r)) {
+        progress.Read(r);
+        got_result = true;
+        answered = std::max(answered, r.frame_id());
+        ++results;
+        skipped += r.skipped_frames();
+        if (r.has_error()) {
+          ++errors;
+          if (first_error.empty()) first_error = r.error().message();
         } else {
-          ++predicted;
-          model_rmse.Add(rec, p.vehicle_id(), r.frame_id(), FuturePoints(p));
+          int64_t predicted = 0;
+          for (const v1::VehiclePrediction& p : r.predictions()) {
+            if (p.fallback()) {
+              ++fallback;
+              fallback_rmse.Add(rec, p.vehicle_id(), r.frame_id(), FuturePoints(p));
+            } else {
+              ++predicted;
+              model_rmse.Add(rec, p.vehicle_id(), r.frame_id(), FuturePoints(p));
+            }
+          }
+          if (predicted > 0 && !breaks.empty() && breaks.back().resumed_at < 0) {
+            breaks.back().resumed_at = r.frame_id();
+          }
+          ++versions[absl::StrCat(r.model().name(), " ", r.model().architecture(), " ",
+                                  r.model().version().substr(0, 12))];
+          predicted_per_frame.push_back(static_cast<double>(predicted));
+          incomplete_per_frame.push_back(static_cast<double>(r.incomplete_size()));
+        }
+        if (out != nullptr && out_status.ok()) {
+          out_status = out->Add(r);
+          // Predictions that cannot be saved are not worth computing.
+          if (!out_status.ok()) ctx.TryCancel();
+        }
+        if (pace->lockstep) {
+          std::lock_guard<std::mutex> lock(step_mu);
+          answered_upto = std::max<int64_t>(answered_upto, r.frame_id());
+          step_cv.notify_all();
         }
       }
-      ++versions[absl::StrCat(r.model().name(), " ", r.model().architecture(), " ",
-                              r.model().version().substr(0, 12))];
-      predicted_per_frame.push_back(static_cast<double>(predicted));
-      incomplete_per_frame.push_back(static_cast<double>(r.incomplete_size()));
+      {
+        std::lock_guard<std::mutex> lock(step_mu);
+        reader_done = true;
+        step_cv.notify_all();
+      }
+      writer.join();
     }
-    if (out != nullptr && out_status.ok()) {
-      out_status = out->Add(r);
-      // Predictions that cannot be saved are not worth computing.
-      if (!out_status.ok()) ctx.TryCancel();
+    status = stream->Finish();
+    // The first stream failing before any result is a wrong target or a server down: reported
+    // as such, not retried.
+    const bool reconnect = status.error_code() == grpc::StatusCode::UNAVAILABLE &&
+                           out_status.ok() && (got_result || !breaks.empty()) &&
+                           static_cast<int32_t>(breaks.size()) < max_reconnects;
+    if (!reconnect) break;
+    breaks.push_back(StreamBreak{answered, sent_upto - answered, Describe(status), -1});
+    next = static_cast<int32_t>(sent_upto + 1);
+    if (next > last) {
+      status = grpc::Status::OK;  // every frame was sent: nothing to go on with
+      break;
     }
-    if (pace->lockstep) {
-      std::lock_guard<std::mutex> lock(step_mu);
-      answered_upto = std::max<int64_t>(answered_upto, r.frame_id());
-      step_cv.notify_all();
+    if (!channel->WaitForConnected(std::chrono::system_clock::now() + kReconnectWait)) {
+      status =
+          grpc::Status(grpc::StatusCode::UNAVAILABLE,
+                       absl::StrCat("the stream broke (", breaks.back().why, ") and no replica of ",
+                                    connection->target(), " was ready within 10 s"));
+      break;
     }
   }
-  {
-    std::lock_guard<std::mutex> lock(step_mu);
-    reader_done = true;
-    step_cv.notify_all();
-  }
-  writer.join();
   progress.Finish();
   const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
-  grpc::Status status = stream->Finish();
   if (out != nullptr && out_status.ok()) out_status = out->Close();
   if (!out_status.ok()) return Fail(kWho, std::string(out_status.message()));
 
@@ -321,6 +385,25 @@ int Replay(const std::vector<std::string>&) {
               static_cast<long long>(results), static_cast<long long>(skipped),
               static_cast<long long>(errors));
   if (!first_error.empty()) std::printf("first frame error: %s\n", first_error.c_str());
+  if (!breaks.empty()) {
+    int64_t lost = 0;
+    for (const StreamBreak& b : breaks) lost += b.lost;
+    std::printf("reconnects %zu, frames lost %lld (sent, never answered)\n", breaks.size(),
+                static_cast<long long>(lost));
+    for (const StreamBreak& b : breaks) {
+      std::printf(
+          "  stream ended after frame %lld (%s): %lld frames lost; tracks restart on the next "
+          "replica (3 s of history before predictions resume): ",
+          static_cast<long long>(b.after_frame), b.why.c_str(), static_cast<long long>(b.lost));
+      if (b.resumed_at < 0) {
+        std::printf("no prediction since\n");
+      } else {
+        std::printf("predictions resumed at frame %lld, %lld frames later\n",
+                    static_cast<long long>(b.resumed_at),
+                    static_cast<long long>(b.resumed_at - b.after_frame));
+      }
+    }
+  }
   for (const auto& [v, n] : versions)
     std::printf("model %s: %lld frames\n", v.c_str(), static_cast<long long>(n));
   std::printf(
@@ -413,7 +496,7 @@ int Score(const std::vector<std::string>&) {
 Command ReplayCommand() {
   std::vector<std::string> flags = {"ngsim",    "rate",       "frames",         "period",
                                     "location", "model",      "fallback_model", "offline_model",
-                                    "out",      "out_format", "progress"};
+                                    "out",      "out_format", "progress",       "reconnects"};
   for (std::string& name : ConnectionFlagNames()) {
     if (name != "timeout") flags.push_back(std::move(name));
   }
@@ -426,7 +509,9 @@ Command ReplayCommand() {
           "has no deadline: it lasts as long as the file. --out saves every prediction, one row\n"
           "per vehicle and frame (columns: see --out; JSON Lines has \"future\": [[x, y] x 10]\n"
           "and \"neighbours\": [9 ids] instead of the numbered columns); `trajpred-client score`\n"
-          "computes the same RMSE from that file.",
+          "computes the same RMSE from that file. A stream that ends UNAVAILABLE (its replica\n"
+          "stopped) is reopened on a replica of --target and goes on from the next frame; the\n"
+          "report counts the frames lost and when predictions resumed (--reconnects).",
           std::move(flags), Replay};
 }
 

@@ -107,9 +107,9 @@ TEST(ClientCliTest, HealthIsNotServingWithoutWeights) {
   EXPECT_EQ(code, 1);
 }
 
-const std::vector<std::string> kConnectionFlags = {"--target",     "--tls",     "--tls_ca",
-                                                   "--tls_cert",   "--tls_key", "--tls_server_name",
-                                                   "--token_file", "--timeout"};
+const std::vector<std::string> kConnectionFlags = {
+    "--target",  "--lb_policy",       "--tls",        "--tls_ca", "--tls_cert",
+    "--tls_key", "--tls_server_name", "--token_file", "--timeout"};
 
 // The flag names a --help output lists: the "  --name" lines of its "flags:" section (up to the
 // blank line before the notes on --version and --helpfull).
@@ -162,12 +162,14 @@ TEST(ClientCliTest, TheCommandListShowsEveryCommandAndReplaysHelpListsItsFlags) 
   const std::string help = RunClient("replay --help", &code);
   EXPECT_EQ(code, 0);
   // No --timeout: the stream has no deadline.
-  EXPECT_EQ(
-      ListedFlags(help),
-      std::vector<std::string>({"--ngsim", "--rate", "--frames", "--period", "--location",
-                                "--model", "--fallback_model", "--offline_model", "--out",
-                                "--out_format", "--progress", "--target", "--tls", "--tls_ca",
-                                "--tls_cert", "--tls_key", "--tls_server_name", "--token_file"}))
+  EXPECT_EQ(ListedFlags(help),
+            std::vector<std::string>({"--ngsim",           "--rate",          "--frames",
+                                      "--period",          "--location",      "--model",
+                                      "--fallback_model",  "--offline_model", "--out",
+                                      "--out_format",      "--progress",      "--reconnects",
+                                      "--target",          "--lb_policy",     "--tls",
+                                      "--tls_ca",          "--tls_cert",      "--tls_key",
+                                      "--tls_server_name", "--token_file"}))
       << help;
 }
 
@@ -224,6 +226,7 @@ TEST(ClientCliTest, BadValuesAreUsageErrorsNamingTheFlag) {
       {"health --tls_ca=" + dir + "/absent.pem", "--tls_ca: "},
       {"health --token_file=" + dir + "/empty_token", "--token_file: the file is empty"},
       {"health --target=", "--target must not be empty"},
+      {"health --lb_policy=random", "--lb_policy must be auto, round_robin or pick_first, got"},
   };
   for (const auto& [args, message] : cases) {
     int code = -1;
