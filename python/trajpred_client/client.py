@@ -1,5 +1,6 @@
 """The trajpred.v1 client: numpy scenes in metres in, numpy futures out, typed errors."""
 import dataclasses
+import json
 import random
 import time
 from typing import Dict, Iterable, Iterator, List, Optional, Tuple, Union
@@ -14,6 +15,29 @@ from ._proto.trajpred.v1 import stream_pb2, stream_pb2_grpc, trajpred_pb2, trajp
 SCENE_SHAPE = (9, 16, 2)  # slots in the order of docs/API.md, 16 points 0.2 s apart, (x, y) m
 FUTURE_SHAPE = (10, 2)  # t+0.5 s ... t+5.0 s, (x, y) m, the caller's frame
 _RETRYABLE = (grpc.StatusCode.UNAVAILABLE, grpc.StatusCode.RESOURCE_EXHAUSTED)
+_LB_POLICIES = ("auto", "round_robin", "pick_first")
+# As trajpred-client: a replica that went away is tried again at most 2 s after its last failed
+# connect (gRPC's default grows to 120 s, leaving a restarted replica idle for minutes).
+_MAX_RECONNECT_BACKOFF_MS = 2000
+
+
+def auto_lb_policy(target: str) -> str:
+    """round_robin for a dns: name (a headless Service resolves to every replica) and for an
+    ipv4:/ipv6: list of several addresses; pick_first otherwise (host:port, one address)."""
+    if target.startswith("dns:"):
+        return "round_robin"
+    if target.startswith(("ipv4:", "ipv6:")) and "," in target:
+        return "round_robin"
+    return "pick_first"
+
+
+def _service_config(lb_policy: str) -> str:
+    # With round_robin the channel watches each replica's health and sends nothing to one that
+    # is NOT_SERVING (draining); retries stay in _call, which already bounds them by the timeout.
+    config = {"loadBalancingConfig": [{lb_policy: {}}]}
+    if lb_policy == "round_robin":
+        config["healthCheckConfig"] = {"serviceName": "trajpred.v1.TrajectoryPredictor"}
+    return json.dumps(config)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -99,7 +123,9 @@ Frame = Tuple[int, int, Union[np.ndarray, Iterable[Tuple[int, int, float, float]
 class Client:
     """A connection to a trajpred server.
 
-    target: "host:port". token: the bearer token (--auth_token_file on the server). tls: None
+    target: "host:port" or any gRPC target URI ("dns:///name:port", "ipv4:a:p,b:q"). lb_policy:
+    how calls spread over the target's addresses, "round_robin", "pick_first" or "auto"
+    (round_robin for dns: names and lists of several addresses; see auto_lb_policy). token: the bearer token (--auth_token_file on the server). tls: None
     for plaintext, True for TLS with the system's roots, or a TlsConfig. timeout: seconds each
     unary call may take in all, retries and their waits included (a deadline). retries: how
     many more attempts a call that failed with UNAVAILABLE or RESOURCE_EXHAUSTED gets, waiting
@@ -110,7 +136,13 @@ class Client:
     def __init__(self, target: str = "127.0.0.1:50051", token: Optional[str] = None,
                  tls: Union[None, bool, TlsConfig] = None, timeout: float = 10.0,
                  retries: int = 3, backoff: float = 0.05, max_backoff: float = 1.0,
-                 model: str = ""):
+                 model: str = "", lb_policy: str = "auto"):
+        if lb_policy not in _LB_POLICIES:
+            raise ValueError(f"lb_policy: must be one of {', '.join(_LB_POLICIES)}, got "
+                             f"{lb_policy!r}")
+        if lb_policy == "auto":
+            lb_policy = auto_lb_policy(target)
+        self.lb_policy = lb_policy
         if timeout is not None and timeout <= 0:
             raise ValueError(f"timeout: must be > 0 seconds, got {timeout}")
         if retries < 0:
@@ -119,7 +151,9 @@ class Client:
         self.backoff, self.max_backoff = backoff, max_backoff
         self.model = model
         self._metadata = (("authorization", f"Bearer {token}"),) if token else ()
-        options = [("grpc.max_receive_message_length", 256 << 20)]
+        options = [("grpc.max_receive_message_length", 256 << 20),
+                   ("grpc.service_config", _service_config(lb_policy)),
+                   ("grpc.max_reconnect_backoff_ms", _MAX_RECONNECT_BACKOFF_MS)]
         if tls is None or tls is False:
             self._channel = grpc.insecure_channel(target, options=options)
         else:
