@@ -277,7 +277,10 @@ int Replay(const std::vector<std::string>&) {
       answered_upto = next - 1;
       reader_done = false;
     }
-    if (stream->Write(config)) {
+    const bool configured = stream->Write(config);
+    // The first stream refused outright: a wrong target or no server, nothing to report yet.
+    if (!configured && breaks.empty()) return Fail(kWho, Describe(stream->Finish()));
+    if (configured) {
       std::thread writer([&] {
         for (int32_t f = stream_first; f <= last; ++f) {
           if (pace->lockstep) {

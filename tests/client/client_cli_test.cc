@@ -63,6 +63,13 @@ TEST(ClientCliTest, PredictInfoBatchAndHealth) {
   EXPECT_EQ(code, 0);
   EXPECT_EQ(RunClient("health" + target, &code), "SERVING\n");
   EXPECT_EQ(code, 0);
+  // Target URIs: a dns: name (round_robin over what it resolves to) and an ipv4: address.
+  const std::string port = std::to_string(server.port());
+  EXPECT_EQ(RunClient("health --target dns:///localhost:" + port, &code), "SERVING\n");
+  EXPECT_EQ(code, 0);
+  EXPECT_THAT(RunClient("info --lb_policy=round_robin --target ipv4:127.0.0.1:" + port, &code),
+              HasSubstr("m (default): loaded"));
+  EXPECT_EQ(code, 0);
   EXPECT_THAT(RunClient("predict --model nope --scene " + example + target, &code),
               HasSubstr("NOT_FOUND: no model named 'nope'"));
   EXPECT_EQ(code, 1);
