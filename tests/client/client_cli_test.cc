@@ -63,6 +63,13 @@ TEST(ClientCliTest, PredictInfoBatchAndHealth) {
   EXPECT_EQ(code, 0);
   EXPECT_EQ(RunClient("health" + target, &code), "SERVING\n");
   EXPECT_EQ(code, 0);
+  // Target URIs: a dns: name (round_robin over what it resolves to) and an ipv4: address.
+  const std::string port = std::to_string(server.port());
+  EXPECT_EQ(RunClient("health --target dns:///localhost:" + port, &code), "SERVING\n");
+  EXPECT_EQ(code, 0);
+  EXPECT_THAT(RunClient("info --lb_policy=round_robin --target ipv4:127.0.0.1:" + port, &code),
+              HasSubstr("m (default): loaded"));
+  EXPECT_EQ(code, 0);
   EXPECT_THAT(RunClient("predict --model nope --scene " + example + target, &code),
               HasSubstr("NOT_FOUND: no model named 'nope'"));
   EXPECT_EQ(code, 1);
@@ -107,9 +114,9 @@ TEST(ClientCliTest, HealthIsNotServingWithoutWeights) {
   EXPECT_EQ(code, 1);
 }
 
-const std::vector<std::string> kConnectionFlags = {"--target",     "--tls",     "--tls_ca",
-                                                   "--tls_cert",   "--tls_key", "--tls_server_name",
-                                                   "--token_file", "--timeout"};
+const std::vector<std::string> kConnectionFlags = {
+    "--target",  "--lb_policy",       "--tls",        "--tls_ca", "--tls_cert",
+    "--tls_key", "--tls_server_name", "--token_file", "--timeout"};
 
 // The flag names a --help output lists: the "  --name" lines of its "flags:" section (up to the
 // blank line before the notes on --version and --helpfull).
@@ -162,12 +169,14 @@ TEST(ClientCliTest, TheCommandListShowsEveryCommandAndReplaysHelpListsItsFlags) 
   const std::string help = RunClient("replay --help", &code);
   EXPECT_EQ(code, 0);
   // No --timeout: the stream has no deadline.
-  EXPECT_EQ(
-      ListedFlags(help),
-      std::vector<std::string>({"--ngsim", "--rate", "--frames", "--period", "--location",
-                                "--model", "--fallback_model", "--offline_model", "--out",
-                                "--out_format", "--progress", "--target", "--tls", "--tls_ca",
-                                "--tls_cert", "--tls_key", "--tls_server_name", "--token_file"}))
+  EXPECT_EQ(ListedFlags(help),
+            std::vector<std::string>({"--ngsim",           "--rate",          "--frames",
+                                      "--period",          "--location",      "--model",
+                                      "--fallback_model",  "--offline_model", "--out",
+                                      "--out_format",      "--progress",      "--reconnects",
+                                      "--target",          "--lb_policy",     "--tls",
+                                      "--tls_ca",          "--tls_cert",      "--tls_key",
+                                      "--tls_server_name", "--token_file"}))
       << help;
 }
 
@@ -224,6 +233,7 @@ TEST(ClientCliTest, BadValuesAreUsageErrorsNamingTheFlag) {
       {"health --tls_ca=" + dir + "/absent.pem", "--tls_ca: "},
       {"health --token_file=" + dir + "/empty_token", "--token_file: the file is empty"},
       {"health --target=", "--target must not be empty"},
+      {"health --lb_policy=random", "--lb_policy must be auto, round_robin or pick_first, got"},
   };
   for (const auto& [args, message] : cases) {
     int code = -1;

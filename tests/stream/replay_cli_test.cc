@@ -400,8 +400,9 @@ TEST(ReplayCli, ScoreOfABadPredictionsFileNamesTheLineAndColumn) {
   std::filesystem::remove_all(dir);
 }
 
-// A server draining mid-replay ends the stream UNAVAILABLE: replay says what was answered and
-// which frames to replay against a serving server, and the server does not wait out its grace.
+// A server draining mid-replay ends the stream UNAVAILABLE: with no reconnects allowed, replay
+// says what was answered and which frames to replay against a serving server, and the server
+// does not wait out its grace.
 TEST(ReplayCli, ADrainingServerIsReportedAsReconnectWithTheFramesLeft) {
   if (!std::filesystem::exists(kChunk))
     GTEST_SKIP() << "the shared NGSIM chunk is absent: " << kChunk;
@@ -415,9 +416,10 @@ TEST(ReplayCli, ADrainingServerIsReportedAsReconnectWithTheFramesLeft) {
   });
   int code = -1;
   const auto start = std::chrono::steady_clock::now();
-  const std::string out = RunClient(std::string("replay --ngsim ") + kChunk +
-                                        " --frames 300-399 --rate 1x --target " + server.target(),
-                                    &code);
+  const std::string out =
+      RunClient(std::string("replay --ngsim ") + kChunk +
+                    " --frames 300-399 --rate 1x --reconnects 0 --target " + server.target(),
+                &code);
   stopper.join();
   EXPECT_EQ(code, 1) << out;
   std::smatch m;
