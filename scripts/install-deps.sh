@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs every Debian 12 package trajpred needs to build, test, benchmark, fuzz (clang-14 and
-# libFuzzer, for scripts/fuzz.sh) and run its PyTorch reference. Idempotent: packages already
+# libFuzzer, for scripts/fuzz.sh), run its PyTorch reference, build and test the container image
+# (podman, runc, debootstrap) and check the Kubernetes manifests (python3-kubernetes). Idempotent: packages already
 # present are left alone.
 set -euo pipefail
 
@@ -13,6 +14,7 @@ packages=(
   python3 python3-torch python3-numpy python3-grpcio python3-protobuf
   python3-pytest python3-yaml python3-venv python3-pip python3-setuptools python3-wheel
   prometheus
+  podman runc debootstrap python3-kubernetes
 )
 
 missing=()

@@ -36,7 +36,7 @@ add_library(trajpred_server
 )
 target_link_libraries(trajpred_server
   PUBLIC trajpred_server_lib trajpred_stream_lib absl::status absl::statusor absl::time
-  PRIVATE prometheus-cpp::pull gRPC::grpc++_reflection)
+  PRIVATE prometheus-cpp::pull gRPC::grpc++_reflection trajpred_util)
 trajpred_target(trajpred_server)
 
 add_executable(trajpred-server main.cc)

@@ -46,7 +46,10 @@ ABSL_FLAG(absl::Duration, reload_settle, Defaults().reload_settle,
 ABSL_FLAG(int64_t, max_weights_bytes, Defaults().max_weights_bytes,
           "largest weights file read, in bytes, 1024-17179869184; a larger file (or one that is "
           "not a regular file) is refused unread");
-ABSL_FLAG(int32_t, workers, Defaults().workers, "inference threads, 0-256; 0: one per core");
+ABSL_FLAG(
+    int32_t, workers, Defaults().workers,
+    "inference threads, 0-256; 0: one per usable core (CPU affinity and the cgroup CPU quota, "
+    "e.g. a container's CPU limit, rounded up)");
 ABSL_FLAG(int32_t, max_batch, Defaults().max_batch,
           "most scenes one forward pass takes when batching concurrent Predict calls, 1-65536");
 ABSL_FLAG(absl::Duration, max_delay, Defaults().max_delay,
@@ -63,6 +66,9 @@ ABSL_FLAG(int32_t, max_message_bytes, Defaults().max_message_bytes,
 ABSL_FLAG(absl::Duration, grace_period, Defaults().grace_period,
           "how long SIGTERM/SIGINT lets calls in flight finish, 0-1h; unary calls still running "
           "then get UNAVAILABLE, streams are cancelled");
+ABSL_FLAG(absl::Duration, drain_delay, Defaults().drain_delay,
+          "after SIGTERM/SIGINT, how long calls are still answered as usual while health reports "
+          "NOT_SERVING (so load balancers move away first), 0-1h; the grace period follows");
 ABSL_FLAG(int32_t, max_concurrent_calls, Defaults().max_concurrent_calls,
           "unary calls in flight beyond which calls get RESOURCE_EXHAUSTED, 1-1048576");
 ABSL_FLAG(int32_t, max_concurrent_streams, Defaults().max_concurrent_streams,
@@ -141,6 +147,7 @@ absl::StatusOr<Server::Options> OptionsFromFlags() {
   o.max_batch_scenes = absl::GetFlag(FLAGS_max_batch_scenes);
   o.max_message_bytes = absl::GetFlag(FLAGS_max_message_bytes);
   o.grace_period = absl::GetFlag(FLAGS_grace_period);
+  o.drain_delay = absl::GetFlag(FLAGS_drain_delay);
   o.max_concurrent_calls = absl::GetFlag(FLAGS_max_concurrent_calls);
   o.max_concurrent_streams = absl::GetFlag(FLAGS_max_concurrent_streams);
   o.grpc_memory_bytes = absl::GetFlag(FLAGS_grpc_memory_bytes);

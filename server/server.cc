@@ -29,6 +29,7 @@
 #include "server/prediction_service.h"
 #include "server/protobuf_log.h"
 #include "server/stream_service.h"
+#include "util/cpu_limit.h"
 
 namespace trajpred::server {
 namespace {
@@ -138,6 +139,7 @@ absl::Status Server::Options::Validate() const {
            InRange("max_batch_scenes", max_batch_scenes, 1, 65536),
            InRange("max_message_bytes", max_message_bytes, 1024, (int64_t{1} << 31) - 1),
            InRange("grace_period", grace_period, absl::ZeroDuration(), absl::Hours(1)),
+           InRange("drain_delay", drain_delay, absl::ZeroDuration(), absl::Hours(1)),
            InRange("stream_max_streams", stream_max_streams, 0, 4096),
            InRange("max_concurrent_calls", max_concurrent_calls, 1, 1 << 20),
            InRange("max_concurrent_streams", max_concurrent_streams, 1, 1 << 20),
@@ -271,9 +273,7 @@ absl::Status Server::Serve() {
   }
   registry_->Poll(/*ignore_settle=*/true);  // the first load, before the port opens
 
-  workers_ = options_.workers > 0
-                 ? options_.workers
-                 : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  workers_ = options_.workers > 0 ? options_.workers : UsableCpus();
   InferenceQueue::Options queue_options;
   queue_options.workers = workers_;
   queue_options.max_batch = options_.max_batch;
@@ -409,10 +409,14 @@ void Server::Shutdown() {
     LogEvent("drain_started",
              {{"in_flight", absl::StrCat(service_->calls_started() - service_->calls_finished())},
               {"streams_open", absl::StrCat(stream_service_->open_streams())},
+              {"drain_delay", absl::FormatDuration(options_.drain_delay)},
               {"grace_period", absl::FormatDuration(options_.grace_period)}});
   }
   if (listener_hook_ != 0) RemoveListenerFailureHook(listener_hook_);
   if (health_ != nullptr) health_->Drain();
+  // Whoever routes calls here learns of the drain from health; until it has, calls still come
+  // and closing the port now would fail them.
+  if (serving_ && options_.drain_delay > absl::ZeroDuration()) absl::SleepFor(options_.drain_delay);
   int unary_cut = 0;
   if (grpc_server_ != nullptr) {
     const absl::Time grace_end = absl::Now() + options_.grace_period;

@@ -81,7 +81,8 @@ class Server {
     // is a path that is not a regular file.
     int64_t max_weights_bytes = int64_t{256} << 20;
 
-    // Inference threads, 0–256. Zero: one per core.
+    // Inference threads, 0–256. Zero: one per core this process may use (its CPU affinity and
+    // cgroup CPU quota, i.e. a container's CPU limit, rounded up).
     int workers = 0;
 
     // Most scenes one forward pass takes when concurrent Predict calls are batched, 1–65536.
@@ -106,6 +107,11 @@ class Server {
     // How long Shutdown() lets calls in flight finish, 0–1 h; the unary calls still running
     // then are answered UNAVAILABLE (and open streams are cancelled).
     absl::Duration grace_period = absl::Seconds(10);
+
+    // How long Shutdown() keeps answering every call as usual while health reports NOT_SERVING,
+    // 0–1 h, before the port closes and the grace period starts: the time load balancers and
+    // Kubernetes endpoints take to see the NOT_SERVING and send new calls elsewhere.
+    absl::Duration drain_delay = absl::ZeroDuration();
 
     // Resource bounds (docs/OPERATIONS.md, "Resource bounds").
     // Unary calls in flight (received, not yet answered and sent) beyond which a call gets
@@ -183,7 +189,8 @@ class Server {
   // SIGHUP asks for. Returns at once; the check runs on the watcher's thread.
   void TriggerReload();
 
-  // The drain: health turns NOT_SERVING, the port stops accepting, unary calls arriving from now
+  // The drain: health turns NOT_SERVING, calls are answered as usual for drain_delay, then the
+  // port stops accepting, unary calls arriving from now
   // on are answered UNAVAILABLE, calls in flight get up to grace_period to finish (then unary
   // calls are answered UNAVAILABLE and streams cancelled), the watcher stops and the workers
   // finish the queue; logs "drained" with the calls started, finished and cut. Metrics stay

@@ -1,5 +1,7 @@
 #include "util/cpu_limit.h"
 
+#include <sched.h>
+
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -82,7 +84,12 @@ std::optional<double> CgroupCpuQuota(absl::string_view cgroup_root,
 }
 
 int UsableCpus() {
-  const int cores = std::max(1u, std::thread::hardware_concurrency());
+  // The CPUs this process may be scheduled on (`taskset`, `docker run --cpuset-cpus`), else
+  // every online one.
+  cpu_set_t affinity;
+  const int cores = sched_getaffinity(0, sizeof(affinity), &affinity) == 0
+                        ? std::max(1, CPU_COUNT(&affinity))
+                        : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   std::optional<std::string> self = ReadSmallFile("/proc/self/cgroup");
   if (!self.has_value()) return cores;
   std::optional<double> quota = CgroupCpuQuota("/sys/fs/cgroup", *self);

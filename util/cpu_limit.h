@@ -18,8 +18,8 @@ namespace trajpred {
 std::optional<double> CgroupCpuQuota(absl::string_view cgroup_root,
                                      absl::string_view proc_self_cgroup);
 
-// Threads to run CPU-bound work on: the hardware's cores, fewer when this process's cgroup
-// quota (read from /sys/fs/cgroup and /proc/self/cgroup) allows fewer, rounded up; at least 1.
+// Threads to run CPU-bound work on: the cores this process may run on (its CPU affinity), fewer
+// when its cgroup quota (read from /sys/fs/cgroup and /proc/self/cgroup) allows fewer, rounded up; at least 1.
 int UsableCpus();
 
 }  // namespace trajpred

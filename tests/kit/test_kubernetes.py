@@ -2,6 +2,7 @@
 types (k8s_schema), names and ports that must agree do, the container's arguments start the
 real server, its probes (the image's own client) pass against it and tell a missing model from
 a dead process, and a ConfigMap update (the kubelet's symlink swap) reaches the served model."""
+import json
 import os
 import shutil
 import subprocess
@@ -155,25 +156,44 @@ def test_a_missing_model_is_unready_but_alive(tmp_path, start_server, client_bin
         assert result.returncode == 0, (name, result.stdout, result.stderr)
 
 
+def served_weights(container):
+    """The shipped file the container's --model serves (its name is the file's architecture)."""
+    name = flag(container["args"], "model").split("=", 1)[0]
+    return os.path.join(MODELS, f"{name}_us101.safetensors")
+
+
+def retagged(src, dst, note):
+    """`src` with one more metadata entry: the same weights, other bytes, so another version."""
+    with open(src, "rb") as f:
+        data = f.read()
+    size = int.from_bytes(data[:8], "little")
+    header = json.loads(data[8:8 + size])
+    header.setdefault("__metadata__", {})["deployment_note"] = note
+    encoded = json.dumps(header).encode()
+    encoded += b" " * (-len(encoded) % 8)
+    with open(dst, "wb") as f:
+        f.write(len(encoded).to_bytes(8, "little") + encoded + data[8 + size:])
+
+
 def test_a_configmap_update_reaches_the_served_model(tmp_path, start_server):
     # The kubelet's layout: model.safetensors -> ..data/model.safetensors, ..data -> ..<ts>;
     # an update writes a new ..<ts> directory and renames a new ..data link over the old one.
+    container = server_container()
     models = tmp_path / "models"
     first, second = models / "..2026_01", models / "..2026_02"
     first.mkdir(parents=True)
     second.mkdir()
-    shutil.copy(os.path.join(MODELS, "cnn_lstm_us101.safetensors"), first / "model.safetensors")
-    shutil.copy(os.path.join(MODELS, "vanilla_lstm_us101.safetensors"),
-                second / "model.safetensors")
+    shutil.copy(served_weights(container), first / "model.safetensors")
+    retagged(served_weights(container), second / "model.safetensors", "the second ConfigMap")
     os.symlink("..2026_01", models / "..data")
     os.symlink("..data/model.safetensors", models / "model.safetensors")
-    server = start_server(*local_args(server_container()["args"], str(models)))
+    server = start_server(*local_args(container["args"], str(models)))
     with tc.Client(server.target) as client:
-        assert client.model_info().architecture == "cnn_lstm"
+        before = client.model_info().version
         os.symlink("..2026_02", models / "..data_tmp")
         os.rename(models / "..data_tmp", models / "..data")
         deadline = time.monotonic() + 20
-        while client.model_info().architecture != "vanilla_lstm":
+        while client.model_info().version == before:
             assert time.monotonic() < deadline, "the swapped weights were not loaded in 20 s"
             time.sleep(0.1)
 

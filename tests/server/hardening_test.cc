@@ -15,6 +15,7 @@
 #include <mutex>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "client/generated_scenes.h"
@@ -308,6 +309,51 @@ TEST_F(HardeningTest, RunningOutOfFileDescriptorsDrainsAndExitsForARestart) {
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
   EXPECT_TRUE(stub->ListModels(&ctx, v1::ListModelsRequest(), &models).ok());
+}
+
+// During --drain_delay health says NOT_SERVING (endpoints and balancers move away) while calls,
+// also on new connections, are still answered OK; the port closes only after it.
+TEST_F(HardeningTest, TheDrainDelayAnswersCallsWhileHealthIsNotServing) {
+  Server::Options o = Options();
+  o.drain_delay = absl::Seconds(2);
+  o.grace_period = absl::Seconds(1);
+  std::unique_ptr<Server> server = Start(o);
+  ASSERT_NE(server, nullptr);
+  const int port = server->port();
+  auto status_of = [port](const std::string& service) {
+    auto health = grpc::health::v1::Health::NewStub(Channel(port));
+    grpc::health::v1::HealthCheckRequest request;
+    request.set_service(service);
+    grpc::health::v1::HealthCheckResponse response;
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+    const grpc::Status s = health->Check(&ctx, request, &response);
+    return s.ok() ? response.status() : grpc::health::v1::HealthCheckResponse::UNKNOWN;
+  };
+  auto predict = [port] {
+    auto stub = v1::TrajectoryPredictor::NewStub(Channel(port));
+    std::mt19937_64 rng(2);
+    v1::PredictRequest request;
+    *request.mutable_scene() = client::GenerateScene(rng);
+    v1::PredictResponse response;
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+    return stub->Predict(&ctx, request, &response);
+  };
+  ASSERT_EQ(status_of(""), grpc::health::v1::HealthCheckResponse::SERVING);
+  const auto start = std::chrono::steady_clock::now();
+  std::thread shutdown([&server] { server->Shutdown(); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_EQ(status_of(""), grpc::health::v1::HealthCheckResponse::NOT_SERVING);
+  EXPECT_EQ(status_of("trajpred.v1.TrajectoryPredictor"),
+            grpc::health::v1::HealthCheckResponse::NOT_SERVING);
+  const grpc::Status during = predict();
+  EXPECT_TRUE(during.ok()) << during.error_code() << " " << during.error_message();
+  shutdown.join();
+  EXPECT_GE(std::chrono::steady_clock::now() - start, std::chrono::seconds(2))
+      << "the port closed before the drain delay was over";
+  const grpc::Status after = predict();
+  EXPECT_EQ(after.error_code(), grpc::StatusCode::UNAVAILABLE) << after.error_message();
 }
 
 }  // namespace

@@ -60,6 +60,7 @@ TEST_F(ServerCliTest, EveryBadFlagIsAUsageErrorNamingIt) {
       {"--reload_interval=-1s", "--reload_interval must be between 0 and 24h, got -1s"},
       {"--reload_interval=1", "--reload_interval=1: Illegal value"},
       {"--grace_period=2h", "--grace_period must be between 0 and 1h, got 2h"},
+      {"--drain_delay=61m", "--drain_delay must be between 0 and 1h, got 1h1m"},
       {"--stream_forget_after=0", "--stream_forget_after must be more than 0"},
       {"--max_delay=5s", "--max_delay must be between 0 and 1s, got 5s"},
       // The typed flag: this value used to be read without its status checked.

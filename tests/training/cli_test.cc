@@ -253,18 +253,10 @@ TEST_F(CliTest, PredictRefusesWhatTheServerRefuses) {
 }
 
 TEST_F(CliTest, PredictRefusesANonFiniteFuture) {
-  // Weights that pass the loader's canary scene but overflow on a scene of larger coordinates
-  // (every tensor of a vanilla LSTM scaled up).
-  TensorMap tensors = TensorsFromParams(InitParams(Architecture::kVanillaLstm, 1));
-  for (auto& [name, tensor] : tensors) {
-    for (float& v : tensor.data) v *= 2e18f;
-  }
-  absl::StatusOr<ModelParams<float>> params =
-      ParamsFromTensors(Architecture::kVanillaLstm, tensors);
-  ASSERT_TRUE(params.ok()) << params.status();
-  const std::string weights = dir_ + "/overflow.safetensors";
-  ASSERT_TRUE(SaveModelFile(weights, *params, {}).ok());
-  ASSERT_TRUE(LoadModelFile(weights).ok());
+  // Weights that pass the loader's canary scene but overflow on a scene of larger coordinates:
+  // the input embedding of a vanilla LSTM scaled up until the far scene's embedding is ±inf (and
+  // the gates NaN) while the canary's is finite. (Scaling every tensor overflows inside the sums
+  // instead, which an FMA kernel keeps finite as ±inf saturating the gates.)
   // Nine tracks 3,000 ft (914 m) long ending at the ego's position now, lanes 12 ft apart.
   std::vector<float> feet(kSceneFloats);
   std::string json = "{\"tracks\": [";
@@ -279,9 +271,21 @@ TEST_F(CliTest, PredictRefusesANonFiniteFuture) {
     absl::StrAppend(&json, "]");
   }
   absl::StrAppend(&json, "]}");
-  std::vector<float> future(kFutureFloats);
-  ASSERT_TRUE(MakePredictor(*params)->Predict(feet, absl::MakeSpan(future)).ok());
-  ASSERT_FALSE(std::isfinite(future[0]));  // the premise of the test
+  const std::string weights = dir_ + "/overflow.safetensors";
+  bool overflows = false;
+  for (float scale = 1e30f; scale < 1e38f && !overflows; scale *= 2) {
+    TensorMap tensors = TensorsFromParams(InitParams(Architecture::kVanillaLstm, 1));
+    for (float& v : tensors.at("emb.weight").data) v *= scale;
+    absl::StatusOr<ModelParams<float>> params =
+        ParamsFromTensors(Architecture::kVanillaLstm, tensors);
+    ASSERT_TRUE(params.ok()) << params.status();
+    ASSERT_TRUE(SaveModelFile(weights, *params, {}).ok());
+    if (!LoadModelFile(weights).ok()) continue;  // the canary overflows too
+    std::vector<float> future(kFutureFloats);
+    ASSERT_TRUE(MakePredictor(*params)->Predict(feet, absl::MakeSpan(future)).ok());
+    overflows = !std::isfinite(future[0]);
+  }
+  ASSERT_TRUE(overflows) << "no scale overflows on the far scene alone";  // the premise
   std::ofstream(dir_ + "/far.json") << json;
 
   EXPECT_EQ(Run(absl::StrCat("predict --weights ", weights, " --scene ", dir_, "/far.json")), 1);
