@@ -17,6 +17,7 @@ Command PredictCommand();
 Command DatasetCommand();
 Command TrainCommand();
 Command EvaluateCommand();
+Command CrossvalCommand();
 Command PlotCommand();
 
 inline int CommandUsageError(absl::string_view command, absl::string_view message) {

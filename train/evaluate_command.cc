@@ -15,6 +15,7 @@
 #include "model/training/evaluation.h"
 #include "model/weights/model_file.h"
 #include "train/commands.h"
+#include "train/in_sample.h"
 #include "train/shared_flags.h"
 #include "util/file_io.h"
 
@@ -31,6 +32,7 @@ struct Row {
   std::string model;  // architecture
   std::string file;   // empty for the baseline
   Evaluation eval;
+  std::optional<size_t> in_sample;  // pieces whose ego the weights were trained on
 };
 
 std::string Cell(double v) { return std::isnan(v) ? "–" : absl::StrFormat("%.4f", v); }
@@ -74,11 +76,19 @@ int Run(const std::vector<std::string>& args) {
     if (!model.ok()) return fail(model.status());
     absl::StatusOr<Evaluation> e = Evaluate(*model->predictor, *data, split);
     if (!e.ok()) return fail(e.status());
-    rows.push_back({std::string(ArchitectureName(model->architecture)), file, *e});
+    const std::vector<size_t> pieces = PiecesOf(*data, split);
+    absl::StatusOr<std::optional<size_t>> in_sample = CountInSample(model->metadata, *data, pieces);
+    if (!in_sample.ok()) return fail(in_sample.status());
+    if (const std::string message =
+            InSampleMessage(file, *in_sample, pieces.size(), absl::StrCat(subset, " pieces"));
+        !message.empty()) {
+      std::fprintf(stderr, "trajpred evaluate: %s", message.c_str());
+    }
+    rows.push_back({std::string(ArchitectureName(model->architecture)), file, *e, *in_sample});
   }
   absl::StatusOr<Evaluation> baseline = Evaluate(*MakeConstantVelocityPredictor(), *data, split);
   if (!baseline.ok()) return fail(baseline.status());
-  rows.push_back({"constant_velocity", "", *baseline});
+  rows.push_back({"constant_velocity", "", *baseline, std::nullopt});
 
   std::string md = absl::StrCat("RMSE (m) on the ", subset, " pieces of ", dataset_path, "\n\n");
   MarkdownTable(md, rows, -1);
@@ -97,7 +107,10 @@ int Run(const std::vector<std::string>& args) {
     }
     nlohmann::json entry = {
         {"model", r.model}, {"all", RmseJson(r.eval.all)}, {"by_phase", phases}};
-    if (!r.file.empty()) entry["weights"] = r.file;
+    if (!r.file.empty()) {
+      entry["weights"] = r.file;
+      entry["in_sample_pieces"] = r.in_sample ? nlohmann::json(*r.in_sample) : nlohmann::json();
+    }
     json["models"].push_back(entry);
   }
   std::fputs(md.c_str(), stdout);
@@ -118,7 +131,8 @@ Command EvaluateCommand() {
           "RMSE table (1-5 s, by lane-change phase) of weights files and the baseline",
           "usage: trajpred evaluate --dataset=FILE [--weights=A.safetensors,B.safetensors]\n"
           "RMSE in metres at 1-5 s of each weights file and of the constant-velocity baseline, "
-          "overall and by phase of the lane change, as Markdown and JSON.",
+          "overall and by phase of the lane change, as Markdown and JSON. Warns, naming the "
+          "count, when pieces have an ego a weights file was trained on (from its metadata).",
           {"dataset", "weights", "subset", "json"},
           Run};
 }

@@ -3,12 +3,12 @@
 #include "util/flags.h"
 
 int main(int argc, char** argv) {
-  const trajpred::Command commands[] = {trajpred::PredictCommand(), trajpred::DatasetCommand(),
-                                        trajpred::TrainCommand(), trajpred::EvaluateCommand(),
-                                        trajpred::PlotCommand()};
+  const trajpred::Command commands[] = {trajpred::PredictCommand(),  trajpred::DatasetCommand(),
+                                        trajpred::TrainCommand(),    trajpred::EvaluateCommand(),
+                                        trajpred::CrossvalCommand(), trajpred::PlotCommand()};
   return trajpred::RunCommand(argc, argv, "trajpred",
                               "usage: trajpred COMMAND [flags]\n"
                               "The offline CLI: NGSIM files to datasets, training, evaluation, "
-                              "figures and one-off predictions.",
+                              "cross-validation, figures and one-off predictions.",
                               commands);
 }

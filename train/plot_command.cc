@@ -22,6 +22,7 @@
 #include "model/training/evaluation.h"
 #include "model/weights/model_file.h"
 #include "train/commands.h"
+#include "train/in_sample.h"
 #include "train/shared_flags.h"
 #include "util/file_io.h"
 
@@ -37,7 +38,9 @@ constexpr char kName[] = "plot";
 
 struct Model {
   std::string name;
+  std::string file;
   std::shared_ptr<const Predictor> predictor;
+  std::map<std::string, std::string> metadata;
 };
 
 const char* ColourOf(const std::string& model) {
@@ -181,7 +184,8 @@ int Run(const std::vector<std::string>& args) {
   for (const std::string& file : absl::GetFlag(FLAGS_weights)) {
     absl::StatusOr<LoadedModel> m = LoadModelFile(file);
     if (!m.ok()) return fail(m.status());
-    models.push_back({std::string(ArchitectureName(m->architecture)), m->predictor});
+    models.push_back(
+        {std::string(ArchitectureName(m->architecture)), file, m->predictor, m->metadata});
   }
 
   // Test pieces of each lane-changing ego, by phase: (source, period, vehicle) → pieces.
@@ -208,6 +212,17 @@ int Run(const std::vector<std::string>& args) {
         "no ", wanted ? absl::StrCat("test pieces of vehicle ", *wanted) : "lane-changing test ego",
         " with pieces before, during and after its change (a dataset of --egos lane-change is "
         "needed)")));
+  }
+  std::vector<size_t> drawn;
+  for (const std::vector<size_t>& pieces : *chosen)
+    drawn.insert(drawn.end(), pieces.begin(), pieces.end());
+  for (const Model& m : models) {
+    absl::StatusOr<std::optional<size_t>> in_sample = CountInSample(m.metadata, *data, drawn);
+    if (!in_sample.ok()) return fail(in_sample.status());
+    const std::string message = InSampleMessage(
+        m.file, *in_sample, drawn.size(),
+        absl::StrCat("pieces of the plotted vehicle ", data->pieces[drawn.front()].vehicle_id));
+    if (!message.empty()) std::fprintf(stderr, "trajpred plot: %s", message.c_str());
   }
   if (std::error_code error; !std::filesystem::create_directories(dir, error) && error) {
     return fail(absl::InternalError(
@@ -251,7 +266,8 @@ Command PlotCommand() {
           "figures (SVG) of a lane change: histories, truth, each model's prediction",
           "usage: trajpred plot --dataset=FILE --weights=A.safetensors[,B...] [--out_dir=DIR]\n"
           "Draws one lane-changing test ego before, during and after its change, like the "
-          "paper's Figures 2-4.",
+          "paper's Figures 2-4. Warns when the drawn vehicle is one a weights file was trained on "
+          "(from its metadata).",
           {"dataset", "weights", "out_dir", "vehicle"},
           Run};
 }

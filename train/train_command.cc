@@ -17,16 +17,16 @@
 #include "model/training/trainer.h"
 #include "model/weights/model_file.h"
 #include "train/commands.h"
+#include "train/in_sample.h"
 #include "train/shared_flags.h"
+#include "train/training_flags.h"
 #include "util/version.h"
 
 ABSL_FLAG(std::string, arch, "",
           "architecture: cnn_lstm, fc_lstm, interaction_only or vanilla_lstm");
-ABSL_FLAG(int32_t, epochs, 20, "passes over the training pieces (1 to 100000)");
-ABSL_FLAG(int32_t, batch, 8, "pieces per Adam step (1 to 65536)");
-ABSL_FLAG(double, lr, 0.001, "Adam learning rate (positive, finite)");
 ABSL_FLAG(std::string, csv, "",
-          "per-epoch CSV to write (epoch, loss, seconds, test RMSE with --validate)");
+          "per-epoch CSV to write (epoch, loss, seconds, validation RMSE with --validation, test "
+          "RMSE with --validate)");
 ABSL_FLAG(std::string, checkpoint, "",
           "checkpoint written after every epoch and resumed from if present");
 ABSL_FLAG(bool, validate, false,
@@ -46,6 +46,13 @@ std::string Duration(double seconds) {
 
 int Fail(const absl::Status& s) { return CommandFailure(kName, s.message()); }
 
+std::vector<std::string> TrainFlags() {
+  std::vector<std::string> flags = {"dataset", "arch", "out"};
+  for (std::string& f : TrainingFlagNames()) flags.push_back(std::move(f));
+  for (const char* f : {"csv", "checkpoint", "validate", "quiet"}) flags.push_back(f);
+  return flags;
+}
+
 int Run(const std::vector<std::string>& args) {
   if (int code; StrayArgument(kName, args, &code)) return code;
   const std::string dataset_path = absl::GetFlag(FLAGS_dataset);
@@ -53,27 +60,13 @@ int Run(const std::vector<std::string>& args) {
   if (dataset_path.empty()) return CommandUsageError(kName, "--dataset is required");
   if (out_path.empty()) return CommandUsageError(kName, "--out is required");
   if (absl::GetFlag(FLAGS_arch).empty()) return CommandUsageError(kName, "--arch is required");
-  TrainOptions options;
+  absl::StatusOr<TrainOptions> parsed = TrainOptionsFromFlags();
+  if (!parsed.ok()) return CommandUsageError(kName, parsed.status().message());
+  TrainOptions options = *std::move(parsed);
   absl::StatusOr<Architecture> arch = ParseArchitecture(absl::GetFlag(FLAGS_arch));
   if (!arch.ok())
     return CommandUsageError(kName, absl::StrCat("--arch: ", arch.status().message()));
   options.arch = *arch;
-  options.epochs = absl::GetFlag(FLAGS_epochs);
-  options.batch = absl::GetFlag(FLAGS_batch);
-  options.lr = absl::GetFlag(FLAGS_lr);
-  options.seed = absl::GetFlag(FLAGS_seed);
-  if (options.epochs < 1 || options.epochs > 100000) {
-    return CommandUsageError(
-        kName, absl::StrCat("--epochs must be between 1 and 100000, got ", options.epochs));
-  }
-  if (options.batch < 1 || options.batch > 65536) {
-    return CommandUsageError(
-        kName, absl::StrCat("--batch must be between 1 and 65536, got ", options.batch));
-  }
-  if (!std::isfinite(options.lr) || options.lr <= 0) {
-    return CommandUsageError(kName,
-                             absl::StrCat("--lr must be positive and finite, got ", options.lr));
-  }
   options.checkpoint_path = absl::GetFlag(FLAGS_checkpoint);
   options.validate = absl::GetFlag(FLAGS_validate);
 
@@ -87,18 +80,26 @@ int Run(const std::vector<std::string>& args) {
     csv = std::fopen(csv_path.c_str(), "w");
     if (csv == nullptr)
       return Fail(absl::NotFoundError(absl::StrCat("--csv: cannot write '", csv_path, "'")));
-    std::fprintf(csv, "epoch,train_loss,seconds%s\n",
+    std::fprintf(csv, "epoch,train_loss,seconds%s%s\n",
+                 options.validation_fraction > 0 ? ",validation_rmse_1s_m,validation_rmse_2s_m,"
+                                                   "validation_rmse_3s_m,validation_rmse_4s_m,"
+                                                   "validation_rmse_5s_m"
+                                                 : "",
                  options.validate
                      ? ",test_rmse_1s_m,test_rmse_2s_m,test_rmse_3s_m,test_rmse_4s_m,test_rmse_5s_m"
                      : "");
   }
   const bool quiet = absl::GetFlag(FLAGS_quiet);
-  std::fprintf(stderr,
-               "trajpred train: %s on %zu training pieces (%zu test), %d epochs, batch %d, lr %g, "
-               "seed %llu\n",
-               std::string(ArchitectureName(options.arch)).c_str(), train_pieces, test_pieces,
-               options.epochs, options.batch, options.lr,
-               static_cast<unsigned long long>(options.seed));
+  std::fprintf(
+      stderr,
+      "trajpred train: %s, recipe %s, on %zu training pieces (%zu test), %d epochs%s, "
+      "batch %d, lr %g, seed %llu\n",
+      std::string(ArchitectureName(options.arch)).c_str(), options.recipe.c_str(), train_pieces,
+      test_pieces, options.epochs,
+      options.early_stopping > 0
+          ? absl::StrCat(" at most (early stopping, patience ", options.early_stopping, ")").c_str()
+          : "",
+      options.batch, options.lr, static_cast<unsigned long long>(options.seed));
   double last_print = -1;
   TrainCallbacks callbacks;
   callbacks.on_batch = [&](const TrainProgress& p) {
@@ -111,16 +112,20 @@ int Run(const std::vector<std::string>& args) {
   };
   callbacks.on_epoch = [&](const EpochRecord& r) {
     std::string rmse;
-    if (r.test_rmse) {
-      rmse = absl::StrFormat("  test RMSE 1–5 s: %.3f %.3f %.3f %.3f %.3f m", (*r.test_rmse)[0],
-                             (*r.test_rmse)[1], (*r.test_rmse)[2], (*r.test_rmse)[3],
-                             (*r.test_rmse)[4]);
-    }
+    auto append = [&rmse](const char* what, const std::array<double, kHorizons>& v) {
+      absl::StrAppendFormat(&rmse, "  %s RMSE 1–5 s: %.3f %.3f %.3f %.3f %.3f m", what, v[0], v[1],
+                            v[2], v[3], v[4]);
+    };
+    if (r.validation_rmse) append("validation", *r.validation_rmse);
+    if (r.test_rmse) append("test", *r.test_rmse);
     if (!quiet) std::fprintf(stderr, "\r\033[K");
     std::fprintf(stderr, "epoch %d: loss %.6g (%.1f s)%s\n", r.epoch, r.train_loss, r.seconds,
                  rmse.c_str());
     if (csv != nullptr) {
       std::fprintf(csv, "%d,%.9g,%.3f", r.epoch, r.train_loss, r.seconds);
+      if (r.validation_rmse) {
+        for (double v : *r.validation_rmse) std::fprintf(csv, ",%.6f", v);
+      }
       if (r.test_rmse) {
         for (double v : *r.test_rmse) std::fprintf(csv, ",%.6f", v);
       }
@@ -142,13 +147,22 @@ int Run(const std::vector<std::string>& args) {
       {"split", data->options.count("split") ? data->options.at("split") : "unknown"},
       {"train_pieces", absl::StrCat(train_pieces)},
       {"test_pieces", absl::StrCat(test_pieces)},
-      {"epochs", absl::StrCat(options.epochs)},
-      {"batch", absl::StrCat(options.batch)},
-      {"lr", absl::StrFormat("%g", options.lr)},
-      {"seed", absl::StrCat(options.seed)},
       {"loss", "20*dx^2 + 0.5*dy^2 (feet), mean"},
       {"final_train_loss", absl::StrFormat("%.6g", result->history.back().train_loss)},
+      {"epochs_run", absl::StrCat(result->history.size())},
+      {"weights_epoch", absl::StrCat(result->best_epoch)},
+      {kTrainingEgosKey, TrainingEgosRecord(*data, PiecesOf(*data, Split::kTrain))},
   };
+  metadata.merge(RecipeMetadata(options));
+  if (!result->validation_pieces.empty()) {
+    metadata["validation_pieces"] = absl::StrCat(result->validation_pieces.size());
+    const EpochRecord& chosen = result->history[result->best_epoch - 1];
+    if (chosen.validation_rmse) {
+      nlohmann::json v = nlohmann::json::array();
+      for (double x : *chosen.validation_rmse) v.push_back(std::round(x * 1e4) / 1e4);
+      metadata["validation_rmse_m_1s_to_5s"] = v.dump();
+    }
+  }
   nlohmann::json sources = nlohmann::json::array();
   for (const DatasetSource& src : data->sources) {
     // Datasets written before paths were recorded portably may hold absolute ones.
@@ -172,23 +186,23 @@ int Run(const std::vector<std::string>& args) {
   if (absl::Status s = SaveModelFile(out_path, result->params, metadata); !s.ok()) {
     return Fail(s);
   }
-  std::fprintf(stderr, "wrote %s\n", out_path.c_str());
+  std::fprintf(stderr, "wrote %s (the weights of epoch %d of %zu)\n", out_path.c_str(),
+               result->best_epoch, result->history.size());
   return 0;
 }
 
 }  // namespace
 
 Command TrainCommand() {
-  return {kName,
-          "train one architecture on a dataset file and write its weights",
+  return {kName, "train one architecture on a dataset file and write its weights",
           "usage: trajpred train --dataset=FILE --arch=ARCH --out=FILE [flags]\n"
           "Trains on the dataset's training pieces (Adam, loss 20 dx^2 + 0.5 dy^2 in feet) and "
           "writes a servable weights file whose metadata records the dataset (path, SHA-256 of "
           "its pieces, options, sources), the options, the trainer's version and commit, and the "
-          "test RMSE.",
-          {"dataset", "arch", "out", "epochs", "batch", "lr", "seed", "csv", "checkpoint",
-           "validate", "quiet"},
-          Run};
+          "test RMSE. --recipe=paper (the default) is the paper's protocol; --recipe=improved "
+          "adds early stopping on validation vehicles, AdamW, mirror and neighbour noise; the "
+          "recipe and every value it set are recorded too, with the epoch the weights are from.",
+          TrainFlags(), Run};
 }
 
 }  // namespace trajpred

@@ -21,6 +21,7 @@ void Adam::Step(ModelParams<float>& params, const ModelParams<float>& grads) {
   const float step_size = static_cast<float>(options_.lr / bias1);
   const float bias2_sqrt_f = static_cast<float>(bias2_sqrt);
   const float eps = static_cast<float>(options_.eps);
+  const float decay = static_cast<float>(1 - options_.lr * options_.weight_decay);
   std::vector<ParamTensor<float>> p = ParamTensorsOf(params);
   std::vector<ParamTensor<float>> m = ParamTensorsOf(m_);
   std::vector<ParamTensor<float>> v = ParamTensorsOf(v_);
@@ -29,6 +30,7 @@ void Adam::Step(ModelParams<float>& params, const ModelParams<float>& grads) {
     using Array = Eigen::Map<Eigen::ArrayXf>;
     Array pa(p[t].data, p[t].size), ma(m[t].data, m[t].size), va(v[t].data, v[t].size);
     const Eigen::Map<const Eigen::ArrayXf> ga(g[t].data, g[t].size);
+    if (options_.weight_decay != 0) pa *= decay;
     ma = ma * beta1 + one_minus_beta1 * ga;
     va = va * beta2 + one_minus_beta2 * ga * ga;
     pa -= step_size * ma / (va.sqrt() / bias2_sqrt_f + eps);

@@ -1,5 +1,7 @@
 // Adam (Kingma & Ba) exactly as PyTorch 1.13's torch.optim.Adam computes it without weight
-// decay or amsgrad: bias corrections in double, the element-wise update in float.
+// decay or amsgrad: bias corrections in double, the element-wise update in float. With a
+// weight decay it is torch.optim.AdamW: every parameter (biases too) is first multiplied by
+// 1 − lr·weight_decay, decoupled from the gradient and its moments (Loshchilov & Hutter).
 #ifndef TRAJPRED_MODEL_TRAINING_ADAM_H_
 #define TRAJPRED_MODEL_TRAINING_ADAM_H_
 
@@ -14,6 +16,7 @@ struct AdamOptions {
   double beta1 = 0.9;
   double beta2 = 0.999;
   double eps = 1e-8;
+  double weight_decay = 0;  // AdamW's; 0 is plain Adam
 };
 
 class Adam {

@@ -38,7 +38,8 @@ absl::Status GetAll(const TensorMap& in, const std::string& prefix, ModelParams<
   return absl::OkStatus();
 }
 
-// One line per epoch: "epoch,loss,seconds[,rmse1..rmse5]", doubles printed to round-trip.
+// One line per epoch: "epoch,loss,seconds[,test1..test5][:val1,..,val5]", doubles printed to
+// round-trip.
 std::string HistoryText(const std::vector<EpochRecord>& history) {
   std::vector<std::string> lines;
   for (const EpochRecord& r : history) {
@@ -46,22 +47,38 @@ std::string HistoryText(const std::vector<EpochRecord>& history) {
     if (r.test_rmse) {
       for (double v : *r.test_rmse) absl::StrAppendFormat(&line, ",%.17g", v);
     }
+    if (r.validation_rmse) {
+      absl::StrAppendFormat(&line, ":%s",
+                            absl::StrJoin(*r.validation_rmse, ",", [](std::string* out, double v) {
+                              absl::StrAppendFormat(out, "%.17g", v);
+                            }));
+    }
     lines.push_back(line);
   }
   return absl::StrJoin(lines, ";");
+}
+
+bool ParseRmse(const std::vector<std::string>& fields, size_t first,
+               std::array<double, kHorizons>& out) {
+  for (int h = 0; h < kHorizons; ++h) {
+    if (!absl::SimpleAtod(fields[first + h], &out[h])) return false;
+  }
+  return true;
 }
 
 absl::StatusOr<std::vector<EpochRecord>> ParseHistory(const std::string& text) {
   std::vector<EpochRecord> out;
   if (text.empty()) return out;
   for (absl::string_view line : absl::StrSplit(text, ';')) {
-    std::vector<std::string> f = absl::StrSplit(line, ',');
+    std::vector<std::string> parts = absl::StrSplit(line, absl::MaxSplits(':', 1));
+    std::vector<std::string> f = absl::StrSplit(parts[0], ',');
     EpochRecord r;
     bool ok = (f.size() == 3 || f.size() == 3 + kHorizons) && absl::SimpleAtoi(f[0], &r.epoch) &&
               absl::SimpleAtod(f[1], &r.train_loss) && absl::SimpleAtod(f[2], &r.seconds);
-    if (ok && f.size() > 3) {
-      r.test_rmse.emplace();
-      for (int h = 0; h < kHorizons; ++h) ok = ok && absl::SimpleAtod(f[3 + h], &(*r.test_rmse)[h]);
+    if (ok && f.size() > 3) ok = ParseRmse(f, 3, r.test_rmse.emplace());
+    if (ok && parts.size() > 1) {
+      std::vector<std::string> v = absl::StrSplit(parts[1], ',');
+      ok = v.size() == kHorizons && ParseRmse(v, 0, r.validation_rmse.emplace());
     }
     if (!ok) return absl::InvalidArgumentError(absl::StrCat("bad history line '", line, "'"));
     out.push_back(r);
@@ -76,6 +93,7 @@ absl::Status SaveCheckpoint(const std::string& path, const Checkpoint& c) {
   PutAll(contents.tensors, "param/", c.params);
   PutAll(contents.tensors, "adam_m/", c.adam_m);
   PutAll(contents.tensors, "adam_v/", c.adam_v);
+  if (c.best) PutAll(contents.tensors, "best/", *c.best);
   contents.metadata = c.run;
   contents.metadata["kind"] = kKind;
   contents.metadata["adam_steps"] = absl::StrCat(c.adam_steps);
@@ -100,6 +118,11 @@ absl::StatusOr<Checkpoint> LoadCheckpoint(const std::string& path, const ModelPa
   for (auto [prefix, target] : {std::pair{"param/", &c.params}, std::pair{"adam_m/", &c.adam_m},
                                 std::pair{"adam_v/", &c.adam_v}}) {
     if (absl::Status s = GetAll(contents->tensors, prefix, *target); !s.ok()) return fail(s);
+  }
+  if (contents->tensors.lower_bound("best/") != contents->tensors.end() &&
+      contents->tensors.lower_bound("best/")->first.starts_with("best/")) {
+    c.best = like;
+    if (absl::Status s = GetAll(contents->tensors, "best/", *c.best); !s.ok()) return fail(s);
   }
   if (!absl::SimpleAtoi(meta["adam_steps"], &c.adam_steps) || c.adam_steps < 0) {
     return fail(absl::InvalidArgumentError("bad adam_steps"));

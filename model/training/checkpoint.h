@@ -1,7 +1,8 @@
 // A training checkpoint: everything a rerun needs to continue exactly where a run stopped (the
 // parameters, Adam's state, the epochs done and their records), and what it must match to be
-// resumed (architecture, seed, batch size, learning rate, dataset checksum). Stored as
-// safetensors (1-D F32 tensors "param/…", "adam_m/…", "adam_v/…" in the layers' layouts),
+// resumed (architecture, seed, batch size, learning rate, dataset checksum, and the options of
+// validation, regularisation and augmentation that are not off). Stored as safetensors (1-D F32
+// tensors "param/…", "adam_m/…", "adam_v/…", with early stopping "best/…", in the layers' layouts),
 // written atomically, so a crash mid-write leaves the previous checkpoint intact.
 #ifndef TRAJPRED_MODEL_TRAINING_CHECKPOINT_H_
 #define TRAJPRED_MODEL_TRAINING_CHECKPOINT_H_
@@ -24,7 +25,9 @@ struct EpochRecord {
   int epoch = 0;          // 1-based
   double train_loss = 0;  // mean paper loss over the epoch's batches (feet², weighted)
   double seconds = 0;     // wall time of the epoch's training steps
-  std::optional<std::array<double, kHorizons>> test_rmse;  // metres, when validation was asked
+  std::optional<std::array<double, kHorizons>> test_rmse;  // metres, when monitoring was asked
+  // Metres on the validation vehicles held out of the training pieces, when there are any.
+  std::optional<std::array<double, kHorizons>> validation_rmse;
 };
 
 struct Checkpoint {
@@ -33,6 +36,7 @@ struct Checkpoint {
   ModelParams<float> adam_v;
   int64_t adam_steps = 0;
   std::vector<EpochRecord> history;        // one per epoch done
+  std::optional<ModelParams<float>> best;  // early stopping: the best validation epoch's weights
   std::map<std::string, std::string> run;  // what a resume must match
 };
 

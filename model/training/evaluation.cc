@@ -60,18 +60,38 @@ std::vector<size_t> PiecesOf(const Dataset& data, Split split) {
   return out;
 }
 
-absl::StatusOr<Evaluation> Evaluate(const Predictor& predictor, const Dataset& data, Split split) {
-  const std::vector<size_t> indices = PiecesOf(data, split);
-  if (indices.empty()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "the dataset has no ", split == Split::kTest ? "test" : "training", " pieces"));
-  }
+namespace {
+
+absl::StatusOr<std::vector<float>> PredictPieces(const Predictor& predictor, const Dataset& data,
+                                                 const std::vector<size_t>& indices) {
   std::vector<float> scenes(indices.size() * kSceneFloats);
   for (size_t k = 0; k < indices.size(); ++k) {
     std::copy_n(data.scene(indices[k]), kSceneFloats, scenes.data() + k * kSceneFloats);
   }
   std::vector<float> predicted(indices.size() * kFutureFloats);
   if (absl::Status s = predictor.Predict(scenes, absl::MakeSpan(predicted)); !s.ok()) return s;
+  return predicted;
+}
+
+}  // namespace
+
+absl::StatusOr<Rmse> EvaluatePieces(const Predictor& predictor, const Dataset& data,
+                                    const std::vector<size_t>& indices) {
+  if (indices.empty()) return absl::InvalidArgumentError("no pieces to evaluate");
+  absl::StatusOr<std::vector<float>> predicted = PredictPieces(predictor, data, indices);
+  if (!predicted.ok()) return predicted.status();
+  return RmseOf(data, indices, predicted->data());
+}
+
+absl::StatusOr<Evaluation> Evaluate(const Predictor& predictor, const Dataset& data, Split split) {
+  const std::vector<size_t> indices = PiecesOf(data, split);
+  if (indices.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "the dataset has no ", split == Split::kTest ? "test" : "training", " pieces"));
+  }
+  absl::StatusOr<std::vector<float>> prediction = PredictPieces(predictor, data, indices);
+  if (!prediction.ok()) return prediction.status();
+  const std::vector<float>& predicted = *prediction;
   Evaluation e;
   e.all = RmseOf(data, indices, predicted.data());
   for (int ph = 0; ph < kPhases; ++ph) {

@@ -47,6 +47,10 @@ struct Evaluation {
 // Indices of the pieces on one side of the split.
 std::vector<size_t> PiecesOf(const Dataset& data, Split split);
 
+// RMSE of `predictor` over the pieces listed in `indices`. InvalidArgument when it is empty.
+absl::StatusOr<Rmse> EvaluatePieces(const Predictor& predictor, const Dataset& data,
+                                    const std::vector<size_t>& indices);
+
 // Predicts every piece of `split` with `predictor` and evaluates it. InvalidArgument when that
 // side of the split is empty.
 absl::StatusOr<Evaluation> Evaluate(const Predictor& predictor, const Dataset& data, Split split);

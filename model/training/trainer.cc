@@ -4,7 +4,9 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <numeric>
+#include <optional>
 #include <random>
 
 #include "absl/status/status.h"
@@ -12,9 +14,11 @@
 #include "absl/strings/str_format.h"
 #include "model/core/predictor.h"
 #include "model/training/adam.h"
+#include "model/training/augmentation.h"
 #include "model/training/evaluation.h"
 #include "model/training/model_gradients.h"
 #include "model/training/param_tensors.h"
+#include "model/training/vehicle_folds.h"
 #include "model/weights/sha256.h"
 
 namespace trajpred {
@@ -27,12 +31,59 @@ double SecondsSince(Clock::time_point start) {
 }
 
 // The options a checkpoint must have been written with to be resumed by this run.
+// Options that are off do not enter, so checkpoints of runs without them stay resumable.
 std::map<std::string, std::string> RunKeys(const Dataset& data, const TrainOptions& o) {
-  return {{"architecture", std::string(ArchitectureName(o.arch))},
-          {"seed", absl::StrCat(o.seed)},
-          {"batch", absl::StrCat(o.batch)},
-          {"lr", absl::StrFormat("%.17g", o.lr)},
-          {"dataset_sha256", DatasetChecksum(data)}};
+  std::map<std::string, std::string> keys = {
+      {"architecture", std::string(ArchitectureName(o.arch))},
+      {"seed", absl::StrCat(o.seed)},
+      {"batch", absl::StrCat(o.batch)},
+      {"lr", absl::StrFormat("%.17g", o.lr)},
+      {"dataset_sha256", DatasetChecksum(data)}};
+  if (o.validation_fraction != 0) {
+    keys["validation_fraction"] = absl::StrFormat("%.17g", o.validation_fraction);
+  }
+  if (o.early_stopping != 0) keys["early_stopping"] = absl::StrCat(o.early_stopping);
+  if (o.weight_decay != 0) keys["weight_decay"] = absl::StrFormat("%.17g", o.weight_decay);
+  if (o.mirror) keys.emplace("mirror", "true");
+  if (o.neighbour_noise_ft != 0) {
+    keys["neighbour_noise_ft"] = absl::StrFormat("%.17g", o.neighbour_noise_ft);
+  }
+  return keys;
+}
+
+// The generator of one epoch's augmentations: its own stream, apart from the shuffle's.
+std::mt19937_64 AugmentationRng(uint64_t seed, int epoch) {
+  std::seed_seq seq{static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32),
+                    static_cast<uint32_t>(epoch), 0x61756755u};
+  return std::mt19937_64(seq);
+}
+
+absl::Status CheckOptions(const TrainOptions& o) {
+  if (o.epochs < 1) return absl::InvalidArgumentError("epochs must be at least 1");
+  if (o.batch < 1) return absl::InvalidArgumentError("batch must be at least 1");
+  if (!(o.lr > 0) || !std::isfinite(o.lr)) {
+    return absl::InvalidArgumentError("learning rate must be positive");
+  }
+  if (!(o.validation_fraction >= 0 && o.validation_fraction < 1)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("validation fraction must be in [0, 1), got ", o.validation_fraction));
+  }
+  if (o.early_stopping < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("early stopping patience must be ≥ 0, got ", o.early_stopping));
+  }
+  if (o.early_stopping > 0 && o.validation_fraction == 0) {
+    return absl::InvalidArgumentError("early stopping needs a validation fraction above 0");
+  }
+  if (!(o.weight_decay >= 0) || !std::isfinite(o.weight_decay) || o.lr * o.weight_decay >= 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("weight decay must be ≥ 0 with lr × weight decay < 1, got ", o.weight_decay));
+  }
+  if (!(o.neighbour_noise_ft >= 0) || !std::isfinite(o.neighbour_noise_ft)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("neighbour noise must be ≥ 0 feet, got ", o.neighbour_noise_ft));
+  }
+  return absl::OkStatus();
 }
 
 absl::Status CheckData(const Dataset& data) {
@@ -56,6 +107,12 @@ absl::Status CheckData(const Dataset& data) {
 }
 
 }  // namespace
+
+double ValidationScore(const std::array<double, kHorizons>& rmse) {
+  double sum = 0;
+  for (double v : rmse) sum += v;
+  return sum / kHorizons;
+}
 
 std::string DatasetChecksum(const Dataset& data) {
   std::string bytes(reinterpret_cast<const char*>(data.scenes.data()),
@@ -83,18 +140,25 @@ absl::StatusOr<TrainResult> Train(const Dataset& data, const TrainOptions& o,
     return absl::InvalidArgumentError(
         absl::StrCat(ArchitectureName(o.arch), " has no weights to train"));
   }
-  if (o.epochs < 1) return absl::InvalidArgumentError("epochs must be at least 1");
-  if (o.batch < 1) return absl::InvalidArgumentError("batch must be at least 1");
-  if (!(o.lr > 0) || !std::isfinite(o.lr)) {
-    return absl::InvalidArgumentError("learning rate must be positive");
-  }
+  if (absl::Status s = CheckOptions(o); !s.ok()) return s;
   if (absl::Status s = CheckData(data); !s.ok()) return s;
-  const std::vector<size_t> train = PiecesOf(data, Split::kTrain);
-  if (train.empty()) return absl::InvalidArgumentError("the dataset has no training pieces");
-
   TrainResult result;
+  result.fit_pieces = PiecesOf(data, Split::kTrain);
+  if (result.fit_pieces.empty()) {
+    return absl::InvalidArgumentError("the dataset has no training pieces");
+  }
+  if (o.validation_fraction > 0) {
+    absl::StatusOr<VehicleHoldOut> h =
+        HoldOutVehicles(data, result.fit_pieces, o.validation_fraction, o.seed);
+    if (!h.ok()) return h.status();
+    result.fit_pieces = std::move(h->kept);
+    result.validation_pieces = std::move(h->held_out);
+  }
+  const std::vector<size_t>& train = result.fit_pieces;
+
   result.params = InitParams(o.arch, o.seed);
-  Adam adam(result.params, AdamOptions{.lr = o.lr});
+  Adam adam(result.params, AdamOptions{.lr = o.lr, .weight_decay = o.weight_decay});
+  std::optional<ModelParams<float>> best;  // with early stopping
   const std::map<std::string, std::string> run = RunKeys(data, o);
   if (!o.checkpoint_path.empty() && std::filesystem::exists(o.checkpoint_path)) {
     absl::StatusOr<Checkpoint> c = LoadCheckpoint(o.checkpoint_path, result.params);
@@ -119,6 +183,11 @@ absl::StatusOr<TrainResult> Train(const Dataset& data, const TrainOptions& o,
     adam.set_steps(c->adam_steps);
     result.history = std::move(c->history);
     result.resumed_epochs = static_cast<int>(result.history.size());
+    best = std::move(c->best);
+    if (o.early_stopping > 0 && !best && !result.history.empty()) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("checkpoint '", o.checkpoint_path, "' holds no best weights"));
+    }
     if (callbacks.on_epoch) {
       for (const EpochRecord& r : result.history) callbacks.on_epoch(r);
     }
@@ -130,19 +199,37 @@ absl::StatusOr<TrainResult> Train(const Dataset& data, const TrainOptions& o,
   ModelParams<float> grads = ZerosLike(result.params);
   std::vector<float> scenes(static_cast<size_t>(o.batch) * kSceneFloats);
   std::vector<float> futures(static_cast<size_t>(o.batch) * kFutureFloats);
+  // The best epoch so far (by validation score) and how many epochs have passed since.
+  int best_epoch = 0;
+  double best_score = std::numeric_limits<double>::infinity();
+  for (const EpochRecord& r : result.history) {
+    if (r.validation_rmse && ValidationScore(*r.validation_rmse) < best_score) {
+      best_score = ValidationScore(*r.validation_rmse);
+      best_epoch = r.epoch;
+    }
+  }
+  auto stop_early = [&] {
+    return o.early_stopping > 0 && best_epoch > 0 &&
+           static_cast<int>(result.history.size()) - best_epoch >= o.early_stopping;
+  };
   const Clock::time_point run_start = Clock::now();
   int64_t batches_done = 0;
-  for (int epoch = result.resumed_epochs + 1; epoch <= o.epochs; ++epoch) {
+  for (int epoch = result.resumed_epochs + 1; epoch <= o.epochs && !stop_early(); ++epoch) {
     const Clock::time_point epoch_start = Clock::now();
     const std::vector<size_t> order = EpochOrder(train.size(), o.seed, epoch);
+    std::mt19937_64 augment = AugmentationRng(o.seed, epoch);
     double loss_sum = 0;
     for (int64_t b = 0; b < batches; ++b) {
       const size_t begin = static_cast<size_t>(b) * o.batch;
       const int n = static_cast<int>(std::min<size_t>(o.batch, train.size() - begin));
       for (int k = 0; k < n; ++k) {
         const size_t piece = train[order[begin + k]];
-        std::copy_n(data.scene(piece), kSceneFloats, scenes.data() + k * kSceneFloats);
-        std::copy_n(data.future(piece), kFutureFloats, futures.data() + k * kFutureFloats);
+        float* scene = scenes.data() + k * kSceneFloats;
+        float* future = futures.data() + k * kFutureFloats;
+        std::copy_n(data.scene(piece), kSceneFloats, scene);
+        std::copy_n(data.future(piece), kFutureFloats, future);
+        if (o.mirror && (augment() >> 63) != 0) MirrorPiece(scene, future);
+        if (o.neighbour_noise_ft > 0) AddNeighbourNoise(scene, o.neighbour_noise_ft, augment);
       }
       const float loss =
           LossAndGradients<float>(result.params, scenes.data(), futures.data(), n, ws, &grads);
@@ -170,13 +257,35 @@ absl::StatusOr<TrainResult> Train(const Dataset& data, const TrainOptions& o,
       if (!e.ok()) return e.status();
       record.test_rmse = e->all.metres;
     }
+    if (!result.validation_pieces.empty()) {
+      absl::StatusOr<Rmse> v =
+          EvaluatePieces(*MakePredictor(result.params), data, result.validation_pieces);
+      if (!v.ok()) return v.status();
+      record.validation_rmse = v->metres;
+      if (ValidationScore(v->metres) < best_score) {
+        best_score = ValidationScore(v->metres);
+        best_epoch = epoch;
+        if (o.early_stopping > 0) best = result.params;
+      }
+    }
     result.history.push_back(record);
     if (callbacks.on_epoch) callbacks.on_epoch(record);
     if (!o.checkpoint_path.empty()) {
-      Checkpoint c{result.params, adam.first_moment(), adam.second_moment(),
-                   adam.steps(),  result.history,      run};
+      Checkpoint c{result.params,
+                   adam.first_moment(),
+                   adam.second_moment(),
+                   adam.steps(),
+                   result.history,
+                   best,
+                   run};
       if (absl::Status s = SaveCheckpoint(o.checkpoint_path, c); !s.ok()) return s;
     }
+  }
+  if (o.early_stopping > 0 && best) {
+    result.params = *std::move(best);
+    result.best_epoch = best_epoch;
+  } else {
+    result.best_epoch = static_cast<int>(result.history.size());
   }
   return result;
 }

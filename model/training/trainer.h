@@ -4,6 +4,12 @@
 // the last batch may be short). Single-threaded and deterministic: the same dataset, options
 // and seed give the same weights bit for bit, whether or not the run was interrupted and
 // resumed from its checkpoint.
+//
+// Beyond the paper, each off by default: whole vehicles of the training pieces held out as a
+// validation set (model/training/vehicle_folds.h, seeded by the seed) and evaluated after every
+// epoch; early stopping on it, which returns the weights of the epoch with the lowest
+// validation RMSE averaged over the five horizons; AdamW's decoupled weight decay; and two
+// augmentations drawn per piece and epoch from the seed (model/training/augmentation.h).
 #ifndef TRAJPRED_MODEL_TRAINING_TRAINER_H_
 #define TRAJPRED_MODEL_TRAINING_TRAINER_H_
 
@@ -21,6 +27,7 @@
 namespace trajpred {
 
 struct TrainOptions {
+  std::string recipe = "paper";  // the name of the preset these options came from (a record)
   Architecture arch = Architecture::kCnnLstm;
   int epochs = 20;
   int batch = 8;
@@ -30,6 +37,13 @@ struct TrainOptions {
   // (after checking that it belongs to this run).
   std::string checkpoint_path;
   bool validate = false;  // evaluate on the test pieces after every epoch (monitoring only)
+  double validation_fraction = 0;  // of the training pieces, whole vehicles; 0: none
+  // Stop after this many epochs without a lower validation RMSE and return the best epoch's
+  // weights; 0: run every epoch and return the last. Needs a validation set.
+  int early_stopping = 0;
+  double weight_decay = 0;        // AdamW; 0 is the paper's Adam
+  bool mirror = false;            // each piece mirrored (MirrorPiece) with probability 1/2
+  double neighbour_noise_ft = 0;  // sigma of AddNeighbourNoise, feet; 0: none
 };
 
 struct TrainProgress {
@@ -48,10 +62,17 @@ struct TrainCallbacks {
 };
 
 struct TrainResult {
-  ModelParams<float> params;
+  ModelParams<float> params;  // the last epoch's, or with early stopping the best epoch's
   std::vector<EpochRecord> history;
-  int resumed_epochs = 0;  // epochs taken from the checkpoint
+  int resumed_epochs = 0;                 // epochs taken from the checkpoint
+  int best_epoch = 0;                     // the epoch `params` are from
+  std::vector<size_t> fit_pieces;         // the training pieces the weights were fitted on
+  std::vector<size_t> validation_pieces;  // the training pieces held out to validate
 };
+
+// The mean over the five horizons of an epoch's validation RMSE, the score early stopping
+// minimises.
+double ValidationScore(const std::array<double, kHorizons>& rmse);
 
 absl::StatusOr<TrainResult> Train(const Dataset& data, const TrainOptions& options,
                                   const TrainCallbacks& callbacks = {});

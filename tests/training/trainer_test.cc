@@ -7,12 +7,14 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <set>
 #include <string>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "gtest/gtest.h"
 #include "model/core/predictor.h"
+#include "model/training/adam.h"
 #include "model/training/evaluation.h"
 #include "model/training/model_gradients.h"
 #include "model/training/param_tensors.h"
@@ -141,6 +143,142 @@ TEST(TrainerTest, LearnsAndBeatsItsInitialisation) {
   for (int h = 0; h < kHorizons; ++h) EXPECT_LT(after->all.metres[h], before->all.metres[h]) << h;
   ASSERT_TRUE(r->history.back().test_rmse.has_value());
   EXPECT_NEAR((*r->history.back().test_rmse)[4], after->all.metres[4], 1e-9);
+}
+
+// A run that early stopping cuts short: a learning rate high enough that the validation error
+// turns up within a few epochs on 12 synthetic vehicles.
+TrainOptions EarlyStoppingOptions() {
+  TrainOptions o = Options(Architecture::kVanillaLstm, 30, 2);
+  o.lr = 0.02;
+  o.validation_fraction = 0.25;
+  o.early_stopping = 2;
+  return o;
+}
+
+TEST(TrainerTest, EarlyStoppingKeepsTheBestValidationEpochBitForBit) {
+  const Dataset data = SyntheticDataset(240, 6, 0.2, 12);
+  const TrainOptions o = EarlyStoppingOptions();
+  absl::StatusOr<TrainResult> stopped = Train(data, o);
+  ASSERT_TRUE(stopped.ok()) << stopped.status();
+  const int best = stopped->best_epoch;
+  ASSERT_GE(best, 1);
+  // It stopped `patience` epochs after the best one, before the last epoch asked for.
+  ASSERT_EQ(static_cast<int>(stopped->history.size()), best + o.early_stopping);
+  ASSERT_LT(static_cast<int>(stopped->history.size()), o.epochs);
+  // The best epoch is the one with the lowest validation score.
+  for (const EpochRecord& r : stopped->history) {
+    ASSERT_TRUE(r.validation_rmse.has_value()) << r.epoch;
+    EXPECT_GE(ValidationScore(*r.validation_rmse),
+              ValidationScore(*stopped->history[best - 1].validation_rmse))
+        << r.epoch;
+  }
+  // Validation pieces are whole vehicles, none of them fitted on.
+  EXPECT_FALSE(stopped->validation_pieces.empty());
+  std::set<int32_t> fitted;
+  for (size_t i : stopped->fit_pieces) fitted.insert(data.pieces[i].vehicle_id);
+  for (size_t i : stopped->validation_pieces) {
+    EXPECT_FALSE(fitted.count(data.pieces[i].vehicle_id)) << i;
+  }
+  // The weights are those of a run that trained exactly `best` epochs, bit for bit, and not
+  // those of the last epoch run.
+  TrainOptions up_to_best = o;
+  up_to_best.epochs = best;
+  up_to_best.early_stopping = 0;
+  absl::StatusOr<TrainResult> straight = Train(data, up_to_best);
+  ASSERT_TRUE(straight.ok()) << straight.status();
+  EXPECT_TRUE(BitIdentical(stopped->params, straight->params));
+  TrainOptions to_the_end = up_to_best;
+  to_the_end.epochs = static_cast<int>(stopped->history.size());
+  absl::StatusOr<TrainResult> last = Train(data, to_the_end);
+  ASSERT_TRUE(last.ok());
+  EXPECT_FALSE(BitIdentical(stopped->params, last->params));
+  EXPECT_EQ(last->best_epoch, to_the_end.epochs) << "without early stopping the last is kept";
+}
+
+TEST(TrainerTest, EarlyStoppingResumesFromItsCheckpoint) {
+  const Dataset data = SyntheticDataset(240, 6, 0.2, 12);
+  const std::string path = TempPath("early.ckpt");
+  std::filesystem::remove(path);
+  TrainOptions o = EarlyStoppingOptions();
+  absl::StatusOr<TrainResult> straight = Train(data, o);
+  ASSERT_TRUE(straight.ok());
+  o.checkpoint_path = path;
+  o.epochs = straight->best_epoch + 1;  // interrupted between the best epoch and the stop
+  ASSERT_TRUE(Train(data, o).ok());
+  o.epochs = EarlyStoppingOptions().epochs;
+  absl::StatusOr<TrainResult> resumed = Train(data, o);
+  ASSERT_TRUE(resumed.ok()) << resumed.status();
+  EXPECT_EQ(resumed->resumed_epochs, straight->best_epoch + 1);
+  EXPECT_EQ(resumed->best_epoch, straight->best_epoch);
+  EXPECT_EQ(resumed->history.size(), straight->history.size());
+  EXPECT_TRUE(BitIdentical(resumed->params, straight->params));
+  std::filesystem::remove(path);
+}
+
+TEST(TrainerTest, RejectsBadRegularisationOptions) {
+  const Dataset data = SyntheticDataset(40, 2);
+  TrainOptions o = Options(Architecture::kVanillaLstm, 1, 1);
+  o.early_stopping = 2;  // without a validation set
+  EXPECT_FALSE(Train(data, o).ok());
+  o.validation_fraction = 1.5;
+  EXPECT_FALSE(Train(data, o).ok());
+  o = Options(Architecture::kVanillaLstm, 1, 1);
+  o.weight_decay = -1;
+  EXPECT_FALSE(Train(data, o).ok());
+  o.weight_decay = 0;
+  o.neighbour_noise_ft = std::nan("");
+  EXPECT_FALSE(Train(data, o).ok());
+}
+
+TEST(TrainerTest, AugmentationsChangeTheRunAndStayReproducible) {
+  const Dataset data = SyntheticDataset(60, 1);
+  TrainOptions o = Options(Architecture::kCnnLstm, 2, 3);
+  absl::StatusOr<TrainResult> plain = Train(data, o);
+  ASSERT_TRUE(plain.ok());
+  for (int variant = 0; variant < 2; ++variant) {
+    TrainOptions a = o;
+    a.mirror = variant == 0;
+    if (variant == 1) a.neighbour_noise_ft = 1;
+    absl::StatusOr<TrainResult> x = Train(data, a), y = Train(data, a);
+    ASSERT_TRUE(x.ok() && y.ok());
+    EXPECT_TRUE(BitIdentical(x->params, y->params)) << variant;
+    EXPECT_FALSE(BitIdentical(x->params, plain->params)) << variant;
+  }
+}
+
+TEST(AdamTest, WeightDecayIsDecoupledAsInAdamW) {
+  // One step from p with gradient g: p·(1 − lr·wd) − lr·ĝ/(√v̂ + ε), where after one step
+  // m̂ = g and v̂ = g², so the Adam part is lr·sign(g) (up to ε).
+  ModelParams<float> p = InitParams(Architecture::kVanillaLstm, 1);
+  ModelParams<float> g = ZerosLike(p);
+  std::vector<ParamTensor<float>> gt = ParamTensorsOf(g);
+  for (ParamTensor<float>& t : gt) {
+    for (Eigen::Index i = 0; i < t.size; ++i)
+      t.data[i] = (i % 3 == 0) ? 0.0f : (i % 2 ? 0.5f : -2.0f);
+  }
+  const ModelParams<float> before = p;
+  Adam adam(p, AdamOptions{.lr = 0.01, .weight_decay = 0.1});
+  adam.Step(p, g);
+  const ModelParams<float>& after = p;
+  const ModelParams<float>& grads = g;
+  std::vector<ParamTensor<const float>> pb = ParamTensorsOf(before), pa = ParamTensorsOf(after),
+                                        gc = ParamTensorsOf(grads);
+  int checked = 0;
+  for (size_t t = 0; t < pa.size(); ++t) {
+    for (Eigen::Index i = 0; i < pa[t].size; ++i) {
+      const double grad = gc[t].data[i];
+      const double adam_part = grad == 0 ? 0 : 0.01 * grad / (std::abs(grad) + 1e-8);
+      const double expected = pb[t].data[i] * (1 - 0.01 * 0.1) - adam_part;
+      ASSERT_NEAR(pa[t].data[i], expected, 1e-6) << pa[t].name << "[" << i << "]";
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 30000);
+  // Without decay the zero-gradient parameters do not move.
+  ModelParams<float> q = before;
+  Adam plain(q, AdamOptions{.lr = 0.01});
+  plain.Step(q, g);
+  EXPECT_EQ(ParamTensorsOf(q)[0].data[0], ParamTensorsOf(before)[0].data[0]);
 }
 
 TEST(EvaluationTest, RmseAtTheFiveHorizonsInMetres) {

@@ -1,0 +1,275 @@
+// `trajpred crossval`: vehicle k-fold cross-validation. The dataset's egos are split into K
+// folds (model/training/vehicle_folds.h; the dataset's own split is ignored); each
+// architecture is trained with the given recipe on K−1 folds and tested on the held-out one,
+// and the constant-velocity baseline is tested on every fold. The table gives per horizon the
+// mean ± sample standard deviation over folds, the 5 s range, and the RMSE pooled over every
+// piece (each held out exactly once), as Markdown on stdout and JSON.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/flags/flag.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "model/core/predictor.h"
+#include "model/dataset/dataset_file.h"
+#include "model/dataset/provenance.h"
+#include "model/training/evaluation.h"
+#include "model/training/trainer.h"
+#include "model/training/vehicle_folds.h"
+#include "train/commands.h"
+#include "train/shared_flags.h"
+#include "train/training_flags.h"
+#include "util/file_io.h"
+
+ABSL_FLAG(int32_t, folds, 5, "number of vehicle folds K (2 to 100)");
+ABSL_FLAG(std::vector<std::string>, archs,
+          std::vector<std::string>({"cnn_lstm", "vanilla_lstm", "fc_lstm", "interaction_only"}),
+          "architectures to train, as a comma list (constant velocity is always a row)");
+ABSL_FLAG(int32_t, jobs, 1, "trainings run at once, one thread each (1 to 64)");
+ABSL_FLAG(std::string, crossval_json, "", "write the JSON here (per fold and summary)");
+
+namespace trajpred {
+namespace {
+
+constexpr char kName[] = "crossval";
+constexpr char kBaseline[] = "constant_velocity";
+
+struct FoldResult {
+  Rmse rmse;
+  size_t train_pieces = 0;
+  size_t validation_pieces = 0;
+  int epochs_run = 0;
+  int weights_epoch = 0;
+  double seconds = 0;
+};
+
+struct Task {
+  std::string model;  // architecture name, or kBaseline
+  int fold = 0;
+  FoldResult result;
+};
+
+double Mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return s / static_cast<double>(v.size());
+}
+
+double SampleSd(const std::vector<double>& v) {
+  if (v.size() < 2) return 0;
+  const double m = Mean(v);
+  double s = 0;
+  for (double x : v) s += (x - m) * (x - m);
+  return std::sqrt(s / static_cast<double>(v.size() - 1));
+}
+
+int Run(const std::vector<std::string>& args) {
+  if (int code; StrayArgument(kName, args, &code)) return code;
+  const std::string dataset_path = absl::GetFlag(FLAGS_dataset);
+  if (dataset_path.empty()) return CommandUsageError(kName, "--dataset is required");
+  const int folds = absl::GetFlag(FLAGS_folds);
+  if (folds < 2 || folds > 100) {
+    return CommandUsageError(kName, absl::StrCat("--folds must be between 2 and 100, got ", folds));
+  }
+  const int jobs = absl::GetFlag(FLAGS_jobs);
+  if (jobs < 1 || jobs > 64) {
+    return CommandUsageError(kName, absl::StrCat("--jobs must be between 1 and 64, got ", jobs));
+  }
+  absl::StatusOr<TrainOptions> parsed = TrainOptionsFromFlags();
+  if (!parsed.ok()) return CommandUsageError(kName, parsed.status().message());
+  const TrainOptions options = *parsed;
+  std::vector<std::string> models;
+  for (const std::string& name : absl::GetFlag(FLAGS_archs)) {
+    absl::StatusOr<Architecture> arch = ParseArchitecture(name);
+    if (!arch.ok() || !TraitsOf(*arch).has_weights) {
+      return CommandUsageError(kName,
+                               absl::StrCat("--archs: '", name,
+                                            "' is not a trainable architecture (cnn_lstm, fc_lstm, "
+                                            "interaction_only, vanilla_lstm)"));
+    }
+    if (std::find(models.begin(), models.end(), name) != models.end()) {
+      return CommandUsageError(kName, absl::StrCat("--archs: '", name, "' is listed twice"));
+    }
+    models.push_back(name);
+  }
+  models.push_back(kBaseline);
+  auto fail = [](const absl::Status& s) { return CommandFailure(kName, s.message()); };
+
+  absl::StatusOr<Dataset> data = ReadDatasetFile(dataset_path);
+  if (!data.ok()) return fail(data.status());
+  std::vector<size_t> all(data->size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = i;
+  absl::StatusOr<std::vector<int>> fold_of = VehicleFolds(*data, all, folds, options.seed);
+  if (!fold_of.ok()) return fail(fold_of.status());
+  std::vector<std::vector<size_t>> test_of(folds);
+  for (size_t i = 0; i < all.size(); ++i) test_of[(*fold_of)[i]].push_back(i);
+
+  std::vector<Task> tasks;
+  for (const std::string& m : models) {
+    for (int f = 0; f < folds; ++f) tasks.push_back({m, f, {}});
+  }
+  std::fprintf(stderr,
+               "trajpred crossval: %zu pieces in %d vehicle folds, %zu architectures, recipe %s, "
+               "%d job(s)\n",
+               data->size(), folds, models.size() - 1, options.recipe.c_str(), jobs);
+  const auto start = std::chrono::steady_clock::now();
+  std::atomic<size_t> next{0};
+  std::mutex mu;  // guards first_error and stderr
+  absl::Status first_error;
+  auto work = [&] {
+    for (size_t t = next++; t < tasks.size(); t = next++) {
+      Task& task = tasks[t];
+      const auto task_start = std::chrono::steady_clock::now();
+      absl::Status status;
+      if (task.model == kBaseline) {
+        absl::StatusOr<Rmse> r =
+            EvaluatePieces(*MakeConstantVelocityPredictor(), *data, test_of[task.fold]);
+        status = r.status();
+        if (r.ok()) task.result.rmse = *r;
+      } else {
+        Dataset fold_data = *data;
+        for (size_t i = 0; i < all.size(); ++i) {
+          fold_data.pieces[i].split = (*fold_of)[i] == task.fold ? Split::kTest : Split::kTrain;
+        }
+        TrainOptions o = options;
+        o.arch = *ParseArchitecture(task.model);
+        absl::StatusOr<TrainResult> trained = Train(fold_data, o);
+        status = trained.status();
+        if (trained.ok()) {
+          absl::StatusOr<Rmse> r =
+              EvaluatePieces(*MakePredictor(trained->params), fold_data, test_of[task.fold]);
+          status = r.status();
+          if (r.ok()) {
+            task.result.rmse = *r;
+            task.result.train_pieces = trained->fit_pieces.size();
+            task.result.validation_pieces = trained->validation_pieces.size();
+            task.result.epochs_run = static_cast<int>(trained->history.size());
+            task.result.weights_epoch = trained->best_epoch;
+          }
+        }
+      }
+      task.result.seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - task_start).count();
+      std::lock_guard<std::mutex> lock(mu);
+      if (!status.ok()) {
+        if (first_error.ok()) {
+          first_error = absl::Status(
+              status.code(),
+              absl::StrCat(task.model, ", fold ", task.fold + 1, ": ", status.message()));
+        }
+        next = tasks.size();
+        return;
+      }
+      std::fprintf(stderr, "%s fold %d/%d: %zu test pieces, 5 s RMSE %.3f m", task.model.c_str(),
+                   task.fold + 1, folds, test_of[task.fold].size(), task.result.rmse.metres[4]);
+      if (task.model != kBaseline) {
+        std::fprintf(stderr, " (weights of epoch %d of %d, %.0f s)", task.result.weights_epoch,
+                     task.result.epochs_run, task.result.seconds);
+      }
+      std::fprintf(stderr, "\n");
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int j = 0; j < std::min<int>(jobs, static_cast<int>(tasks.size())); ++j) {
+    threads.emplace_back(work);
+  }
+  for (std::thread& t : threads) t.join();
+  if (!first_error.ok()) return fail(first_error);
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+  nlohmann::json recipe = nlohmann::json::object();
+  for (const auto& [k, v] : RecipeMetadata(options)) recipe[k] = v;
+  nlohmann::json json = {
+      {"dataset", dataset_path},          {"dataset_sha256", DatasetSha256(*data)},
+      {"pieces", data->size()},           {"folds", folds},
+      {"fold_seed", options.seed},        {"recipe", recipe},
+      {"horizons_s", {1, 2, 3, 4, 5}},    {"wall_seconds", std::round(wall * 10) / 10},
+      {"models", nlohmann::json::array()}};
+  std::string md = absl::StrCat(
+      "RMSE (m) on held-out vehicles, ", folds, "-fold vehicle cross-validation of ", dataset_path,
+      " (", data->size(), " pieces, recipe ", options.recipe,
+      "): mean ± sd over folds, the 5 s range over folds, and pooled over every piece\n\n",
+      "| model | 1 s | 2 s | 3 s | 4 s | 5 s | 5 s min–max | pooled 5 s |\n",
+      "|---|---|---|---|---|---|---|---|\n");
+  for (const std::string& m : models) {
+    nlohmann::json per_fold = nlohmann::json::array();
+    std::array<std::vector<double>, kHorizons> by_horizon;
+    std::array<double, kHorizons> squares = {};
+    int64_t pieces = 0;
+    for (const Task& t : tasks) {
+      if (t.model != m) continue;
+      nlohmann::json f = {{"fold", t.fold + 1},
+                          {"test_pieces", t.result.rmse.pieces},
+                          {"rmse_m", t.result.rmse.metres},
+                          {"seconds", std::round(t.result.seconds * 10) / 10}};
+      if (m != kBaseline) {
+        f["train_pieces"] = t.result.train_pieces;
+        f["validation_pieces"] = t.result.validation_pieces;
+        f["epochs_run"] = t.result.epochs_run;
+        f["weights_epoch"] = t.result.weights_epoch;
+      }
+      per_fold.push_back(f);
+      pieces += t.result.rmse.pieces;
+      for (int h = 0; h < kHorizons; ++h) {
+        const double v = t.result.rmse.metres[h];
+        by_horizon[h].push_back(v);
+        squares[h] += v * v * static_cast<double>(t.result.rmse.pieces);
+      }
+    }
+    nlohmann::json mean = nlohmann::json::array(), sd = nlohmann::json::array(),
+                   lo = nlohmann::json::array(), hi = nlohmann::json::array(),
+                   pooled = nlohmann::json::array();
+    absl::StrAppend(&md, "| ", m);
+    for (int h = 0; h < kHorizons; ++h) {
+      const std::vector<double>& v = by_horizon[h];
+      mean.push_back(Mean(v));
+      sd.push_back(SampleSd(v));
+      lo.push_back(*std::min_element(v.begin(), v.end()));
+      hi.push_back(*std::max_element(v.begin(), v.end()));
+      pooled.push_back(std::sqrt(squares[h] / static_cast<double>(pieces)));
+      absl::StrAppendFormat(&md, " | %.2f ± %.2f", Mean(v), SampleSd(v));
+    }
+    absl::StrAppendFormat(&md, " | %.2f–%.2f | %.2f |\n", lo[4].get<double>(), hi[4].get<double>(),
+                          pooled[4].get<double>());
+    json["models"].push_back({{"model", m},
+                              {"folds", per_fold},
+                              {"mean_m", mean},
+                              {"sd_m", sd},
+                              {"min_m", lo},
+                              {"max_m", hi},
+                              {"pooled_m", pooled}});
+  }
+  absl::StrAppendFormat(&md, "\n%.0f s wall time, %d job(s)\n", wall, jobs);
+  std::fputs(md.c_str(), stdout);
+  if (const std::string path = absl::GetFlag(FLAGS_crossval_json); !path.empty()) {
+    if (absl::Status s = WriteFileAtomically(path, json.dump(2) + "\n"); !s.ok()) return fail(s);
+  }
+  return 0;
+}
+
+}  // namespace
+
+Command CrossvalCommand() {
+  std::vector<std::string> flags = {"dataset", "folds", "archs", "jobs", "crossval_json"};
+  for (std::string& f : TrainingFlagNames()) flags.push_back(std::move(f));
+  return {kName, "vehicle k-fold cross-validation of the architectures and the baseline",
+          "usage: trajpred crossval --dataset=FILE [--folds=5] [--archs=cnn_lstm,vanilla_lstm] "
+          "[training flags]\n"
+          "Splits the dataset's egos (the split it was written with is ignored) into K folds of "
+          "whole vehicles, trains each architecture with the recipe on K-1 folds and tests it on "
+          "the held-out fold, and reports per horizon the RMSE's mean and spread over the folds "
+          "beside the constant-velocity baseline, as Markdown and JSON. --seed picks the folds "
+          "and seeds the training.",
+          flags, Run};
+}
+
+}  // namespace trajpred
