@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -23,6 +24,7 @@
 #include "model/dataset/provenance.h"
 #include "model/training/synthetic_dataset.h"
 #include "model/weights/model_file.h"
+#include "nlohmann/json.hpp"
 #include "util/version.h"
 
 namespace trajpred {
@@ -174,6 +176,18 @@ TEST_F(CliTest, BadFlagsAreNamed) {
            {absl::StrCat("train", io, " --arch cnn_lstm --lr 0"), "--lr"},
            {absl::StrCat("train", io, " --arch cnn_lstm --seed -1"), "--seed"},
            {absl::StrCat("train", io, " --arch cnn_lstm --ngsim x"), "--ngsim"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --recipe fast"), "--recipe"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --early_stopping 3"), "--early_stopping"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --validation 1"), "--validation"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --weight_decay -1"), "--weight_decay"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --neighbour_noise inf"),
+            "--neighbour_noise"},
+           {absl::StrCat("crossval --dataset ", dir_, "/d.tpds --folds 1"), "--folds"},
+           {absl::StrCat("crossval --dataset ", dir_, "/d.tpds --archs cnn_lstm,cnn_lstm"),
+            "--archs"},
+           {absl::StrCat("crossval --dataset ", dir_, "/d.tpds --archs constant_velocity"),
+            "--archs"},
+           {absl::StrCat("crossval --dataset ", dir_, "/d.tpds --jobs 0"), "--jobs"},
            {absl::StrCat("evaluate --dataset ", dir_, "/d.tpds --subset all"), "--subset"},
            {absl::StrCat("evaluate --dataset ", dir_, "/d.tpds --weights a b"), "'b'"},
            {"evaluate", "--dataset"},
@@ -195,12 +209,137 @@ TEST_F(CliTest, BadFlagsAreNamed) {
   EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("999999"));
 }
 
+TEST_F(CliTest, ImprovedRecipeValidatesStopsEarlyAndRecordsItself) {
+  ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch vanilla_lstm --recipe ",
+                             "improved --epochs 3 --quiet --out ", dir_, "/m.safetensors --csv ",
+                             dir_, "/log.csv")),
+            0)
+      << Slurp(dir_ + "/err");
+  const std::string csv = Slurp(dir_ + "/log.csv");
+  EXPECT_EQ(csv.rfind("epoch,train_loss,seconds,validation_rmse_1s_m", 0), 0u) << csv;
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("validation RMSE 1–5 s"));
+  absl::StatusOr<LoadedModel> model = LoadModelFile(dir_ + "/m.safetensors");
+  ASSERT_TRUE(model.ok()) << model.status();
+  std::map<std::string, std::string>& m = model->metadata;
+  EXPECT_EQ(m["recipe"], "improved");
+  EXPECT_EQ(m["epochs"], "3");  // the flag overrides the recipe's 30
+  EXPECT_EQ(m["early_stopping"], "4");
+  EXPECT_EQ(m["validation_fraction"], "0.2");
+  EXPECT_EQ(m["optimizer"], "AdamW");
+  EXPECT_EQ(m["weight_decay"], "0.01");
+  EXPECT_EQ(m["mirror"], "true");
+  EXPECT_EQ(m["neighbour_noise_ft"], "1");
+  EXPECT_GT(std::stoi(m["validation_pieces"]), 0);
+  const int epoch = std::stoi(m["weights_epoch"]);
+  EXPECT_GE(epoch, 1);
+  EXPECT_LE(epoch, 3);
+  EXPECT_TRUE(m.count("validation_rmse_m_1s_to_5s"));
+  // A recipe value given as a flag wins over the recipe.
+  ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch vanilla_lstm --recipe ",
+                             "improved --epochs 1 --mirror=false --quiet --out ", dir_,
+                             "/n.safetensors")),
+            0)
+      << Slurp(dir_ + "/err");
+  EXPECT_EQ(LoadModelFile(dir_ + "/n.safetensors")->metadata["mirror"], "false");
+  // The paper's protocol stays the default and records itself as such.
+  ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch vanilla_lstm --epochs 1 ",
+                             "--quiet --out ", dir_, "/p.safetensors")),
+            0);
+  absl::StatusOr<LoadedModel> paper = LoadModelFile(dir_ + "/p.safetensors");
+  ASSERT_TRUE(paper.ok());
+  EXPECT_EQ(paper->metadata["recipe"], "paper");
+  EXPECT_EQ(paper->metadata["optimizer"], "Adam");
+  EXPECT_EQ(paper->metadata["weights_epoch"], "1");
+  EXPECT_FALSE(paper->metadata.count("validation_pieces"));
+}
+
+TEST_F(CliTest, CrossvalHoldsEveryPieceOutOnce) {
+  ASSERT_EQ(Run(absl::StrCat("crossval --dataset ", dir_, "/d.tpds --folds 3 --archs ",
+                             "vanilla_lstm --epochs 1 --jobs 2 --crossval_json ", dir_, "/k.json")),
+            0)
+      << Slurp(dir_ + "/err");
+  const std::string table = Slurp(dir_ + "/out");
+  EXPECT_THAT(table, HasSubstr("3-fold vehicle cross-validation"));
+  EXPECT_THAT(table, HasSubstr("| vanilla_lstm | "));
+  EXPECT_THAT(table, HasSubstr("| constant_velocity | "));
+  EXPECT_THAT(table, HasSubstr(" ± "));
+  const nlohmann::json json = nlohmann::json::parse(Slurp(dir_ + "/k.json"));
+  ASSERT_EQ(json["models"].size(), 2u);
+  for (const nlohmann::json& model : json["models"]) {
+    ASSERT_EQ(model["folds"].size(), 3u) << model["model"];
+    int64_t pieces = 0;
+    for (const nlohmann::json& fold : model["folds"]) pieces += fold["test_pieces"].get<int64_t>();
+    EXPECT_EQ(pieces, 120) << model["model"];
+    EXPECT_EQ(model["mean_m"].size(), 5u);
+    EXPECT_LE(model["min_m"][4].get<double>(), model["mean_m"][4].get<double>());
+    EXPECT_GE(model["max_m"][4].get<double>(), model["mean_m"][4].get<double>());
+  }
+  // Six egos in three folds: each model trained on the other two folds' four egos.
+  EXPECT_EQ(json["models"][0]["folds"][0]["train_pieces"].get<int64_t>() +
+                json["models"][0]["folds"][0]["test_pieces"].get<int64_t>(),
+            120);
+}
+
+TEST_F(CliTest, InSampleEvaluationIsWarnedWithItsCount) {
+  // d.tpds cycles its 6 egos through both sides of its split; v.tpds has the same pieces with
+  // egos 5 and 6 as its test set.
+  Dataset by_vehicle = SyntheticDataset(120, 3, 0.3, 6);
+  for (PieceInfo& p : by_vehicle.pieces) {
+    p.split = p.vehicle_id >= 5 ? Split::kTest : Split::kTrain;
+  }
+  ASSERT_TRUE(WriteDatasetFile(dir_ + "/v.tpds", by_vehicle).ok());
+  for (const char* d : {"d", "v"}) {
+    ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/", d, ".tpds --arch vanilla_lstm ",
+                               "--epochs 1 --quiet --out ", dir_, "/", d, ".safetensors")),
+              0)
+        << Slurp(dir_ + "/err");
+  }
+  // Trained on d's training side, every one of d's 36 test pieces has a seen ego.
+  ASSERT_EQ(Run(absl::StrCat("evaluate --dataset ", dir_, "/d.tpds --json ", dir_,
+                             "/t.json --weights ", dir_, "/d.safetensors")),
+            0);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("warning: 36 of the 36 test pieces"));
+  EXPECT_THAT(Slurp(dir_ + "/t.json"), HasSubstr("\"in_sample_pieces\": 36"));
+  // Trained on egos 1–4: its own test set is held out, no warning…
+  ASSERT_EQ(Run(absl::StrCat("evaluate --dataset ", dir_, "/v.tpds --json ", dir_,
+                             "/t.json --weights ", dir_, "/v.safetensors")),
+            0);
+  EXPECT_THAT(Slurp(dir_ + "/err"), Not(HasSubstr("warning")));
+  EXPECT_THAT(Slurp(dir_ + "/err"), Not(HasSubstr("note")));
+  EXPECT_THAT(Slurp(dir_ + "/t.json"), HasSubstr("\"in_sample_pieces\": 0"));
+  // …but on d's test pieces, those of egos 1–4 (6 each of the 36) are in-sample.
+  ASSERT_EQ(Run(absl::StrCat("evaluate --dataset ", dir_, "/d.tpds --json ", dir_,
+                             "/t.json --weights ", dir_, "/v.safetensors")),
+            0);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("warning: 24 of the 36 test pieces"));
+  // Weights that record neither their egos nor this dataset: a note, not silence.
+  absl::StatusOr<LoadedModel> v = LoadModelFile(dir_ + "/v.safetensors");
+  ASSERT_TRUE(v.ok());
+  std::map<std::string, std::string> old = v->metadata;
+  old.erase("training_egos");
+  ASSERT_TRUE(
+      SaveModelFile(dir_ + "/old.safetensors", InitParams(Architecture::kVanillaLstm, 1), old)
+          .ok());
+  ASSERT_EQ(Run(absl::StrCat("evaluate --dataset ", dir_, "/d.tpds --json ", dir_,
+                             "/t.json --weights ", dir_, "/old.safetensors")),
+            0);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("cannot be told"));
+  // A plot of a vehicle the model was trained on says so.
+  ASSERT_EQ(Run(absl::StrCat("plot --dataset ", dir_, "/d.tpds --weights ", dir_,
+                             "/d.safetensors --out_dir ", dir_, "/figs")),
+            0)
+      << Slurp(dir_ + "/err");
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("warning: "));
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("pieces of the plotted vehicle"));
+}
+
 TEST_F(CliTest, HelpListsTheCommandsOwnFlags) {
   ASSERT_EQ(Run("train --help"), 0);
   const std::string help = Slurp(dir_ + "/out");
   EXPECT_THAT(help, HasSubstr("usage: trajpred train"));
   for (const char* flag :
-       {"--dataset", "--arch", "--epochs (default: 20)", "--seed (default: 1)"}) {
+       {"--dataset", "--arch", "--epochs", "recipe paper: 20", "--seed (default: 1)",
+        "--recipe (default: paper)", "--early_stopping", "--weight_decay", "--mirror"}) {
     EXPECT_THAT(help, HasSubstr(flag));
   }
   EXPECT_THAT(help, Not(HasSubstr("--ngsim")));
