@@ -14,7 +14,7 @@ ABSL_FLAG(std::string, recipe, "paper",
           "AdamW, mirror, neighbour noise); the flags below override its values");
 // The flags a recipe sets are optional: unset, they take the recipe's value.
 ABSL_FLAG(std::optional<int32_t>, epochs, std::nullopt,
-          "passes over the training pieces, 1 to 100000 (recipe paper: 20; improved: 40, at "
+          "passes over the training pieces, 1 to 100000 (recipe paper: 20; improved: 30, at "
           "most)");
 ABSL_FLAG(int32_t, batch, 8, "pieces per Adam step (1 to 65536)");
 ABSL_FLAG(double, lr, 0.001, "Adam learning rate (positive, finite)");
@@ -57,7 +57,7 @@ absl::StatusOr<TrainOptions> TrainOptionsFromFlags() {
   const bool improved = recipe == "improved";
   TrainOptions o;
   o.recipe = recipe;
-  o.epochs = Value(FLAGS_epochs, improved ? 40 : 20);
+  o.epochs = Value(FLAGS_epochs, improved ? 30 : 20);
   o.batch = absl::GetFlag(FLAGS_batch);
   o.lr = absl::GetFlag(FLAGS_lr);
   o.seed = absl::GetFlag(FLAGS_seed);

@@ -3,7 +3,7 @@
 // their values; a flag given on the command line overrides its recipe's value.
 //   paper:    the paper's protocol — 20 epochs of Adam, no validation set, no regularisation
 //             or augmentation (the default, so the paper's experiment stays reproducible);
-//   improved: for small data — 40 epochs at most with early stopping (patience 4) on 20 % of
+//   improved: for small data — 30 epochs at most with early stopping (patience 4) on 20 % of
 //             the training vehicles, AdamW weight decay 0.01, lateral mirror, 1 ft neighbour
 //             noise.
 #ifndef TRAJPRED_TRAIN_TRAINING_FLAGS_H_
