@@ -39,6 +39,8 @@ spec:
             - --log_format=json
             - --drain_delay=5s
             - --grace_period=20s
+            # gRPC's memory quota under the container's memory limit (its default is 1 GiB).
+            - --grpc_memory_bytes=268435456
           ports:
             - {name: grpc, containerPort: 50051}
             - {name: metrics, containerPort: 9464}

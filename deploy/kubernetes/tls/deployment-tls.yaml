@@ -14,6 +14,7 @@ spec:
             - --log_format=json
             - --drain_delay=5s
             - --grace_period=20s
+            - --grpc_memory_bytes=268435456
             - --tls_cert=/tls/tls.crt
             - --tls_key=/tls/tls.key
           startupProbe:
