@@ -24,7 +24,7 @@ trajpred_target(trajpred_replay_lib)
 add_executable(trajpred-client client_main.cc shared_flags.cc ngsim_scene.cc replay.cc
   replay_progress.cc replay_predictions.cc replay_rmse.cc)
 target_link_libraries(trajpred-client PRIVATE trajpred_client_connection trajpred_client_lib
-  trajpred_replay_lib trajpred_ngsim trajpred_util nlohmann_json::nlohmann_json)
+  trajpred_replay_lib trajpred_ngsim trajpred_api trajpred_util nlohmann_json::nlohmann_json)
 trajpred_target(trajpred-client)
 
 # The --inprocess baseline runs the model and the wire codec, not the server.

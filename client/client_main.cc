@@ -26,6 +26,7 @@
 #include "client/shared_flags.h"
 #include "google/protobuf/util/json_util.h"
 #include "grpc/health/v1/health.grpc.pb.h"
+#include "proto/codec/scene_codec.h"
 #include "trajpred/v1/trajpred.grpc.pb.h"
 #include "util/flags.h"
 
@@ -39,6 +40,8 @@ ABSL_FLAG(std::optional<int32_t>, generate, std::nullopt,
 ABSL_FLAG(int32_t, seed, 1, "random seed of the generated scenes");
 ABSL_FLAG(std::string, service, "", "the service to ask about (\"\" = the whole server)");
 ABSL_FLAG(bool, json, false, "print the response as JSON");
+ABSL_FLAG(std::string, wire, "typed",
+          "typed (Scene and Trajectory messages) or packed (one float64 byte string each way)");
 
 namespace trajpred::client {
 namespace {
@@ -145,6 +148,44 @@ void PrintPrediction(const v1::PredictResponse& response,
   }
 }
 
+// --wire: whether to send the packed form; nullopt after reporting a usage error.
+std::optional<bool> PackedWire(absl::string_view command) {
+  const std::string wire = absl::GetFlag(FLAGS_wire);
+  if (wire == "typed" || wire == "packed") return wire == "packed";
+  CommandUsageError(command, absl::StrCat("--wire must be typed or packed, got '", wire, "'"));
+  return std::nullopt;
+}
+
+// Moves `scenes` into `packed`; the error names the scene whose shape the form cannot carry.
+absl::Status Pack(const google::protobuf::RepeatedPtrField<v1::Scene>& scenes,
+                  v1::PackedScenes* packed) {
+  packed->set_count(scenes.size());
+  for (int i = 0; i < scenes.size(); ++i) {
+    if (absl::Status s = api::AppendPackedScene(scenes[i], packed->mutable_xy()); !s.ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--wire=packed: scenes[", i, "]: ", s.message()));
+    }
+  }
+  return absl::OkStatus();
+}
+
+// The typed results of a packed BatchPredict response, so that both forms print alike.
+void UnpackResults(v1::BatchPredictResponse* response) {
+  const v1::PackedTrajectories& packed = response->packed_trajectories();
+  std::vector<const v1::SceneError*> errors(packed.count(), nullptr);
+  for (const v1::SceneError& e : response->packed_errors()) {
+    if (e.scene() >= 0 && e.scene() < packed.count()) errors[e.scene()] = &e;
+  }
+  for (int i = 0; i < packed.count(); ++i) {
+    v1::SceneResult* r = response->add_results();
+    if (errors[i] != nullptr) {
+      *r->mutable_error() = *errors[i];
+    } else {
+      api::UnpackFuture(packed.xy().data() + i * api::kPackedFutureBytes, r->mutable_trajectory());
+    }
+  }
+}
+
 int Predict(const std::vector<std::string>&) {
   const std::string scene_path = absl::GetFlag(FLAGS_scene);
   const std::string ngsim_path = absl::GetFlag(FLAGS_ngsim);
@@ -165,6 +206,8 @@ int Predict(const std::vector<std::string>&) {
   if (period && *period < 0) {
     return CommandUsageError("predict", absl::StrCat("--period must be >= 0, got ", *period));
   }
+  const std::optional<bool> packed = PackedWire("predict");
+  if (!packed) return 2;
   const std::optional<Connection> connection = Connect("predict");
   if (!connection) return 2;
   const bool json = absl::GetFlag(FLAGS_json);
@@ -188,10 +231,25 @@ int Predict(const std::vector<std::string>&) {
     if (scenes->size() != 1) return Fail("--scene holds a batch: use `batch --scenes`");
     *request.mutable_scene() = scenes->front();
   }
+  if (*packed) {
+    google::protobuf::RepeatedPtrField<v1::Scene> one;
+    *one.Add() = request.scene();
+    if (absl::Status s = Pack(one, request.mutable_packed_scene()); !s.ok()) {
+      return Fail(std::string(s.message()));
+    }
+    request.clear_scene();
+    request.set_packed_response(true);
+  }
   v1::PredictResponse response;
   grpc::Status status =
       Call(*connection, &v1::TrajectoryPredictor::Stub::Predict, request, &response);
   if (!status.ok()) return Fail(Describe(status));
+  if (*packed) {
+    if (response.packed_trajectory().xy().size() != api::kPackedFutureBytes) {
+      return Fail("the server sent no packed trajectory (does it know the packed form?)");
+    }
+    api::UnpackFuture(response.packed_trajectory().xy().data(), response.mutable_trajectory());
+  }
   PrintPrediction(response, truth, json);
   return 0;
 }
@@ -206,6 +264,8 @@ int Batch(const std::vector<std::string>&) {
     return CommandUsageError("batch", absl::StrCat("--generate must be between 1 and ",
                                                    kMaxGenerated, ", got ", *generate));
   }
+  const std::optional<bool> packed = PackedWire("batch");
+  if (!packed) return 2;
   const std::optional<Connection> connection = Connect("batch");
   if (!connection) return 2;
   const bool json = absl::GetFlag(FLAGS_json);
@@ -220,10 +280,25 @@ int Batch(const std::vector<std::string>&) {
     if (!scenes.ok()) return Fail(std::string(scenes.status().message()));
     for (v1::Scene& s : *scenes) *request.add_scenes() = std::move(s);
   }
+  if (*packed) {
+    if (absl::Status s = Pack(request.scenes(), request.mutable_packed_scenes()); !s.ok()) {
+      return Fail(std::string(s.message()));
+    }
+    request.clear_scenes();
+    request.set_packed_response(true);
+  }
   v1::BatchPredictResponse response;
   grpc::Status status =
       Call(*connection, &v1::TrajectoryPredictor::Stub::BatchPredict, request, &response);
   if (!status.ok()) return Fail(Describe(status));
+  if (*packed) {
+    const v1::PackedTrajectories& futures = response.packed_trajectories();
+    if (futures.count() < 0 ||
+        futures.xy().size() != static_cast<size_t>(futures.count()) * api::kPackedFutureBytes) {
+      return Fail("the server sent a malformed packed response (does it know the packed form?)");
+    }
+    UnpackResults(&response);
+  }
   int errors = 0;
   nlohmann::json out = {{"model", response.model().name()},
                         {"version", response.model().version()},
@@ -339,11 +414,12 @@ int Run(int argc, char** argv) {
        "       trajpred-client predict --ngsim FILE --vehicle ID --frame F [flags]\n"
        "Predicts the ego's next 5 s; with --ngsim the scene is built by the dataset pipeline and\n"
        "the vehicle's recorded future is printed beside the prediction.",
-       WithConnection({"scene", "ngsim", "vehicle", "frame", "period", "model", "json"}), Predict},
+       WithConnection({"scene", "ngsim", "vehicle", "frame", "period", "model", "wire", "json"}),
+       Predict},
       {"batch", "predict many scenes in one call (a JSON batch, or generated scenes)",
        "usage: trajpred-client batch (--scenes FILE.json | --generate N) [flags]\n"
        "Sends the scenes in one BatchPredict call; a bad scene gets its own error.",
-       WithConnection({"scenes", "generate", "seed", "model", "json"}), Batch},
+       WithConnection({"scenes", "generate", "seed", "model", "wire", "json"}), Batch},
       {"info", "what a model serves: architecture, weights version, reloads",
        "usage: trajpred-client info [--model NAME] [flags]", WithConnection({"model", "json"}),
        Info},

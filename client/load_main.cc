@@ -44,6 +44,9 @@ ABSL_FLAG(int32_t, seed, 1, "random seed of the generated scenes");
 ABSL_FLAG(std::string, inprocess, "",
           "no server: the same scenes, conversion and closed-loop callers through this model "
           "file in this process (the baseline of the server's overhead)");
+ABSL_FLAG(std::string, wire, "typed",
+          "typed (Scene and Trajectory messages) or packed (PackedScenes in, PackedTrajectories "
+          "out: one float64 byte string each way)");
 ABSL_FLAG(bool, json, false, "print the result as one JSON object");
 
 namespace trajpred::client {
@@ -69,6 +72,7 @@ struct Options {
   int distinct = 1;
   uint64_t seed = 1;
   std::string inprocess;  // model file; empty: a server
+  bool packed = false;
   bool json = false;
 };
 
@@ -137,6 +141,11 @@ absl::StatusOr<Options> OptionsFromFlags() {
   if (!o.inprocess.empty() && o.rate > 0) {
     return absl::InvalidArgumentError("--inprocess runs closed loop only: it takes no --rate");
   }
+  const std::string wire = absl::GetFlag(FLAGS_wire);
+  if (wire != "typed" && wire != "packed") {
+    return OutOfRange("wire", "typed or packed", absl::StrCat("'", wire, "'"));
+  }
+  o.packed = wire == "packed";
   o.json = absl::GetFlag(FLAGS_json);
   return o;
 }
@@ -167,6 +176,7 @@ class Results {
 
 struct Plan {
   bool batch = false;
+  bool packed = false;
   int batch_size = 1;
   std::vector<v1::PredictRequest> predicts;
   std::vector<v1::BatchPredictRequest> batches;
@@ -176,17 +186,35 @@ Plan MakePlan(const Options& o) {
   Plan plan;
   plan.batch = o.batch;
   plan.batch_size = o.batch_size;
+  plan.packed = o.packed;
   std::mt19937_64 rng(o.seed);
+  // The packed form holds the very same doubles, so both forms load the server alike.
+  auto pack = [&rng](int n, v1::PackedScenes* packed) {
+    packed->set_count(n);
+    packed->mutable_xy()->reserve(static_cast<size_t>(n) * api::kPackedSceneBytes);
+    for (int k = 0; k < n; ++k)
+      (void)api::AppendPackedScene(GenerateScene(rng), packed->mutable_xy());
+  };
   for (int i = 0; i < o.distinct; ++i) {
     if (o.batch) {
       v1::BatchPredictRequest r;
       r.set_model(o.model);
-      for (int k = 0; k < o.batch_size; ++k) *r.add_scenes() = GenerateScene(rng);
+      if (o.packed) {
+        pack(o.batch_size, r.mutable_packed_scenes());
+        r.set_packed_response(true);
+      } else {
+        for (int k = 0; k < o.batch_size; ++k) *r.add_scenes() = GenerateScene(rng);
+      }
       plan.batches.push_back(std::move(r));
     } else {
       v1::PredictRequest r;
       r.set_model(o.model);
-      *r.mutable_scene() = GenerateScene(rng);
+      if (o.packed) {
+        pack(1, r.mutable_packed_scene());
+        r.set_packed_response(true);
+      } else {
+        *r.mutable_scene() = GenerateScene(rng);
+      }
       plan.predicts.push_back(std::move(r));
     }
   }
@@ -230,7 +258,8 @@ void RunCallers(int callers, const Window& window,
   for (std::thread& t : threads) t.join();
 }
 
-// The server's work without the server: decode, predict and encode in this process.
+// The server's work without the server: decode, predict and encode in this process, in the
+// wire form of --wire.
 int PredictInProcess(const Plan& plan, const Predictor& predictor, int64_t i) {
   thread_local std::vector<float> in;
   thread_local std::vector<float> out;
@@ -238,16 +267,34 @@ int PredictInProcess(const Plan& plan, const Predictor& predictor, int64_t i) {
   in.resize(static_cast<size_t>(n) * kSceneFloats);
   out.resize(static_cast<size_t>(n) * kFutureFloats);
   std::vector<api::EgoOrigin> origins(n);
-  v1::BatchPredictResponse response;
+  const v1::BatchPredictRequest* batch =
+      plan.batch ? &plan.batches[i % plan.batches.size()] : nullptr;
+  const v1::PredictRequest* one = plan.batch ? nullptr : &plan.predicts[i % plan.predicts.size()];
   for (int k = 0; k < n; ++k) {
-    const v1::Scene& scene = plan.batch ? plan.batches[i % plan.batches.size()].scenes(k)
-                                        : plan.predicts[i % plan.predicts.size()].scene();
-    (void)api::EncodeScene(scene, "scene", in.data() + k * kSceneFloats, &origins[k]);
+    float* scene_in = in.data() + k * kSceneFloats;
+    if (plan.packed) {
+      const std::string& xy = batch ? batch->packed_scenes().xy() : one->packed_scene().xy();
+      (void)api::EncodePackedScene(xy.data() + k * api::kPackedSceneBytes, "scene", scene_in,
+                                   &origins[k]);
+    } else {
+      (void)api::EncodeScene(batch ? batch->scenes(k) : one->scene(), "scene", scene_in,
+                             &origins[k]);
+    }
   }
   const absl::Status s = predictor.Predict(in, absl::MakeSpan(out));
-  for (int k = 0; k < n; ++k) {
-    api::DecodeFuture(out.data() + k * kFutureFloats, origins[k],
-                      response.add_results()->mutable_trajectory());
+  v1::BatchPredictResponse response;
+  if (plan.packed) {
+    std::string* xy = response.mutable_packed_trajectories()->mutable_xy();
+    xy->resize(static_cast<size_t>(n) * api::kPackedFutureBytes);
+    for (int k = 0; k < n; ++k) {
+      api::DecodePackedFuture(out.data() + k * kFutureFloats, origins[k],
+                              xy->data() + k * api::kPackedFutureBytes);
+    }
+  } else {
+    for (int k = 0; k < n; ++k) {
+      api::DecodeFuture(out.data() + k * kFutureFloats, origins[k],
+                        response.add_results()->mutable_trajectory());
+    }
   }
   return static_cast<int>(s.code());
 }
@@ -330,6 +377,7 @@ int Report(const Options& o, const std::string& target, const Results& results, 
   nlohmann::ordered_json j;
   j["target"] = target;
   j["mode"] = mode;
+  j["wire"] = o.packed ? "packed" : "typed";
   if (o.batch) j["batch"] = o.batch_size;
   if (open_loop) {
     j["rate"] = o.rate;
@@ -356,8 +404,10 @@ int Report(const Options& o, const std::string& target, const Results& results, 
     std::printf("%s\n", j.dump().c_str());
     return ok > 0 ? 0 : 1;
   }
-  std::printf("%s %s%s, %s, %.1f s measured\n", o.inprocess.empty() ? target.c_str() : "in-process",
-              mode.c_str(), o.batch ? absl::StrCat("(", o.batch_size, ")").c_str() : "",
+  std::printf("%s %s%s %s, %s, %.1f s measured\n",
+              o.inprocess.empty() ? target.c_str() : "in-process", mode.c_str(),
+              o.batch ? absl::StrCat("(", o.batch_size, ")").c_str() : "",
+              o.packed ? "packed" : "typed",
               open_loop ? absl::StrCat("open loop at ", o.rate, " calls/s").c_str()
                         : absl::StrCat("closed loop, concurrency ", o.callers).c_str(),
               duration_s);

@@ -2,12 +2,16 @@
 
 #include <netdb.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 
 #include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 
@@ -40,9 +44,50 @@ bool Split(absl::string_view address, HostPort* out) {
   return true;
 }
 
+constexpr absl::string_view kUnixPrefix = "unix:";
+
+std::string Lowered(std::string why) {
+  if (!why.empty()) why[0] = absl::ascii_tolower(static_cast<unsigned char>(why[0]));
+  return why;
+}
+
+std::string WhyCannotListenUnix(const std::string& path) {
+  struct stat st;
+  if (stat(path.c_str(), &st) == 0) {
+    if (!S_ISSOCK(st.st_mode)) return "the path exists and is not a socket";
+    const int fd = socket(AF_UNIX, SOCK_STREAM, 0);
+    if (fd < 0) return Lowered(std::strerror(errno));
+    sockaddr_un addr{};
+    addr.sun_family = AF_UNIX;
+    std::memcpy(addr.sun_path, path.data(), path.size());
+    const bool answered = connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) == 0;
+    close(fd);
+    // A socket file nobody answers on is left over from a server that died; gRPC replaces it.
+    return answered ? "address already in use (a server answers on that socket)" : "";
+  }
+  const size_t slash = path.rfind('/');
+  const std::string dir =
+      slash == std::string::npos ? "." : path.substr(0, std::max<size_t>(slash, 1));
+  if (access(dir.c_str(), W_OK | X_OK) != 0) {
+    return absl::StrCat("directory ", dir, ": ", Lowered(std::strerror(errno)));
+  }
+  return "";
+}
+
 }  // namespace
 
-absl::Status CheckListenAddress(absl::string_view option, absl::string_view address) {
+bool IsUnixAddress(absl::string_view address) { return absl::StartsWith(address, kUnixPrefix); }
+
+absl::Status CheckListenAddress(absl::string_view option, absl::string_view address, bool unix_ok) {
+  if (unix_ok && IsUnixAddress(address)) {
+    const absl::string_view path = address.substr(kUnixPrefix.size());
+    if (path.empty() || path.size() >= sizeof(sockaddr_un{}.sun_path)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          option, " unix:PATH needs a PATH of 1 to ", sizeof(sockaddr_un{}.sun_path) - 1,
+          " bytes, got ", path.size(), " in '", address, "'"));
+    }
+    return absl::OkStatus();
+  }
   HostPort parts;
   if (!Split(address, &parts)) {
     return absl::InvalidArgumentError(
@@ -55,6 +100,9 @@ absl::Status CheckListenAddress(absl::string_view option, absl::string_view addr
 }
 
 std::string WhyCannotListen(absl::string_view address) {
+  if (IsUnixAddress(address)) {
+    return WhyCannotListenUnix(std::string(address.substr(kUnixPrefix.size())));
+  }
   HostPort parts;
   if (!Split(address, &parts)) return "not HOST:PORT";
   addrinfo hints{};
@@ -78,8 +126,7 @@ std::string WhyCannotListen(absl::string_view address) {
     close(fd);
   }
   freeaddrinfo(found);
-  if (!why.empty()) why[0] = absl::ascii_tolower(static_cast<unsigned char>(why[0]));
-  return why;
+  return Lowered(why);
 }
 
 }  // namespace trajpred::server

@@ -35,7 +35,8 @@ ABSL_FLAG(std::vector<std::string>, model, {"cnn_lstm=models/cnn_lstm_us101.safe
 ABSL_FLAG(std::string, default_model, "",
           "the model a request without a model name gets (empty: the first of --model)");
 ABSL_FLAG(std::string, address, Defaults().address,
-          "HOST:PORT to serve gRPC on (port 0 picks a free port)");
+          "HOST:PORT to serve gRPC on (port 0 picks a free port), or unix:PATH for a Unix "
+          "domain socket");
 ABSL_FLAG(std::string, metrics_address, Defaults().metrics_address,
           "HOST:PORT for Prometheus /metrics over HTTP; empty turns it off");
 ABSL_FLAG(absl::Duration, reload_interval, Defaults().reload_interval,

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <limits>
 #include <mutex>
 #include <vector>
 
@@ -18,8 +19,20 @@ namespace {
 namespace v1 = trajpred::v1;
 using api::DecodeFuture;
 using api::EgoOrigin;
+using api::EncodePackedScene;
 using api::EncodeScene;
 using api::SceneProblem;
+
+// Checks a request's packed scenes: not beside the typed field, and whole.
+absl::Status PackedInput(bool has_typed, absl::string_view typed_field,
+                         const v1::PackedScenes& packed, absl::string_view packed_field,
+                         std::optional<int> expected_count) {
+  if (has_typed) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("set ", typed_field, " or ", packed_field, ", not both"));
+  }
+  return api::CheckPackedScenes(packed, packed_field, expected_count);
+}
 
 absl::Time DeadlineOf(const grpc::CallbackServerContext& ctx) {
   const auto deadline = ctx.deadline();
@@ -31,6 +44,7 @@ absl::Time DeadlineOf(const grpc::CallbackServerContext& ctx) {
 struct PredictCall {
   std::shared_ptr<const ServedModel> model;
   EgoOrigin origin;
+  bool packed_response = false;
   float scene[kSceneFloats];
   float future[kFutureFloats];
 };
@@ -40,7 +54,8 @@ struct BatchCall {
   std::vector<float> scenes;
   std::vector<float> futures;
   std::vector<EgoOrigin> origins;
-  std::vector<int> index;  // request index of each packed scene
+  std::vector<int> index;  // request index of each scene given to the model
+  bool packed_response = false;
   std::atomic<int> pending{0};
   std::mutex mu;
   absl::Status error;  // guarded by mu
@@ -111,8 +126,21 @@ grpc::ServerUnaryReactor* PredictionService::Predict(grpc::CallbackServerContext
   }
   auto* state = google::protobuf::Arena::Create<PredictCall>(call->arena());
   state->model = *std::move(model);
-  if (std::optional<SceneProblem> problem =
-          EncodeScene(request->scene(), "scene", state->scene, &state->origin)) {
+  state->packed_response = request->packed_response();
+  std::optional<SceneProblem> problem;
+  if (request->has_packed_scene()) {
+    if (absl::Status s =
+            PackedInput(request->has_scene(), "scene", request->packed_scene(), "packed_scene", 1);
+        !s.ok()) {
+      Finish(*call, ToGrpcStatus(s));
+      return call.get();
+    }
+    problem = EncodePackedScene(request->packed_scene().xy().data(), "scene", state->scene,
+                                &state->origin);
+  } else {
+    problem = EncodeScene(request->scene(), "scene", state->scene, &state->origin);
+  }
+  if (problem) {
     Finish(*call, grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, problem->message));
     return call.get();
   }
@@ -139,7 +167,14 @@ grpc::ServerUnaryReactor* PredictionService::Predict(grpc::CallbackServerContext
     }
     metrics_->RecordCompute(Method::kPredict, timing.compute);
     auto* response = google::protobuf::Arena::CreateMessage<v1::PredictResponse>(call->arena());
-    DecodeFuture(state->future, state->origin, response->mutable_trajectory());
+    if (state->packed_response) {
+      v1::PackedTrajectories* packed = response->mutable_packed_trajectory();
+      packed->set_count(1);
+      packed->mutable_xy()->resize(api::kPackedFutureBytes);
+      api::DecodePackedFuture(state->future, state->origin, packed->mutable_xy()->data());
+    } else {
+      DecodeFuture(state->future, state->origin, response->mutable_trajectory());
+    }
     FillModelRef(*state->model, response->mutable_model());
     call->Finish(grpc::Status::OK, response);
   };
@@ -161,7 +196,16 @@ grpc::ServerUnaryReactor* PredictionService::BatchPredict(grpc::CallbackServerCo
     Finish(*call, parsed);
     return call.get();
   }
-  const int n = request->scenes_size();
+  const bool packed_input = request->has_packed_scenes();
+  if (packed_input) {
+    if (absl::Status s = PackedInput(request->scenes_size() > 0, "scenes", request->packed_scenes(),
+                                     "packed_scenes", std::nullopt);
+        !s.ok()) {
+      Finish(*call, ToGrpcStatus(s));
+      return call.get();
+    }
+  }
+  const int n = packed_input ? request->packed_scenes().count() : request->scenes_size();
   if (n > options_.max_batch_scenes) {
     Finish(*call,
            grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
@@ -177,22 +221,42 @@ grpc::ServerUnaryReactor* PredictionService::BatchPredict(grpc::CallbackServerCo
   auto* state = google::protobuf::Arena::Create<BatchCall>(call->arena());
   auto* response = google::protobuf::Arena::CreateMessage<v1::BatchPredictResponse>(call->arena());
   state->model = *std::move(model);
+  state->packed_response = request->packed_response();
   FillModelRef(*state->model, response->mutable_model());
   state->scenes.resize(static_cast<size_t>(n) * kSceneFloats);
   state->origins.reserve(n);
   state->index.reserve(n);
-  response->mutable_results()->Reserve(n);
+  if (state->packed_response) {
+    v1::PackedTrajectories* packed = response->mutable_packed_trajectories();
+    packed->set_count(n);
+    // Every future starts NaN; the refused scenes' stay so.
+    packed->mutable_xy()->resize(static_cast<size_t>(n) * api::kPackedFutureBytes);
+    const std::vector<float> nan_future(kFutureFloats, std::numeric_limits<float>::quiet_NaN());
+    for (int i = 0; i < n; ++i) {
+      api::DecodePackedFuture(nan_future.data(), EgoOrigin{},
+                              packed->mutable_xy()->data() + i * api::kPackedFutureBytes);
+    }
+  } else {
+    response->mutable_results()->Reserve(n);
+  }
   for (int i = 0; i < n; ++i) {
-    v1::SceneResult* result = response->add_results();
+    v1::SceneResult* result = state->packed_response ? nullptr : response->add_results();
     EgoOrigin origin;
     float* out = state->scenes.data() + state->index.size() * kSceneFloats;
-    if (std::optional<SceneProblem> problem =
-            EncodeScene(request->scenes(i), absl::StrCat("scenes[", i, "]"), out, &origin)) {
-      v1::SceneError* error = result->mutable_error();
+    const std::string label = absl::StrCat("scenes[", i, "]");
+    std::optional<SceneProblem> problem =
+        packed_input
+            ? EncodePackedScene(request->packed_scenes().xy().data() + i * api::kPackedSceneBytes,
+                                label, out, &origin)
+            : EncodeScene(request->scenes(i), label, out, &origin);
+    if (problem) {
+      v1::SceneError* error =
+          state->packed_response ? response->add_packed_errors() : result->mutable_error();
       error->set_code(static_cast<int>(grpc::StatusCode::INVALID_ARGUMENT));
       error->set_message(problem->message);
       error->set_slot(problem->slot);
       error->set_point(problem->point);
+      if (state->packed_response) error->set_scene(i);
       continue;
     }
     state->origins.push_back(origin);
@@ -229,7 +293,13 @@ grpc::ServerUnaryReactor* PredictionService::BatchPredict(grpc::CallbackServerCo
       std::lock_guard<std::mutex> lock(state->mu);
       error = state->error;
     }
-    if (error.ok()) {
+    if (error.ok() && state->packed_response) {
+      char* xy = response->mutable_packed_trajectories()->mutable_xy()->data();
+      for (size_t k = 0; k < state->index.size(); ++k) {
+        api::DecodePackedFuture(state->futures.data() + k * kFutureFloats, state->origins[k],
+                                xy + state->index[k] * api::kPackedFutureBytes);
+      }
+    } else if (error.ok()) {
       for (size_t k = 0; k < state->index.size(); ++k) {
         DecodeFuture(state->futures.data() + k * kFutureFloats, state->origins[k],
                      response->mutable_results(state->index[k])->mutable_trajectory());

@@ -122,7 +122,9 @@ absl::Status Server::Options::Validate() const {
                                                    "' is not one of the --model names (",
                                                    absl::StrJoin(ordered, ", "), ")"));
   }
-  if (absl::Status s = CheckListenAddress("--address", address); !s.ok()) return s;
+  if (absl::Status s = CheckListenAddress("--address", address, /*unix_ok=*/true); !s.ok()) {
+    return s;
+  }
   if (!metrics_address.empty()) {
     if (absl::Status s = CheckListenAddress("--metrics_address", metrics_address); !s.ok()) {
       return s;
@@ -326,6 +328,11 @@ absl::Status Server::Serve() {
   builder.SetCompressionAlgorithmSupportStatus(GRPC_COMPRESS_DEFLATE, false);
   builder.SetCompressionAlgorithmSupportStatus(GRPC_COMPRESS_GZIP, false);
   AddResourceBounds(options_, &builder);
+  if (IsUnixAddress(options_.address)) {
+    if (std::string why = WhyCannotListen(options_.address); !why.empty()) {
+      return absl::UnavailableError(absl::StrCat("cannot listen on ", options_.address, ": ", why));
+    }
+  }
   builder.AddListeningPort(options_.address, credentials, &port_);
   builder.SetMaxReceiveMessageSize(options_.max_message_bytes);
   builder.SetMaxSendMessageSize(options_.max_message_bytes);

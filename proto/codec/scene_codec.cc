@@ -1,6 +1,8 @@
 #include "proto/codec/scene_codec.h"
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 
 #include "absl/strings/str_cat.h"
 #include "model/core/scene_layout.h"
@@ -33,10 +35,61 @@ std::optional<SceneProblem> CheckCoordinate(absl::string_view label, int slot, i
   return std::nullopt;
 }
 
-}  // namespace
+// The packed form is little-endian whatever the host.
+double LoadDouble(const char* p) {
+  uint64_t bits = 0;
+  for (int i = 7; i >= 0; --i) bits = (bits << 8) | static_cast<unsigned char>(p[i]);
+  return std::bit_cast<double>(bits);
+}
 
-std::optional<SceneProblem> EncodeScene(const trajpred::v1::Scene& scene, absl::string_view label,
-                                        float* out, EgoOrigin* origin) {
+void StoreDouble(double value, char* p) {
+  uint64_t bits = std::bit_cast<uint64_t>(value);
+  for (int i = 0; i < 8; ++i, bits >>= 8) p[i] = static_cast<char>(bits & 0xff);
+}
+
+struct XY {
+  double x;
+  double y;
+};
+
+// Checks and converts a scene of the right shape whose point (slot, t) is `point(slot, t)`: the
+// one implementation behind both wire forms, so they refuse and round alike.
+template <typename PointFn>
+std::optional<SceneProblem> EncodePoints(PointFn point, absl::string_view label, float* out,
+                                         EgoOrigin* origin) {
+  const XY now = point(kEgoSlot, kHistoryPoints - 1);
+  // The ego's own current point must be sane before anything is measured from it.
+  if (!std::isfinite(now.x) || !std::isfinite(now.y) ||
+      std::fabs(now.x) > kMaxAbsCoordinateMetres || std::fabs(now.y) > kMaxAbsCoordinateMetres) {
+    const bool x_bad = !std::isfinite(now.x) || std::fabs(now.x) > kMaxAbsCoordinateMetres;
+    if (auto p = CheckCoordinate(label, kEgoSlot, kHistoryPoints - 1, x_bad ? "x" : "y",
+                                 x_bad ? now.x : now.y, x_bad ? now.x : now.y)) {
+      return p;
+    }
+  }
+  const EgoOrigin ego{now.x, now.y};
+  constexpr double kFeetPerMetre = 1.0 / kMetresPerFoot;
+  // Every point is checked before any is written: a refused scene leaves `out` as it was.
+  for (int slot = 0; slot < kSlots; ++slot) {
+    for (int t = 0; t < kHistoryPoints; ++t) {
+      const XY p = point(slot, t);
+      if (auto bad = CheckCoordinate(label, slot, t, "x", p.x, ego.x)) return bad;
+      if (auto bad = CheckCoordinate(label, slot, t, "y", p.y, ego.y)) return bad;
+    }
+  }
+  for (int slot = 0; slot < kSlots; ++slot) {
+    for (int t = 0; t < kHistoryPoints; ++t) {
+      const XY p = point(slot, t);
+      out[SceneIndex(slot, t, 0)] = static_cast<float>((p.x - ego.x) * kFeetPerMetre);
+      out[SceneIndex(slot, t, 1)] = static_cast<float>((p.y - ego.y) * kFeetPerMetre);
+    }
+  }
+  *origin = ego;
+  return std::nullopt;
+}
+
+// The wrong track or point count of a typed scene, which the packed form cannot have.
+std::optional<SceneProblem> CheckShape(const trajpred::v1::Scene& scene, absl::string_view label) {
   if (scene.tracks_size() != kSlots) {
     return SceneProblem{
         0, -1,
@@ -51,36 +104,64 @@ std::optional<SceneProblem> EncodeScene(const trajpred::v1::Scene& scene, absl::
                                        " points, expected 16 (3 s at 0.2 s, oldest first)")};
     }
   }
-  const trajpred::v1::Point& now = scene.tracks(kEgoSlot).points(kHistoryPoints - 1);
-  // The ego's own current point must be sane before anything is measured from it.
-  if (!std::isfinite(now.x()) || !std::isfinite(now.y()) ||
-      std::fabs(now.x()) > kMaxAbsCoordinateMetres ||
-      std::fabs(now.y()) > kMaxAbsCoordinateMetres) {
-    const bool x_bad = !std::isfinite(now.x()) || std::fabs(now.x()) > kMaxAbsCoordinateMetres;
-    if (auto p = CheckCoordinate(label, kEgoSlot, kHistoryPoints - 1, x_bad ? "x" : "y",
-                                 x_bad ? now.x() : now.y(), x_bad ? now.x() : now.y())) {
-      return p;
-    }
-  }
-  const EgoOrigin ego{now.x(), now.y()};
-  constexpr double kFeetPerMetre = 1.0 / kMetresPerFoot;
-  // Every point is checked before any is written: a refused scene leaves `out` as it was.
-  for (int slot = 0; slot < kSlots; ++slot) {
-    for (int t = 0; t < kHistoryPoints; ++t) {
-      const trajpred::v1::Point& p = scene.tracks(slot).points(t);
-      if (auto bad = CheckCoordinate(label, slot, t, "x", p.x(), ego.x)) return bad;
-      if (auto bad = CheckCoordinate(label, slot, t, "y", p.y(), ego.y)) return bad;
-    }
-  }
-  for (int slot = 0; slot < kSlots; ++slot) {
-    for (int t = 0; t < kHistoryPoints; ++t) {
-      const trajpred::v1::Point& p = scene.tracks(slot).points(t);
-      out[SceneIndex(slot, t, 0)] = static_cast<float>((p.x() - ego.x) * kFeetPerMetre);
-      out[SceneIndex(slot, t, 1)] = static_cast<float>((p.y() - ego.y) * kFeetPerMetre);
-    }
-  }
-  *origin = ego;
   return std::nullopt;
+}
+
+}  // namespace
+
+std::optional<SceneProblem> EncodeScene(const trajpred::v1::Scene& scene, absl::string_view label,
+                                        float* out, EgoOrigin* origin) {
+  if (auto bad = CheckShape(scene, label)) return bad;
+  return EncodePoints(
+      [&scene](int slot, int t) {
+        const trajpred::v1::Point& p = scene.tracks(slot).points(t);
+        return XY{p.x(), p.y()};
+      },
+      label, out, origin);
+}
+
+absl::Status CheckPackedScenes(const trajpred::v1::PackedScenes& packed, absl::string_view field,
+                               std::optional<int> expected_count) {
+  const int64_t count = packed.count();
+  if (expected_count.has_value() && count != *expected_count) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ": count is ", count, ", expected ", *expected_count));
+  }
+  if (count < 0) {
+    return absl::InvalidArgumentError(absl::StrCat(field, ": count is ", count, ", negative"));
+  }
+  const uint64_t want = static_cast<uint64_t>(count) * kPackedSceneBytes;
+  if (packed.xy().size() != want) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        field, ": xy has ", packed.xy().size(), " bytes, but count ", count, " needs ", want, " ([",
+        count, ", 9, 16, 2] little-endian float64, ", kPackedSceneBytes, " bytes a scene)"));
+  }
+  return absl::OkStatus();
+}
+
+std::optional<SceneProblem> EncodePackedScene(const char* xy, absl::string_view label, float* out,
+                                              EgoOrigin* origin) {
+  return EncodePoints(
+      [xy](int slot, int t) {
+        const char* p = xy + ((slot * kHistoryPoints + t) * 2) * sizeof(double);
+        return XY{LoadDouble(p), LoadDouble(p + sizeof(double))};
+      },
+      label, out, origin);
+}
+
+absl::Status AppendPackedScene(const trajpred::v1::Scene& scene, std::string* xy) {
+  if (auto bad = CheckShape(scene, "scene")) return absl::InvalidArgumentError(bad->message);
+  const size_t at = xy->size();
+  xy->resize(at + kPackedSceneBytes);
+  char* p = xy->data() + at;
+  for (const trajpred::v1::Track& track : scene.tracks()) {
+    for (const trajpred::v1::Point& point : track.points()) {
+      StoreDouble(point.x(), p);
+      StoreDouble(point.y(), p + sizeof(double));
+      p += 2 * sizeof(double);
+    }
+  }
+  return absl::OkStatus();
 }
 
 void DecodeFuture(const float* future, const EgoOrigin& origin, trajpred::v1::Trajectory* out) {
@@ -90,6 +171,25 @@ void DecodeFuture(const float* future, const EgoOrigin& origin, trajpred::v1::Tr
     trajpred::v1::Point* p = out->add_points();
     p->set_x(origin.x + static_cast<double>(future[FutureIndex(t, 0)]) * kMetresPerFoot);
     p->set_y(origin.y + static_cast<double>(future[FutureIndex(t, 1)]) * kMetresPerFoot);
+  }
+}
+
+void DecodePackedFuture(const float* future, const EgoOrigin& origin, char* xy) {
+  for (int t = 0; t < kFuturePoints; ++t) {
+    char* p = xy + t * 2 * sizeof(double);
+    StoreDouble(origin.x + static_cast<double>(future[FutureIndex(t, 0)]) * kMetresPerFoot, p);
+    StoreDouble(origin.y + static_cast<double>(future[FutureIndex(t, 1)]) * kMetresPerFoot,
+                p + sizeof(double));
+  }
+}
+
+void UnpackFuture(const char* xy, trajpred::v1::Trajectory* out) {
+  out->clear_points();
+  out->mutable_points()->Reserve(kFuturePoints);
+  for (int t = 0; t < kFuturePoints; ++t) {
+    trajpred::v1::Point* p = out->add_points();
+    p->set_x(LoadDouble(xy + t * 2 * sizeof(double)));
+    p->set_y(LoadDouble(xy + (t * 2 + 1) * sizeof(double)));
   }
 }
 

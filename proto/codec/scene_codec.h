@@ -4,13 +4,19 @@
 // EncodeScene also validates: a scene with the wrong number of tracks or points, a NaN/Inf or an
 // absurd coordinate is reported with the slot (1–9) and point (0–15) that is wrong, and nothing
 // is written. The conversion runs in double so that a frame far from its origin loses nothing.
+//
+// The packed form (PackedScenes, PackedTrajectories) carries the same float64 metres as one
+// little-endian byte string; EncodePackedScene checks and converts exactly as EncodeScene does,
+// so the two forms give the model the same floats and the caller the same answers to the bit.
 #ifndef TRAJPRED_PROTO_CODEC_SCENE_CODEC_H_
 #define TRAJPRED_PROTO_CODEC_SCENE_CODEC_H_
 
 #include <optional>
 #include <string>
 
+#include "absl/status/status.h"
 #include "absl/strings/string_view.h"
+#include "model/core/scene_layout.h"
 #include "trajpred/v1/trajpred.pb.h"
 
 namespace trajpred::api {
@@ -39,8 +45,31 @@ struct SceneProblem {
 std::optional<SceneProblem> EncodeScene(const trajpred::v1::Scene& scene, absl::string_view label,
                                         float* out, EgoOrigin* origin);
 
+// Bytes of one scene and one future in the packed form: float64 x, y of every point.
+inline constexpr size_t kPackedSceneBytes = kSceneFloats * sizeof(double);
+inline constexpr size_t kPackedFutureBytes = kFutureFloats * sizeof(double);
+
+// Checks that `packed` holds `count` whole scenes; `field` names it in the message, e.g.
+// "packed_scenes". When `expected_count` is set, count must equal it. INVALID_ARGUMENT if not.
+absl::Status CheckPackedScenes(const trajpred::v1::PackedScenes& packed, absl::string_view field,
+                               std::optional<int> expected_count);
+
+// EncodeScene for the kPackedSceneBytes at `xy` (one scene of a checked PackedScenes).
+std::optional<SceneProblem> EncodePackedScene(const char* xy, absl::string_view label, float* out,
+                                              EgoOrigin* origin);
+
+// Appends `scene` to `xy` in the packed form. INVALID_ARGUMENT, naming the slot, when its shape
+// is not 9 tracks of 16 points (the packed form has no way to say it).
+absl::Status AppendPackedScene(const trajpred::v1::Scene& scene, std::string* xy);
+
 // Writes the kFutureFloats model floats of `future` into `out` in the caller's frame, metres.
 void DecodeFuture(const float* future, const EgoOrigin& origin, trajpred::v1::Trajectory* out);
+
+// DecodeFuture into the kPackedFutureBytes at `xy`, the same values as little-endian float64.
+void DecodePackedFuture(const float* future, const EgoOrigin& origin, char* xy);
+
+// The kPackedFutureBytes at `xy` as a Trajectory: the inverse of DecodePackedFuture.
+void UnpackFuture(const char* xy, trajpred::v1::Trajectory* out);
 
 }  // namespace trajpred::api
 

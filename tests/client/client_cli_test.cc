@@ -56,6 +56,18 @@ TEST(ClientCliTest, PredictInfoBatchAndHealth) {
     EXPECT_NEAR(j["trajectory"][i][1].get<double>(), want.points(i).y(), 1e-3);
   }
 
+  // The packed form prints the very same numbers.
+  EXPECT_EQ(RunClient("predict --json --wire=packed --scene " + example + target, &code),
+            predicted);
+  EXPECT_EQ(code, 0);
+  const std::string typed_batch = RunClient("batch --json --generate 20" + target, &code);
+  EXPECT_EQ(code, 0);
+  EXPECT_EQ(RunClient("batch --json --wire=packed --generate 20" + target, &code), typed_batch);
+  EXPECT_EQ(code, 0);
+  EXPECT_THAT(RunClient("predict --wire=json --scene " + example + target, &code),
+              HasSubstr("--wire must be typed or packed, got 'json'"));
+  EXPECT_EQ(code, 2);
+
   EXPECT_THAT(RunClient("info" + target, &code), HasSubstr("m (default): loaded"));
   EXPECT_EQ(code, 0);
   EXPECT_THAT(RunClient("batch --generate 20" + target, &code),
@@ -141,8 +153,9 @@ std::vector<std::string> WithConnection(std::vector<std::string> flags) {
 TEST(ClientCliTest, EachCommandsHelpListsExactlyItsFlags) {
   const std::vector<std::pair<std::string, std::vector<std::string>>> commands = {
       {"predict", WithConnection({"--scene", "--ngsim", "--vehicle", "--frame", "--period",
-                                  "--model", "--json"})},
-      {"batch", WithConnection({"--scenes", "--generate", "--seed", "--model", "--json"})},
+                                  "--model", "--wire", "--json"})},
+      {"batch",
+       WithConnection({"--scenes", "--generate", "--seed", "--model", "--wire", "--json"})},
       {"info", WithConnection({"--model", "--json"})},
       {"list", WithConnection({"--json"})},
       {"health", WithConnection({"--service"})},

@@ -39,6 +39,10 @@ TEST(LoadCliTest, InProcessRunsTheModelWithoutAServer) {
   EXPECT_GT(j["ok"].get<int64_t>(), 0);
   EXPECT_EQ(j["ok"], j["calls"]);
   EXPECT_TRUE(j["errors"].empty()) << j.dump();
+  nlohmann::json packed =
+      RunLoadJson("--inprocess=" + dir + "/m.safetensors --mode=batch --batch=8 --wire=packed");
+  EXPECT_EQ(packed["wire"], "packed");
+  EXPECT_EQ(packed["ok"], packed["calls"]);
 }
 
 TEST(LoadCliTest, ClosedAndOpenLoopAgainstTheServer) {
@@ -50,6 +54,14 @@ TEST(LoadCliTest, ClosedAndOpenLoopAgainstTheServer) {
   EXPECT_EQ(closed["concurrency"], 2);
   EXPECT_GT(closed["ok"].get<int64_t>(), 0);
   EXPECT_TRUE(closed["errors"].empty()) << closed.dump();
+  EXPECT_EQ(closed["wire"], "typed");
+  for (const char* mode : {"predict", "batch --batch=16"}) {
+    nlohmann::json packed = RunLoadJson("--target=" + server.target() +
+                                        " --wire=packed --mode=" + mode + " --concurrency=2");
+    EXPECT_EQ(packed["wire"], "packed");
+    EXPECT_GT(packed["ok"].get<int64_t>(), 0) << mode;
+    EXPECT_TRUE(packed["errors"].empty()) << packed.dump();
+  }
   nlohmann::json open = RunLoadJson("--target=" + server.target() + " --rate=100");
   EXPECT_EQ(open["rate"], 100.0);
   EXPECT_GT(open["ok"].get<int64_t>(), 0);
@@ -67,7 +79,7 @@ TEST(LoadCliTest, HelpListsItsFlagsAndVersionPrintsTheVersionLine) {
   const std::string help = RunLoad("--help", &code);
   EXPECT_EQ(code, 0);
   for (const char* flag : {"--mode", "--batch", "--concurrency", "--rate", "--duration", "--warmup",
-                           "--channels", "--inprocess", "--target", "--timeout"}) {
+                           "--channels", "--inprocess", "--wire", "--target", "--timeout"}) {
     EXPECT_THAT(help, HasSubstr(std::string("\n  ") + flag + " ")) << flag;
   }
   EXPECT_EQ(RunLoad("--version", &code), VersionLine("trajpred-load") + "\n");
@@ -90,6 +102,7 @@ TEST(LoadCliTest, BadValuesAreUsageErrorsNamingTheFlag) {
       {"--duration=10", "--duration=10: "},
       {"--warmup=-1s", "--warmup must be between 0s and 24h, got -1s"},
       {"--mode=stream", "--mode must be predict or batch, got 'stream'"},
+      {"--wire=json", "--wire must be typed or packed, got 'json'"},
       {"--timeout=-5s", "--timeout must be a positive finite duration, got -5s"},
       {"--inprocess=m.safetensors --rate=10", "--inprocess runs closed loop only"},
       {"--inprocess=/nonexistent.safetensors", "--inprocess: "},

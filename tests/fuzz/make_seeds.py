@@ -212,6 +212,17 @@ def predict_seeds(pb):
         batch.scenes.add().CopyFrom(s)
     write("predict", "batch_cnn_lstm", b"\x03" + batch.SerializeToString())
     write("predict", "batch_cv", b"\x01" + batch.SerializeToString())
+    # The packed form: [n, 9, 16, 2] little-endian float64.
+    def packed(scenes):
+        xy = b"".join(struct.pack("<d", v) for s in scenes for t in s for p in t for v in p)
+        return pb.PackedScenes(count=len(scenes), xy=xy)
+    bad_tracks = [list(map(list, t)) for t in tracks]
+    bad_tracks[2][7][0] = float("nan")
+    write("predict", "packed_cnn_lstm",
+          b"\x02" + pb.PredictRequest(packed_scene=packed([tracks])).SerializeToString())
+    write("predict", "packed_batch_cnn_lstm",
+          b"\x03" + pb.BatchPredictRequest(packed_scenes=packed([tracks, bad_tracks, tracks]),
+                                           packed_response=True).SerializeToString())
 
 
 def stream_frames(spb, frames, step_us, lanes=3, per_lane=3, start_us=1_700_000_000_000_000):

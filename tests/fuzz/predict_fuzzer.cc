@@ -4,8 +4,10 @@
 // velocity, a cnn_lstm or a vanilla_lstm with PyTorch's initialisation) and decoded back.
 // A refused scene must name a slot and point in range and leave the model input untouched; an
 // accepted one must give the model finite, ego-centred feet within the codec's bounds, and the
-// model finite futures.
+// model finite futures. A request's packed scenes go the same way once their length checks;
+// and every well-shaped typed scene, packed, must be refused or encoded exactly as it was.
 #include <cmath>
+#include <cstring>
 #include <memory>
 
 #include "absl/types/span.h"
@@ -31,18 +33,50 @@ const Predictor& ModelFor(uint8_t choice) {
   return *(*kModels)[choice % kModels->size()];
 }
 
+// The packed form of `scene`, when it has one, must give the same verdict and floats.
+void CheckPackedTwin(const v1::Scene& scene, absl::string_view label,
+                     const std::optional<api::SceneProblem>& problem,
+                     const std::vector<float>& encoded, const api::EgoOrigin& origin) {
+  std::string xy;
+  if (!api::AppendPackedScene(scene, &xy).ok()) {
+    FUZZ_CHECK(problem.has_value(), "a scene the codec accepts does not pack");
+    return;
+  }
+  FUZZ_CHECK(xy.size() == api::kPackedSceneBytes, xy.size(), " packed bytes");
+  std::vector<float> packed(kSceneFloats, kUntouched);
+  api::EgoOrigin packed_origin;
+  const std::optional<api::SceneProblem> packed_problem =
+      api::EncodePackedScene(xy.data(), label, packed.data(), &packed_origin);
+  FUZZ_CHECK(packed_problem.has_value() == problem.has_value(), "the two forms disagree");
+  if (problem) {
+    FUZZ_CHECK(packed_problem->slot == problem->slot && packed_problem->point == problem->point &&
+                   packed_problem->message == problem->message,
+               "packed: ", packed_problem->message, " typed: ", problem->message);
+    return;
+  }
+  FUZZ_CHECK(std::memcmp(packed.data(), encoded.data(), kSceneFloats * sizeof(float)) == 0,
+             "the packed form encodes other floats");
+  FUZZ_CHECK(std::memcmp(&packed_origin, &origin, sizeof(origin)) == 0, "another origin");
+}
+
+// The typed `scenes`, or when `packed_xy` is set the `packed_count` packed scenes there.
 void PredictScenes(const google::protobuf::RepeatedPtrField<v1::Scene>& scenes,
-                   const Predictor& model) {
+                   const Predictor& model, const char* packed_xy = nullptr, int packed_count = 0) {
   std::vector<float> encoded;
   std::vector<api::EgoOrigin> origins;
   std::vector<float> one(kSceneFloats);
   // Beyond this the ego's own position is nonsense; the codec refuses it first.
   const double max_ft = api::kMaxDistanceFromEgoMetres / kMetresPerFoot * (1 + 1e-6);
-  for (int i = 0; i < scenes.size(); ++i) {
+  const int n = packed_xy != nullptr ? packed_count : scenes.size();
+  for (int i = 0; i < n; ++i) {
     std::fill(one.begin(), one.end(), kUntouched);
     api::EgoOrigin origin;
+    const std::string label = absl::StrCat("scenes[", i, "]");
     const std::optional<api::SceneProblem> problem =
-        api::EncodeScene(scenes[i], absl::StrCat("scenes[", i, "]"), one.data(), &origin);
+        packed_xy != nullptr ? api::EncodePackedScene(packed_xy + i * api::kPackedSceneBytes, label,
+                                                      one.data(), &origin)
+                             : api::EncodeScene(scenes[i], label, one.data(), &origin);
+    if (packed_xy == nullptr) CheckPackedTwin(scenes[i], label, problem, one, origin);
     if (problem) {
       FUZZ_CHECK(problem->slot >= 0 && problem->slot <= kSlots, "slot ", problem->slot);
       FUZZ_CHECK(problem->point >= -1 && problem->point < kHistoryPoints, "point ", problem->point);
@@ -86,11 +120,20 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     google::protobuf::RepeatedPtrField<v1::Scene> one;
     *one.Add() = request.scene();
     PredictScenes(one, model);
+    if (request.has_packed_scene() &&
+        api::CheckPackedScenes(request.packed_scene(), "packed_scene", 1).ok()) {
+      PredictScenes(one, model, request.packed_scene().xy().data(), 1);
+    }
   } else {
     v1::BatchPredictRequest request;
     if (!request.ParseFromArray(body, body_size)) return 0;
     if (request.scenes_size() > kMaxBatchScenes) return 0;
     PredictScenes(request.scenes(), model);
+    const v1::PackedScenes& packed_scenes = request.packed_scenes();
+    if (packed_scenes.count() <= kMaxBatchScenes &&
+        api::CheckPackedScenes(packed_scenes, "packed_scenes", std::nullopt).ok()) {
+      PredictScenes(request.scenes(), model, packed_scenes.xy().data(), packed_scenes.count());
+    }
   }
   return 0;
 }

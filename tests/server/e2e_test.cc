@@ -8,6 +8,7 @@
 #include <random>
 #include <thread>
 
+#include "absl/strings/str_cat.h"
 #include "client/generated_scenes.h"
 #include "gmock/gmock.h"
 #include "grpc/health/v1/health.grpc.pb.h"
@@ -196,6 +197,238 @@ TEST_F(E2eTest, EveryBadInputIsInvalidArgumentNamingTheField) {
   grpc::ClientContext ctx;
   ASSERT_TRUE(stub->Predict(&ctx, request, &response).ok());
   ExpectSameTrajectory(response.trajectory(), Expected(cnn_, good));
+}
+
+v1::PackedScenes PackScenes(const std::vector<v1::Scene>& scenes) {
+  v1::PackedScenes packed;
+  packed.set_count(static_cast<int>(scenes.size()));
+  for (const v1::Scene& scene : scenes) {
+    EXPECT_TRUE(api::AppendPackedScene(scene, packed.mutable_xy()).ok());
+  }
+  return packed;
+}
+
+std::string Bits(const v1::Trajectory& t) { return t.SerializeAsString(); }
+
+v1::Trajectory PackedFuture(const v1::PackedTrajectories& packed, int i) {
+  v1::Trajectory t;
+  EXPECT_EQ(packed.xy().size(), static_cast<size_t>(packed.count()) * api::kPackedFutureBytes);
+  api::UnpackFuture(packed.xy().data() + i * api::kPackedFutureBytes, &t);
+  return t;
+}
+
+TEST_F(E2eTest, PackedAndTypedFormsGiveTheSameAnswersToTheLastBit) {
+  ServerProcess server(ModelArgs());
+  auto stub = server.Stub();
+  std::mt19937_64 rng(8);
+  // Absolute coordinates of ~10^6 m, as UTM callers send them.
+  std::vector<v1::Scene> scenes;
+  for (int i = 0; i < 257; ++i) {
+    scenes.push_back(client::GenerateScene(rng, 512345.6 + i, 5.4e6 + 40.0 * i));
+  }
+  for (int i = 0; i < 10; ++i) {
+    v1::PredictRequest typed;
+    *typed.mutable_scene() = scenes[i];
+    v1::PredictResponse want;
+    grpc::ClientContext typed_ctx;
+    ASSERT_TRUE(stub->Predict(&typed_ctx, typed, &want).ok());
+    for (const bool packed_response : {false, true}) {
+      for (const bool packed_request : {false, true}) {
+        v1::PredictRequest request;
+        if (packed_request) {
+          *request.mutable_packed_scene() = PackScenes({scenes[i]});
+        } else {
+          *request.mutable_scene() = scenes[i];
+        }
+        request.set_packed_response(packed_response);
+        v1::PredictResponse got;
+        grpc::ClientContext ctx;
+        ASSERT_TRUE(stub->Predict(&ctx, request, &got).ok());
+        EXPECT_EQ(got.model().version(), want.model().version());
+        if (packed_response) {
+          EXPECT_FALSE(got.has_trajectory());
+          ASSERT_EQ(got.packed_trajectory().count(), 1);
+          EXPECT_EQ(Bits(PackedFuture(got.packed_trajectory(), 0)), Bits(want.trajectory()));
+        } else {
+          EXPECT_EQ(Bits(got.trajectory()), Bits(want.trajectory()));
+        }
+      }
+    }
+  }
+  v1::BatchPredictRequest typed;
+  for (const v1::Scene& scene : scenes) *typed.add_scenes() = scene;
+  v1::BatchPredictResponse want;
+  grpc::ClientContext typed_ctx;
+  ASSERT_TRUE(stub->BatchPredict(&typed_ctx, typed, &want).ok());
+  v1::BatchPredictRequest packed;
+  *packed.mutable_packed_scenes() = PackScenes(scenes);
+  for (const bool packed_response : {false, true}) {
+    packed.set_packed_response(packed_response);
+    v1::BatchPredictResponse got;
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->BatchPredict(&ctx, packed, &got).ok());
+    if (packed_response) {
+      EXPECT_EQ(got.results_size(), 0);
+      EXPECT_EQ(got.packed_errors_size(), 0);
+      ASSERT_EQ(got.packed_trajectories().count(), 257);
+    } else {
+      ASSERT_EQ(got.results_size(), 257);
+    }
+    for (int i = 0; i < 257; ++i) {
+      const v1::Trajectory answer = packed_response ? PackedFuture(got.packed_trajectories(), i)
+                                                    : got.results(i).trajectory();
+      EXPECT_EQ(Bits(answer), Bits(want.results(i).trajectory())) << i;
+    }
+  }
+}
+
+// The packed twin of every bad input of the typed form: the same code, the same message naming
+// the scene, slot and point; and the packed form's own mistakes named.
+TEST_F(E2eTest, EveryBadPackedInputIsInvalidArgumentNamingTheField) {
+  ServerProcess server(ModelArgs());
+  auto stub = server.Stub();
+  std::mt19937_64 rng(7);
+  const v1::Scene good = client::GenerateScene(rng);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  const std::vector<BadInput> cases = {
+      {"NaN", [nan](v1::Scene& s) { s.mutable_tracks(8)->mutable_points(3)->set_x(nan); },
+       "slot 9 (right-lane preceding) point 3: x is NaN"},
+      {"Inf", [inf](v1::Scene& s) { s.mutable_tracks(0)->mutable_points(0)->set_y(-inf); },
+       "slot 1 (left-lane following) point 0: y is infinite"},
+      {"ego NaN now", [nan](v1::Scene& s) { s.mutable_tracks(4)->mutable_points(15)->set_x(nan); },
+       "slot 5 (ego) point 15: x is NaN"},
+      {"absurd magnitude",
+       [](v1::Scene& s) { s.mutable_tracks(5)->mutable_points(9)->set_y(3e12); },
+       "slot 6 (own-lane preceding) point 9: y = 3e+12 m is beyond"},
+      {"far from the ego",
+       [](v1::Scene& s) { s.mutable_tracks(1)->mutable_points(15)->set_x(5000.0); },
+       "slot 2 (left-lane nearest) point 15: x = 5000 m is"},
+  };
+  for (const BadInput& c : cases) {
+    v1::Scene bad = good;
+    c.spoil(bad);
+    v1::PredictRequest typed;
+    *typed.mutable_scene() = bad;
+    v1::PredictResponse response;
+    grpc::ClientContext typed_ctx;
+    const grpc::Status want = stub->Predict(&typed_ctx, typed, &response);
+    v1::PredictRequest request;
+    *request.mutable_packed_scene() = PackScenes({bad});
+    grpc::ClientContext ctx;
+    const grpc::Status status = stub->Predict(&ctx, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.what;
+    EXPECT_EQ(status.error_code(), want.error_code()) << c.what;
+    EXPECT_EQ(status.error_message(), want.error_message()) << c.what;
+    EXPECT_THAT(status.error_message(), HasSubstr(absl::StrCat("scene ", c.message))) << c.what;
+
+    // In a batch, with the packed response's errors naming the scene by index too.
+    v1::BatchPredictRequest batch;
+    *batch.mutable_packed_scenes() = PackScenes({good, good, bad, good});
+    batch.set_packed_response(true);
+    v1::BatchPredictResponse batch_response;
+    grpc::ClientContext batch_ctx;
+    ASSERT_TRUE(stub->BatchPredict(&batch_ctx, batch, &batch_response).ok()) << c.what;
+    ASSERT_EQ(batch_response.packed_errors_size(), 1) << c.what;
+    const v1::SceneError error = batch_response.packed_errors(0);
+    EXPECT_EQ(error.code(), 3) << c.what;
+    EXPECT_EQ(error.scene(), 2) << c.what;
+    EXPECT_THAT(error.message(), HasSubstr(absl::StrCat("scenes[2] ", c.message))) << c.what;
+    const v1::Trajectory refused = PackedFuture(batch_response.packed_trajectories(), 2);
+    for (const v1::Point& p : refused.points()) EXPECT_TRUE(std::isnan(p.x()) && std::isnan(p.y()));
+    EXPECT_EQ(Bits(PackedFuture(batch_response.packed_trajectories(), 3)),
+              Bits(PackedFuture(batch_response.packed_trajectories(), 0)));
+    // The typed response to packed scenes reads as it does for typed scenes.
+    batch.set_packed_response(false);
+    grpc::ClientContext typed_batch_ctx;
+    ASSERT_TRUE(stub->BatchPredict(&typed_batch_ctx, batch, &batch_response).ok()) << c.what;
+    ASSERT_TRUE(batch_response.results(2).has_error()) << c.what;
+    EXPECT_EQ(batch_response.results(2).error().slot(), error.slot()) << c.what;
+    EXPECT_EQ(batch_response.results(2).error().point(), error.point()) << c.what;
+    EXPECT_EQ(batch_response.results(2).error().message(), error.message()) << c.what;
+  }
+
+  struct Malformed {
+    const char* what;
+    std::function<void(v1::PredictRequest&)> spoil;
+    const char* message;
+  };
+  const std::vector<Malformed> malformed = {
+      {"short xy",
+       [](v1::PredictRequest& r) { r.mutable_packed_scene()->mutable_xy()->pop_back(); },
+       "packed_scene: xy has 2303 bytes, but count 1 needs 2304"},
+      {"two scenes", [](v1::PredictRequest& r) { r.mutable_packed_scene()->set_count(2); },
+       "packed_scene: count is 2, expected 1"},
+      {"both forms", [&good](v1::PredictRequest& r) { *r.mutable_scene() = good; },
+       "set scene or packed_scene, not both"},
+  };
+  for (const Malformed& c : malformed) {
+    v1::PredictRequest request;
+    *request.mutable_packed_scene() = PackScenes({good});
+    c.spoil(request);
+    v1::PredictResponse response;
+    grpc::ClientContext ctx;
+    const grpc::Status status = stub->Predict(&ctx, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.what;
+    EXPECT_THAT(status.error_message(), HasSubstr(c.message)) << c.what;
+  }
+  const std::vector<std::pair<std::function<void(v1::BatchPredictRequest&)>, const char*>>
+      malformed_batches = {
+          {[](v1::BatchPredictRequest& r) { r.mutable_packed_scenes()->set_count(4); },
+           "packed_scenes: xy has 6912 bytes, but count 4 needs 9216"},
+          {[](v1::BatchPredictRequest& r) { r.mutable_packed_scenes()->set_count(-3); },
+           "packed_scenes: count is -3, negative"},
+          {[&good](v1::BatchPredictRequest& r) { *r.add_scenes() = good; },
+           "set scenes or packed_scenes, not both"},
+          {[&good](v1::BatchPredictRequest& r) {
+             *r.mutable_packed_scenes() = PackScenes(std::vector<v1::Scene>(301, good));
+           },
+           "301 scenes is more than this server's limit of 300"},
+      };
+  for (const auto& [spoil, message] : malformed_batches) {
+    v1::BatchPredictRequest request;
+    *request.mutable_packed_scenes() = PackScenes({good, good, good});
+    spoil(request);
+    v1::BatchPredictResponse response;
+    grpc::ClientContext ctx;
+    const grpc::Status status = stub->BatchPredict(&ctx, request, &response);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << message;
+    EXPECT_THAT(status.error_message(), HasSubstr(message));
+  }
+  // The server is unchanged by all of this.
+  v1::PredictRequest request;
+  *request.mutable_packed_scene() = PackScenes({good});
+  v1::PredictResponse response;
+  grpc::ClientContext ctx;
+  ASSERT_TRUE(stub->Predict(&ctx, request, &response).ok());
+  ExpectSameTrajectory(response.trajectory(), Expected(cnn_, good));
+}
+
+// Co-located clients over a Unix domain socket in a temporary directory: both wire forms.
+TEST_F(E2eTest, ServesOverAUnixDomainSocket) {
+  const std::string path = dir_ + "/trajpred.sock";
+  std::vector<std::string> args = ModelArgs();
+  args.insert(args.end(), {"--address", "unix:" + path});
+  ServerProcess server(args);
+  auto stub = v1::TrajectoryPredictor::NewStub(
+      grpc::CreateChannel("unix:" + path, grpc::InsecureChannelCredentials()));
+  std::mt19937_64 rng(9);
+  const v1::Scene scene = client::GenerateScene(rng, 4.2e5, 4.1e6);
+  v1::PredictRequest request;
+  *request.mutable_scene() = scene;
+  v1::PredictResponse typed;
+  grpc::ClientContext ctx;
+  ASSERT_TRUE(stub->Predict(&ctx, request, &typed).ok());
+  ExpectSameTrajectory(typed.trajectory(), Expected(cnn_, scene));
+  request.clear_scene();
+  *request.mutable_packed_scene() = PackScenes({scene});
+  request.set_packed_response(true);
+  v1::PredictResponse packed;
+  grpc::ClientContext packed_ctx;
+  ASSERT_TRUE(stub->Predict(&packed_ctx, request, &packed).ok());
+  EXPECT_EQ(Bits(PackedFuture(packed.packed_trajectory(), 0)), Bits(typed.trajectory()));
+  server.Signal(SIGTERM);
+  EXPECT_EQ(server.Wait(20), 0) << server.Log();
 }
 
 TEST_F(E2eTest, MessagesOverTheLimitAreRefused) {

@@ -6,11 +6,14 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
+#include <sys/un.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <condition_variable>
 #include <cstdlib>
+#include <cstring>
+#include <filesystem>
 #include <mutex>
 #include <random>
 #include <regex>
@@ -88,6 +91,11 @@ TEST_F(ServerTest, ValidateNamesTheFlagOfTheOptionOutOfRange) {
       {[](Server::Options& o) { o.address = "50051"; }, "got '50051'"},
       {[](Server::Options& o) { o.address = "::1:50051"; }, "--address must be HOST:PORT"},
       {[](Server::Options& o) { o.metrics_address = "localhost:-1"; }, "--metrics_address must"},
+      {[](Server::Options& o) { o.address = "unix:"; }, "--address unix:PATH needs a PATH of 1 to"},
+      {[](Server::Options& o) { o.address = "unix:/" + std::string(200, 'a'); },
+       "got 201 in 'unix:/aaa"},
+      {[](Server::Options& o) { o.metrics_address = "unix:/tmp/m.sock"; },
+       "--metrics_address must be HOST:PORT"},
       {[](Server::Options& o) { o.max_batch = 0; },
        "--max_batch must be between 1 and 65536, got 0"},
       {[](Server::Options& o) { o.workers = 257; }, "--workers must be between 0 and 256"},
@@ -218,6 +226,62 @@ TEST_F(ServerTest, ServesOnTheChosenPortsAndRefusesToShareThem) {
   // The first server is untouched by both attempts.
   grpc::ClientContext again;
   EXPECT_TRUE(Stub(*server)->Predict(&again, request, &response).ok());
+}
+
+// A Unix domain socket for clients on the same host: served, not taken from a server already
+// answering on it, taken over when only a dead server's socket file is left.
+TEST_F(ServerTest, ServesOnAUnixSocketAndRefusesToShareIt) {
+  const std::string path = dir_ + "/trajpred.sock";
+  Server::Options options = Options();
+  options.address = "unix:" + path;
+  options.metrics_address = "";
+  std::unique_ptr<Server> server = Start(options);
+  ASSERT_NE(server, nullptr);
+  std::mt19937_64 rng(2);
+  v1::PredictRequest request;
+  *request.mutable_scene() = client::GenerateScene(rng);
+  auto stub = v1::TrajectoryPredictor::NewStub(
+      grpc::CreateChannel("unix:" + path, grpc::InsecureChannelCredentials()));
+  v1::PredictResponse response;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->Predict(&ctx, request, &response).ok());
+  }
+  EXPECT_EQ(response.model().name(), "cnn");
+
+  absl::StatusOr<std::unique_ptr<Server>> second = Server::Start(options);
+  EXPECT_EQ(second.status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_THAT(second.status().message(),
+              HasSubstr("cannot listen on unix:" + path + ": address already in use"));
+  {
+    grpc::ClientContext ctx;
+    EXPECT_TRUE(stub->Predict(&ctx, request, &response).ok()) << "the first server lost it";
+  }
+
+  Server::Options not_a_socket = options;
+  not_a_socket.address = "unix:" + dir_ + "/cnn.safetensors";
+  second = Server::Start(not_a_socket);
+  EXPECT_THAT(second.status().message(), HasSubstr("the path exists and is not a socket"));
+  Server::Options no_dir = options;
+  no_dir.address = "unix:" + dir_ + "/absent/trajpred.sock";
+  second = Server::Start(no_dir);
+  EXPECT_THAT(second.status().message(), HasSubstr("/absent: no such file or directory"));
+
+  server.reset();
+  // A socket file nobody answers on, as a killed server leaves it.
+  const int fd = socket(AF_UNIX, SOCK_STREAM, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::memcpy(addr.sun_path, path.data(), path.size());
+  std::filesystem::remove(path);
+  ASSERT_EQ(bind(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr), 0);
+  close(fd);
+  server = Start(options);
+  ASSERT_NE(server, nullptr);
+  auto again = v1::TrajectoryPredictor::NewStub(
+      grpc::CreateChannel("unix:" + path, grpc::InsecureChannelCredentials()));
+  grpc::ClientContext ctx;
+  EXPECT_TRUE(again->Predict(&ctx, request, &response).ok());
 }
 
 TEST_F(ServerTest, AnUnwritablePortFileIsAStartupFailureNamingIt) {
