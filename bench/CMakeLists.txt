@@ -35,3 +35,13 @@ add_executable(trajpred-soak soak.cc)
 target_link_libraries(trajpred-soak PRIVATE trajpred_soak_lib absl::flags)
 trajpred_target(trajpred-soak)
 add_dependencies(trajpred-soak trajpred-server)
+
+# The wire forms of a BatchPredict request: bytes, parse + conversion time, precision at 10^6 m.
+add_executable(wire_bench wire_bench.cc)
+target_link_libraries(wire_bench PRIVATE trajpred_api trajpred_client_lib)
+trajpred_target(wire_bench)
+
+# The floor under Predict's latency: a bare gRPC server answering a fixed trajectory.
+add_executable(floor_server floor_server.cc)
+target_link_libraries(floor_server PRIVATE trajpred_proto)
+trajpred_target(floor_server)

@@ -3,6 +3,7 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 
 #include "absl/strings/str_cat.h"
 #include "model/core/scene_layout.h"
@@ -35,16 +36,24 @@ std::optional<SceneProblem> CheckCoordinate(absl::string_view label, int slot, i
   return std::nullopt;
 }
 
-// The packed form is little-endian whatever the host.
+// The packed form is little-endian whatever the host; on a little-endian one it is a copy.
 double LoadDouble(const char* p) {
   uint64_t bits = 0;
-  for (int i = 7; i >= 0; --i) bits = (bits << 8) | static_cast<unsigned char>(p[i]);
+  if constexpr (std::endian::native == std::endian::little) {
+    std::memcpy(&bits, p, sizeof bits);
+  } else {
+    for (int i = 7; i >= 0; --i) bits = (bits << 8) | static_cast<unsigned char>(p[i]);
+  }
   return std::bit_cast<double>(bits);
 }
 
 void StoreDouble(double value, char* p) {
   uint64_t bits = std::bit_cast<uint64_t>(value);
-  for (int i = 0; i < 8; ++i, bits >>= 8) p[i] = static_cast<char>(bits & 0xff);
+  if constexpr (std::endian::native == std::endian::little) {
+    std::memcpy(p, &bits, sizeof bits);
+  } else {
+    for (int i = 0; i < 8; ++i, bits >>= 8) p[i] = static_cast<char>(bits & 0xff);
+  }
 }
 
 struct XY {
@@ -69,10 +78,17 @@ std::optional<SceneProblem> EncodePoints(PointFn point, absl::string_view label,
   }
   const EgoOrigin ego{now.x, now.y};
   constexpr double kFeetPerMetre = 1.0 / kMetresPerFoot;
-  // Every point is checked before any is written: a refused scene leaves `out` as it was.
+  // Every point is checked before any is written: a refused scene leaves `out` as it was. The
+  // comparisons are false for NaN, so a value that passes them is one CheckCoordinate accepts;
+  // only a failing one pays for finding out why.
+  auto ok = [](double v, double ego) {
+    return std::fabs(v) <= kMaxAbsCoordinateMetres &&
+           std::fabs(v - ego) <= kMaxDistanceFromEgoMetres;
+  };
   for (int slot = 0; slot < kSlots; ++slot) {
     for (int t = 0; t < kHistoryPoints; ++t) {
       const XY p = point(slot, t);
+      if (ok(p.x, ego.x) && ok(p.y, ego.y)) continue;
       if (auto bad = CheckCoordinate(label, slot, t, "x", p.x, ego.x)) return bad;
       if (auto bad = CheckCoordinate(label, slot, t, "y", p.y, ego.y)) return bad;
     }

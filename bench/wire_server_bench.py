@@ -1,0 +1,108 @@
+#!/usr/bin/python3
+"""The wire-form and call-path benchmark of docs/BENCHMARKS.md (## Wire forms and the call path),
+everything in one run: trajpred-server and bench/floor_server (a bare gRPC server answering a
+fixed trajectory) each on TCP loopback and on a Unix domain socket, driven by trajpred-load,
+beside trajpred-load --inprocess (the model and conversion alone) as the anchor. Prints a
+Markdown table; the raw JSON lines go to --out.
+
+  /usr/bin/python3 bench/wire_server_bench.py [--build build/release] [--duration 5] [--runs 2]
+      [--weights models/cnn_lstm_us101.safetensors] [--out /tmp/wire_server_bench.jsonl]
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def wait_for(predicate, proc, what):
+    for _ in range(600):
+        if predicate():
+            return
+        if proc.poll() is not None:
+            sys.exit(f"{what} exited at start")
+        time.sleep(0.05)
+    sys.exit(f"{what} did not start")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--build", default=os.path.join(ROOT, "build", "release"))
+    ap.add_argument("--duration", type=float, default=5)
+    ap.add_argument("--runs", type=int, default=2)
+    ap.add_argument("--weights", default=os.path.join(ROOT, "models", "cnn_lstm_us101.safetensors"))
+    ap.add_argument("--out", default="/tmp/wire_server_bench.jsonl")
+    args = ap.parse_args()
+    work = tempfile.mkdtemp(prefix="trajpred_wire_")
+    load = os.path.join(args.build, "client", "trajpred-load")
+    server_bin = os.path.join(args.build, "server", "trajpred-server")
+    floor_bin = os.path.join(args.build, "bench", "floor_server")
+
+    procs = []
+    try:
+        ports = os.path.join(work, "ports")
+        procs.append(subprocess.Popen(
+            [server_bin, "--model", f"m={args.weights}", "--address", "127.0.0.1:0",
+             "--metrics_address", "", "--port_file", ports],
+            stderr=open(os.path.join(work, "server.log"), "w")))
+        wait_for(lambda: os.path.exists(ports), procs[-1], "trajpred-server")
+        tcp = f"127.0.0.1:{open(ports).read().split()[0]}"
+        uds = f"unix:{work}/trajpred.sock"
+        uports = os.path.join(work, "uports")
+        procs.append(subprocess.Popen(
+            [server_bin, "--model", f"m={args.weights}", "--address", uds, "--metrics_address",
+             "", "--port_file", uports], stderr=open(os.path.join(work, "server_uds.log"), "w")))
+        wait_for(lambda: os.path.exists(uports), procs[-1], "trajpred-server on unix:")
+        floor_tcp = "127.0.0.1:50871"
+        floor_uds = f"unix:{work}/floor.sock"
+        for address in (floor_tcp, floor_uds):
+            procs.append(subprocess.Popen([floor_bin, address], stdout=subprocess.PIPE,
+                                          stderr=subprocess.STDOUT))
+            proc = procs[-1]
+            wait_for(lambda: proc.stdout.readline(), proc, "floor_server " + address)
+
+        common = ["--json", "--warmup=1s", f"--duration={args.duration}s"]
+        cases = []
+        for wire in ("packed", "typed"):
+            cases.append((f"BatchPredict(256) c=2 in-process, {wire}",
+                          ["--inprocess", args.weights, "--mode=batch", "--batch=256",
+                           "--concurrency=2", f"--wire={wire}"]))
+            cases.append((f"BatchPredict(256) c=2 trajpred-server TCP, {wire}",
+                          ["--target", tcp, "--mode=batch", "--batch=256", "--concurrency=2",
+                           f"--wire={wire}"]))
+        for name, target in (("TCP", tcp), ("unix", uds)):
+            cases.append((f"Predict c=1 floor_server {name}",
+                          ["--target", floor_tcp if name == "TCP" else floor_uds,
+                           "--concurrency=1"]))
+            for wire in ("typed", "packed"):
+                cases.append((f"Predict c=1 trajpred-server {name}, {wire}",
+                              ["--target", target, "--concurrency=1", f"--wire={wire}"]))
+        with open(args.out, "a") as out:
+            for run in range(1, args.runs + 1):
+                print(f"\nrun {run}: {time.strftime('%H:%M:%S', time.gmtime())} UTC, "
+                      f"load average {os.getloadavg()[0]:.2f}")
+                print("| what | scenes/s | calls/s | p50 µs | p90 µs | p99 µs |")
+                print("|---|---:|---:|---:|---:|---:|")
+                for what, flags in cases:
+                    r = subprocess.run([load] + common + flags, capture_output=True, text=True)
+                    if r.returncode != 0:
+                        sys.exit(f"{what}: trajpred-load failed:\n{r.stdout}{r.stderr}")
+                    j = json.loads(r.stdout.strip().splitlines()[-1])
+                    j["what"], j["run"] = what, run
+                    out.write(json.dumps(j) + "\n")
+                    lat = j["latency_us"]
+                    print(f"| {what} | {j['scenes_per_s']:.0f} | {j['calls_per_s']:.1f} | "
+                          f"{lat['p50']:.0f} | {lat['p90']:.0f} | {lat['p99']:.0f} |", flush=True)
+    finally:
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            p.wait()
+
+
+if __name__ == "__main__":
+    main()
