@@ -222,11 +222,28 @@ class StreamService::Reactor final
     in.frame_id = f.frame_id();
     in.time_us = f.time_us();
     // The count is checked before anything is copied, so an absurd frame costs nothing more.
-    absl::Status s = tracks_.CheckCount(in.frame_id, f.vehicles_size());
+    const bool packed = f.has_packed_vehicles();
+    absl::Status s;
+    if (packed && f.vehicles_size() > 0) {
+      s = absl::InvalidArgumentError(
+          absl::StrCat("frame ", in.frame_id, ": set vehicles or packed_vehicles, not both"));
+    } else if (packed) {
+      s = api::CheckPackedVehicles(f.packed_vehicles(),
+                                   absl::StrCat("frame ", in.frame_id, ": packed_vehicles"));
+    }
+    const int n = packed ? f.packed_vehicles().count() : f.vehicles_size();
+    if (s.ok()) s = tracks_.CheckCount(in.frame_id, n);
     if (s.ok()) {
-      in.vehicles.reserve(f.vehicles_size());
-      for (const v1::VehicleObservation& v : f.vehicles()) {
-        in.vehicles.push_back({v.id(), v.lane(), v.x(), v.y()});
+      in.vehicles.reserve(n);
+      if (packed) {
+        for (int i = 0; i < n; ++i) {
+          const api::PackedVehicle v = api::PackedVehicleAt(f.packed_vehicles(), i);
+          in.vehicles.push_back({v.id, v.lane, v.x, v.y});
+        }
+      } else {
+        for (const v1::VehicleObservation& v : f.vehicles()) {
+          in.vehicles.push_back({v.id(), v.lane(), v.x(), v.y()});
+        }
       }
       s = tracks_.Ingest(in);
     }

@@ -56,6 +56,17 @@ void StoreDouble(double value, char* p) {
   }
 }
 
+int32_t LoadInt32(const char* p) {
+  uint32_t bits = 0;
+  for (int i = 3; i >= 0; --i) bits = (bits << 8) | static_cast<unsigned char>(p[i]);
+  return static_cast<int32_t>(bits);
+}
+
+void StoreInt32(int32_t value, char* p) {
+  uint32_t bits = static_cast<uint32_t>(value);
+  for (int i = 0; i < 4; ++i, bits >>= 8) p[i] = static_cast<char>(bits & 0xff);
+}
+
 struct XY {
   double x;
   double y;
@@ -188,6 +199,43 @@ void DecodeFuture(const float* future, const EgoOrigin& origin, trajpred::v1::Tr
     p->set_x(origin.x + static_cast<double>(future[FutureIndex(t, 0)]) * kMetresPerFoot);
     p->set_y(origin.y + static_cast<double>(future[FutureIndex(t, 1)]) * kMetresPerFoot);
   }
+}
+
+absl::Status CheckPackedVehicles(const trajpred::v1::PackedVehicles& packed,
+                                 absl::string_view field) {
+  const int64_t count = packed.count();
+  if (count < 0) {
+    return absl::InvalidArgumentError(absl::StrCat(field, ": count is ", count, ", negative"));
+  }
+  const uint64_t ids = static_cast<uint64_t>(count) * 2 * sizeof(int32_t);
+  const uint64_t xy = static_cast<uint64_t>(count) * 2 * sizeof(double);
+  if (packed.id_lane().size() != ids || packed.xy().size() != xy) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        field, ": id_lane has ", packed.id_lane().size(), " bytes and xy ", packed.xy().size(),
+        ", but count ", count, " needs ", ids, " ([", count, ", 2] little-endian int32) and ", xy,
+        " ([", count, ", 2] little-endian float64)"));
+  }
+  return absl::OkStatus();
+}
+
+PackedVehicle PackedVehicleAt(const trajpred::v1::PackedVehicles& packed, int i) {
+  const char* id_lane = packed.id_lane().data() + static_cast<size_t>(i) * 2 * sizeof(int32_t);
+  const char* xy = packed.xy().data() + static_cast<size_t>(i) * 2 * sizeof(double);
+  return PackedVehicle{LoadInt32(id_lane), LoadInt32(id_lane + sizeof(int32_t)), LoadDouble(xy),
+                       LoadDouble(xy + sizeof(double))};
+}
+
+void AppendPackedVehicle(const PackedVehicle& vehicle, trajpred::v1::PackedVehicles* packed) {
+  std::string* id_lane = packed->mutable_id_lane();
+  std::string* xy = packed->mutable_xy();
+  const size_t i = id_lane->size(), j = xy->size();
+  id_lane->resize(i + 2 * sizeof(int32_t));
+  xy->resize(j + 2 * sizeof(double));
+  StoreInt32(vehicle.id, id_lane->data() + i);
+  StoreInt32(vehicle.lane, id_lane->data() + i + sizeof(int32_t));
+  StoreDouble(vehicle.x, xy->data() + j);
+  StoreDouble(vehicle.y, xy->data() + j + sizeof(double));
+  packed->set_count(packed->count() + 1);
 }
 
 void DecodePackedFuture(const float* future, const EgoOrigin& origin, char* xy) {

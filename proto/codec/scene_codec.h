@@ -17,6 +17,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/string_view.h"
 #include "model/core/scene_layout.h"
+#include "trajpred/v1/stream.pb.h"
 #include "trajpred/v1/trajpred.pb.h"
 
 namespace trajpred::api {
@@ -61,6 +62,25 @@ std::optional<SceneProblem> EncodePackedScene(const char* xy, absl::string_view 
 // Appends `scene` to `xy` in the packed form. INVALID_ARGUMENT, naming the slot, when its shape
 // is not 9 tracks of 16 points (the packed form has no way to say it).
 absl::Status AppendPackedScene(const trajpred::v1::Scene& scene, std::string* xy);
+
+// One row of a PackedVehicles.
+struct PackedVehicle {
+  int32_t id = 0;
+  int32_t lane = 0;
+  double x = 0;
+  double y = 0;
+};
+
+// Checks that `packed` holds `count` whole vehicles; `field` names it in the message.
+// INVALID_ARGUMENT if not.
+absl::Status CheckPackedVehicles(const trajpred::v1::PackedVehicles& packed,
+                                 absl::string_view field);
+
+// Vehicle `i` of a checked `packed`.
+PackedVehicle PackedVehicleAt(const trajpred::v1::PackedVehicles& packed, int i);
+
+// Appends `vehicle` to `packed`, counting it.
+void AppendPackedVehicle(const PackedVehicle& vehicle, trajpred::v1::PackedVehicles* packed);
 
 // Writes the kFutureFloats model floats of `future` into `out` in the caller's frame, metres.
 void DecodeFuture(const float* future, const EgoOrigin& origin, trajpred::v1::Trajectory* out);

@@ -16,6 +16,8 @@ SCENE_SHAPE = (9, 16, 2)  # slots in the order of docs/API.md, 16 points 0.2 s a
 FUTURE_SHAPE = (10, 2)  # t+0.5 s ... t+5.0 s, (x, y) m, the caller's frame
 _RETRYABLE = (grpc.StatusCode.UNAVAILABLE, grpc.StatusCode.RESOURCE_EXHAUSTED)
 _LB_POLICIES = ("auto", "round_robin", "pick_first")
+_WIRES = ("typed", "packed")
+_LE_F64 = np.dtype("<f8")  # the packed form: little-endian float64
 # As trajpred-client: a replica that went away is tried again at most 2 s after its last failed
 # connect (gRPC's default grows to 120 s, leaving a restarted replica idle for minutes).
 _MAX_RECONNECT_BACKOFF_MS = 2000
@@ -130,13 +132,18 @@ class Client:
     unary call may take in all, retries and their waits included (a deadline). retries: how
     many more attempts a call that failed with UNAVAILABLE or RESOURCE_EXHAUSTED gets, waiting
     backoff, 2 x backoff, ... (at most max_backoff, with jitter) in between. model: the default
-    registry name for calls that name none ("" is the server's default).
+    registry name for calls that name none ("" is the server's default). wire: "typed" sends
+    scenes as Point messages; "packed" sends and receives them as one float64 byte string each
+    way (PackedScenes/PackedTrajectories, the same values to the bit, less to parse).
     """
 
     def __init__(self, target: str = "127.0.0.1:50051", token: Optional[str] = None,
                  tls: Union[None, bool, TlsConfig] = None, timeout: float = 10.0,
                  retries: int = 3, backoff: float = 0.05, max_backoff: float = 1.0,
-                 model: str = "", lb_policy: str = "auto"):
+                 model: str = "", lb_policy: str = "auto", wire: str = "typed"):
+        if wire not in _WIRES:
+            raise ValueError(f"wire: must be one of {', '.join(_WIRES)}, got {wire!r}")
+        self.wire = wire
         if lb_policy not in _LB_POLICIES:
             raise ValueError(f"lb_policy: must be one of {', '.join(_LB_POLICIES)}, got "
                              f"{lb_policy!r}")
@@ -181,10 +188,18 @@ class Client:
     def predict(self, scene, model: Optional[str] = None, return_model: bool = False):
         """scene: [9, 16, 2] metres → the ego's future [10, 2] (and its ModelRef when
         return_model)."""
-        request = trajpred_pb2.PredictRequest(model=self._model(model),
-                                              scene=_scene_pb(np.asarray(scene), "scene"))
-        reply = self._call(self._predictor.Predict, request)
-        future = _points(reply.trajectory.points)
+        scene = np.asarray(scene)
+        if self.wire == "packed":
+            request = trajpred_pb2.PredictRequest(
+                model=self._model(model), packed_scene=_packed_pb(scene[None], "scene"),
+                packed_response=True)
+            reply = self._call(self._predictor.Predict, request)
+            future = _unpack(reply.packed_trajectory, 1)[0]
+        else:
+            request = trajpred_pb2.PredictRequest(model=self._model(model),
+                                                  scene=_scene_pb(scene, "scene"))
+            reply = self._call(self._predictor.Predict, request)
+            future = _points(reply.trajectory.points)
         return (future, _model_ref(reply.model)) if return_model else future
 
     def batch_predict(self, scenes, model: Optional[str] = None) -> BatchResult:
@@ -194,6 +209,14 @@ class Client:
         scenes = np.asarray(scenes, dtype=np.float64)
         if scenes.ndim != 4 or scenes.shape[1:] != SCENE_SHAPE:
             raise ValueError(f"scenes: expected shape (n, 9, 16, 2), got {scenes.shape}")
+        if self.wire == "packed":
+            request = trajpred_pb2.BatchPredictRequest(
+                model=self._model(model), packed_scenes=_packed_pb(scenes, "scenes"),
+                packed_response=True)
+            reply = self._call(self._predictor.BatchPredict, request)
+            trajectories = _unpack(reply.packed_trajectories, len(scenes)).copy()
+            errs = {e.scene: _scene_error(e, e.scene) for e in reply.packed_errors}
+            return BatchResult(trajectories, errs, _model_ref(reply.model))
         request = trajpred_pb2.BatchPredictRequest(
             model=self._model(model),
             scenes=[_scene_pb(s, f"scenes[{i}]") for i, s in enumerate(scenes)])
@@ -204,10 +227,7 @@ class Client:
             if r.WhichOneof("result") == "trajectory":
                 trajectories[i] = _points(r.trajectory.points)
             else:
-                errs[i] = errors.from_wire_code(
-                    r.error.code, r.error.message, scene=i,
-                    slot=r.error.slot if r.error.slot > 0 else None,
-                    point=r.error.point if r.error.point >= 0 else None)
+                errs[i] = _scene_error(r.error, i)
         return BatchResult(trajectories, errs, _model_ref(reply.model))
 
     def stream(self, frames: Iterable[Frame], model: Optional[str] = None,
@@ -226,7 +246,8 @@ class Client:
             yield stream_pb2.StreamRequest(config=config)
             try:
                 for k, frame in enumerate(frames):
-                    yield stream_pb2.StreamRequest(frame=_frame_pb(k, frame))
+                    yield stream_pb2.StreamRequest(
+                        frame=_frame_pb(k, frame, packed=self.wire == "packed"))
             except Exception as e:
                 failure.append(e)
                 raise
@@ -298,9 +319,42 @@ def _scene_pb(scene, what):
                                       for track in scene])
 
 
-def _frame_pb(k, frame):
+def _packed_pb(scenes, what):
+    if scenes.shape[1:] != SCENE_SHAPE:
+        raise ValueError(f"{what}: expected shape {SCENE_SHAPE} (slots, points, x/y in metres), "
+                         f"got {scenes.shape[1:]}")
+    xy = np.ascontiguousarray(scenes, dtype=_LE_F64).tobytes()
+    return trajpred_pb2.PackedScenes(count=len(scenes), xy=xy)
+
+
+def _unpack(packed, n):
+    if packed.count != n or len(packed.xy) != n * 10 * 2 * _LE_F64.itemsize:
+        raise errors.TrajpredError(
+            f"the server answered {packed.count} packed futures in {len(packed.xy)} bytes for "
+            f"{n} scenes (does it know the packed form?)")
+    return np.frombuffer(packed.xy, dtype=_LE_F64).reshape((n,) + FUTURE_SHAPE)
+
+
+def _scene_error(e, i):
+    return errors.from_wire_code(e.code, e.message, scene=i,
+                                 slot=e.slot if e.slot > 0 else None,
+                                 point=e.point if e.point >= 0 else None)
+
+
+def _frame_pb(k, frame, packed=False):
     try:
         frame_id, time_us, vehicles = frame
+        if packed:
+            rows = np.asarray(vehicles, dtype=np.float64).reshape(-1, 4)
+            ids = rows[:, :2]
+            if not (np.isfinite(ids).all() and (ids == np.round(ids)).all()
+                    and (np.abs(ids) < 2**31).all()):
+                raise ValueError("ids and lanes must be 32-bit integers")
+            return stream_pb2.SceneFrame(
+                frame_id=int(frame_id), time_us=int(time_us),
+                packed_vehicles=stream_pb2.PackedVehicles(
+                    count=len(rows), id_lane=ids.astype("<i4").tobytes(),
+                    xy=np.ascontiguousarray(rows[:, 2:], dtype=_LE_F64).tobytes()))
         rows = vehicles.tolist() if isinstance(vehicles, np.ndarray) else vehicles
         Vehicle = stream_pb2.VehicleObservation
         return stream_pb2.SceneFrame(

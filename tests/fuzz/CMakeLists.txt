@@ -37,5 +37,5 @@ trajpred_fuzzer(checkpoint
   SOURCES checkpoint_fuzzer.cc ${PROJECT_SOURCE_DIR}/model/training/checkpoint.cc
   LIBS trajpred_model)
 trajpred_fuzzer(predict SOURCES predict_fuzzer.cc LIBS trajpred_api)
-trajpred_fuzzer(stream SOURCES stream_fuzzer.cc LIBS trajpred_stream_core trajpred_proto)
+trajpred_fuzzer(stream SOURCES stream_fuzzer.cc LIBS trajpred_stream_core trajpred_api)
 trajpred_fuzzer(scene_json SOURCES scene_json_fuzzer.cc LIBS trajpred_client_lib trajpred_api)

@@ -259,6 +259,15 @@ def stream_seeds(spb):
     bad[3].frame.vehicles[1].id = bad[3].frame.vehicles[0].id  # a repeated id
     bad[4].frame.vehicles[0].x = float("nan")
     write("stream", "bad_frames", b"\x04" + length_prefixed(bad))
+    # The packed form: [n, 2] little-endian int32 (id, lane) and [n, 2] float64 (x, y).
+    packed = stream_frames(spb, 32, 100_000)
+    for r in packed:
+        vs = list(r.frame.vehicles)
+        del r.frame.vehicles[:]
+        r.frame.packed_vehicles.count = len(vs)
+        r.frame.packed_vehicles.id_lane = b"".join(struct.pack("<ii", v.id, v.lane) for v in vs)
+        r.frame.packed_vehicles.xy = b"".join(struct.pack("<dd", v.x, v.y) for v in vs)
+    write("stream", "packed_ten_hz", b"\x00" + length_prefixed(packed))
 
 
 def scene_json_seeds():

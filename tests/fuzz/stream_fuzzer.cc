@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "model/scene/neighbours.h"
+#include "proto/codec/scene_codec.h"
 #include "server/stream_tracks.h"
 #include "tests/fuzz/fuzz_util.h"
 #include "trajpred/v1/stream.pb.h"
@@ -86,9 +87,22 @@ void Frame(StreamTracks& tracks, const v1::SceneFrame& f) {
   StreamFrameIn in;
   in.frame_id = f.frame_id();
   in.time_us = f.time_us();
-  if (!tracks.CheckCount(in.frame_id, f.vehicles_size()).ok()) return;
-  for (const v1::VehicleObservation& v : f.vehicles()) {
-    in.vehicles.push_back({v.id(), v.lane(), v.x(), v.y()});
+  // As the service reads a frame: packed vehicles when they are whole and alone.
+  const bool packed = f.has_packed_vehicles();
+  if (packed && (f.vehicles_size() > 0 ||
+                 !api::CheckPackedVehicles(f.packed_vehicles(), "packed_vehicles").ok())) {
+    return;
+  }
+  const int count = packed ? f.packed_vehicles().count() : f.vehicles_size();
+  if (!tracks.CheckCount(in.frame_id, count).ok()) return;
+  for (int i = 0; i < count; ++i) {
+    if (packed) {
+      const api::PackedVehicle v = api::PackedVehicleAt(f.packed_vehicles(), i);
+      in.vehicles.push_back({v.id, v.lane, v.x, v.y});
+    } else {
+      const v1::VehicleObservation& v = f.vehicles(i);
+      in.vehicles.push_back({v.id(), v.lane(), v.x(), v.y()});
+    }
   }
   const int tracked = tracks.tracked();
   if (absl::Status s = tracks.Ingest(in); !s.ok()) {

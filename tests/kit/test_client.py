@@ -68,6 +68,28 @@ def test_batch_equals_predict_and_names_the_bad_scene(server, client_binary):
         assert not vanilla.errors and vanilla.model.architecture == "vanilla_lstm"
 
 
+def test_packed_wire_gives_the_typed_answers_to_the_bit(server, client_binary):
+    scenes = np.stack([generated_scene(client_binary, s) for s in range(1, 6)])
+    scenes += np.array([512345.0, 5.4e6])  # UTM-sized coordinates
+    scenes[3, 2, 7, 1] = np.nan
+    with tc.Client(server.target) as typed, tc.Client(server.target, wire="packed") as packed:
+        want, got = typed.batch_predict(scenes), packed.batch_predict(scenes)
+        np.testing.assert_array_equal(got.trajectories, want.trajectories)
+        assert list(got.errors) == [3]
+        e = got.errors[3]
+        assert isinstance(e, tc.InvalidArgument)
+        assert (e.scene, e.slot, e.point) == (3, 3, 7), e
+        assert e.details == want.errors[3].details
+        assert got.model == want.model
+        np.testing.assert_array_equal(packed.predict(scenes[0]), typed.predict(scenes[0]))
+        with pytest.raises(tc.InvalidArgument) as bad:
+            packed.predict(scenes[3])
+        assert (bad.value.slot, bad.value.point) == (3, 7)
+        assert "scene slot 3 (left-lane preceding) point 7: y is NaN" in bad.value.details
+    with pytest.raises(ValueError, match="wire: must be one of typed, packed"):
+        tc.Client(server.target, wire="json")
+
+
 def test_models_and_health(server):
     with tc.Client(server.target) as client:
         models = client.list_models()

@@ -84,6 +84,22 @@ def test_frame_errors_do_not_end_the_stream(server):
     assert results[4].incomplete and 1 in results[4].incomplete
 
 
+def test_packed_frames_get_the_typed_frames_results(server, ngsim_csv):
+    frames = ngsim_frames(ngsim_csv, 100, LAST_FRAME)
+    bad = (frames[-1][0] + 1, frames[-1][1] + 100_000, [(1, 1, 0.0, float("nan"))])
+    with tc.Client(server.target) as typed, tc.Client(server.target, wire="packed") as packed:
+        want = lockstep(typed, frames + [bad], fallback_model="constant_velocity")
+        got = lockstep(packed, frames + [bad], fallback_model="constant_velocity")
+    assert len(got) == len(want) and any(r.predictions for r in want)
+    for g, w in zip(got, want):
+        assert (g.frame_id, sorted(g.predictions), g.incomplete) == \
+            (w.frame_id, sorted(w.predictions), w.incomplete)
+        for v, p in w.predictions.items():
+            np.testing.assert_array_equal(g.predictions[v].future, p.future)
+    assert isinstance(got[-1].error, tc.InvalidArgument)
+    assert got[-1].error.details == want[-1].error.details
+
+
 def test_bad_config_ends_the_stream(server):
     frames = [(1, 0, [(1, 1, 0.0, 0.0)])]
     with tc.Client(server.target) as client:

@@ -6,7 +6,7 @@ trajpred_test(stream_tracks_tests
 
 trajpred_test(stream_e2e_tests
   SOURCES stream_e2e_test.cc
-  LIBS trajpred_server_testing trajpred_replay_lib trajpred_ngsim
+  LIBS trajpred_server_testing trajpred_replay_lib trajpred_ngsim trajpred_api
   LABELS "asan")
 add_dependencies(stream_e2e_tests trajpred-server)
 

@@ -21,6 +21,7 @@
 #include "model/ngsim/pieces.h"
 #include "model/weights/model_file.h"
 #include "model/weights/safetensors.h"
+#include "proto/codec/scene_codec.h"
 #include "tests/server/server_process.h"
 #include "tests/server/test_models.h"
 #include "trajpred/v1/stream.grpc.pb.h"
@@ -203,6 +204,83 @@ TEST_F(StreamE2e, BadFramesAreRefusedNamingTheFrameAndTheStreamGoesOn) {
   EXPECT_THAT(good.incomplete(4).reason(), HasSubstr("of the 3 s history"));
   stream->WritesDone();
   EXPECT_TRUE(stream->Finish().ok());
+}
+
+// The frame with its vehicles in the packed form.
+v1::SceneFrame Packed(v1::SceneFrame f) {
+  for (const v1::VehicleObservation& v : f.vehicles()) {
+    api::AppendPackedVehicle({v.id(), v.lane(), v.x(), v.y()}, f.mutable_packed_vehicles());
+  }
+  f.clear_vehicles();
+  return f;
+}
+
+// Packed frames: refused with the typed form's messages, their own mistakes named, and
+// predicted to the last bit as the typed frames are.
+TEST_F(StreamE2e, PackedFramesAreCheckedAndPredictedAsTypedOnes) {
+  StartServer({"--stream_max_vehicles", "50"});
+  grpc::ClientContext ctx;
+  std::unique_ptr<Stream> stream = Open(&ctx);
+  auto roundtrip = [&](Stream& s, const v1::SceneFrame& f) {
+    EXPECT_TRUE(Send(s, f));
+    v1::FrameResult r;
+    EXPECT_TRUE(s.Read(&r));
+    return r;
+  };
+  EXPECT_FALSE(roundtrip(*stream, Packed(Traffic(1, 1'000'000))).has_error());
+  v1::SceneFrame dup = Traffic(4, 1'100'000);
+  dup.mutable_vehicles(1)->set_id(dup.vehicles(0).id());
+  EXPECT_THAT(roundtrip(*stream, Packed(dup)).error().message(),
+              HasSubstr("frame 4: vehicle id 10 appears more than once"));
+  v1::SceneFrame nan = Traffic(5, 1'100'000);
+  nan.mutable_vehicles(7)->set_x(std::nan(""));
+  v1::FrameResult refused = roundtrip(*stream, Packed(nan));
+  EXPECT_EQ(refused.error().code(), static_cast<int>(grpc::StatusCode::INVALID_ARGUMENT));
+  EXPECT_THAT(refused.error().message(), HasSubstr("frame 5: vehicles[7] (id 31): x is NaN"));
+  v1::SceneFrame bad_lane = Traffic(6, 1'100'000);
+  bad_lane.mutable_vehicles(2)->set_lane(-1);
+  EXPECT_THAT(roundtrip(*stream, Packed(bad_lane)).error().message(),
+              HasSubstr("frame 6: vehicles[2] (id 12): lane must be >= 0"));
+  v1::SceneFrame short_xy = Packed(Traffic(7, 1'100'000));
+  short_xy.mutable_packed_vehicles()->mutable_xy()->pop_back();
+  EXPECT_THAT(roundtrip(*stream, short_xy).error().message(),
+              HasSubstr("frame 7: packed_vehicles: id_lane has 72 bytes and xy 143, but count 9 "
+                        "needs 72"));
+  v1::SceneFrame miscounted = Packed(Traffic(8, 1'100'000));
+  miscounted.mutable_packed_vehicles()->set_count(60);
+  EXPECT_THAT(roundtrip(*stream, miscounted).error().message(),
+              HasSubstr("frame 8: packed_vehicles: id_lane has 72 bytes and xy 144, but count 60"));
+  v1::SceneFrame both = Packed(Traffic(9, 1'100'000));
+  *both.add_vehicles() = Traffic(9, 1'100'000).vehicles(0);
+  EXPECT_THAT(roundtrip(*stream, both).error().message(),
+              HasSubstr("frame 9: set vehicles or packed_vehicles, not both"));
+  v1::SceneFrame many;
+  many.set_frame_id(10);
+  many.set_time_us(1'100'000);
+  for (int i = 0; i < 60; ++i)
+    api::AppendPackedVehicle({1000 + i, 1, 0, 1.0 * i}, many.mutable_packed_vehicles());
+  EXPECT_THAT(roundtrip(*stream, many).error().message(),
+              HasSubstr("frame 10: 60 vehicles is more than this server's limit of 50"));
+  stream->WritesDone();
+  EXPECT_TRUE(stream->Finish().ok());
+
+  // 3.1 s of frames, typed on one stream and packed on another: the same results.
+  grpc::ClientContext typed_ctx, packed_ctx;
+  std::unique_ptr<Stream> typed = Open(&typed_ctx);
+  std::unique_ptr<Stream> packed = Open(&packed_ctx);
+  int predicted = 0;
+  for (int k = 0; k < 32; ++k) {
+    const v1::SceneFrame f = Traffic(k + 1, 1'000'000 + 100'000 * k);
+    const v1::FrameResult want = roundtrip(*typed, f);
+    const v1::FrameResult got = roundtrip(*packed, Packed(f));
+    EXPECT_EQ(got.SerializeAsString(), want.SerializeAsString()) << "frame " << k + 1;
+    predicted += want.predictions_size();
+  }
+  EXPECT_GT(predicted, 0);
+  typed->WritesDone();
+  packed->WritesDone();
+  EXPECT_TRUE(typed->Finish().ok());
+  EXPECT_TRUE(packed->Finish().ok());
 }
 
 TEST_F(StreamE2e, FullHistoryPredictsTheMiddleVehicleAndFallbackAnswersTheRest) {
