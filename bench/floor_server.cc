@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 
+#include "absl/synchronization/mutex.h"
 #include "trajpred/v1/trajpred.grpc.pb.h"
 
 namespace {
@@ -46,6 +47,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "usage: floor_server ADDRESS (HOST:PORT or unix:PATH)\n");
     return 2;
   }
+  // As trajpred-server does: Debian's Abseil records every Mutex lock (gRPC's too) in a global
+  // graph for deadlock detection unless told not to.
+  absl::SetMutexDeadlockDetectionMode(absl::OnDeadlockCycle::kIgnore);
   FloorService service;
   grpc::ServerBuilder builder;
   int port = 0;

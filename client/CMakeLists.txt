@@ -30,5 +30,5 @@ trajpred_target(trajpred-client)
 # The --inprocess baseline runs the model and the wire codec, not the server.
 add_executable(trajpred-load load_main.cc)
 target_link_libraries(trajpred-load PRIVATE trajpred_client_connection trajpred_client_lib
-  trajpred_api trajpred_model trajpred_util nlohmann_json::nlohmann_json)
+  trajpred_api trajpred_model trajpred_util absl::synchronization nlohmann_json::nlohmann_json)
 trajpred_target(trajpred-load)

@@ -18,6 +18,7 @@
 
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
+#include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "client/connection.h"
 #include "client/generated_scenes.h"
@@ -427,6 +428,10 @@ int Report(const Options& o, const std::string& target, const Results& results, 
 }
 
 int Run(int argc, char** argv) {
+  // Debian's Abseil is built with its debug checks, so every Mutex lock (gRPC's too) records
+  // lock-order edges in a global graph for deadlock detection: 5x the cost of a lock
+  // (bench/mutex_bench).
+  absl::SetMutexDeadlockDetectionMode(absl::OnDeadlockCycle::kIgnore);
   const std::vector<std::string> positionals = ParseFlagsOrExit(
       argc, argv, kProgram,
       "usage: trajpred-load [flags]\n"

@@ -14,6 +14,7 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
+#include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "server/event_log.h"
 #include "server/server.h"
@@ -217,6 +218,10 @@ void RaiseFileDescriptorLimit() {
 }
 
 int Run(int argc, char** argv) {
+  // Debian's Abseil is built with its debug checks, so every Mutex lock (gRPC's too) records
+  // lock-order edges in a global graph for deadlock detection: 5x the cost of a lock
+  // (bench/mutex_bench).
+  absl::SetMutexDeadlockDetectionMode(absl::OnDeadlockCycle::kIgnore);
   // Signals are taken by one thread with sigwait, so handlers never run on arbitrary threads.
   // They are blocked first of all, before gRPC (even creating credentials) starts threads, so
   // that every thread inherits the mask.
