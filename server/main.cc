@@ -14,6 +14,7 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
+#include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "server/event_log.h"
 #include "server/server.h"
@@ -35,7 +36,8 @@ ABSL_FLAG(std::vector<std::string>, model, {"cnn_lstm=models/cnn_lstm_us101.safe
 ABSL_FLAG(std::string, default_model, "",
           "the model a request without a model name gets (empty: the first of --model)");
 ABSL_FLAG(std::string, address, Defaults().address,
-          "HOST:PORT to serve gRPC on (port 0 picks a free port)");
+          "HOST:PORT to serve gRPC on (port 0 picks a free port), or unix:PATH for a Unix "
+          "domain socket");
 ABSL_FLAG(std::string, metrics_address, Defaults().metrics_address,
           "HOST:PORT for Prometheus /metrics over HTTP; empty turns it off");
 ABSL_FLAG(absl::Duration, reload_interval, Defaults().reload_interval,
@@ -216,6 +218,10 @@ void RaiseFileDescriptorLimit() {
 }
 
 int Run(int argc, char** argv) {
+  // Debian's Abseil is built with its debug checks, so every Mutex lock (gRPC's too) records
+  // lock-order edges in a global graph for deadlock detection: 5x the cost of a lock
+  // (bench/mutex_bench).
+  absl::SetMutexDeadlockDetectionMode(absl::OnDeadlockCycle::kIgnore);
   // Signals are taken by one thread with sigwait, so handlers never run on arbitrary threads.
   // They are blocked first of all, before gRPC (even creating credentials) starts threads, so
   // that every thread inherits the mask.
