@@ -1,8 +1,10 @@
 // Three trajpred-server replicas on 127.0.0.1, 127.0.0.2 and 127.0.0.3 (all loopback on Linux)
 // behind one ipv4: target: the clients' round_robin spreads calls evenly, a replica SIGKILLed or
-// SIGTERMed under load costs no failed call (the calls it held are retried on the others), a
-// restarted replica gets calls again, and a replayed SceneStream whose replica dies goes on on
-// another one. Counts and exit codes only, no timing: the machine may be loaded or sanitized.
+// SIGTERMed under load costs no failed call (the calls it held are retried on the others; a
+// SIGTERMed one first reports NOT_SERVING for --drain_delay, as in a rolling update, so no call
+// is still arriving when its port closes), a restarted replica gets calls again, and a replayed
+// SceneStream whose replica dies goes on on another one. Counts and exit codes only, no timing:
+// the machine may be loaded or sanitized.
 #include <signal.h>
 
 #include <chrono>
@@ -74,7 +76,7 @@ class ReplicasTest : public ::testing::Test {
   void Start(int i, int port) {
     auto replica = std::make_unique<ServerProcess>(
         std::vector<std::string>{"--model", "m=" + dir_ + "/m.safetensors", "--address",
-                                 Address(i, port), "--grace_period=20s"});
+                                 Address(i, port), "--drain_delay=1s", "--grace_period=20s"});
     if (static_cast<int>(replicas_.size()) <= i) replicas_.resize(i + 1);
     replicas_[i] = std::move(replica);
   }
