@@ -137,14 +137,14 @@ def probe(container, name, target, client_binary):
 def test_container_args_serve_and_every_probe_passes(tmp_path, start_server, client_binary):
     models = tmp_path / "models"
     models.mkdir()
-    shutil.copy(os.path.join(MODELS, "cnn_lstm_us101.safetensors"), models / "model.safetensors")
     container = server_container()
+    shutil.copy(served_weights(container), models / "model.safetensors")
     server = start_server(*local_args(container["args"], str(models)))
     for name in ("startupProbe", "readinessProbe", "livenessProbe"):
         result = probe(container, name, server.target, client_binary)
         assert result.returncode == 0, (name, result.stdout, result.stderr)
     with tc.Client(server.target) as client:
-        assert client.model_info().architecture == "cnn_lstm"
+        assert client.model_info().architecture == flag(container["args"], "model").split("=")[0]
 
 
 def test_a_missing_model_is_unready_but_alive(tmp_path, start_server, client_binary):
