@@ -281,6 +281,12 @@ TEST_F(HardeningTest, LivenessIsServingWhileTheDefaultModelIsMissing) {
 // completes TCP handshakes (a TCP probe passes, every RPC times out). The server must notice,
 // drain and exit 3 for its supervisor to start a fresh listener, which then serves.
 TEST_F(HardeningTest, RunningOutOfFileDescriptorsDrainsAndExitsForARestart) {
+#if defined(__SANITIZE_ADDRESS__)
+  // The sanitizers' runtime needs descriptors of its own (UBSan's vptr check tests memory for
+  // readability through a pipe), so with none left it reports a valid object as invalid and
+  // aborts the drain. The release build runs this test.
+  GTEST_SKIP() << "out-of-descriptors is not testable under the sanitizers' runtime";
+#endif
   const std::vector<std::string> args = {"--model=cnn=" + dir_ + "/cnn.safetensors",
                                          "--grace_period=1s"};
   ServerProcess server(args, /*max_fds=*/64);
