@@ -635,7 +635,7 @@ void StreamService::Remove(Reactor* reactor) {
 }
 
 void StreamService::Drain(absl::Time deadline) {
-  std::vector<std::pair<Reactor*, Reactor::Actions>> todo;
+  std::vector<std::pair<Reactor*, Reactor::Actions>> due;
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (draining_) return;
@@ -644,11 +644,11 @@ void StreamService::Drain(absl::Time deadline) {
     for (Reactor* r : reactors_) {
       Reactor::Actions actions;
       r->Drain(&actions);
-      if (actions.any()) todo.emplace_back(r, std::move(actions));
+      if (actions.any()) due.emplace_back(r, std::move(actions));
     }
   }
   // A reactor with actions to run has not finished, so it is alive until they have run.
-  for (auto& [r, actions] : todo) r->Run(actions);
+  for (auto& [r, actions] : due) r->Run(actions);
   // Ahead of gRPC cancelling the calls at `deadline`: a tenth of the time left, at most 1 s.
   const absl::Duration left = std::max(absl::ZeroDuration(), deadline - absl::Now());
   const absl::Time when = deadline - std::min(absl::Seconds(1), left / 10);
@@ -656,7 +656,7 @@ void StreamService::Drain(absl::Time deadline) {
 }
 
 void StreamService::EndStragglersAt(absl::Time when) {
-  std::vector<std::pair<Reactor*, Reactor::Actions>> todo;
+  std::vector<std::pair<Reactor*, Reactor::Actions>> due;
   {
     std::unique_lock<std::mutex> lock(mu_);
     const auto until =
@@ -666,13 +666,13 @@ void StreamService::EndStragglersAt(absl::Time when) {
     for (Reactor* r : reactors_) {
       Reactor::Actions actions;
       r->EndNow(&actions);
-      if (actions.any()) todo.emplace_back(r, std::move(actions));
+      if (actions.any()) due.emplace_back(r, std::move(actions));
     }
   }
-  if (!todo.empty()) {
-    LogEvent("streams_ended_at_deadline", {{"streams", absl::StrCat(todo.size())}});
+  if (!due.empty()) {
+    LogEvent("streams_ended_at_deadline", {{"streams", absl::StrCat(due.size())}});
   }
-  for (auto& [r, actions] : todo) r->Run(actions);
+  for (auto& [r, actions] : due) r->Run(actions);
 }
 
 void StreamService::QueueChunk(std::function<void()> submit) {
