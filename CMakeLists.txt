@@ -49,6 +49,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(absl REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(ZLIB REQUIRED)
+find_package(EXPAT REQUIRED)
 find_package(OpenSSL REQUIRED)
 find_package(Threads REQUIRED)
 # The reference tests need Debian's python3-torch, which only Debian's interpreter sees (a

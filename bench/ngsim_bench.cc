@@ -187,7 +187,7 @@ void BM_BuildSharedChunk(benchmark::State& state) {
   o.pieces.last_frame = 540;
   int64_t pieces = 0;
   for (auto _ : state) {
-    absl::StatusOr<DatasetBuild> b = BuildDataset({kChunk}, o, nullptr);
+    absl::StatusOr<DatasetBuild> b = BuildDataset({{kChunk}}, o, nullptr);
     pieces += static_cast<int64_t>(b->dataset.size());
   }
   state.counters["pieces/s"] =

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <cstdio>
 #include <map>
@@ -28,6 +29,7 @@
 #include "client/shared_flags.h"
 #include "model/ngsim/ngsim_reader.h"
 #include "model/ngsim/pieces.h"
+#include "model/ngsim/track_file.h"
 #include "model/weights/model_file.h"
 #include "model/weights/safetensors.h"
 #include "trajpred/v1/stream.grpc.pb.h"
@@ -40,6 +42,13 @@ ABSL_FLAG(std::string, frames, "",
           "A-B: replay NGSIM frames A to B inclusive (default: the whole period)");
 ABSL_FLAG(std::string, location, "us-101",
           "combined CSVs: the location replayed or scored against");
+ABSL_FLAG(std::string, sumo_fcd, "",
+          "instead of --ngsim: a SUMO FCD file (sumo --fcd-output, .xml or .xml.gz) of a straight "
+          "corridor along +x, read into NGSIM's tracks (docs/DATASET.md)");
+ABSL_FLAG(double, sumo_median_y, 0,
+          "with --sumo_fcd: the y (m) of the corridor's median-side lane border");
+ABSL_FLAG(double, sumo_lane_width, 3.2,
+          "with --sumo_fcd: the lane width (m) lanes are numbered by");
 ABSL_FLAG(std::string, fallback_model, "",
           "answer incomplete neighbourhoods with this model (e.g. constant_velocity)");
 ABSL_FLAG(std::string, offline_model, "",
@@ -142,14 +151,43 @@ absl::StatusOr<int32_t> ParsePeriod() {
   return period;
 }
 
-// The --ngsim file, of which recording --period is replayed or scored against.
-absl::StatusOr<NgsimFile> ReadRecordings(const std::string& ngsim, int32_t period) {
-  absl::StatusOr<std::string> bytes = ReadFileBytes(ngsim);
-  if (!bytes.ok()) return absl::NotFoundError(absl::StrCat("--ngsim: ", bytes.status().message()));
-  NgsimReadOptions read_options;
-  read_options.location = absl::GetFlag(FLAGS_location);
-  absl::StatusOr<NgsimFile> file = ParseNgsim(ngsim, *bytes, read_options);
-  if (!file.ok()) return file.status();
+// --ngsim or --sumo_fcd (exactly one of them), checked before the file is read.
+absl::StatusOr<TrackInput> TrackInputFromFlags() {
+  const std::string ngsim = absl::GetFlag(FLAGS_ngsim);
+  const std::string sumo = absl::GetFlag(FLAGS_sumo_fcd);
+  if (ngsim.empty() == sumo.empty()) {
+    return absl::InvalidArgumentError(ngsim.empty() ? "--ngsim FILE or --sumo_fcd FILE is required"
+                                                    : "--ngsim and --sumo_fcd exclude each other");
+  }
+  const double lane_width = absl::GetFlag(FLAGS_sumo_lane_width);
+  if (!(lane_width >= 1 && lane_width <= 10)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--sumo_lane_width must be between 1 and 10 m, got ", lane_width));
+  }
+  if (!std::isfinite(absl::GetFlag(FLAGS_sumo_median_y))) {
+    return absl::InvalidArgumentError("--sumo_median_y must be finite");
+  }
+  if (ngsim.empty()) return TrackInput{sumo, TrackFormat::kSumoFcd};
+  return TrackInput{ngsim, TrackFormat::kNgsim};
+}
+
+// The input file, of which recording --period is replayed or scored against.
+absl::StatusOr<NgsimFile> ReadRecordings(const TrackInput& input, int32_t period) {
+  TrackReadOptions read_options;
+  read_options.ngsim.location = absl::GetFlag(FLAGS_location);
+  read_options.sumo.median_y_m = absl::GetFlag(FLAGS_sumo_median_y);
+  read_options.sumo.lane_width_m = absl::GetFlag(FLAGS_sumo_lane_width);
+  absl::StatusOr<TrackFile> track_file = ReadTrackFile(input, read_options);
+  if (!track_file.ok()) {
+    const absl::Status& s = track_file.status();
+    const char* flag = input.format == TrackFormat::kNgsim ? "--ngsim" : "--sumo_fcd";
+    if (absl::IsInvalidArgument(s) || absl::IsResourceExhausted(s)) return s;
+    return absl::NotFoundError(absl::StrCat(flag, ": ", s.message()));
+  }
+  NgsimFile* file = &track_file->file;
+  if (file->recordings.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat(input.path, ": no track was accepted"));
+  }
   if (period >= static_cast<int64_t>(file->recordings.size())) {
     return absl::InvalidArgumentError(absl::StrCat(
         "--period ", period, ": the file holds ", file->recordings.size(), " recording period(s)"));
@@ -161,7 +199,7 @@ absl::StatusOr<NgsimFile> ReadRecordings(const std::string& ngsim, int32_t perio
     std::fprintf(stderr, "note: %lld tracks with problems were dropped while reading\n",
                  static_cast<long long>(file->report.tracks_dropped));
   }
-  return file;
+  return std::move(*file);
 }
 
 // The 20 values HorizonRmse takes, from a streamed prediction (empty unless it has 10 points).
@@ -177,8 +215,9 @@ std::vector<double> FuturePoints(const v1::VehiclePrediction& p) {
 }
 
 int Replay(const std::vector<std::string>&) {
-  const std::string ngsim = absl::GetFlag(FLAGS_ngsim);
-  if (ngsim.empty()) return UsageError(kWho, "--ngsim FILE is required");
+  const absl::StatusOr<TrackInput> input = TrackInputFromFlags();
+  if (!input.ok()) return UsageError(kWho, input.status().message());
+  const std::string& ngsim = input->path;
   const std::string rate = absl::GetFlag(FLAGS_rate);
   const absl::StatusOr<Pace> pace = ParseRate(rate);
   if (!pace.ok()) return UsageError(kWho, pace.status().message());
@@ -215,7 +254,7 @@ int Replay(const std::vector<std::string>&) {
     if (!opened.ok()) return Fail(kWho, std::string(opened.status().message()));
     out = *std::move(opened);
   }
-  absl::StatusOr<NgsimFile> file = ReadRecordings(ngsim, *period);
+  absl::StatusOr<NgsimFile> file = ReadRecordings(*input, *period);
   if (!file.ok()) return Fail(kWho, std::string(file.status().message()));
   const NgsimRecording& rec = file->recordings[*period];
   const FrameIndex frames(rec);
@@ -478,14 +517,15 @@ int Replay(const std::vector<std::string>&) {
 int Score(const std::vector<std::string>&) {
   const std::string path = absl::GetFlag(FLAGS_predictions);
   if (path.empty()) return UsageError(kScoreWho, "--predictions FILE is required");
-  const std::string ngsim = absl::GetFlag(FLAGS_ngsim);
-  if (ngsim.empty()) return UsageError(kScoreWho, "--ngsim FILE is required");
+  const absl::StatusOr<TrackInput> input = TrackInputFromFlags();
+  if (!input.ok()) return UsageError(kScoreWho, input.status().message());
+  const std::string& ngsim = input->path;
   const absl::StatusOr<int32_t> period = ParsePeriod();
   if (!period.ok()) return UsageError(kScoreWho, period.status().message());
 
   absl::StatusOr<std::vector<PredictionRow>> rows = ReadPredictions(path);
   if (!rows.ok()) return Fail(kScoreWho, absl::StrCat("--predictions: ", rows.status().message()));
-  absl::StatusOr<NgsimFile> file = ReadRecordings(ngsim, *period);
+  absl::StatusOr<NgsimFile> file = ReadRecordings(*input, *period);
   if (!file.ok()) return Fail(kScoreWho, std::string(file.status().message()));
   const NgsimRecording& rec = file->recordings[*period];
   HorizonRmse model_rmse;
@@ -507,15 +547,18 @@ int Score(const std::vector<std::string>&) {
 }  // namespace
 
 Command ReplayCommand() {
-  std::vector<std::string> flags = {"ngsim",    "rate",       "frames",         "period",
-                                    "location", "model",      "fallback_model", "offline_model",
-                                    "out",      "out_format", "progress",       "reconnects"};
+  std::vector<std::string> flags = {
+      "ngsim",         "sumo_fcd", "sumo_median_y", "sumo_lane_width", "rate",
+      "frames",        "period",   "location",      "model",           "fallback_model",
+      "offline_model", "out",      "out_format",    "progress",        "reconnects"};
   for (std::string& name : ConnectionFlagNames()) {
     if (name != "timeout") flags.push_back(std::move(name));
   }
   return {"replay",
-          "stream an NGSIM file to SceneStream and report RMSE, vehicles per frame and latency",
-          "usage: trajpred-client replay --ngsim FILE [--rate 1x|Nx|max|lockstep] [--frames A-B] "
+          "stream an NGSIM or SUMO FCD file to SceneStream and report RMSE, vehicles per frame "
+          "and latency",
+          "usage: trajpred-client replay --ngsim FILE|--sumo_fcd FILE [--rate 1x|Nx|max|lockstep] "
+          "[--frames A-B] "
           "[--out FILE.csv|FILE.jsonl] [flags]\n"
           "Streams every vehicle of every frame to SceneStream and reports RMSE at 1-5 s against\n"
           "the file's own future, vehicles predicted per frame and per-frame latency. The stream\n"
@@ -530,12 +573,15 @@ Command ReplayCommand() {
 
 Command ScoreCommand() {
   return {"score",
-          "RMSE at 1-5 s of a replay's saved predictions against an NGSIM file's recorded future",
-          "usage: trajpred-client score --predictions FILE --ngsim FILE [--period N] "
+          "RMSE at 1-5 s of a replay's saved predictions against an NGSIM or SUMO FCD file's "
+          "recorded future",
+          "usage: trajpred-client score --predictions FILE --ngsim FILE|--sumo_fcd FILE "
+          "[--period N] "
           "[--location L]\n"
           "Reads the CSV or JSON Lines file `trajpred-client replay --out` wrote and prints the\n"
           "RMSE table replay prints, model and fallback predictions apart. Calls no server.",
-          {"predictions", "ngsim", "period", "location"},
+          {"predictions", "ngsim", "sumo_fcd", "sumo_median_y", "sumo_lane_width", "period",
+           "location"},
           Score};
 }
 

@@ -1,5 +1,6 @@
-// `trajpred dataset`: NGSIM files → a dataset file of split pieces and a JSON report.
+// `trajpred dataset`: NGSIM and SUMO FCD files → a dataset file of split pieces and a JSON report.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -21,6 +22,12 @@
 ABSL_FLAG(std::vector<std::string>, ngsim, {},
           "NGSIM input files as a comma list (a.txt,b.csv): the original .txt, the .csv, the "
           "combined .csv of every location; any of them gzipped");
+ABSL_FLAG(std::vector<std::string>, sumo_fcd, {},
+          "SUMO FCD files (sumo --fcd-output, .xml or .xml.gz) as a comma list, read into the same "
+          "tracks as NGSIM (docs/DATASET.md); with --ngsim or alone");
+ABSL_FLAG(double, sumo_median_y, 0,
+          "SUMO FCD: the y (m) of the corridor's median-side lane border; lanes lie below it");
+ABSL_FLAG(double, sumo_lane_width, 3.2, "SUMO FCD: the lane width (m) lanes are numbered by");
 ABSL_FLAG(std::string, report, "", "JSON report to write (counts, funnel, sources)");
 ABSL_FLAG(std::string, lanes, "1-4",
           "lane set for egos, e.g. 1-4 (the paper's text) or 1-5 (the main lanes), or 1,2,5");
@@ -106,8 +113,18 @@ absl::StatusOr<DatasetBuildOptions> OptionsFromFlags() {
     return absl::InvalidArgumentError(
         absl::StrCat("--neighbours must be geometric or columns, got '", neighbours, "'"));
   }
-  o.read.location = absl::GetFlag(FLAGS_location);
-  o.read.strict = absl::GetFlag(FLAGS_strict);
+  o.read.ngsim.location = absl::GetFlag(FLAGS_location);
+  o.read.ngsim.strict = absl::GetFlag(FLAGS_strict);
+  o.read.sumo.median_y_m = absl::GetFlag(FLAGS_sumo_median_y);
+  if (!std::isfinite(o.read.sumo.median_y_m)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--sumo_median_y must be finite, got ", o.read.sumo.median_y_m));
+  }
+  o.read.sumo.lane_width_m = absl::GetFlag(FLAGS_sumo_lane_width);
+  if (!(o.read.sumo.lane_width_m >= 1 && o.read.sumo.lane_width_m <= 10)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--sumo_lane_width must be between 1 and 10 m, got ", o.read.sumo.lane_width_m));
+  }
   return o;
 }
 
@@ -191,25 +208,45 @@ Json ReportJson(const DatasetBuild& build, EgoMode mode, double seconds) {
 
 // Zero pieces is never a dataset anyone wants; most often the input is not NGSIM, or the frame
 // or lane bounds exclude everything. The report says which.
-std::string NoPiecesMessage(const std::vector<std::string>& inputs, const DatasetBuild& build,
+std::string NoPiecesMessage(const std::vector<TrackInput>& inputs, const DatasetBuild& build,
                             const std::string& report) {
   int64_t rows = 0;
   for (const SourceSummary& s : build.report.sources) rows += s.read.rows_accepted;
   return absl::StrCat(
-      "0 pieces from ", absl::StrJoin(inputs, ", "), " (", rows, " NGSIM rows accepted",
-      rows == 0 ? ": is it an NGSIM trajectory file?" : "; see --lanes, --frames, --egos",
+      "0 pieces from ",
+      absl::StrJoin(inputs, ", ",
+                    [](std::string* out, const TrackInput& input) { out->append(input.path); }),
+      " (", rows, " rows accepted",
+      rows == 0 ? ": is it a trajectory file of that kind?" : "; see --lanes, --frames, --egos",
       "); the report ", report, " has the counts; no dataset written");
+}
+
+// --ngsim and --sumo_fcd as one list of inputs, NGSIM's first.
+absl::StatusOr<std::vector<TrackInput>> InputsFromFlags() {
+  std::vector<TrackInput> inputs;
+  for (const auto& [flag, format] : {std::make_pair("ngsim", TrackFormat::kNgsim),
+                                     std::make_pair("sumo_fcd", TrackFormat::kSumoFcd)}) {
+    const std::vector<std::string> paths =
+        format == TrackFormat::kNgsim ? absl::GetFlag(FLAGS_ngsim) : absl::GetFlag(FLAGS_sumo_fcd);
+    for (const std::string& path : paths) {
+      if (path.empty()) {
+        return absl::InvalidArgumentError(absl::StrCat("--", flag, " has an empty file name"));
+      }
+      inputs.push_back({path, format});
+    }
+  }
+  if (inputs.empty()) {
+    return absl::InvalidArgumentError("--ngsim or --sumo_fcd needs at least one file");
+  }
+  return inputs;
 }
 
 int Run(const std::vector<std::string>& args) {
   const auto start = std::chrono::steady_clock::now();
   if (int code; StrayArgument(kName, args, &code)) return code;
-  const std::vector<std::string> inputs = absl::GetFlag(FLAGS_ngsim);
+  const absl::StatusOr<std::vector<TrackInput>> inputs = InputsFromFlags();
+  if (!inputs.ok()) return CommandUsageError(kName, inputs.status().message());
   const std::string out = absl::GetFlag(FLAGS_out), report_path = absl::GetFlag(FLAGS_report);
-  if (inputs.empty()) return CommandUsageError(kName, "--ngsim needs at least one file");
-  for (const std::string& input : inputs) {
-    if (input.empty()) return CommandUsageError(kName, "--ngsim has an empty file name");
-  }
   if (out.empty()) return CommandUsageError(kName, "--out is required");
   if (report_path.empty()) return CommandUsageError(kName, "--report is required");
   absl::StatusOr<DatasetBuildOptions> options = OptionsFromFlags();
@@ -220,7 +257,7 @@ int Run(const std::vector<std::string>& args) {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std::fprintf(stderr, "[%7.2f s] %s\n", t, std::string(message).c_str());
   };
-  absl::StatusOr<DatasetBuild> build = BuildDataset(inputs, *options, progress);
+  absl::StatusOr<DatasetBuild> build = BuildDataset(*inputs, *options, progress);
   if (!build.ok()) return CommandFailure(kName, build.status().ToString());
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -229,7 +266,7 @@ int Run(const std::vector<std::string>& args) {
     return CommandFailure(kName, absl::StrCat("--report: ", s.message()));
   }
   if (build->dataset.size() == 0)
-    return CommandFailure(kName, NoPiecesMessage(inputs, *build, report_path));
+    return CommandFailure(kName, NoPiecesMessage(*inputs, *build, report_path));
   if (absl::Status s = WriteDatasetFile(out, build->dataset); !s.ok()) {
     return CommandFailure(kName, s.ToString());
   }
@@ -242,14 +279,18 @@ int Run(const std::vector<std::string>& args) {
 }  // namespace
 
 Command DatasetCommand() {
-  return {kName,
-          "build a dataset of pieces from NGSIM files (docs/MODEL.md), with a JSON report",
-          "usage: trajpred dataset --ngsim=FILE[,FILE...] --out=FILE --report=FILE [flags]\n"
-          "Reads NGSIM trajectories, selects egos, cuts pieces (8 neighbours' and the ego's 3 s "
-          "history, the ego's 5 s future) and splits them into train and test.",
-          {"ngsim", "out", "report", "lanes", "frames", "egos", "stride", "split", "test_fraction",
-           "seed", "neighbours", "location", "strict"},
-          Run};
+  return {
+      kName,
+      "build a dataset of pieces from NGSIM or SUMO FCD files (docs/MODEL.md), with a JSON "
+      "report",
+      "usage: trajpred dataset --ngsim=FILE[,FILE...] and/or --sumo_fcd=FILE[,FILE...] "
+      "--out=FILE --report=FILE [flags]\n"
+      "Reads NGSIM or SUMO trajectories, selects egos, cuts pieces (8 neighbours' and the ego's 3 "
+      "s "
+      "history, the ego's 5 s future) and splits them into train and test.",
+      {"ngsim", "sumo_fcd", "sumo_median_y", "sumo_lane_width", "out", "report", "lanes", "frames",
+       "egos", "stride", "split", "test_fraction", "seed", "neighbours", "location", "strict"},
+      Run};
 }
 
 }  // namespace trajpred

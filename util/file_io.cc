@@ -9,13 +9,17 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <utility>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 
 namespace trajpred {
 
-absl::StatusOr<std::string> ReadFileBytes(const std::string& path, int64_t max_bytes) {
+namespace {
+
+// A descriptor open for blocking reads of a regular file, and its size.
+absl::StatusOr<std::pair<int, int64_t>> OpenRegularFile(const std::string& path) {
   // O_NONBLOCK: opening a FIFO for reading would otherwise wait for a writer, forever.
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
   if (fd < 0) {
@@ -34,16 +38,26 @@ absl::StatusOr<std::string> ReadFileBytes(const std::string& path, int64_t max_b
     ::close(fd);
     return absl::DataLossError(absl::StrCat("cannot read '", path, "': ", std::strerror(err)));
   }
+  return std::make_pair(fd, static_cast<int64_t>(st.st_size));
+}
+
+}  // namespace
+
+absl::StatusOr<std::string> ReadFileBytes(const std::string& path, int64_t max_bytes) {
+  absl::StatusOr<std::pair<int, int64_t>> opened = OpenRegularFile(path);
+  if (!opened.ok()) return opened.status();
+  const int fd = opened->first;
+  const int64_t size = opened->second;
   const uint64_t limit = static_cast<uint64_t>(std::max<int64_t>(max_bytes, 0));
   auto too_large = [&](const std::string& what) {
     ::close(fd);
     return absl::ResourceExhaustedError(
         absl::StrCat("'", path, "' ", what, " the limit of ", limit, " bytes"));
   };
-  if (static_cast<uint64_t>(st.st_size) > limit) {
-    return too_large(absl::StrCat("is ", st.st_size, " bytes, more than"));
+  if (static_cast<uint64_t>(size) > limit) {
+    return too_large(absl::StrCat("is ", size, " bytes, more than"));
   }
-  std::string bytes(static_cast<size_t>(st.st_size), '\0');
+  std::string bytes(static_cast<size_t>(size), '\0');
   size_t done = 0;
   while (true) {
     if (done == bytes.size()) {
@@ -64,6 +78,28 @@ absl::StatusOr<std::string> ReadFileBytes(const std::string& path, int64_t max_b
   ::close(fd);
   bytes.resize(done);
   return bytes;
+}
+
+absl::Status ReadFileInChunks(const std::string& path, size_t chunk_bytes,
+                              const std::function<absl::Status(absl::string_view)>& consume) {
+  absl::StatusOr<std::pair<int, int64_t>> opened = OpenRegularFile(path);
+  if (!opened.ok()) return opened.status();
+  const int fd = opened->first;
+  std::string buffer(std::max<size_t>(chunk_bytes, 1), '\0');
+  absl::Status status;
+  while (status.ok()) {
+    const ssize_t n = ::read(fd, buffer.data(), buffer.size());
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      status =
+          absl::DataLossError(absl::StrCat("error reading '", path, "': ", std::strerror(errno)));
+      break;
+    }
+    if (n == 0) break;
+    status = consume(absl::string_view(buffer.data(), static_cast<size_t>(n)));
+  }
+  ::close(fd);
+  return status;
 }
 
 absl::Status WriteFileAtomically(const std::string& path, absl::string_view bytes) {

@@ -1,8 +1,10 @@
-// Whole-file reads and atomic writes, shared by model files, datasets, checkpoints and NGSIM input.
+// Whole-file and streamed reads and atomic writes, shared by model files, datasets, checkpoints,
+// NGSIM and SUMO input.
 #ifndef TRAJPRED_UTIL_FILE_IO_H_
 #define TRAJPRED_UTIL_FILE_IO_H_
 
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <string>
 
@@ -19,6 +21,13 @@ namespace trajpred {
 // ResourceExhausted naming both sizes, and no more than max_bytes + 1 bytes are ever held.
 absl::StatusOr<std::string> ReadFileBytes(const std::string& path,
                                           int64_t max_bytes = std::numeric_limits<int64_t>::max());
+
+// The file's bytes in order, in pieces of at most `chunk_bytes`, to `consume`, for input too large
+// to hold whole (SUMO FCD files run to gigabytes). Opening fails as ReadFileBytes does; a read
+// error is DataLoss naming the path; the first non-OK status `consume` returns ends the read and
+// is the result.
+absl::Status ReadFileInChunks(const std::string& path, size_t chunk_bytes,
+                              const std::function<absl::Status(absl::string_view)>& consume);
 
 // Writes through a temporary file in the same directory and a rename, so that a reader (or a
 // server watching the path) sees either the old file or the whole new one.

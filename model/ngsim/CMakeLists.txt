@@ -1,6 +1,9 @@
-# The NGSIM pipeline: reading the three shapes, neighbours, ego selection, pieces, splits.
+# The NGSIM pipeline: reading the three shapes (and SUMO FCD into the same tracks), neighbours,
+# ego selection, pieces, splits.
 add_library(trajpred_ngsim
   ngsim_reader.cc
+  sumo_fcd_reader.cc
+  track_file.cc
   ego_selection.cc
   pieces.cc
   split.cc
@@ -8,5 +11,5 @@ add_library(trajpred_ngsim
 )
 target_link_libraries(trajpred_ngsim
   PUBLIC trajpred_model trajpred_scene trajpred_dataset absl::span
-  PRIVATE ZLIB::ZLIB)
+  PRIVATE ZLIB::ZLIB EXPAT::EXPAT absl::flat_hash_map)
 trajpred_target(trajpred_ngsim)

@@ -1,5 +1,6 @@
 #include "model/ngsim/dataset_builder.h"
 
+#include <algorithm>
 #include <chrono>
 
 #include "absl/strings/match.h"
@@ -9,8 +10,6 @@
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "model/dataset/provenance.h"
-#include "model/weights/sha256.h"
-#include "util/file_io.h"
 
 namespace trajpred {
 namespace {
@@ -19,7 +18,7 @@ double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-std::map<std::string, std::string> DescribeOptions(const DatasetBuildOptions& o) {
+std::map<std::string, std::string> DescribeOptions(const DatasetBuildOptions& o, bool sumo) {
   std::map<std::string, std::string> d;
   d["builder"] = "trajpred dataset";
   d["lanes"] = FormatIntSet(o.egos.lanes);
@@ -33,8 +32,12 @@ std::map<std::string, std::string> DescribeOptions(const DatasetBuildOptions& o)
   d["split"] = o.split == SplitMode::kRandom ? "random" : "vehicle";
   d["seed"] = absl::StrCat(o.seed);
   d["test_fraction"] = absl::StrCat(o.test_fraction);
-  d["strict"] = o.read.strict ? "true" : "false";
-  d["location"] = o.read.location;
+  d["strict"] = o.read.ngsim.strict ? "true" : "false";
+  d["location"] = o.read.ngsim.location;
+  if (sumo) {
+    d["sumo_median_y_m"] = absl::StrCat(o.read.sumo.median_y_m);
+    d["sumo_lane_width_m"] = absl::StrCat(o.read.sumo.lane_width_m);
+  }
   d["units"] = "ft";
   return d;
 }
@@ -71,35 +74,43 @@ std::string FormatIntSet(const std::set<int32_t>& values) {
   return absl::StrJoin(parts, ",");
 }
 
-absl::StatusOr<DatasetBuild> BuildDataset(const std::vector<std::string>& paths,
+absl::StatusOr<DatasetBuild> BuildDataset(const std::vector<TrackInput>& inputs,
                                           const DatasetBuildOptions& options_in,
                                           const std::function<void(absl::string_view)>& progress) {
   DatasetBuildOptions options = options_in;
   options.pieces.lanes = options.egos.lanes;
+  options.read.sumo.strict = options.read.ngsim.strict;
+  const bool sumo = std::any_of(inputs.begin(), inputs.end(), [](const TrackInput& input) {
+    return input.format == TrackFormat::kSumoFcd;
+  });
+  if (sumo && options.pieces.neighbours == NeighbourMode::kColumns) {
+    return absl::InvalidArgumentError(
+        "the columns neighbour mode needs NGSIM's Preceding/Following columns, which SUMO FCD "
+        "input has not: use the geometric mode");
+  }
   auto say = [&](absl::string_view message) {
     if (progress) progress(message);
   };
   DatasetBuild build;
   Dataset& dataset = build.dataset;
   DatasetBuildReport& report = build.report;
-  dataset.options = DescribeOptions(options);
+  dataset.options = DescribeOptions(options, sumo);
 
-  for (size_t s = 0; s < paths.size(); ++s) {
+  for (size_t s = 0; s < inputs.size(); ++s) {
+    const std::string& path = inputs[s].path;
     const auto read_start = std::chrono::steady_clock::now();
-    say(absl::StrCat("reading ", paths[s]));
-    absl::StatusOr<std::string> bytes = ReadFileBytes(paths[s]);
-    if (!bytes.ok()) return bytes.status();
+    say(absl::StrCat("reading ", path));
+    absl::StatusOr<TrackFile> track_file = ReadTrackFile(inputs[s], options.read);
+    if (!track_file.ok()) return track_file.status();
     SourceSummary summary;
-    summary.path = RecordedPath(paths[s]);
-    summary.sha256 = Sha256Hex(*bytes);
-    absl::StatusOr<NgsimFile> file = ParseNgsim(paths[s], *bytes, options.read);
-    if (!file.ok()) return file.status();
-    std::string().swap(*bytes);
+    summary.path = RecordedPath(path);
+    summary.sha256 = std::move(track_file->sha256);
+    const NgsimFile* file = &track_file->file;
     summary.read = file->report;
     summary.periods = static_cast<int>(file->recordings.size());
     const double read_seconds = SecondsSince(read_start);
     report.read_seconds += read_seconds;
-    say(absl::StrCat(paths[s], ": ", NgsimShapeName(summary.read.shape), ", ",
+    say(absl::StrCat(path, ": ", NgsimShapeName(summary.read.shape), ", ",
                      summary.read.rows_accepted, " rows in ", summary.periods, " period(s), ",
                      summary.read.rows_rejected, " rejected, ", summary.read.rows_other_location,
                      " of other locations (", absl::StrFormat("%.2f", read_seconds), " s)"));
@@ -123,7 +134,7 @@ absl::StatusOr<DatasetBuild> BuildDataset(const std::vector<std::string>& paths,
         summary.egos.push_back({static_cast<int32_t>(p), egos[e].track->vehicle_id,
                                 egos[e].lane_change_frame, per_ego[e]});
       }
-      say(absl::StrCat(paths[s], " period ", p + 1, "/", file->recordings.size(), ": ", egos.size(),
+      say(absl::StrCat(path, " period ", p + 1, "/", file->recordings.size(), ": ", egos.size(),
                        " egos, ", dataset.size() - before, " pieces"));
     }
     report.extract_seconds += SecondsSince(extract_start);

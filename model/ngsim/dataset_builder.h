@@ -1,6 +1,6 @@
-// `trajpred dataset` as a library: NGSIM files in, a split Dataset and a report of every count
-// out (what was read and rejected, the ego funnel, why candidates were dropped, how often the
-// geometric and NGSIM-column neighbours disagree).
+// `trajpred dataset` as a library: NGSIM and SUMO FCD files in, a split Dataset and a report of
+// every count out (what was read and rejected, the ego funnel, why candidates were dropped, how
+// often the geometric and NGSIM-column neighbours disagree).
 #ifndef TRAJPRED_MODEL_NGSIM_DATASET_BUILDER_H_
 #define TRAJPRED_MODEL_NGSIM_DATASET_BUILDER_H_
 
@@ -16,11 +16,12 @@
 #include "model/ngsim/ngsim_reader.h"
 #include "model/ngsim/pieces.h"
 #include "model/ngsim/split.h"
+#include "model/ngsim/track_file.h"
 
 namespace trajpred {
 
 struct DatasetBuildOptions {
-  NgsimReadOptions read;
+  TrackReadOptions read;
   EgoCriteria egos;     // lane-change mode
   PieceOptions pieces;  // its `lanes` is set from egos.lanes
   SplitMode split = SplitMode::kRandom;
@@ -61,8 +62,9 @@ struct DatasetBuild {
 };
 
 // `options` is recorded in dataset.options. `progress` (may be empty) receives one-line
-// messages as files are read and pieces extracted.
-absl::StatusOr<DatasetBuild> BuildDataset(const std::vector<std::string>& paths,
+// messages as files are read and pieces extracted. SUMO input has no Preceding/Following
+// columns, so it refuses NeighbourMode::kColumns.
+absl::StatusOr<DatasetBuild> BuildDataset(const std::vector<TrackInput>& inputs,
                                           const DatasetBuildOptions& options,
                                           const std::function<void(absl::string_view)>& progress);
 

@@ -238,6 +238,8 @@ const char* NgsimShapeName(NgsimShape shape) {
       return "period-csv";
     case NgsimShape::kCombinedCsv:
       return "combined-csv";
+    case NgsimShape::kSumoFcd:
+      return "sumo-fcd";
   }
   return "?";
 }

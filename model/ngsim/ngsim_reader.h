@@ -25,7 +25,8 @@
 
 namespace trajpred {
 
-enum class NgsimShape { kWhitespaceText, kPeriodCsv, kCombinedCsv };
+// kSumoFcd: a SUMO floating-car-data file read into the same track form (sumo_fcd_reader.h).
+enum class NgsimShape { kWhitespaceText, kPeriodCsv, kCombinedCsv, kSumoFcd };
 const char* NgsimShapeName(NgsimShape shape);
 
 // One row of a track: the columns the pipeline uses. Feet, 10 Hz.

@@ -183,7 +183,8 @@ TEST(ClientCliTest, TheCommandListShowsEveryCommandAndReplaysHelpListsItsFlags) 
   EXPECT_EQ(code, 0);
   // No --timeout: the stream has no deadline.
   EXPECT_EQ(ListedFlags(help),
-            std::vector<std::string>({"--ngsim",           "--rate",          "--frames",
+            std::vector<std::string>({"--ngsim",           "--sumo_fcd",      "--sumo_median_y",
+                                      "--sumo_lane_width", "--rate",          "--frames",
                                       "--period",          "--location",      "--model",
                                       "--fallback_model",  "--offline_model", "--out",
                                       "--out_format",      "--progress",      "--reconnects",

@@ -5,6 +5,7 @@ trajpred_target(trajpred_ngsim_testing)
 trajpred_test(ngsim_tests
   SOURCES dataset_file_test.cc ngsim_reader_test.cc neighbours_test.cc ego_selection_test.cc
           pieces_test.cc split_test.cc dataset_builder_test.cc shared_chunk_test.cc
+          sumo_fcd_reader_test.cc
   LIBS trajpred_ngsim_testing trajpred_ngsim trajpred_dataset ZLIB::ZLIB
   LABELS "asan")
 

@@ -42,12 +42,13 @@ TEST(DatasetBuilderTest, BuildsFromSeveralFilesAndShapes) {
   const std::string gz = testing::Gzip(testing::Render(Traffic(), text));
   const std::vector<std::string> paths = {WriteTemp("trajpred_builder_a.csv", plain),
                                           WriteTemp("trajpred_builder_b.txt.gz", gz)};
+  const std::vector<TrackInput> inputs = {{paths[0]}, {paths[1]}};
   DatasetBuildOptions o;
   o.pieces.last_frame = 400;
   o.seed = 9;
   std::vector<std::string> progress;
   absl::StatusOr<DatasetBuild> build =
-      BuildDataset(paths, o, [&](absl::string_view m) { progress.emplace_back(m); });
+      BuildDataset(inputs, o, [&](absl::string_view m) { progress.emplace_back(m); });
   ASSERT_TRUE(build.ok()) << build.status();
   const Dataset& d = build->dataset;
   // t = 170 … 400 for each of the two files.
@@ -87,11 +88,11 @@ TEST(DatasetBuilderTest, BuildsFromSeveralFilesAndShapes) {
 
 TEST(DatasetBuilderTest, ReadingErrorsNameTheFile) {
   const std::string path = WriteTemp("trajpred_builder_bad.csv", "Vehicle_ID,Frame_ID\n1,2\n");
-  absl::StatusOr<DatasetBuild> build = BuildDataset({path}, {}, nullptr);
+  absl::StatusOr<DatasetBuild> build = BuildDataset({{path}}, {}, nullptr);
   ASSERT_FALSE(build.ok());
   EXPECT_THAT(build.status().message(), HasSubstr(path));
   std::filesystem::remove(path);
-  EXPECT_FALSE(BuildDataset({path}, {}, nullptr).ok());  // missing file
+  EXPECT_FALSE(BuildDataset({{path}}, {}, nullptr).ok());  // missing file
 }
 
 TEST(DatasetBuilderTest, StrictModeStopsAtTheFirstProblem) {
@@ -99,10 +100,10 @@ TEST(DatasetBuilderTest, StrictModeStopsAtTheFirstProblem) {
   text += "5,9999,600\n";
   const std::string path = WriteTemp("trajpred_builder_strict.csv", text);
   DatasetBuildOptions o;
-  ASSERT_TRUE(BuildDataset({path}, o, nullptr).ok());
-  EXPECT_EQ(BuildDataset({path}, o, nullptr)->report.sources[0].read.rows_rejected, 601);
-  o.read.strict = true;
-  absl::StatusOr<DatasetBuild> strict = BuildDataset({path}, o, nullptr);
+  ASSERT_TRUE(BuildDataset({{path}}, o, nullptr).ok());
+  EXPECT_EQ(BuildDataset({{path}}, o, nullptr)->report.sources[0].read.rows_rejected, 601);
+  o.read.ngsim.strict = true;
+  absl::StatusOr<DatasetBuild> strict = BuildDataset({{path}}, o, nullptr);
   ASSERT_FALSE(strict.ok());
   EXPECT_THAT(strict.status().message(), HasSubstr("line has 3 fields"));
   std::filesystem::remove(path);

@@ -146,6 +146,22 @@ TEST_F(DatasetCommandTest, ZeroPiecesIsAnError) {
   EXPECT_FALSE(std::filesystem::exists(out));
 }
 
+// An NGSIM file given as SUMO FCD fails naming the file and line; neighbours from NGSIM's columns
+// are refused for SUMO input, which has none.
+TEST_F(DatasetCommandTest, SumoInputIsCheckedAsSuch) {
+  const std::string io =
+      absl::StrCat(" --out ", (kDir / "o").string(), " --report ", (kDir / "r").string());
+  EXPECT_EQ(RunCli(absl::StrCat("--sumo_fcd ", input_, io)), 1);
+  EXPECT_THAT(Slurp(kDir / "stderr"),
+              ::testing::HasSubstr(input_ + ":1: not a SUMO FCD file: XML error"));
+  const std::filesystem::path fcd = kDir / "fcd.xml";
+  std::ofstream(fcd) << "<fcd-export>\n<timestep time=\"0.00\"/>\n</fcd-export>\n";
+  EXPECT_EQ(RunCli(absl::StrCat("--sumo_fcd ", fcd.string(), io, " --neighbours columns")), 1);
+  EXPECT_THAT(Slurp(kDir / "stderr"), ::testing::HasSubstr("which SUMO FCD input has not"));
+  EXPECT_EQ(RunCli(absl::StrCat("--sumo_fcd ", fcd.string(), io)), 1);
+  EXPECT_THAT(Slurp(kDir / "stderr"), ::testing::HasSubstr("0 pieces from " + fcd.string()));
+}
+
 TEST_F(DatasetCommandTest, StrictModeFailsWithTheLine) {
   EXPECT_EQ(RunCli(absl::StrCat("--ngsim ", input_, " --out ", (kDir / "o").string(), " --report ",
                                 (kDir / "r").string(), " --strict")),
@@ -171,9 +187,15 @@ TEST_F(DatasetCommandTest, BadFlagsAreUsageErrors) {
         absl::StrCat("--ngsim ", input_, io, " --test_fraction 1.5"),
         absl::StrCat("--ngsim ", input_, io, " --epochs 3"),
         absl::StrCat("--ngsim ", input_, io, " ", input_),
-        absl::StrCat("--ngsim ", input_, io, " --bogus 1")}) {
+        absl::StrCat("--ngsim ", input_, io, " --bogus 1"),
+        absl::StrCat("--sumo_fcd ", input_, io, " --sumo_lane_width 0"),
+        absl::StrCat("--sumo_fcd ", input_, io, " --sumo_median_y inf"),
+        absl::StrCat("--sumo_fcd=", io)}) {
     EXPECT_EQ(RunCli(flags), 2) << flags;
   }
+  EXPECT_EQ(RunCli("--out x --report y"), 2);
+  EXPECT_THAT(Slurp(kDir / "stderr"),
+              ::testing::HasSubstr("--ngsim or --sumo_fcd needs at least one file"));
   EXPECT_EQ(RunCli(absl::StrCat("--ngsim ", (kDir / "missing.csv").string(), io)), 1);
   EXPECT_THAT(Slurp(kDir / "stderr"), ::testing::HasSubstr("missing.csv"));
 }

@@ -83,7 +83,7 @@ class SharedChunkPiecesTest : public ::testing::Test {
     if (!std::filesystem::exists(kChunk)) return;
     DatasetBuildOptions o;
     o.pieces.last_frame = 540;
-    absl::StatusOr<DatasetBuild> b = BuildDataset({kChunk}, o, nullptr);
+    absl::StatusOr<DatasetBuild> b = BuildDataset({{kChunk}}, o, nullptr);
     ASSERT_TRUE(b.ok()) << b.status();
     build_ = new DatasetBuild(*std::move(b));
     raw_ = new std::map<std::pair<int, int>, Raw>(RawRows());

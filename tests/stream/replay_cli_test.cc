@@ -291,7 +291,11 @@ TEST(ReplayCli, JsonLinesOutAndProgressLinesAtRealTime) {
 // Checked before the file is read or a server is called: usage errors (exit 2) naming the flag.
 TEST(ReplayCli, BadFlagsAreUsageErrorsNamingTheFlag) {
   const std::vector<std::pair<std::string, std::string>> cases = {
-      {"replay", "--ngsim FILE is required"},
+      {"replay", "--ngsim FILE or --sumo_fcd FILE is required"},
+      {"replay --ngsim=x.csv --sumo_fcd=f.xml", "--ngsim and --sumo_fcd exclude each other"},
+      {"replay --sumo_fcd=f.xml --sumo_lane_width=0",
+       "--sumo_lane_width must be between 1 and 10 m, got 0"},
+      {"replay --sumo_fcd=f.xml --sumo_median_y=nan", "--sumo_median_y must be finite"},
       {"replay --ngsim=x.csv --rate fast",
        "--rate 'fast' is not 1x, Nx (N from 0.001 to 1000000), max or lockstep"},
       {"replay --ngsim=x.csv --rate=0x", "--rate '0x' is not 1x, Nx"},
@@ -313,7 +317,7 @@ TEST(ReplayCli, BadFlagsAreUsageErrorsNamingTheFlag) {
        "--out_format 'parquet' is not csv or jsonl"},
       {"replay --ngsim=x.csv --out_format=csv", "--out_format goes with --out FILE"},
       {"score --ngsim=x.csv", "--predictions FILE is required"},
-      {"score --predictions=p.csv", "--ngsim FILE is required"},
+      {"score --predictions=p.csv", "--ngsim FILE or --sumo_fcd FILE is required"},
       {"score --predictions=p.csv --ngsim=x.csv --period=-1", "--period must be >= 0, got -1"},
       {"score --predictions=p.csv --ngsim=x.csv --rate=1x",
        "--rate is not a flag of `trajpred-client score`"},
@@ -329,6 +333,9 @@ TEST(ReplayCli, AnUnreadableFileOrAnEmptyRangeFailsNamingIt) {
   int code = -1;
   EXPECT_THAT(RunClient("replay --ngsim /nonexistent.csv", &code),
               HasSubstr("--ngsim: cannot open '/nonexistent.csv'"));
+  EXPECT_EQ(code, 1);
+  EXPECT_THAT(RunClient("replay --sumo_fcd /nonexistent.xml", &code),
+              HasSubstr("--sumo_fcd: cannot open '/nonexistent.xml'"));
   EXPECT_EQ(code, 1);
   if (!std::filesystem::exists(kChunk)) GTEST_SKIP() << "the shared NGSIM chunk is absent";
   EXPECT_THAT(RunClient(std::string("replay --ngsim ") + kChunk + " --frames=900000-900010", &code),
@@ -396,6 +403,9 @@ TEST(ReplayCli, ScoreOfABadPredictionsFileNamesTheLineAndColumn) {
   int code = -1;
   EXPECT_THAT(RunClient("score --ngsim /nonexistent.csv --predictions " + dir + "/p", &code),
               HasSubstr("--ngsim: cannot open '/nonexistent.csv'"));
+  EXPECT_EQ(code, 1);
+  EXPECT_THAT(RunClient("replay --sumo_fcd /nonexistent.xml", &code),
+              HasSubstr("--sumo_fcd: cannot open '/nonexistent.xml'"));
   EXPECT_EQ(code, 1);
   std::filesystem::remove_all(dir);
 }
