@@ -40,6 +40,9 @@ import tempfile
 import time
 import xml.etree.ElementTree as ET
 
+# Without SUMO_HOME, SUMO validates its XML against schemas fetched from the web.
+os.environ.setdefault("SUMO_HOME", "/usr/share/sumo")
+
 LANE_WIDTH_M = 3.2
 MAINLINE_LANES = 5
 MAINLINE_SPEED_MS = 29.0  # ~105 km/h, the US-101 limit
@@ -53,7 +56,7 @@ PRESETS = {
     "xlarge": {"length_m": 8000.0, "duration_s": 1800.0},
 }
 DEFAULTS = {"length_m": 3000.0, "duration_s": 300.0, "demand": "1500-2200",
-            "ramp_demand": "500-900", "exit_fraction": 0.1, "truck_fraction": 0.08,
+            "ramp_demand": "600-1500", "exit_fraction": 0.1, "truck_fraction": 0.08,
             "interval_s": 30.0, "lanechange_duration_s": 3.0}
 
 
