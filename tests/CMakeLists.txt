@@ -18,7 +18,7 @@ function(trajpred_test name)
   gtest_discover_tests(${name} PROPERTIES LABELS "${label}" DISCOVERY_TIMEOUT 60)
 endfunction()
 
-foreach(dir util model reference ngsim training server client stream docs kit soak image)
+foreach(dir util model reference ngsim training server client stream docs kit sumo soak image)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -1,0 +1,11 @@
+# Simulated corridors: scripts/sumo/ (the SUMO scenario generator and the TraCI bridge) against
+# the real server. Not labelled asan: the server's stream path is the kit's, tested there under
+# the sanitizers, and a sanitized server would only slow the lock-step run. The tests skip,
+# saying so, when SUMO is not installed.
+if(Python3_EXECUTABLE)
+  add_test(NAME sumo_python
+    COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(sumo_python PROPERTIES
+    TIMEOUT 300
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;TRAJPRED_SERVER=$<TARGET_FILE:trajpred-server>;TRAJPRED_CLIENT=$<TARGET_FILE:trajpred-client>;TRAJPRED_SOURCE_DIR=${PROJECT_SOURCE_DIR};TRAJPRED_SHARED_DATA_DIR=${TRAJPRED_SHARED_DATA_DIR}")
+endif()

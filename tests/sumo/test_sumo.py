@@ -1,0 +1,146 @@
+"""Simulated corridors: scripts/sumo/make_scenario.py gives byte-identical files for a seed and
+keeps its coordinate contract, and scripts/sumo/bridge.py streams a small corridor into a real
+trajpred-server with every frame answered and every prediction scored against where SUMO's
+vehicles really went."""
+import gzip
+import importlib.util
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+from collections import defaultdict
+
+import pytest
+
+SOURCE_DIR = os.environ.get("TRAJPRED_SOURCE_DIR",
+                            os.path.dirname(os.path.dirname(os.path.dirname(__file__))))
+SCRIPTS = os.path.join(SOURCE_DIR, "scripts", "sumo")
+MODELS = os.path.join(SOURCE_DIR, "models")
+SUMO_TOOLS = os.path.join(os.environ.get("SUMO_HOME", "/usr/share/sumo"), "tools")
+LANE_WIDTH_M = 3.2
+
+if not (shutil.which("sumo") and shutil.which("netconvert")
+        and (os.path.isdir(os.path.join(SUMO_TOOLS, "traci"))
+             or importlib.util.find_spec("traci"))):
+    pytest.skip("SUMO is not installed (Debian: apt-get install sumo sumo-tools)",
+                allow_module_level=True)
+
+
+def _kit_conftest():
+    """tests/kit/conftest.py, for its ServerProcess (a conftest is not importable by name
+    from another folder)."""
+    path = os.path.join(SOURCE_DIR, "tests", "kit", "conftest.py")
+    spec = importlib.util.spec_from_file_location("kit_conftest", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def make_scenario(out, seed, *flags):
+    subprocess.run([sys.executable, os.path.join(SCRIPTS, "make_scenario.py"), "--out",
+                    str(out), "--seed", str(seed), "--preset", "small", *flags],
+                   check=True, capture_output=True, text=True, timeout=120)
+    return out
+
+
+def bridge(*flags):
+    return subprocess.run([sys.executable, os.path.join(SCRIPTS, "bridge.py"), *flags],
+                          capture_output=True, text=True, timeout=200)
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    """The shipped default models, as scripts/run.sh serves them."""
+    s = _kit_conftest().ServerProcess(
+        str(tmp_path_factory.mktemp("server")),
+        f"--model=vanilla_lstm={MODELS}/vanilla_lstm_us101.safetensors,"
+        f"cnn_lstm={MODELS}/cnn_lstm_improved_us101.safetensors")
+    yield s
+    s.stop()
+
+
+def test_the_same_seed_gives_the_same_files(tmp_path):
+    a = make_scenario(tmp_path / "a", 3, "--duration_s", "30", "--fcd")
+    b = make_scenario(tmp_path / "b", 3, "--duration_s", "30", "--fcd")
+    c = make_scenario(tmp_path / "c", 4, "--duration_s", "30", "--fcd")
+    z = make_scenario(tmp_path / "z", 3, "--duration_s", "30", "--fcd", "gz")
+    for name in ("corridor.net.xml", "corridor.rou.xml", "scenario.sumocfg", "fcd.xml"):
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+    assert (a / "fcd.xml").read_bytes() != (c / "fcd.xml").read_bytes()
+    assert gzip.decompress((z / "fcd.xml.gz").read_bytes()) == (a / "fcd.xml").read_bytes()
+    assert b"generated on" not in (a / "fcd.xml").read_bytes()[:4096]
+
+
+def test_fcd_keeps_the_coordinate_contract(tmp_path):
+    out = make_scenario(tmp_path / "s", 5, "--duration_s", "60", "--fcd")
+    length = json.loads((out / "scenario.json").read_text())["length_m"]
+    vehicle = re.compile(r'<vehicle id="([^"]+)" x="([^"]+)" y="([^"]+)".* lane="([^"]+)"')
+    tracks = defaultdict(list)
+    step = -1
+    for line in open(out / "fcd.xml"):
+        if "<timestep" in line:
+            step += 1
+        elif (m := vehicle.search(line)):
+            v, x, y, lane = m.group(1), float(m.group(2)), float(m.group(3)), m.group(4)
+            tracks[v].append((step, x, y, lane))
+    assert len(tracks) > 50
+    mainline = re.compile(r"^(main_\w+|:(merge_1|aux_end|decel_start|diverge_1)_\d+)_(\d+)$")
+    lanes_seen, changes, biggest_step = set(), 0, 0.0
+    for points in tracks.values():
+        for (s0, x0, y0, l0), (s1, x1, y1, l1) in zip(points, points[1:]):
+            if not (mainline.match(l0) and mainline.match(l1)) or s1 != s0 + 1:
+                continue
+            assert 0 <= x0 <= length and -6 * LANE_WIDTH_M <= y0 <= 0, (l0, x0, y0)
+            lanes_seen.add(1 + math.floor(-y0 / LANE_WIDTH_M))
+            biggest_step = max(biggest_step, abs(y1 - y0))
+            changes += l0 != l1 and l0.rsplit("_", 1)[0] == l1.rsplit("_", 1)[0]
+    # Lanes 1-5 and the auxiliary lane 6 all carry traffic; a lane change moves the vehicle
+    # 3.2 m over --lanechange.duration (3 s), never in one jump.
+    assert lanes_seen == {1, 2, 3, 4, 5, 6}
+    assert changes > 10
+    assert biggest_step < 0.15
+
+
+def test_bridge_answers_every_frame_and_scores_the_predictions(server, tmp_path):
+    scenario = make_scenario(tmp_path / "small", 7, "--duration_s", "60")
+    summary_path = tmp_path / "summary.json"
+    run = bridge("--scenario", str(scenario), "--target", server.target, "--seconds", "60",
+                 "--model", "cnn_lstm", "--fallback_model", "constant_velocity",
+                 "--wire", "packed", "--summary", str(summary_path), "--progress_s", "1")
+    assert run.returncode == 0, run.stderr
+    summary = json.loads(summary_path.read_text())
+    assert json.loads(run.stdout) == summary
+    assert "RMSE m 1s" in run.stderr
+    assert summary["frames_sent"] == summary["frames_answered"] == 600
+    assert summary["frames_skipped"] == summary["frame_errors"] == 0
+    assert summary["vehicles_per_frame"] > 30
+    assert summary["predictions"]["model"] > 1000 and summary["predictions"]["fallback"] > 1000
+    for kind in ("model", "fallback"):
+        by_horizon = summary["rmse_by_horizon_s"][kind]
+        rmse = [by_horizon[f"{h:.1f}"]["rmse_m"] for h in (1, 2, 3, 4, 5)]
+        assert all(r is not None and math.isfinite(r) for r in rmse), (kind, rmse)
+        assert rmse == sorted(rmse) and rmse[0] < rmse[-1], (kind, rmse)
+        # Predictions of the last 5 s cannot all be scored: fewer at each later horizon.
+        seen = [by_horizon[h]["n"] + by_horizon[h]["left"] for h in sorted(by_horizon)]
+        assert seen == sorted(seen, reverse=True) and seen[-1] > 0, (kind, seen)
+    # Constant velocity is nearly exact over 1 s of a SUMO track: a bridge scoring against the
+    # positions one step off (~3 m at 30 m/s) or with its axes swapped fails here.
+    cv = summary["rmse_by_horizon_s"]["fallback"]
+    assert cv["1.0"]["rmse_m"] < 0.6, cv["1.0"]
+    assert abs(cv["1.0"]["mean_error_y_m"]) < 0.3 and abs(cv["1.0"]["mean_error_x_m"]) < 0.3
+    # The corridor is 1.5 km long: vehicles leave before their later horizons.
+    assert sum(summary["not_scored"]["left"].values()) > 0
+    assert summary["not_scored"]["beyond_end"] > 0
+    assert 0 < summary["frame_latency_ms"]["p50"] <= summary["frame_latency_ms"]["p99"]
+
+
+def test_bridge_names_an_unreachable_server(tmp_path):
+    scenario = make_scenario(tmp_path / "small", 7, "--duration_s", "10")
+    run = bridge("--scenario", str(scenario), "--target", "127.0.0.1:1", "--seconds", "5",
+                 "--connect_timeout", "2")
+    assert run.returncode == 1
+    assert "cannot reach the trajpred server at 127.0.0.1:1" in run.stderr
+    assert run.stdout == ""
