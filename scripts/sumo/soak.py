@@ -1,0 +1,162 @@
+#!/usr/bin/python3
+"""One long SUMO corridor streamed into one trajpred-server without a pause, to see whether the
+server's memory grows over an hour of traffic (docs/BENCHMARKS.md, "Simulated corridors
+(SUMO)", the one-hour soak).
+
+    soak.py --bin /work/main/build/release --models_dir /work/main \
+        --fcd /work/sumo-data/hour/fcd.xml.gz --csv soak.csv [--rate lockstep] [--model NAME]
+
+It starts a fresh server (127.0.0.1, free ports, the default models), reads its idle VmRSS,
+then runs one `trajpred-client replay --sumo_fcd FCD --progress=on` over the whole file: one
+stream, so the server's tracks see every vehicle of the hour enter and leave. At
+--rate=lockstep (the default) each frame goes out when the previous result is back, which is
+the fastest rate at which every frame is predicted; --rate=max would send the hour in seconds
+and the server would predict only the newest frames, which tests nothing for an hour.
+
+replay prints a progress line every 5 s of wall time (frames sent, predicted, skipped, and the
+latency percentiles since the start). On each line the server's VmRSS, VmHWM and Threads
+(/proc/PID/status) and its open fds are sampled, and a CSV row is written. From the rows the
+script also prints one line per simulated minute (600 frames): RSS at the end of that minute,
+and that minute's mean frame time, the wall time between the rows that bracket it divided by
+the frames predicted in between (in lockstep frames are sequential, so this is the mean
+send → result time plus the client's own work per frame). At the end the replay's own report
+(p50/p90/p99 over every frame) and the server's final figures are printed, and the server is
+stopped with SIGTERM and must exit 0.
+"""
+
+import argparse
+import csv
+import os
+import re
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+LINE = re.compile(r"sent (\d+)/(\d+) frames.*predicted (\d+) \(([\d.]+)/s\), skipped (\d+)"
+                  r".*latency p50 ([\d.]+) ms p99 ([\d.]+) ms")
+
+
+def status(pid):
+    out = {}
+    with open("/proc/%d/status" % pid) as f:
+        for line in f:
+            k, _, v = line.partition(":")
+            if k in ("VmRSS", "VmHWM", "Threads"):
+                out[k] = int(v.split()[0])
+    out["fds"] = len(os.listdir("/proc/%d/fd" % pid))
+    return out
+
+
+def load_average():
+    with open("/proc/loadavg") as f:
+        return f.read().split()[0]
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--bin", required=True, help="the release build directory")
+    p.add_argument("--models_dir", required=True, help="the checkout whose models/ are served")
+    p.add_argument("--fcd", required=True)
+    p.add_argument("--csv", required=True)
+    p.add_argument("--rate", default="lockstep")
+    p.add_argument("--model", default="")
+    p.add_argument("--frames", default="", help="A-B (default: the whole file)")
+    p.add_argument("--max_vehicles", type=int, default=10000)
+    p.add_argument("--timeout_s", type=float, default=1200,
+                   help="stop the replay after this long (default 20 min)")
+    a = p.parse_args()
+
+    tmp = tempfile.mkdtemp(prefix="sumo_soak.")
+    port_file = os.path.join(tmp, "ports")
+    log = open(os.path.join(tmp, "server.log"), "w")
+    server = subprocess.Popen(
+        [os.path.join(a.bin, "server/trajpred-server"), "--address=127.0.0.1:0",
+         "--metrics_address=127.0.0.1:0", "--port_file=" + port_file,
+         "--stream_max_vehicles=%d" % a.max_vehicles],
+        cwd=a.models_dir, stdout=log, stderr=log)
+    for _ in range(300):
+        if os.path.exists(port_file) and open(port_file).read().strip():
+            break
+        if server.poll() is not None:
+            sys.exit("server exited %d; see %s" % (server.returncode, log.name))
+        time.sleep(0.1)
+    port = int(open(port_file).read().split()[0])
+    time.sleep(2)
+    idle = status(server.pid)
+    print("server pid %d port %d idle RSS %.1f MiB threads %d fds %d, load %s"
+          % (server.pid, port, idle["VmRSS"] / 1024, idle["Threads"], idle["fds"],
+             load_average()), flush=True)
+
+    cmd = [os.path.join(a.bin, "client/trajpred-client"), "replay", "--sumo_fcd=" + a.fcd,
+           "--target=127.0.0.1:%d" % port, "--rate=" + a.rate, "--progress=on"]
+    if a.model:
+        cmd.append("--model=" + a.model)
+    if a.frames:
+        cmd.append("--frames=" + a.frames)
+    print(" ".join(cmd), flush=True)
+    start = time.time()
+    replay = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    rows = []
+    fields = ["wall_s", "frames_sent", "frames_total", "sim_min", "predicted", "skipped",
+              "p50_ms_cum", "p99_ms_cum", "rss_mib", "hwm_mib", "threads", "fds", "load1"]
+    with open(a.csv, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields)
+        w.writeheader()
+        s = idle
+        w.writerow({"wall_s": 0, "frames_sent": 0, "frames_total": "", "sim_min": 0,
+                    "predicted": 0, "skipped": 0, "p50_ms_cum": "", "p99_ms_cum": "",
+                    "rss_mib": round(s["VmRSS"] / 1024, 1), "hwm_mib": round(s["VmHWM"] / 1024, 1),
+                    "threads": s["Threads"], "fds": s["fds"], "load1": load_average()})
+        for line in replay.stderr:
+            m = LINE.search(line)
+            if not m:
+                sys.stderr.write(line)
+                continue
+            s = status(server.pid)
+            row = {"wall_s": round(time.time() - start, 1), "frames_sent": int(m.group(1)),
+                   "frames_total": int(m.group(2)), "sim_min": round(int(m.group(1)) / 600, 2),
+                   "predicted": int(m.group(3)), "skipped": int(m.group(5)),
+                   "p50_ms_cum": float(m.group(6)), "p99_ms_cum": float(m.group(7)),
+                   "rss_mib": round(s["VmRSS"] / 1024, 1), "hwm_mib": round(s["VmHWM"] / 1024, 1),
+                   "threads": s["Threads"], "fds": s["fds"], "load1": load_average()}
+            rows.append(row)
+            w.writerow(row)
+            f.flush()
+            if time.time() - start > a.timeout_s:
+                print("timeout: stopping the replay", flush=True)
+                replay.send_signal(signal.SIGINT)
+    report = replay.stdout.read()
+    replay.wait()
+    final = status(server.pid)
+    print(report, flush=True)
+
+    # One line per simulated minute: the first progress row at or past its end brackets it.
+    print("sim_min  wall_s  rss_mib  threads  fds  mean_frame_ms  load1")
+    prev = {"wall_s": 0.0, "predicted": 0}
+    for minute in range(1, 61):
+        hit = next((r for r in rows if r["frames_sent"] >= minute * 600), None)
+        if hit is None:
+            break
+        frames = hit["predicted"] - prev["predicted"]
+        mean_ms = (hit["wall_s"] - prev["wall_s"]) * 1000 / frames if frames else float("nan")
+        print("%7d  %6.1f  %7.1f  %7d  %3d  %13.2f  %s" % (minute, hit["wall_s"], hit["rss_mib"],
+                                                           hit["threads"], hit["fds"], mean_ms,
+                                                           hit["load1"]))
+        prev = hit
+    rss = [r["rss_mib"] for r in rows]
+    if rss:
+        print("RSS MiB: idle %.1f, first sample %.1f, last %.1f, max %.1f; VmHWM %.1f; threads "
+              "%d -> %d; fds %d -> %d" % (idle["VmRSS"] / 1024, rss[0], rss[-1], max(rss),
+                                          final["VmHWM"] / 1024, idle["Threads"],
+                                          final["Threads"], idle["fds"], final["fds"]))
+    server.send_signal(signal.SIGTERM)
+    code = server.wait(timeout=60)
+    print("server exit %d; replay exit %d; wall %.1f s" % (code, replay.returncode,
+                                                            time.time() - start))
+    return 0 if code == 0 and replay.returncode == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
