@@ -22,6 +22,10 @@
         crossing a cut leaves one file and enters the next; cut in a tiled scenario's gaps,
         no vehicle crosses.
 
+    fcd_tools.py split FCD --out_prefix P --every_s S [--gz]
+        consecutive pieces of S seconds: P000.xml, P001.xml, ..., each from time 0, ids kept
+        (so that one long run can be replayed piece by piece, each piece its own replay).
+
 Input and output are plain or gzip XML (by the name's .gz). The FCD must be SUMO's own
 layout, one element per line (what `sumo --fcd-output` writes); that is what keeps this a
 line filter fast enough for files of gigabytes, instead of a full XML parse.
@@ -176,6 +180,30 @@ def cmd_section(a):
         print("section %d: %s%d%s, %.1f vehicles per step" % (s, a.out_prefix, s, ext, c / nsteps))
 
 
+def cmd_split(a):
+    ext = ".xml.gz" if a.gz else ".xml"
+    per = int(round(a.every_s * 10))
+    out, piece, first, rows_in = None, -1, None, 0
+    for t, rows in steps(a.fcd):
+        i = round(t * 10)
+        first = i if first is None else first
+        k = (i - first) // per
+        if k != piece:
+            if out:
+                out.write(FOOTER)
+                out.close()
+                print("%s%03d%s: %d rows" % (a.out_prefix, piece, ext, rows_in))
+            piece, rows_in = k, 0
+            out = open_out("%s%03d%s" % (a.out_prefix, k, ext))
+            out.write(HEADER)
+        write_step(out, (i - first - k * per) / 10, rows)
+        rows_in += len(rows)
+    if out:
+        out.write(FOOTER)
+        out.close()
+        print("%s%03d%s: %d rows" % (a.out_prefix, piece, ext, rows_in))
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -198,8 +226,13 @@ def main():
     c.add_argument("--start_s", type=float, default=0)
     c.add_argument("--end_s", type=float, default=None)
     c.add_argument("--gz", action="store_true")
+    x = sub.add_parser("split", help="consecutive pieces of a fixed duration")
+    x.add_argument("fcd")
+    x.add_argument("--out_prefix", required=True)
+    x.add_argument("--every_s", type=float, required=True)
+    x.add_argument("--gz", action="store_true")
     a = p.parse_args()
-    {"stats": cmd_stats, "tile": cmd_tile, "section": cmd_section}[a.cmd](a)
+    {"stats": cmd_stats, "tile": cmd_tile, "section": cmd_section, "split": cmd_split}[a.cmd](a)
 
 
 if __name__ == "__main__":

@@ -16,16 +16,28 @@ and the server would predict only the newest frames, which tests nothing for an 
 replay prints a progress line every 5 s of wall time (frames sent, predicted, skipped, and the
 latency percentiles since the start). On each line the server's VmRSS, VmHWM and Threads
 (/proc/PID/status) and its open fds are sampled, and a CSV row is written. From the rows the
-script also prints one line per simulated minute (600 frames): RSS at the end of that minute,
-and that minute's mean frame time, the wall time between the rows that bracket it divided by
-the frames predicted in between (in lockstep frames are sequential, so this is the mean
-send → result time plus the client's own work per frame). At the end the replay's own report
+script also prints one line per --bin_min simulated minutes (600 frames a minute): RSS at the
+end of the bin and its peak, the percentiles since the start, and the bin's mean frame time,
+the wall time between the rows that bracket it divided by the frames predicted in between (in
+lockstep frames are sequential, so this is the mean send → result time plus the client's own
+work per frame). replay's progress line has no per-interval percentile, so per-bin p50/p99 are
+not available; when a simulated minute takes less than 5 s of wall time, a bin of one minute
+holds no sample (use --bin_min 5). --summarize prints the summary again from a CSV. At the end the replay's own report
 (p50/p90/p99 over every frame) and the server's final figures are printed, and the server is
 stopped with SIGTERM and must exit 0.
+
+    soak.py --bin ... --models_dir ... --pieces '/work/sumo-data/hour/min/m*.xml' --csv p.csv
+
+replays instead each file of the glob (fcd_tools.py split: one simulated minute each) as its own
+stream into the same server, one after the other: each piece's latency p50/p90/p99 comes from
+its replay's own report (exact, per minute), and the server's RSS is read after each piece
+(and its peak during it). Each piece starts with empty tracks, so its first 3 s predict
+nothing; the continuous run above is the one whose tracks see the whole hour.
 """
 
 import argparse
 import csv
+import glob
 import os
 import re
 import signal
@@ -54,12 +66,99 @@ def load_average():
         return f.read().split()[0]
 
 
+def summarize(rows, bin_min):
+    """One line per bin_min simulated minutes (bin_min * 600 frames): the progress row at or
+    past the bin's end closes it. Prints the RSS at its end and its peak, the latency
+    percentiles since the start that replay printed then, and the bin's mean frame time."""
+    print("sim_min  wall_s  rss_mib  rss_max_mib  threads  fds  p50_ms_cum  p99_ms_cum  "
+          "mean_frame_ms  load1")
+    prev = {"wall_s": 0.0, "predicted": 0, "frames_sent": 0}
+    for end in range(bin_min, 61, bin_min):
+        i = next((i for i, r in enumerate(rows) if r["frames_sent"] >= end * 600), None)
+        if i is None:
+            break
+        hit = rows[i]
+        inside = [r for r in rows[:i + 1] if r["frames_sent"] > prev["frames_sent"]] or [hit]
+        frames = hit["predicted"] - prev["predicted"]
+        mean_ms = (hit["wall_s"] - prev["wall_s"]) * 1000 / frames if frames else float("nan")
+        print("%7s  %6.1f  %7.1f  %11.1f  %7d  %3d  %10.1f  %10.1f  %13.2f  %s" % (
+            "%d-%d" % (end - bin_min, end), hit["wall_s"], hit["rss_mib"],
+            max(r["rss_mib"] for r in inside), hit["threads"], hit["fds"], hit["p50_ms_cum"],
+            hit["p99_ms_cum"], mean_ms, hit["load1"]))
+        prev = hit
+
+
+def from_csv(path, bin_min):
+    """The summary again from a CSV this script wrote."""
+    rows = []
+    with open(path) as f:
+        for r in csv.DictReader(f):
+            if not r["frames_total"]:
+                continue  # the idle row
+            rows.append({k: (float(v) if k in ("wall_s", "p50_ms_cum", "p99_ms_cum", "rss_mib",
+                                               "hwm_mib", "sim_min") else
+                             v if k == "load1" else int(v)) for k, v in r.items()})
+    summarize(rows, bin_min)
+
+
+def run_pieces(a, server, port, idle):
+    """--pieces: one replay per file, in name order, into the same server: per-piece latency
+    percentiles from each replay's own report, and the server's RSS after each."""
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from scale_run import Sampler, parse_replay  # noqa: E402
+    paths = sorted(glob.glob(a.pieces))
+    fields = ["piece", "sim_min", "wall_s", "frames_s_predicted", "skipped", "frame_errors",
+              "predicted_per_frame", "p50_ms", "p90_ms", "p99_ms", "max_ms", "rss_peak_mib",
+              "rss_after_mib", "threads", "fds", "load1"]
+    start = time.time()
+    failed = 0
+    print("piece  rss_after_mib  rss_peak_mib  threads  fds  frames/s  p50_ms  p99_ms  load1")
+    with open(a.csv, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields)
+        w.writeheader()
+        w.writerow({"piece": "idle", "rss_after_mib": round(idle["VmRSS"] / 1024, 1),
+                    "threads": idle["Threads"], "fds": idle["fds"], "load1": load_average()})
+        for k, path in enumerate(paths):
+            cmd = [os.path.join(a.bin, "client/trajpred-client"), "replay", "--sumo_fcd=" + path,
+                   "--target=127.0.0.1:%d" % port, "--rate=" + a.rate, "--progress=off"]
+            if a.model:
+                cmd.append("--model=" + a.model)
+            with Sampler(server.pid) as sampler:
+                r = subprocess.run(cmd, capture_output=True, text=True)
+            if r.returncode != 0:
+                failed += 1
+                print("%s: replay exit %d: %s" % (path, r.returncode, r.stderr.strip()))
+            s = status(server.pid)
+            row = {k2: v for k2, v in parse_replay(r.stdout).items() if k2 in fields}
+            row.update({"piece": os.path.basename(path), "sim_min": k + 1,
+                        "wall_s": round(time.time() - start, 1),
+                        "rss_peak_mib": round(sampler.peak / 1024, 1),
+                        "rss_after_mib": round(s["VmRSS"] / 1024, 1), "threads": s["Threads"],
+                        "fds": s["fds"], "load1": load_average()})
+            w.writerow(row)
+            f.flush()
+            print("%5d  %13.1f  %12.1f  %7d  %3d  %8s  %6s  %6s  %s" % (
+                k + 1, row["rss_after_mib"], row["rss_peak_mib"], row["threads"], row["fds"],
+                row["frames_s_predicted"], row["p50_ms"], row["p99_ms"], row["load1"]),
+                flush=True)
+            if time.time() - start > a.timeout_s:
+                print("timeout after piece %d" % (k + 1))
+                failed += 1
+                break
+    return failed
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--bin", required=True, help="the release build directory")
-    p.add_argument("--models_dir", required=True, help="the checkout whose models/ are served")
-    p.add_argument("--fcd", required=True)
-    p.add_argument("--csv", required=True)
+    p.add_argument("--bin", help="the release build directory")
+    p.add_argument("--models_dir", help="the checkout whose models/ are served")
+    p.add_argument("--fcd", help="the FCD to replay")
+    p.add_argument("--csv", required=True, help="write the samples here (with --summarize: read)")
+    p.add_argument("--bin_min", type=int, default=5, help="simulated minutes per summary line")
+    p.add_argument("--pieces", help="instead of --fcd: a glob of consecutive FCD pieces "
+                   "(fcd_tools.py split), one replay each into the same server")
+    p.add_argument("--summarize", action="store_true",
+                   help="only print the summary of an existing --csv")
     p.add_argument("--rate", default="lockstep")
     p.add_argument("--model", default="")
     p.add_argument("--frames", default="", help="A-B (default: the whole file)")
@@ -67,6 +166,10 @@ def main():
     p.add_argument("--timeout_s", type=float, default=1200,
                    help="stop the replay after this long (default 20 min)")
     a = p.parse_args()
+    if a.summarize:
+        return from_csv(a.csv, a.bin_min)
+    if not ((a.fcd or a.pieces) and a.bin and a.models_dir):
+        p.error("--fcd or --pieces, --bin and --models_dir are needed")
 
     tmp = tempfile.mkdtemp(prefix="sumo_soak.")
     port_file = os.path.join(tmp, "ports")
@@ -88,6 +191,13 @@ def main():
     print("server pid %d port %d idle RSS %.1f MiB threads %d fds %d, load %s"
           % (server.pid, port, idle["VmRSS"] / 1024, idle["Threads"], idle["fds"],
              load_average()), flush=True)
+
+    if a.pieces:
+        failed = run_pieces(a, server, port, idle)
+        server.send_signal(signal.SIGTERM)
+        code = server.wait(timeout=60)
+        print("server exit %d; pieces failed %d" % (code, failed))
+        return 0 if code == 0 and failed == 0 else 1
 
     cmd = [os.path.join(a.bin, "client/trajpred-client"), "replay", "--sumo_fcd=" + a.fcd,
            "--target=127.0.0.1:%d" % port, "--rate=" + a.rate, "--progress=on"]
@@ -132,19 +242,7 @@ def main():
     final = status(server.pid)
     print(report, flush=True)
 
-    # One line per simulated minute: the first progress row at or past its end brackets it.
-    print("sim_min  wall_s  rss_mib  threads  fds  mean_frame_ms  load1")
-    prev = {"wall_s": 0.0, "predicted": 0}
-    for minute in range(1, 61):
-        hit = next((r for r in rows if r["frames_sent"] >= minute * 600), None)
-        if hit is None:
-            break
-        frames = hit["predicted"] - prev["predicted"]
-        mean_ms = (hit["wall_s"] - prev["wall_s"]) * 1000 / frames if frames else float("nan")
-        print("%7d  %6.1f  %7.1f  %7d  %3d  %13.2f  %s" % (minute, hit["wall_s"], hit["rss_mib"],
-                                                           hit["threads"], hit["fds"], mean_ms,
-                                                           hit["load1"]))
-        prev = hit
+    summarize(rows, a.bin_min)
     rss = [r["rss_mib"] for r in rows]
     if rss:
         print("RSS MiB: idle %.1f, first sample %.1f, last %.1f, max %.1f; VmHWM %.1f; threads "
