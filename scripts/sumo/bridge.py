@@ -61,7 +61,7 @@ LANE_WIDTH_M = 3.2
 STEP_S = 0.1
 STEPS_PER_POINT = 5  # the future's points are 0.5 s apart
 POINTS = 10
-HISTORY_STEPS = 3000  # truth kept for late results (--rate max): 300 s of simulated time
+HISTORY_STEPS = 600  # truth kept for late results (--rate max): 60 s of simulated time
 KINDS = ("model", "fallback")
 _END = object()
 
@@ -158,7 +158,8 @@ class Bridge:
         try:
             for r in client.stream(iter(self.frames.get, None), model=self.args.model,
                                    fallback_model=self.args.fallback_model):
-                self.results.put(r)
+                # The arrival time: the main thread may be stepping SUMO or pacing by then.
+                self.results.put((r, time.perf_counter()))
             self.results.put(_END)
         except Exception as e:  # handed to the main thread, which reports it
             self.results.put(e)
@@ -169,14 +170,14 @@ class Bridge:
             return False
         if isinstance(r, Exception):
             raise r
-        now = time.perf_counter()
+        r, arrived = r
         self.answered += 1
         self.skipped += r.skipped_frames
         sent = self.sent_at.pop(r.frame_id, None)
         for f in r.skipped_frame_ids:
             self.sent_at.pop(f, None)
         if sent is not None:
-            self.latencies.append(now - sent)
+            self.latencies.append(arrived - sent)
         if r.error is not None:
             self.frame_errors += 1
             self.first_error = self.first_error or str(r.error)
