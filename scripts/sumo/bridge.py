@@ -5,20 +5,21 @@ SceneStream, scoring the predictions live against where SUMO's vehicles really g
     PYTHONPATH=build/release/python scripts/sumo/bridge.py --scenario /tmp/corridor \\
         --target 127.0.0.1:50051 --seconds 60 --summary summary.json
 
-Every SUMO step (0.1 s) becomes one SceneFrame: frame_id = the step's index k from 0 and
-time_us = k * 100,000, the time SUMO's FCD output gives that step, and every vehicle in the network with a stable positive int32
-id (numbered in order of first appearance), lane = 1 + floor(lateral / 3.2) with
-lateral = -y, and, in the API's road frame (docs/API.md), x = lateral metres and
-y = longitudinal metres = SUMO x. That relies on the coordinate contract of
-scripts/sumo/make_scenario.py (mainline along +x, median at y = 0, lanes at negative y);
-positions are SUMO's, the middle of the front bumper.
+Every SUMO step (0.1 s) becomes one SceneFrame: frame_id = the step's index k from 0,
+time_us = k * 100,000 (the time SUMO's FCD output gives that step), and every vehicle in the
+network with a stable positive int32 id (numbered in order of first appearance),
+lane = 1 + floor(lateral / 3.2) with lateral = -y, and, in the API's road frame
+(docs/API.md), x = lateral metres and y = longitudinal metres = SUMO x. That relies on the
+coordinate contract of scripts/sumo/make_scenario.py (mainline along +x, median at y = 0,
+lanes at negative y); positions are SUMO's, the middle of the front bumper.
 
 Scoring: point k of a vehicle's future (t + 0.5 k s) is compared with the vehicle's SUMO
 position at that time; RMSE is the root of the mean squared Euclidean error in metres, per
 horizon, for the model's and the fallback model's predictions apart, beside the mean signed
-error per axis (prediction minus truth: a negative y is a prediction that falls behind). A vehicle that has left
-the network before a horizon is not scored there but counted (`left`), as are the horizons
-beyond the end of the run (`beyond_end`).
+error per axis (prediction minus truth: a negative y is a prediction that falls behind). A
+vehicle that has left the network before a horizon is not scored there but counted (`left`),
+as are the horizons beyond the end of the run (`beyond_end`) and, with --rate max, results
+that came after the last 60 s of positions kept (`late`).
 
 Pacing (--rate): `lockstep` (default) sends the next step once the previous frame's result
 has arrived, so every frame is answered; `max` steps SUMO as fast as it goes and sends every
@@ -218,9 +219,10 @@ class Bridge:
         if a.seconds is not None:
             cmd += ["--end", f"{a.seconds:g}"]
         # A port of our own makes traci give up when SUMO exits at once, instead of starting it
-        # again on other ports; traci's retry notes go to stderr, stdout is for the summary.
+        # again on other ports. traci prints its connection retries on stdout, which is the
+        # summary's; a failure to connect raises, and is reported, anyway.
         try:
-            with contextlib.redirect_stdout(sys.stderr), open(os.devnull, "w") as devnull:
+            with open(os.devnull, "w") as devnull, contextlib.redirect_stdout(devnull):
                 traci.start(cmd, port=sumolib.miscutils.getFreeSocketPort(), stdout=devnull)
         except Exception as e:
             raise SystemExit(f"bridge.py: sumo failed to start ({' '.join(cmd)}): {e}") from None

@@ -237,7 +237,7 @@ def check_contract(out, layout):
                          + "\n  ".join(problems[:10]))
 
 
-def write_demand(out, args, layout):
+def write_demand(out, args):
     lo, hi = parse_range(args.demand, "demand")
     ramp_lo, ramp_hi = parse_range(args.ramp_demand, "ramp_demand")
     root = ET.Element("routes")
@@ -257,8 +257,8 @@ def write_demand(out, args, layout):
         dist = ET.SubElement(root, "routeDistribution", id=name)
         for route, p in zip(edges, (1 - args.exit_fraction, args.exit_fraction)):
             ET.SubElement(dist, "route", id=route, edges=routes[route], probability=f"{p:.4f}")
-    # One flow per lane and interval: SUMO's "probability" gives random (Bernoulli per step)
-    # arrivals from --seed, and per lane keeps each flow's probability below 1 per second.
+    # One flow per lane and interval: SUMO's "probability" (per second, drawn every step)
+    # gives random arrivals from --seed, and one flow per lane keeps it below 1.
     intervals = max(1, round(args.duration_s / args.interval_s))
     flows = []
     expected = 0.0
@@ -378,7 +378,7 @@ def main():
     write_network_sources(args.out, layout)
     build_net(args.out)
     check_contract(args.out, layout)
-    expected = write_demand(args.out, args, layout)
+    expected = write_demand(args.out, args)
     write_config(args.out, args)
     description = {"seed": args.seed, "duration_s": args.duration_s,
                    "step_length_s": 0.1, "lane_width_m": LANE_WIDTH_M,
