@@ -123,6 +123,8 @@ def main():
     p.add_argument("--frames_lockstep", default="", help="LABEL=A-B,...; default --frames_1x")
     p.add_argument("--lockstep_model", action="append", default=[],
                    help="model for the lockstep replays (repeatable; default: the server's default)")
+    p.add_argument("--rate_1x", default="1x", help="the first replay's --rate: 1x, or e.g. max "
+                   "to see the server's backpressure")
     p.add_argument("--model_1x", default="", help="model for the 1x replay (default: the "
                    "server's default)")
     p.add_argument("--no_lockstep", action="store_true", help="only the 1x replay")
@@ -148,7 +150,7 @@ def main():
             server, port = start_server(a, tmp, int(vehicles.get(label, (0, 100000))[1]))
             time.sleep(2)  # the models loaded and the first reload check done: idle
             idle = rss_kib(server.pid)
-            runs = [("1x", a.model_1x, a.frames_1x)] + ([] if a.no_lockstep else [
+            runs = [(a.rate_1x, a.model_1x, a.frames_1x)] + ([] if a.no_lockstep else [
                 ("lockstep", m, lock_frames.get(label, a.frames_1x)) for m in models])
             for rate, model, frames in runs:
                 cmd = [os.path.join(a.bin, "client/trajpred-client"), "replay",
