@@ -30,6 +30,10 @@ trajpred_fuzzer(safetensors SOURCES safetensors_fuzzer.cc LIBS trajpred_model)
 trajpred_fuzzer(ngsim
   SOURCES ngsim_fuzzer.cc ${PROJECT_SOURCE_DIR}/model/ngsim/ngsim_reader.cc
   LIBS absl::status absl::statusor absl::strings ZLIB::ZLIB)
+trajpred_fuzzer(sumo_fcd
+  SOURCES sumo_fcd_fuzzer.cc ${PROJECT_SOURCE_DIR}/model/ngsim/sumo_fcd_reader.cc
+          ${PROJECT_SOURCE_DIR}/model/ngsim/ngsim_reader.cc
+  LIBS trajpred_model absl::flat_hash_map ZLIB::ZLIB EXPAT::EXPAT)
 trajpred_fuzzer(dataset SOURCES dataset_fuzzer.cc LIBS trajpred_dataset)
 # The checkpoint reader alone: the rest of trajpred_training (the backward passes, the trainer)
 # is code this target never calls.

@@ -7,35 +7,7 @@
 
 #include "model/ngsim/ngsim_reader.h"
 #include "tests/fuzz/fuzz_util.h"
-
-namespace trajpred {
-namespace {
-
-void CheckRecording(const NgsimRecording& rec) {
-  FUZZ_CHECK(!rec.tracks.empty(), "a recording without tracks");
-  size_t next_row = 0;
-  for (size_t k = 0; k < rec.tracks.size(); ++k) {
-    const NgsimTrack& t = rec.tracks[k];
-    FUZZ_CHECK(k == 0 || rec.tracks[k - 1].vehicle_id < t.vehicle_id, "tracks not sorted");
-    FUZZ_CHECK(t.begin == next_row && t.size > 0, "track ", t.vehicle_id, " is not contiguous");
-    FUZZ_CHECK(t.begin + t.size <= rec.rows.size(), "track ", t.vehicle_id, " runs past the rows");
-    next_row = t.begin + t.size;
-    FUZZ_CHECK(rec.FindTrack(t.vehicle_id) == &t, "FindTrack misses ", t.vehicle_id);
-    for (int32_t f = t.first_frame; f <= t.last_frame(); ++f) {
-      const NgsimRow& r = rec.row(t, f);
-      FUZZ_CHECK(r.vehicle_id == t.vehicle_id && r.frame == f, "track ", t.vehicle_id,
-                 " holds a row of vehicle ", r.vehicle_id, " frame ", r.frame);
-      if (f > t.first_frame) {
-        FUZZ_CHECK(r.global_time_ms - rec.row(t, f - 1).global_time_ms == 100,
-                   "a time step that is not 100 ms in track ", t.vehicle_id);
-      }
-    }
-  }
-  FUZZ_CHECK(next_row == rec.rows.size(), "rows that belong to no track");
-}
-
-}  // namespace
-}  // namespace trajpred
+#include "tests/fuzz/recording_checks.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace trajpred;
@@ -55,7 +27,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   int64_t rows = 0;
   for (size_t p = 0; p < file->recordings.size(); ++p) {
     const NgsimRecording& rec = file->recordings[p];
-    CheckRecording(rec);
+    fuzz::CheckRecording(rec);
     FUZZ_CHECK(p == 0 || file->recordings[p - 1].start_time_ms < rec.start_time_ms,
                "recordings not in start-time order");
     rows += static_cast<int64_t>(rec.rows.size());
