@@ -1,7 +1,8 @@
 """Simulated corridors: scripts/sumo/make_scenario.py gives byte-identical files for a seed and
 keeps its coordinate contract, and scripts/sumo/bridge.py streams a small corridor into a real
 trajpred-server with every frame answered and every prediction scored against where SUMO's
-vehicles really went."""
+vehicles really went; and its FCD, read by `trajpred dataset --sumo_fcd`, gives the pieces
+an independent reading of the same XML expects, and replays through the server frame for frame."""
 import gzip
 import importlib.util
 import json
@@ -12,6 +13,7 @@ import shutil
 import subprocess
 import sys
 from collections import defaultdict
+from xml.etree import ElementTree
 
 import pytest
 
@@ -21,6 +23,7 @@ SCRIPTS = os.path.join(SOURCE_DIR, "scripts", "sumo")
 MODELS = os.path.join(SOURCE_DIR, "models")
 SUMO_TOOLS = os.path.join(os.environ.get("SUMO_HOME", "/usr/share/sumo"), "tools")
 LANE_WIDTH_M = 3.2
+FOOT_M = 0.3048
 
 if not (shutil.which("sumo") and shutil.which("netconvert")
         and (os.path.isdir(os.path.join(SUMO_TOOLS, "traci"))
@@ -37,6 +40,13 @@ def _kit_conftest():
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def required_env(name):
+    value = os.environ.get(name)
+    if not value:
+        pytest.fail(f"{name} is not set (ctest sets it: run these tests with ctest -R sumo)")
+    return value
 
 
 def make_scenario(out, seed, *flags):
@@ -144,3 +154,109 @@ def test_bridge_names_an_unreachable_server(tmp_path):
     assert run.returncode == 1
     assert "cannot reach the trajpred server at 127.0.0.1:1" in run.stderr
     assert run.stdout == ""
+
+
+def read_fcd_independently(path):
+    """The FCD as SUMO wrote it, read with the standard library: {sumo id: {frame: (lane, x, y)}}
+    in feet with NGSIM's lane numbering, and the SUMO ids in order of first appearance."""
+    tracks, order = {}, []
+    for _, element in ElementTree.iterparse(path):
+        if element.tag != "timestep":
+            continue
+        frame = round(float(element.get("time")) * 10)
+        for v in element.iter("vehicle"):
+            vid = v.get("id")
+            if vid not in tracks:
+                tracks[vid] = {}
+                order.append(vid)
+            lateral = -float(v.get("y"))
+            tracks[vid][frame] = (1 + math.floor(lateral / LANE_WIDTH_M),
+                                  lateral / FOOT_M, float(v.get("x")) / FOOT_M)
+        element.clear()
+    return tracks, order
+
+
+def expected_pieces(tracks, lanes=range(1, 6)):
+    """Every-vehicle pieces at stride 1, from docs/MODEL.md's definition alone: an ego at t from
+    its 31st frame while 50 frames of future remain, in a lane of the set, whose eight
+    neighbours (own lane: nearest ahead and behind by y; side lanes: the nearest by |dy| and that
+    vehicle's own nearest ahead and behind; ties to the first-seen vehicle, i.e. the smaller
+    number) all exist with 30 frames of history. Returns {sumo id: pieces}, candidates."""
+    number = {vid: k + 1 for k, vid in enumerate(tracks)}
+    by_frame = defaultdict(lambda: defaultdict(list))  # frame -> lane -> [(y, number, id)]
+    for vid, rows in tracks.items():
+        for f, (lane, _, y) in rows.items():
+            by_frame[f][lane].append((y, number[vid], vid))
+
+    def ahead(frame, lane, y):
+        c = [r for r in by_frame[frame].get(lane, []) if r[0] > y]
+        return min(c, key=lambda r: (r[0], r[1]))[2] if c else None
+
+    def behind(frame, lane, y):
+        c = [r for r in by_frame[frame].get(lane, []) if r[0] < y]
+        return min(c, key=lambda r: (-r[0], r[1]))[2] if c else None
+
+    def nearest(frame, lane, y):
+        c = by_frame[frame].get(lane, [])
+        return min(c, key=lambda r: (abs(r[0] - y), r[1])) if c else None
+
+    def has(vid, first, last):
+        rows = tracks[vid]
+        return all(f in rows for f in range(first, last + 1))
+
+    pieces, candidates = defaultdict(int), 0
+    for vid, rows in tracks.items():
+        first, last = min(rows), max(rows)
+        for t in range(first + 30, last - 50 + 1):
+            candidates += 1
+            lane, _, y = rows[t]
+            if lane not in lanes:
+                continue
+            slots = [ahead(t, lane, y), behind(t, lane, y)]
+            for side in (lane - 1, lane + 1):
+                n = nearest(t, side, y)
+                slots += [n and n[2], n and ahead(t, side, n[0]), n and behind(t, side, n[0])]
+            if all(s is not None and has(s, t - 30, t) for s in slots):
+                pieces[vid] += 1
+    return pieces, candidates
+
+
+def test_fcd_becomes_the_pieces_an_independent_reading_expects_and_replays_answered(
+        tmp_path, server):
+    out = make_scenario(tmp_path / "s", 11, "--duration_s", "90", "--fcd")
+    fcd = out / "fcd.xml"
+    tracks, order = read_fcd_independently(str(fcd))
+    assert len(tracks) > 50
+    rows = sum(len(r) for r in tracks.values())
+
+    cli = required_env("TRAJPRED_CLI")
+    report_path = tmp_path / "report.json"
+    run = subprocess.run([cli, "dataset", f"--sumo_fcd={fcd}", "--egos=all", "--stride=1",
+                          "--lanes=1-5", f"--out={tmp_path / 'd.tpds'}",
+                          f"--report={report_path}"],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    report = json.loads(report_path.read_text())
+    source = report["sources"][0]
+    assert source["shape"] == "sumo-fcd"
+    # Teleports would drop tracks; this corridor is small enough to have none.
+    assert source["dropped_vehicles"] == [] and source["rejected_rows"] == 0, source["problems"]
+    assert source["rows_accepted"] == rows
+    assert report["funnel"]["vehicles"] == len(tracks)
+
+    expected, candidates = expected_pieces(tracks)
+    assert report["candidates"]["candidates"] == candidates
+    got = {order[e["vehicle_id"] - 1]: e["pieces"] for e in source["egos"] if e["pieces"]}
+    assert got == dict(expected)
+    assert sum(expected.values()) == report["candidates"]["kept"] > 500
+
+    replay = subprocess.run([required_env("TRAJPRED_CLIENT"), "replay",
+                             f"--sumo_fcd={fcd}", f"--target={server.target}",
+                             "--rate=lockstep"],
+                            capture_output=True, text=True, timeout=180)
+    assert replay.returncode == 0, replay.stderr
+    frames = max(max(r) for r in tracks.values()) - min(min(r) for r in tracks.values()) + 1
+    assert f"results {frames}, skipped by the server 0, frame errors 0" in replay.stdout, \
+        replay.stdout
+    model_row = re.search(r"^\| model \| (\d+) \|", replay.stdout, re.M)
+    assert model_row and int(model_row.group(1)) > 0, replay.stdout
