@@ -18,7 +18,7 @@ trajpred_target(trajpred_client_connection)
 # An NGSIM file as the frames a traffic centre would stream (replay, bench/stream_bench.cc).
 add_library(trajpred_replay_lib replay_frames.cc)
 target_include_directories(trajpred_replay_lib PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(trajpred_replay_lib PUBLIC trajpred_ngsim trajpred_proto)
+target_link_libraries(trajpred_replay_lib PUBLIC trajpred_ngsim trajpred_proto trajpred_api)
 trajpred_target(trajpred_replay_lib)
 
 add_executable(trajpred-client client_main.cc shared_flags.cc ngsim_scene.cc replay.cc

@@ -17,6 +17,7 @@
 #include <utility>
 #include <vector>
 
+#include "absl/flags/declare.h"
 #include "absl/flags/flag.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
@@ -32,9 +33,11 @@
 #include "model/ngsim/track_file.h"
 #include "model/weights/model_file.h"
 #include "model/weights/safetensors.h"
+#include "proto/codec/scene_codec.h"
 #include "trajpred/v1/stream.grpc.pb.h"
 #include "util/file_io.h"
 
+ABSL_DECLARE_FLAG(std::string, wire);
 ABSL_FLAG(std::string, rate, "1x",
           "1x (real time), Nx (N times real time), max (as fast as possible; frames the server "
           "cannot keep up with are skipped) or lockstep (each frame after the previous result)");
@@ -228,6 +231,11 @@ int Replay(const std::vector<std::string>&) {
   if (!period.ok()) return UsageError(kWho, period.status().message());
   const absl::StatusOr<ProgressStyle> progress_style = ParseProgress(absl::GetFlag(FLAGS_progress));
   if (!progress_style.ok()) return UsageError(kWho, progress_style.status().message());
+  const std::string wire = absl::GetFlag(FLAGS_wire);
+  if (wire != "typed" && wire != "packed") {
+    return UsageError(kWho, absl::StrCat("--wire must be typed or packed, got '", wire, "'"));
+  }
+  const bool packed = wire == "packed";
   const std::string out_path = absl::GetFlag(FLAGS_out);
   std::optional<PredictionsFormat> out_format;
   if (!out_path.empty() || !absl::GetFlag(FLAGS_out_format).empty()) {
@@ -308,6 +316,7 @@ int Replay(const std::vector<std::string>&) {
     v1::StreamRequest config;
     config.mutable_config()->set_model(absl::GetFlag(FLAGS_model));
     config.mutable_config()->set_fallback_model(absl::GetFlag(FLAGS_fallback_model));
+    config.mutable_config()->set_packed_results(packed);
     const int32_t stream_first = next;
     std::atomic<int64_t> sent_upto{next - 1};
     int64_t answered = next - 1;  // the newest frame with a result on this stream
@@ -333,7 +342,7 @@ int Replay(const std::vector<std::string>&) {
                             static_cast<int64_t>((f - first) * kNgsimFrameUs / pace->speedup)));
           }
           v1::StreamRequest r;
-          *r.mutable_frame() = NgsimSceneFrame(frames, f);
+          *r.mutable_frame() = NgsimSceneFrame(frames, f, packed);
           progress.Sent(f);
           if (!stream->Write(r)) break;
           sent_upto = f;
@@ -342,6 +351,13 @@ int Replay(const std::vector<std::string>&) {
       });
       v1::FrameResult r;
       while (stream->Read(&r)) {
+        // The packed form as messages: everything below reads `predictions`. A malformed
+        // answer ends the replay as a failed --out does.
+        if (absl::Status s = api::UnpackFramePredictions(&r); !s.ok()) {
+          out_status = absl::DataLossError(absl::StrCat("frame ", r.frame_id(), ": ", s.message()));
+          ctx.TryCancel();
+          break;
+        }
         progress.Read(r);
         got_result = true;
         answered = std::max(answered, r.frame_id());
@@ -548,9 +564,10 @@ int Score(const std::vector<std::string>&) {
 
 Command ReplayCommand() {
   std::vector<std::string> flags = {
-      "ngsim",         "sumo_fcd", "sumo_median_y", "sumo_lane_width", "rate",
-      "frames",        "period",   "location",      "model",           "fallback_model",
-      "offline_model", "out",      "out_format",    "progress",        "reconnects"};
+      "ngsim",      "sumo_fcd",       "sumo_median_y", "sumo_lane_width",
+      "rate",       "frames",         "period",        "location",
+      "model",      "fallback_model", "offline_model", "out",
+      "out_format", "progress",       "reconnects",    "wire"};
   for (std::string& name : ConnectionFlagNames()) {
     if (name != "timeout") flags.push_back(std::move(name));
   }
@@ -559,7 +576,7 @@ Command ReplayCommand() {
           "and latency",
           "usage: trajpred-client replay --ngsim FILE|--sumo_fcd FILE [--rate 1x|Nx|max|lockstep] "
           "[--frames A-B] "
-          "[--out FILE.csv|FILE.jsonl] [flags]\n"
+          "[--out FILE.csv|FILE.jsonl] [--wire typed|packed] [flags]\n"
           "Streams every vehicle of every frame to SceneStream and reports RMSE at 1-5 s against\n"
           "the file's own future, vehicles predicted per frame and per-frame latency. The stream\n"
           "has no deadline: it lasts as long as the file. --out saves every prediction, one row\n"

@@ -1,14 +1,24 @@
 #include "client/replay_frames.h"
 
 #include "model/core/scene_layout.h"
+#include "proto/codec/scene_codec.h"
 
 namespace trajpred::client {
 
-trajpred::v1::SceneFrame NgsimSceneFrame(const FrameIndex& frames, int32_t frame) {
+trajpred::v1::SceneFrame NgsimSceneFrame(const FrameIndex& frames, int32_t frame, bool packed) {
   trajpred::v1::SceneFrame out;
   out.set_frame_id(frame);
   out.set_time_us(static_cast<int64_t>(frame) * kNgsimFrameUs);
   absl::Span<const VehicleState> vehicles = frames.at(frame);
+  if (packed) {
+    trajpred::v1::PackedVehicles* p = out.mutable_packed_vehicles();
+    p->mutable_id_lane()->reserve(vehicles.size() * 2 * sizeof(int32_t));
+    p->mutable_xy()->reserve(vehicles.size() * 2 * sizeof(double));
+    for (const VehicleState& v : vehicles) {
+      api::AppendPackedVehicle({v.id, v.lane, v.x * kMetresPerFoot, v.y * kMetresPerFoot}, p);
+    }
+    return out;
+  }
   out.mutable_vehicles()->Reserve(static_cast<int>(vehicles.size()));
   for (const VehicleState& v : vehicles) {
     trajpred::v1::VehicleObservation* o = out.add_vehicles();

@@ -13,8 +13,10 @@ namespace trajpred::client {
 
 inline constexpr int64_t kNgsimFrameUs = 100'000;
 
-// The frame `frame` of `frames` (empty outside the recording).
-trajpred::v1::SceneFrame NgsimSceneFrame(const FrameIndex& frames, int32_t frame);
+// The frame `frame` of `frames` (empty outside the recording); with `packed`, its vehicles in
+// packed_vehicles instead of vehicles (the same values).
+trajpred::v1::SceneFrame NgsimSceneFrame(const FrameIndex& frames, int32_t frame,
+                                         bool packed = false);
 
 }  // namespace trajpred::client
 

@@ -41,6 +41,7 @@ struct FrameCall {
   std::vector<float> fallback_futures;
   v1::FrameResult result;  // skipped frames and model already filled
   absl::Time arrived;      // when the frame was read, for the latency metric
+  bool packed = false;     // answer in result.packed_predictions
   int chunk_scenes = 0;
   int chunks = 0;
   std::atomic<int> pending{0};  // jobs not done yet, submitted or not
@@ -270,6 +271,7 @@ class StreamService::Reactor final
 
   void Configure(const v1::StreamConfig& config) {
     model_name_ = config.model();
+    packed_results_ = config.packed_results();
     absl::StatusOr<std::shared_ptr<const ServedModel>> model =
         service_->registry_->Get(model_name_);
     if (!model.ok() && model.status().code() == absl::StatusCode::kNotFound) {
@@ -354,6 +356,7 @@ class StreamService::Reactor final
     have_pending_ = false;
     auto call = std::make_shared<FrameCall>();
     call->arrived = pending_arrived_;
+    call->packed = packed_results_;
     call->snapshot = tracks_.Snapshot();
     v1::FrameResult& r = call->result;
     r.set_frame_id(call->snapshot.frame_id);
@@ -473,6 +476,13 @@ class StreamService::Reactor final
         fallback_of[call.batch.ego_scene_of[k]] = k;
       }
     }
+    v1::PackedPredictions* packed = call.packed ? r.mutable_packed_predictions() : nullptr;
+    if (packed) {
+      packed->mutable_vehicle_ids()->reserve(vehicles.size() * sizeof(int32_t));
+      packed->mutable_futures()->reserve(vehicles.size() * api::kPackedFutureBytes);
+      packed->mutable_neighbour_ids()->reserve(vehicles.size() * kSlots * sizeof(int32_t));
+      packed->mutable_fallback()->reserve(vehicles.size());
+    }
     for (size_t i = 0; i < vehicles.size(); ++i) {
       const StreamVehicleScene& v = vehicles[i];
       if (!v.complete) {
@@ -492,9 +502,18 @@ class StreamService::Reactor final
       } else {
         continue;
       }
+      const api::EgoOrigin origin{v.origin_x, v.origin_y};
+      if (packed) {
+        api::AppendPackedPrediction(v.vehicle_id, future, origin, v.neighbour_ids.data(),
+                                    !v.complete, packed);
+        if (!v.complete && !packed->has_fallback_model()) {
+          FillModelRef(*model, packed->mutable_fallback_model());
+        }
+        continue;
+      }
       v1::VehiclePrediction* p = r.add_predictions();
       p->set_vehicle_id(v.vehicle_id);
-      api::DecodeFuture(future, api::EgoOrigin{v.origin_x, v.origin_y}, p->mutable_future());
+      api::DecodeFuture(future, origin, p->mutable_future());
       for (int32_t id : v.neighbour_ids) p->add_neighbour_ids(id);
       FillModelRef(*model, p->mutable_model());
       p->set_fallback(!v.complete);
@@ -559,6 +578,7 @@ class StreamService::Reactor final
   bool configured_ = false;
   std::string model_name_;
   std::string fallback_name_;
+  bool packed_results_ = false;
   bool have_pending_ = false;  // the newest ingested frame awaits prediction
   int64_t pending_frame_id_ = 0;
   absl::Time pending_arrived_;

@@ -257,4 +257,60 @@ void UnpackFuture(const char* xy, trajpred::v1::Trajectory* out) {
   }
 }
 
+void AppendPackedPrediction(int32_t vehicle_id, const float* future, const EgoOrigin& origin,
+                            const int32_t* neighbour_ids, bool fallback,
+                            trajpred::v1::PackedPredictions* packed) {
+  std::string* ids = packed->mutable_vehicle_ids();
+  std::string* futures = packed->mutable_futures();
+  std::string* neighbours = packed->mutable_neighbour_ids();
+  const size_t i = ids->size(), j = futures->size(), k = neighbours->size();
+  ids->resize(i + sizeof(int32_t));
+  futures->resize(j + kPackedFutureBytes);
+  neighbours->resize(k + kSlots * sizeof(int32_t));
+  StoreInt32(vehicle_id, ids->data() + i);
+  DecodePackedFuture(future, origin, futures->data() + j);
+  for (int s = 0; s < kSlots; ++s) {
+    StoreInt32(neighbour_ids[s], neighbours->data() + k + s * sizeof(int32_t));
+  }
+  packed->mutable_fallback()->push_back(fallback ? 1 : 0);
+  packed->set_count(packed->count() + 1);
+}
+
+absl::Status UnpackFramePredictions(trajpred::v1::FrameResult* result) {
+  if (!result->has_packed_predictions()) return absl::OkStatus();
+  const trajpred::v1::PackedPredictions& packed = result->packed_predictions();
+  const int64_t n = packed.count();
+  auto wrong = [&](absl::string_view field, size_t have, int64_t row_bytes) {
+    return absl::InvalidArgumentError(absl::StrCat("packed_predictions.", field, " holds ", have,
+                                                   " bytes; count ", n, " needs ", n * row_bytes));
+  };
+  if (n < 0) return absl::InvalidArgumentError(absl::StrCat("packed_predictions.count is ", n));
+  if (packed.vehicle_ids().size() != static_cast<uint64_t>(n) * sizeof(int32_t)) {
+    return wrong("vehicle_ids", packed.vehicle_ids().size(), sizeof(int32_t));
+  }
+  if (packed.futures().size() != static_cast<uint64_t>(n) * kPackedFutureBytes) {
+    return wrong("futures", packed.futures().size(), kPackedFutureBytes);
+  }
+  if (packed.neighbour_ids().size() != static_cast<uint64_t>(n) * kSlots * sizeof(int32_t)) {
+    return wrong("neighbour_ids", packed.neighbour_ids().size(), kSlots * sizeof(int32_t));
+  }
+  if (packed.fallback().size() != static_cast<uint64_t>(n)) {
+    return wrong("fallback", packed.fallback().size(), 1);
+  }
+  result->mutable_predictions()->Reserve(static_cast<int>(n));
+  for (int64_t r = 0; r < n; ++r) {
+    trajpred::v1::VehiclePrediction* p = result->add_predictions();
+    p->set_vehicle_id(LoadInt32(packed.vehicle_ids().data() + r * sizeof(int32_t)));
+    UnpackFuture(packed.futures().data() + r * kPackedFutureBytes, p->mutable_future());
+    for (int s = 0; s < kSlots; ++s) {
+      p->add_neighbour_ids(
+          LoadInt32(packed.neighbour_ids().data() + (r * kSlots + s) * sizeof(int32_t)));
+    }
+    p->set_fallback(packed.fallback()[r] != 0);
+    *p->mutable_model() = p->fallback() ? packed.fallback_model() : result->model();
+  }
+  result->clear_packed_predictions();
+  return absl::OkStatus();
+}
+
 }  // namespace trajpred::api

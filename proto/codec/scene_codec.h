@@ -91,6 +91,18 @@ void DecodePackedFuture(const float* future, const EgoOrigin& origin, char* xy);
 // The kPackedFutureBytes at `xy` as a Trajectory: the inverse of DecodePackedFuture.
 void UnpackFuture(const char* xy, trajpred::v1::Trajectory* out);
 
+// Appends one streamed prediction to `packed` (the model's future decoded as DecodePackedFuture
+// does, the kSlots neighbour ids, the fallback flag), counting it.
+void AppendPackedPrediction(int32_t vehicle_id, const float* future, const EgoOrigin& origin,
+                            const int32_t* neighbour_ids, bool fallback,
+                            trajpred::v1::PackedPredictions* packed);
+
+// Moves result->packed_predictions into typed `predictions` (models from result->model and the
+// packed fallback_model), for callers that consume messages. INVALID_ARGUMENT naming the field
+// when an array's length does not match `count`; a result without packed predictions is left
+// as it is.
+absl::Status UnpackFramePredictions(trajpred::v1::FrameResult* result);
+
 }  // namespace trajpred::api
 
 #endif  // TRAJPRED_PROTO_CODEC_SCENE_CODEC_H_

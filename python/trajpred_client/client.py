@@ -237,7 +237,8 @@ class Client:
         they come. The server predicts the newest frame when it is free and reports the others
         as skipped; frames are read from `frames` as gRPC sends them, so a generator that waits
         for the previous result gives a lock-step replay. No retries: a failed stream raises."""
-        config = stream_pb2.StreamConfig(model=self._model(model), fallback_model=fallback_model)
+        config = stream_pb2.StreamConfig(model=self._model(model), fallback_model=fallback_model,
+                                         packed_results=self.wire == "packed")
         # gRPC reads `frames` on its own thread and only cancels the call when that raises: the
         # exception is kept to be raised here instead of a bare CANCELLED.
         failure = []
@@ -380,14 +381,39 @@ def _model_info(m):
                      m.last_reload_error, m.last_reload_error_unix_ms)
 
 
+def _packed_predictions(r):
+    """FrameResult.packed_predictions (StreamConfig.packed_results) by vehicle id."""
+    packed = r.packed_predictions
+    n = packed.count
+    sizes = {"vehicle_ids": (packed.vehicle_ids, 4), "futures": (packed.futures, 10 * 2 * 8),
+             "neighbour_ids": (packed.neighbour_ids, 9 * 4), "fallback": (packed.fallback, 1)}
+    for name, (data, row) in sizes.items():
+        if n < 0 or len(data) != n * row:
+            raise errors.TrajpredError(
+                f"frame {r.frame_id}: packed_predictions.{name} holds {len(data)} bytes, count "
+                f"{n} needs {max(n, 0) * row}")
+    ids = np.frombuffer(packed.vehicle_ids, dtype="<i4")
+    futures = np.frombuffer(packed.futures, dtype=_LE_F64).reshape((n,) + FUTURE_SHAPE).copy()
+    neighbours = np.frombuffer(packed.neighbour_ids, dtype="<i4").reshape(n, 9)
+    main, fallback = _model_ref(r.model), _model_ref(packed.fallback_model)
+    return {int(ids[i]): VehiclePrediction(futures[i], tuple(int(v) for v in neighbours[i]),
+                                           fallback if packed.fallback[i] else main,
+                                           bool(packed.fallback[i]))
+            for i in range(n)}
+
+
 def _frame_result(r):
     error = errors.from_wire_code(r.error.code, r.error.message) if r.HasField("error") else None
+    if r.HasField("packed_predictions"):
+        predictions = _packed_predictions(r)
+    else:
+        predictions = {p.vehicle_id: VehiclePrediction(_points(p.future.points),
+                                                       tuple(p.neighbour_ids),
+                                                       _model_ref(p.model), p.fallback)
+                       for p in r.predictions}
     return FrameResult(
         frame_id=r.frame_id, time_us=r.time_us,
-        predictions={p.vehicle_id: VehiclePrediction(_points(p.future.points),
-                                                     tuple(p.neighbour_ids),
-                                                     _model_ref(p.model), p.fallback)
-                     for p in r.predictions},
+        predictions=predictions,
         incomplete={v.vehicle_id: v.reason for v in r.incomplete},
         model=_model_ref(r.model) if r.HasField("model") else None,
         skipped_frames=r.skipped_frames, skipped_frame_ids=tuple(r.skipped_frame_ids),

@@ -182,15 +182,30 @@ TEST(ClientCliTest, TheCommandListShowsEveryCommandAndReplaysHelpListsItsFlags) 
   const std::string help = RunClient("replay --help", &code);
   EXPECT_EQ(code, 0);
   // No --timeout: the stream has no deadline.
-  EXPECT_EQ(ListedFlags(help),
-            std::vector<std::string>({"--ngsim",           "--sumo_fcd",      "--sumo_median_y",
-                                      "--sumo_lane_width", "--rate",          "--frames",
-                                      "--period",          "--location",      "--model",
-                                      "--fallback_model",  "--offline_model", "--out",
-                                      "--out_format",      "--progress",      "--reconnects",
-                                      "--target",          "--lb_policy",     "--tls",
-                                      "--tls_ca",          "--tls_cert",      "--tls_key",
-                                      "--tls_server_name", "--token_file"}))
+  EXPECT_EQ(ListedFlags(help), std::vector<std::string>({"--ngsim",
+                                                         "--sumo_fcd",
+                                                         "--sumo_median_y",
+                                                         "--sumo_lane_width",
+                                                         "--rate",
+                                                         "--frames",
+                                                         "--period",
+                                                         "--location",
+                                                         "--model",
+                                                         "--fallback_model",
+                                                         "--offline_model",
+                                                         "--out",
+                                                         "--out_format",
+                                                         "--progress",
+                                                         "--reconnects",
+                                                         "--wire",
+                                                         "--target",
+                                                         "--lb_policy",
+                                                         "--tls",
+                                                         "--tls_ca",
+                                                         "--tls_cert",
+                                                         "--tls_key",
+                                                         "--tls_server_name",
+                                                         "--token_file"}))
       << help;
 }
 

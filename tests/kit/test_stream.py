@@ -84,7 +84,7 @@ def test_frame_errors_do_not_end_the_stream(server):
     assert results[4].incomplete and 1 in results[4].incomplete
 
 
-def test_packed_frames_get_the_typed_frames_results(server, ngsim_csv):
+def test_packed_frames_and_results_carry_the_typed_forms_values(server, ngsim_csv):
     frames = ngsim_frames(ngsim_csv, 100, LAST_FRAME)
     bad = (frames[-1][0] + 1, frames[-1][1] + 100_000, [(1, 1, 0.0, float("nan"))])
     with tc.Client(server.target) as typed, tc.Client(server.target, wire="packed") as packed:
@@ -96,6 +96,10 @@ def test_packed_frames_get_the_typed_frames_results(server, ngsim_csv):
             (w.frame_id, sorted(w.predictions), w.incomplete)
         for v, p in w.predictions.items():
             np.testing.assert_array_equal(g.predictions[v].future, p.future)
+            assert (g.predictions[v].neighbour_ids, g.predictions[v].model,
+                    g.predictions[v].fallback) == (p.neighbour_ids, p.model, p.fallback)
+    kinds = {p.fallback for r in got for p in r.predictions.values()}
+    assert kinds == {False, True}, "both model and fallback answers compared"
     assert isinstance(got[-1].error, tc.InvalidArgument)
     assert got[-1].error.details == want[-1].error.details
 

@@ -311,6 +311,7 @@ TEST(ReplayCli, BadFlagsAreUsageErrorsNamingTheFlag) {
       {"replay --ngsim=x.csv --generate=5", "--generate is not a flag of `trajpred-client replay`"},
       {"replay --ngsim=x.csv more.csv", "takes no positional arguments, got 'more.csv'"},
       {"replay --ngsim=x.csv --progress=yes", "--progress 'yes' is not auto, on or off"},
+      {"replay --ngsim=x.csv --wire=json", "--wire must be typed or packed, got 'json'"},
       {"replay --ngsim=x.csv --out=p.txt",
        "--out 'p.txt': the format follows the extension (.csv or .jsonl)"},
       {"replay --ngsim=x.csv --out=p.csv --out_format=parquet",

@@ -163,6 +163,82 @@ TEST_F(StreamE2e, SharedChunkMatchesTheOfflinePiecesThroughTheSameModel) {
   RecordProperty("pieces_compared", compared);
 }
 
+// StreamConfig.packed_results (with the frames sent packed too) answers the same frames with the
+// same predictions, neighbours, fallback flags and models as the typed form.
+TEST_F(StreamE2e, PackedResultsCarryTheTypedAnswers) {
+  if (!std::filesystem::exists(kChunk))
+    GTEST_SKIP() << "the shared NGSIM chunk is absent: " << kChunk;
+  absl::StatusOr<std::string> bytes = ReadFileBytes(kChunk);
+  ASSERT_TRUE(bytes.ok()) << bytes.status();
+  absl::StatusOr<NgsimFile> file = ParseNgsim(kChunk, *bytes, {});
+  ASSERT_TRUE(file.ok()) << file.status();
+  const NgsimRecording& rec = file->recordings.front();
+  const FrameIndex frames(rec);
+  int32_t first = INT32_MAX;
+  for (const NgsimTrack& t : rec.tracks) first = std::min(first, t.first_frame);
+  const int32_t last = first + 180;  // the road fills up about 130 frames in
+  StartServer();
+
+  auto replay = [&](bool packed) {
+    std::vector<v1::FrameResult> results;
+    grpc::ClientContext ctx;
+    std::unique_ptr<Stream> stream = Open(&ctx, 120);
+    v1::StreamRequest config;
+    config.mutable_config()->set_fallback_model("constant_velocity");
+    config.mutable_config()->set_packed_results(packed);
+    EXPECT_TRUE(stream->Write(config));
+    for (int32_t f = first; f <= last; ++f) {
+      EXPECT_TRUE(Send(*stream, client::NgsimSceneFrame(frames, f, packed))) << f;
+      v1::FrameResult r;
+      EXPECT_TRUE(stream->Read(&r)) << f;
+      EXPECT_EQ(r.has_packed_predictions(), packed) << f;
+      EXPECT_EQ(r.predictions_size() == 0 || !packed, true) << f;
+      absl::Status s = api::UnpackFramePredictions(&r);
+      EXPECT_TRUE(s.ok()) << s;
+      results.push_back(std::move(r));
+    }
+    stream->WritesDone();
+    EXPECT_TRUE(stream->Finish().ok());
+    return results;
+  };
+  const std::vector<v1::FrameResult> typed = replay(false);
+  const std::vector<v1::FrameResult> packed = replay(true);
+  ASSERT_EQ(packed.size(), typed.size());
+  int model_rows = 0, fallback_rows = 0;
+  for (size_t k = 0; k < typed.size(); ++k) {
+    const v1::FrameResult& a = typed[k];
+    const v1::FrameResult& b = packed[k];
+    ASSERT_EQ(b.frame_id(), a.frame_id());
+    ASSERT_EQ(b.incomplete_size(), a.incomplete_size()) << a.frame_id();
+    ASSERT_EQ(b.predictions_size(), a.predictions_size()) << a.frame_id();
+    for (int i = 0; i < a.predictions_size(); ++i) {
+      const v1::VehiclePrediction& pa = a.predictions(i);
+      const v1::VehiclePrediction& pb = b.predictions(i);
+      ASSERT_EQ(pb.vehicle_id(), pa.vehicle_id());
+      ASSERT_EQ(pb.fallback(), pa.fallback());
+      ASSERT_EQ(pb.model().version(), pa.model().version());
+      ASSERT_EQ(pb.model().name(), pa.model().name());
+      ASSERT_EQ(pb.neighbour_ids_size(), kSlots);
+      for (int s = 0; s < kSlots; ++s) ASSERT_EQ(pb.neighbour_ids(s), pa.neighbour_ids(s));
+      ASSERT_EQ(pb.future().points_size(), kFuturePoints);
+      for (int t = 0; t < kFuturePoints; ++t) {
+        // The same floats decoded to the same doubles; only batch composition could differ.
+        ASSERT_NEAR(pb.future().points(t).x(), pa.future().points(t).x(), 1e-6);
+        ASSERT_NEAR(pb.future().points(t).y(), pa.future().points(t).y(), 1e-6);
+      }
+      ++(pa.fallback() ? fallback_rows : model_rows);
+    }
+  }
+  EXPECT_GT(model_rows, 100);
+  EXPECT_GT(fallback_rows, 100);
+
+  v1::FrameResult broken = packed.back();
+  broken.mutable_packed_predictions()->set_count(3);
+  broken.mutable_packed_predictions()->set_vehicle_ids(std::string(8, '\0'));
+  const absl::Status s = api::UnpackFramePredictions(&broken);
+  EXPECT_THAT(s.message(), HasSubstr("packed_predictions.vehicle_ids holds 8 bytes; count 3"));
+}
+
 TEST_F(StreamE2e, BadFramesAreRefusedNamingTheFrameAndTheStreamGoesOn) {
   StartServer({"--stream_max_vehicles", "50"});
   grpc::ClientContext ctx;
