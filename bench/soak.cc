@@ -31,6 +31,7 @@
 #include "bench/soak_reloads.h"
 #include "bench/soak_server.h"
 #include "bench/soak_tally.h"
+#include "util/file_io.h"
 #include "util/flags.h"
 
 ABSL_FLAG(std::string, server, "",
@@ -97,7 +98,9 @@ constexpr char kUsage[] =
     "callers and the streams go on into the drain.\n"
     "It fails (exit 1) when:\n"
     "  - a call ends with any code but OK or RESOURCE_EXHAUSTED, except UNAVAILABLE after\n"
-    "    SIGTERM and CANCELLED for the calls it cancels itself;\n"
+    "    SIGTERM, CANCELLED for the calls it cancels itself, and CANCELLED after SIGTERM when the\n"
+    "    server's drain log shows that every call a handler saw finished and none was cut (gRPC\n"
+    "    cancels calls still arriving when the port closes; they are counted and reported);\n"
     "  - an answer comes from weights other than the two valid files;\n"
     "  - the median of the last quarter of the samples exceeds that of the second quarter (the\n"
     "    first is warm-up) by more than max(--rss_growth_percent, --rss_growth_mb) of RSS,\n"
@@ -376,6 +379,8 @@ int Run(int argc, char** argv) {
   load.Join();
   const absl::Duration ran = sigterm - start;
   if (!server_died) {
+    absl::StatusOr<std::string> server_log = ReadFileBytes(log_path);
+    tally.SettleDrainCancels(server_log.ok() ? *server_log : "");
     if (!exit_code.ok()) {
       tally.Fail("drain", std::string(exit_code.status().message()));
     } else if (*exit_code != 0) {
@@ -437,6 +442,11 @@ int Run(int argc, char** argv) {
   if (exit_code.ok()) {
     std::printf("drain: exit %d %.2f s after SIGTERM (grace period %s)\n", *exit_code,
                 absl::ToDoubleSeconds(drain), absl::FormatDuration(o.grace_period).c_str());
+  }
+  if (const int64_t cancels = tally.drain_cancels(); cancels > 0) {
+    std::printf(
+        "drain: %lld calls ended CANCELLED as the port closed (gRPC's, before any handler)\n",
+        static_cast<long long>(cancels));
   }
   if (!rows.empty()) {
     std::printf(

@@ -39,6 +39,13 @@ class Tally {
               absl::string_view message = "");
   // A failure that is not a status code (e.g. an answer from weights that were never valid).
   void Fail(absl::string_view kind, std::string message);
+  // Calls the soak did not cancel that ended CANCELLED after SIGTERM are held back rather than
+  // failed: gRPC 1.51 cancels a call still arriving on a new connection when the listener
+  // closes, before any handler sees it. Given the server's drain log line ("drained
+  // calls_started=N calls_finished=N calls_cut=0 …"), they are accepted when every call a
+  // handler saw finished and none was cut, and failed otherwise (also without the line).
+  void SettleDrainCancels(absl::string_view server_log);
+  int64_t drain_cancels() const;
 
   std::map<std::pair<std::string, int>, int64_t> counts() const;
   int64_t failures() const { return failures_.load(); }
@@ -53,6 +60,8 @@ class Tally {
   std::map<std::pair<std::string, int>, int64_t> counts_;
   std::vector<std::string> kept_;
   std::atomic<int64_t> failures_{0};
+  int64_t drain_cancels_ = 0;  // under mu_
+  std::string first_drain_cancel_;
 };
 
 }  // namespace trajpred::soak

@@ -10,7 +10,8 @@ RUN apt-get update -qq \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
       cmake ninja-build g++ pkg-config \
       libeigen3-dev libabsl-dev libgrpc++-dev libprotobuf-dev protobuf-compiler \
-      protobuf-compiler-grpc nlohmann-json3-dev zlib1g-dev libssl-dev prometheus-cpp-dev \
+      protobuf-compiler-grpc nlohmann-json3-dev zlib1g-dev libexpat1-dev libssl-dev \
+      prometheus-cpp-dev \
  && rm -rf /var/lib/apt/lists/*
 COPY . /src
 # No .git in the build context: the commit the binaries report comes from the build argument.
@@ -26,7 +27,7 @@ FROM debian:bookworm-slim
 RUN apt-get update -qq \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
       libgrpc++1.51 libprotobuf32 libabsl20220623 libprometheus-cpp-pull1.0 \
-      libprometheus-cpp-core1.0 libcivetweb1 zlib1g \
+      libprometheus-cpp-core1.0 libcivetweb1 zlib1g libexpat1 \
  && rm -rf /var/lib/apt/lists/* /var/cache/apt/* /var/log/apt /var/log/dpkg.log \
  && useradd --uid 10001 --user-group --no-create-home --home-dir /nonexistent \
       --shell /usr/sbin/nologin trajpred

@@ -81,6 +81,10 @@ def invocations(path):
             variables = {}
             continue
         for words in segments(line):
+            # A loop variable stands for its first value, so that "--seed=$k" checks as a seed.
+            if len(words) >= 4 and words[0] == "for" and words[2] == "in":
+                variables[words[1]] = words[3]
+                continue
             while words and re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*=.*", words[0]):
                 name, value = words[0].split("=", 1)
                 variables[name] = value

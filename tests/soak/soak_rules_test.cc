@@ -115,6 +115,38 @@ TEST(SoakTallyTest, CountsEveryOutcomeAndKeepsTheFirstOfEachFailure) {
   EXPECT_EQ(t.kept_failures()[1], "reload: none refused");
 }
 
+// gRPC's port-close cancels pass only when the server's drain line shows no call a handler saw
+// was lost.
+TEST(SoakTallyTest, CancelsDuringTheDrainPassOnlyWithACleanDrainLine) {
+  const CallContext draining{true, false};
+  const std::string clean =
+      "2026-12-21T21:05:45.682Z drain_started in_flight=1\n"
+      "2026-12-21T21:05:45.746Z drained calls_started=42768 calls_finished=42768 calls_cut=0 "
+      "streams_open_at_drain=4\n";
+  const std::string cut =
+      "2026-12-21T21:05:45.746Z drained calls_started=10 calls_finished=9 calls_cut=1\n";
+  for (const auto& [log, failures] :
+       std::vector<std::pair<std::string, int>>{{clean, 0}, {cut, 1}, {"no drain line\n", 1}}) {
+    Tally t;
+    t.Record("BatchPredict", grpc::StatusCode::CANCELLED, draining, "CANCELLED");
+    t.Record("Predict", grpc::StatusCode::CANCELLED, draining, "CANCELLED");
+    EXPECT_EQ(t.failures(), 0);
+    EXPECT_EQ(t.drain_cancels(), 2);
+    t.SettleDrainCancels(log);
+    EXPECT_EQ(t.failures(), failures) << log;
+    if (failures > 0) {
+      ASSERT_EQ(t.kept_failures().size(), 1u);
+      EXPECT_NE(t.kept_failures()[0].find("2 calls ended CANCELLED during the drain"),
+                std::string::npos);
+    }
+  }
+  // Before SIGTERM a CANCELLED the soak did not ask for fails at once.
+  Tally t;
+  t.Record("Predict", grpc::StatusCode::CANCELLED, CallContext{});
+  EXPECT_EQ(t.failures(), 1);
+  EXPECT_EQ(t.drain_cancels(), 0);
+}
+
 TEST(SoakMetricsTest, SumsTheNamedMetricsSamplesWithTheLabel) {
   const char* text =
       "# HELP trajpred_model_reloads_total Weights files loaded\n"
