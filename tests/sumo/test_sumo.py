@@ -250,6 +250,21 @@ def test_fcd_becomes_the_pieces_an_independent_reading_expects_and_replays_answe
     assert got == dict(expected)
     assert sum(expected.values()) == report["candidates"]["kept"] > 500
 
+    # scripts/merge_datasets.py writes the format the C++ reader reads: the file through it alone
+    # evaluates exactly as the original, and a speed band keeps fewer pieces.
+    evaluate = [cli, "evaluate", f"--weights={MODELS}/vanilla_lstm_us101.safetensors"]
+    merge = [sys.executable, os.path.join(SOURCE_DIR, "scripts", "merge_datasets.py")]
+    subprocess.run(merge + ["--out", str(tmp_path / "m.tpds"), str(tmp_path / "d.tpds")],
+                   check=True, capture_output=True, timeout=60)
+    subprocess.run(merge + ["--out", str(tmp_path / "fast.tpds"), "--speed=20-",
+                            str(tmp_path / "d.tpds")], check=True, capture_output=True, timeout=60)
+    tables = [subprocess.run(evaluate + [f"--dataset={tmp_path / name}"], capture_output=True,
+                             text=True, timeout=120) for name in ("d.tpds", "m.tpds", "fast.tpds")]
+    for t in tables:
+        assert t.returncode == 0, t.stderr
+    assert tables[1].stdout.replace("m.tpds", "d.tpds") == tables[0].stdout
+    assert tables[2].stdout.replace("fast.tpds", "d.tpds") != tables[0].stdout
+
     replay = subprocess.run([required_env("TRAJPRED_CLIENT"), "replay",
                              f"--sumo_fcd={fcd}", f"--target={server.target}",
                              "--rate=lockstep"],
