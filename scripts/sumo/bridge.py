@@ -2,7 +2,7 @@
 """Runs a SUMO scenario through TraCI and streams its traffic into a trajpred server's
 SceneStream, scoring the predictions live against where SUMO's vehicles really go.
 
-    PYTHONPATH=build/release/python scripts/sumo/bridge.py --scenario /tmp/corridor \\
+    PYTHONPATH=build/release/python scripts/sumo/bridge.py --scenario build/corridor \\
         --target 127.0.0.1:50051 --seconds 60 --summary summary.json
 
 Every SUMO step (0.1 s) becomes one SceneFrame: frame_id = the step's index k from 0,

@@ -2,7 +2,7 @@
 """Generates a simulated freeway corridor for SUMO from a seed: net, demand, config, and
 optionally the floating car data (FCD) of one run.
 
-    scripts/sumo/make_scenario.py --preset small --seed 1 --out /tmp/corridor --fcd
+    scripts/sumo/make_scenario.py --preset small --seed 1 --out build/corridor --fcd
 
 The corridor: 5 mainline lanes, 3.2 m wide, running along +x; an on-ramp joining on the right
 with an acceleration (auxiliary) lane, and further on an off-ramp leaving on the right after a
@@ -373,6 +373,9 @@ def main():
         raise SystemExit("make_scenario.py: --duration_s, --exit_fraction, --truck_fraction, "
                          "--interval_s or --lanechange_duration_s is out of range")
     layout = Layout(args.length_m)
+    # netconvert and sumo run inside the scenario directory, so every path given to them must
+    # hold from there: a relative --out would not.
+    args.out = os.path.abspath(args.out)
     os.makedirs(args.out, exist_ok=True)
     started = time.monotonic()
     write_network_sources(args.out, layout)

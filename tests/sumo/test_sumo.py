@@ -84,6 +84,15 @@ def test_the_same_seed_gives_the_same_files(tmp_path):
     assert b"generated on" not in (a / "fcd.xml").read_bytes()[:4096]
 
 
+def test_a_relative_out_directory_works(tmp_path):
+    # netconvert and sumo run inside the scenario directory: a relative --out once broke them.
+    subprocess.run([sys.executable, os.path.join(SCRIPTS, "make_scenario.py"), "--out", "rel",
+                    "--preset", "small", "--duration_s", "10", "--fcd"],
+                   cwd=tmp_path, check=True, capture_output=True, text=True, timeout=120)
+    assert (tmp_path / "rel" / "corridor.net.xml").exists()
+    assert (tmp_path / "rel" / "fcd.xml").stat().st_size > 0
+
+
 def test_fcd_keeps_the_coordinate_contract(tmp_path):
     out = make_scenario(tmp_path / "s", 5, "--duration_s", "60", "--fcd")
     length = json.loads((out / "scenario.json").read_text())["length_m"]
