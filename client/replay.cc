@@ -28,6 +28,7 @@
 #include "client/replay_progress.h"
 #include "client/replay_rmse.h"
 #include "client/shared_flags.h"
+#include "google/protobuf/io/coded_stream.h"
 #include "model/ngsim/ngsim_reader.h"
 #include "model/ngsim/pieces.h"
 #include "model/ngsim/track_file.h"
@@ -95,6 +96,29 @@ struct StreamBreak {
   std::string why;
   int64_t resumed_at;
 };
+
+// The bytes of one FrameResult as the server sent it (before unpacking), and the parts that carry
+// the predictions and the incomplete list in either wire form, each with its field's tag and
+// length, so that typed and packed answers can be compared.
+struct AnswerBytes {
+  int64_t total = 0;
+  int64_t predictions = 0;
+  int64_t incomplete = 0;
+};
+
+AnswerBytes BytesOf(const v1::FrameResult& r) {
+  auto field = [](size_t size) {  // every field here has a one-byte tag (numbers below 16)
+    return static_cast<int64_t>(1 + google::protobuf::io::CodedOutputStream::VarintSize64(size) +
+                                size);
+  };
+  AnswerBytes b;
+  b.total = static_cast<int64_t>(r.ByteSizeLong());
+  for (const v1::VehiclePrediction& p : r.predictions()) b.predictions += field(p.ByteSizeLong());
+  for (const v1::IncompleteVehicle& v : r.incomplete()) b.incomplete += field(v.ByteSizeLong());
+  if (r.has_packed_predictions()) b.predictions += field(r.packed_predictions().ByteSizeLong());
+  if (r.has_packed_incomplete()) b.incomplete += field(r.packed_incomplete().ByteSizeLong());
+  return b;
+}
 
 // How long a reconnect waits for a replica of the target to be ready.
 constexpr auto kReconnectWait = std::chrono::seconds(10);
@@ -294,6 +318,7 @@ int Replay(const std::vector<std::string>&) {
 
   std::vector<double> predicted_per_frame;
   std::vector<double> incomplete_per_frame;
+  AnswerBytes answer_bytes;  // summed over every result
   int64_t fallback = 0;
   int64_t results = 0;
   int64_t skipped = 0;
@@ -317,6 +342,7 @@ int Replay(const std::vector<std::string>&) {
     config.mutable_config()->set_model(absl::GetFlag(FLAGS_model));
     config.mutable_config()->set_fallback_model(absl::GetFlag(FLAGS_fallback_model));
     config.mutable_config()->set_packed_results(packed);
+    config.mutable_config()->set_packed_incomplete(packed);
     const int32_t stream_first = next;
     std::atomic<int64_t> sent_upto{next - 1};
     int64_t answered = next - 1;  // the newest frame with a result on this stream
@@ -351,9 +377,13 @@ int Replay(const std::vector<std::string>&) {
       });
       v1::FrameResult r;
       while (stream->Read(&r)) {
-        // The packed form as messages: everything below reads `predictions`. A malformed
-        // answer ends the replay as a failed --out does.
-        if (absl::Status s = api::UnpackFramePredictions(&r); !s.ok()) {
+        const AnswerBytes bytes = BytesOf(r);
+        answer_bytes.total += bytes.total;
+        answer_bytes.predictions += bytes.predictions;
+        answer_bytes.incomplete += bytes.incomplete;
+        // The packed form as messages: everything below reads `predictions` and `incomplete`. A
+        // malformed answer ends the replay as a failed --out does.
+        if (absl::Status s = api::UnpackFrameResult(&r); !s.ok()) {
           out_status = absl::DataLossError(absl::StrCat("frame ", r.frame_id(), ": ", s.message()));
           ctx.TryCancel();
           break;
@@ -477,6 +507,11 @@ int Replay(const std::vector<std::string>&) {
           ? 0
           : *std::max_element(predicted_per_frame.begin(), predicted_per_frame.end()),
       mean(incomplete_per_frame), static_cast<long long>(fallback));
+  const double per_result = 1.0 / static_cast<double>(std::max<int64_t>(results, 1));
+  std::printf("answer bytes per result: %.0f (predictions %.0f, incomplete %.0f)\n",
+              static_cast<double>(answer_bytes.total) * per_result,
+              static_cast<double>(answer_bytes.predictions) * per_result,
+              static_cast<double>(answer_bytes.incomplete) * per_result);
   std::printf("per-frame latency (send -> result) ms: p50 %.2f p90 %.2f p99 %.2f max %.2f\n",
               progress.LatencyMs(0.5), progress.LatencyMs(0.9), progress.LatencyMs(0.99),
               progress.LatencyMs(1.0));

@@ -35,5 +35,5 @@ target_link_libraries(trajpred_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
 # by the server and the clients that compare against the model in-process.
 add_library(trajpred_api codec/scene_codec.cc)
 target_include_directories(trajpred_api PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(trajpred_api PUBLIC trajpred_proto trajpred_model absl::strings)
+target_link_libraries(trajpred_api PUBLIC trajpred_proto trajpred_model absl::strings absl::flat_hash_map)
 trajpred_target(trajpred_api)

@@ -5,6 +5,7 @@
 #include <deque>
 #include <exception>
 #include <mutex>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -39,9 +40,10 @@ struct FrameCall {
   std::shared_ptr<const ServedModel> fallback;  // null: no fallback answers
   std::vector<float> futures;
   std::vector<float> fallback_futures;
-  v1::FrameResult result;  // skipped frames and model already filled
-  absl::Time arrived;      // when the frame was read, for the latency metric
-  bool packed = false;     // answer in result.packed_predictions
+  v1::FrameResult result;          // skipped frames and model already filled
+  absl::Time arrived;              // when the frame was read, for the latency metric
+  bool packed = false;             // answer in result.packed_predictions
+  bool packed_incomplete = false;  // answer in result.packed_incomplete
   int chunk_scenes = 0;
   int chunks = 0;
   std::atomic<int> pending{0};  // jobs not done yet, submitted or not
@@ -272,6 +274,7 @@ class StreamService::Reactor final
   void Configure(const v1::StreamConfig& config) {
     model_name_ = config.model();
     packed_results_ = config.packed_results();
+    packed_incomplete_ = config.packed_incomplete();
     absl::StatusOr<std::shared_ptr<const ServedModel>> model =
         service_->registry_->Get(model_name_);
     if (!model.ok() && model.status().code() == absl::StatusCode::kNotFound) {
@@ -357,6 +360,7 @@ class StreamService::Reactor final
     auto call = std::make_shared<FrameCall>();
     call->arrived = pending_arrived_;
     call->packed = packed_results_;
+    call->packed_incomplete = packed_incomplete_;
     call->snapshot = tracks_.Snapshot();
     v1::FrameResult& r = call->result;
     r.set_frame_id(call->snapshot.frame_id);
@@ -483,9 +487,13 @@ class StreamService::Reactor final
       packed->mutable_neighbour_ids()->reserve(vehicles.size() * kSlots * sizeof(int32_t));
       packed->mutable_fallback()->reserve(vehicles.size());
     }
+    std::optional<api::PackedIncompleteWriter> packed_incomplete;
+    if (call.packed_incomplete) packed_incomplete.emplace(r.mutable_packed_incomplete());
     for (size_t i = 0; i < vehicles.size(); ++i) {
       const StreamVehicleScene& v = vehicles[i];
-      if (!v.complete) {
+      if (!v.complete && packed_incomplete) {
+        packed_incomplete->Append(v.vehicle_id, v.neighbour_ids.data(), v.reason);
+      } else if (!v.complete) {
         v1::IncompleteVehicle* inc = r.add_incomplete();
         inc->set_vehicle_id(v.vehicle_id);
         inc->set_reason(v.reason);
@@ -579,6 +587,7 @@ class StreamService::Reactor final
   std::string model_name_;
   std::string fallback_name_;
   bool packed_results_ = false;
+  bool packed_incomplete_ = false;
   bool have_pending_ = false;  // the newest ingested frame awaits prediction
   int64_t pending_frame_id_ = 0;
   absl::Time pending_arrived_;

@@ -276,7 +276,9 @@ void AppendPackedPrediction(int32_t vehicle_id, const float* future, const EgoOr
   packed->set_count(packed->count() + 1);
 }
 
-absl::Status UnpackFramePredictions(trajpred::v1::FrameResult* result) {
+namespace {
+
+absl::Status UnpackPredictions(trajpred::v1::FrameResult* result) {
   if (!result->has_packed_predictions()) return absl::OkStatus();
   const trajpred::v1::PackedPredictions& packed = result->packed_predictions();
   const int64_t n = packed.count();
@@ -311,6 +313,78 @@ absl::Status UnpackFramePredictions(trajpred::v1::FrameResult* result) {
   }
   result->clear_packed_predictions();
   return absl::OkStatus();
+}
+
+absl::Status UnpackIncomplete(trajpred::v1::FrameResult* result) {
+  if (!result->has_packed_incomplete()) return absl::OkStatus();
+  const trajpred::v1::PackedIncomplete& packed = result->packed_incomplete();
+  const int64_t n = packed.count();
+  auto wrong = [&](absl::string_view field, size_t have, int64_t row_bytes) {
+    return absl::InvalidArgumentError(absl::StrCat("packed_incomplete.", field, " holds ", have,
+                                                   " bytes; count ", n, " needs ", n * row_bytes));
+  };
+  if (n < 0) return absl::InvalidArgumentError(absl::StrCat("packed_incomplete.count is ", n));
+  if (packed.vehicle_ids().size() != static_cast<uint64_t>(n) * sizeof(int32_t)) {
+    return wrong("vehicle_ids", packed.vehicle_ids().size(), sizeof(int32_t));
+  }
+  if (packed.neighbour_ids().size() != static_cast<uint64_t>(n) * kSlots * sizeof(int32_t)) {
+    return wrong("neighbour_ids", packed.neighbour_ids().size(), kSlots * sizeof(int32_t));
+  }
+  if (packed.reason_index().size() != static_cast<uint64_t>(n) * sizeof(int32_t)) {
+    return wrong("reason_index", packed.reason_index().size(), sizeof(int32_t));
+  }
+  for (int64_t r = 0; r < n; ++r) {
+    const int32_t k = LoadInt32(packed.reason_index().data() + r * sizeof(int32_t));
+    if (k < 0 || k >= packed.reasons_size()) {
+      return absl::InvalidArgumentError(absl::StrCat("packed_incomplete.reason_index[", r, "] is ",
+                                                     k, "; reasons holds ", packed.reasons_size()));
+    }
+  }
+  result->mutable_incomplete()->Reserve(static_cast<int>(n));
+  for (int64_t r = 0; r < n; ++r) {
+    trajpred::v1::IncompleteVehicle* v = result->add_incomplete();
+    v->set_vehicle_id(LoadInt32(packed.vehicle_ids().data() + r * sizeof(int32_t)));
+    v->set_reason(packed.reasons(LoadInt32(packed.reason_index().data() + r * sizeof(int32_t))));
+    for (int s = 0; s < kSlots; ++s) {
+      v->add_neighbour_ids(
+          LoadInt32(packed.neighbour_ids().data() + (r * kSlots + s) * sizeof(int32_t)));
+    }
+  }
+  result->clear_packed_incomplete();
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+void PackedIncompleteWriter::Append(int32_t vehicle_id, const int32_t* neighbour_ids,
+                                    absl::string_view reason) {
+  int32_t reason_index;
+  if (auto it = index_of_.find(reason); it != index_of_.end()) {
+    reason_index = it->second;
+  } else {
+    reason_index = out_->reasons_size();
+    std::string* stored = out_->add_reasons();
+    stored->assign(reason.data(), reason.size());
+    index_of_.emplace(*stored, reason_index);  // keyed on the stored text, which stays put
+  }
+  std::string* ids = out_->mutable_vehicle_ids();
+  std::string* neighbours = out_->mutable_neighbour_ids();
+  std::string* index = out_->mutable_reason_index();
+  const size_t i = ids->size(), k = neighbours->size();
+  ids->resize(i + sizeof(int32_t));
+  neighbours->resize(k + kSlots * sizeof(int32_t));
+  index->resize(i + sizeof(int32_t));
+  StoreInt32(vehicle_id, ids->data() + i);
+  for (int s = 0; s < kSlots; ++s) {
+    StoreInt32(neighbour_ids[s], neighbours->data() + k + s * sizeof(int32_t));
+  }
+  StoreInt32(reason_index, index->data() + i);
+  out_->set_count(out_->count() + 1);
+}
+
+absl::Status UnpackFrameResult(trajpred::v1::FrameResult* result) {
+  if (absl::Status s = UnpackPredictions(result); !s.ok()) return s;
+  return UnpackIncomplete(result);
 }
 
 }  // namespace trajpred::api

@@ -14,6 +14,7 @@
 #include <optional>
 #include <string>
 
+#include "absl/container/flat_hash_map.h"
 #include "absl/status/status.h"
 #include "absl/strings/string_view.h"
 #include "model/core/scene_layout.h"
@@ -97,11 +98,28 @@ void AppendPackedPrediction(int32_t vehicle_id, const float* future, const EgoOr
                             const int32_t* neighbour_ids, bool fallback,
                             trajpred::v1::PackedPredictions* packed);
 
+// Fills a PackedIncomplete row by row, storing each distinct reason text once. Not thread-safe;
+// `out` must outlive the writer and not be changed by anyone else meanwhile.
+class PackedIncompleteWriter {
+ public:
+  explicit PackedIncompleteWriter(trajpred::v1::PackedIncomplete* out) : out_(out) {}
+  PackedIncompleteWriter(const PackedIncompleteWriter&) = delete;
+  PackedIncompleteWriter& operator=(const PackedIncompleteWriter&) = delete;
+
+  // `neighbour_ids`: kSlots ids in slot order.
+  void Append(int32_t vehicle_id, const int32_t* neighbour_ids, absl::string_view reason);
+
+ private:
+  trajpred::v1::PackedIncomplete* const out_;
+  // Views of the texts in out_->reasons(), whose strings do not move as the field grows.
+  absl::flat_hash_map<absl::string_view, int32_t> index_of_;
+};
+
 // Moves result->packed_predictions into typed `predictions` (models from result->model and the
-// packed fallback_model), for callers that consume messages. INVALID_ARGUMENT naming the field
-// when an array's length does not match `count`; a result without packed predictions is left
-// as it is.
-absl::Status UnpackFramePredictions(trajpred::v1::FrameResult* result);
+// packed fallback_model) and result->packed_incomplete into typed `incomplete`, for callers that
+// consume messages. INVALID_ARGUMENT naming the field when an array's length does not match its
+// `count` or a reason index is out of range; parts that are not packed are left as they are.
+absl::Status UnpackFrameResult(trajpred::v1::FrameResult* result);
 
 }  // namespace trajpred::api
 

@@ -238,7 +238,8 @@ class Client:
         as skipped; frames are read from `frames` as gRPC sends them, so a generator that waits
         for the previous result gives a lock-step replay. No retries: a failed stream raises."""
         config = stream_pb2.StreamConfig(model=self._model(model), fallback_model=fallback_model,
-                                         packed_results=self.wire == "packed")
+                                         packed_results=self.wire == "packed",
+                                         packed_incomplete=self.wire == "packed")
         # gRPC reads `frames` on its own thread and only cancels the call when that raises: the
         # exception is kept to be raised here instead of a bare CANCELLED.
         failure = []
@@ -402,6 +403,26 @@ def _packed_predictions(r):
             for i in range(n)}
 
 
+def _packed_incomplete(r):
+    """FrameResult.packed_incomplete (StreamConfig.packed_incomplete): vehicle id -> reason."""
+    packed = r.packed_incomplete
+    n = packed.count
+    sizes = {"vehicle_ids": (packed.vehicle_ids, 4), "neighbour_ids": (packed.neighbour_ids, 9 * 4),
+             "reason_index": (packed.reason_index, 4)}
+    for name, (data, row) in sizes.items():
+        if n < 0 or len(data) != n * row:
+            raise errors.TrajpredError(
+                f"frame {r.frame_id}: packed_incomplete.{name} holds {len(data)} bytes, count "
+                f"{n} needs {max(n, 0) * row}")
+    ids = np.frombuffer(packed.vehicle_ids, dtype="<i4")
+    index = np.frombuffer(packed.reason_index, dtype="<i4")
+    if n and (index.min() < 0 or index.max() >= len(packed.reasons)):
+        raise errors.TrajpredError(
+            f"frame {r.frame_id}: packed_incomplete.reason_index holds {int(index.min())}.."
+            f"{int(index.max())}; reasons holds {len(packed.reasons)}")
+    return {int(ids[i]): packed.reasons[int(index[i])] for i in range(n)}
+
+
 def _frame_result(r):
     error = errors.from_wire_code(r.error.code, r.error.message) if r.HasField("error") else None
     if r.HasField("packed_predictions"):
@@ -414,7 +435,8 @@ def _frame_result(r):
     return FrameResult(
         frame_id=r.frame_id, time_us=r.time_us,
         predictions=predictions,
-        incomplete={v.vehicle_id: v.reason for v in r.incomplete},
+        incomplete=(_packed_incomplete(r) if r.HasField("packed_incomplete")
+                    else {v.vehicle_id: v.reason for v in r.incomplete}),
         model=_model_ref(r.model) if r.HasField("model") else None,
         skipped_frames=r.skipped_frames, skipped_frame_ids=tuple(r.skipped_frame_ids),
         tracked_vehicles=r.tracked_vehicles, error=error)

@@ -91,6 +91,7 @@ def test_packed_frames_and_results_carry_the_typed_forms_values(server, ngsim_cs
         want = lockstep(typed, frames + [bad], fallback_model="constant_velocity")
         got = lockstep(packed, frames + [bad], fallback_model="constant_velocity")
     assert len(got) == len(want) and any(r.predictions for r in want)
+    assert any(r.incomplete for r in want), "incomplete lists compared"
     for g, w in zip(got, want):
         assert (g.frame_id, sorted(g.predictions), g.incomplete) == \
             (w.frame_id, sorted(w.predictions), w.incomplete)

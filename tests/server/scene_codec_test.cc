@@ -175,5 +175,63 @@ TEST(SceneCodecTest, OnlyWellShapedScenesPack) {
   EXPECT_TRUE(xy.empty());
 }
 
+TEST(SceneCodecTest, PackedIncompleteStoresEachReasonOnceAndUnpacksToTheTypedList) {
+  v1::FrameResult result;
+  PackedIncompleteWriter writer(result.mutable_packed_incomplete());
+  const std::string reasons[] = {"slot 1 (left-lane preceding) is empty", "slots 4, 6 are empty",
+                                 "slot 1 (left-lane preceding) is empty", "slots 4, 6 are empty",
+                                 "slot 2 (preceding) vehicle 9: x is NaN"};
+  for (int i = 0; i < 5; ++i) {
+    int32_t neighbours[kSlots];
+    for (int s = 0; s < kSlots; ++s) neighbours[s] = s == i ? -1 : 100 * i + s;
+    writer.Append(10 + i, neighbours, std::string(reasons[i]));  // a temporary text
+  }
+  const v1::PackedIncomplete& packed = result.packed_incomplete();
+  EXPECT_EQ(packed.count(), 5);
+  EXPECT_EQ(packed.reasons_size(), 3);
+  EXPECT_EQ(packed.vehicle_ids().size(), 5 * sizeof(int32_t));
+  EXPECT_EQ(packed.neighbour_ids().size(), 5 * kSlots * sizeof(int32_t));
+  int32_t third_index;
+  std::memcpy(&third_index, packed.reason_index().data() + 2 * sizeof(int32_t), sizeof(int32_t));
+  EXPECT_EQ(third_index, 0);
+
+  ASSERT_TRUE(UnpackFrameResult(&result).ok());
+  EXPECT_FALSE(result.has_packed_incomplete());
+  ASSERT_EQ(result.incomplete_size(), 5);
+  for (int i = 0; i < 5; ++i) {
+    const v1::IncompleteVehicle& v = result.incomplete(i);
+    EXPECT_EQ(v.vehicle_id(), 10 + i);
+    EXPECT_EQ(v.reason(), reasons[i]);
+    ASSERT_EQ(v.neighbour_ids_size(), kSlots);
+    for (int s = 0; s < kSlots; ++s) EXPECT_EQ(v.neighbour_ids(s), s == i ? -1 : 100 * i + s);
+  }
+}
+
+TEST(SceneCodecTest, MalformedPackedIncompleteIsNamed) {
+  v1::FrameResult good;
+  PackedIncompleteWriter writer(good.mutable_packed_incomplete());
+  const int32_t neighbours[kSlots] = {1, 2, 3, 4, 5, 6, 7, 8, 9};
+  writer.Append(1, neighbours, "slot 3 (left-lane following) is empty");
+  writer.Append(2, neighbours, "slot 3 (left-lane following) is empty");
+
+  auto message_of = [&](const std::function<void(v1::PackedIncomplete*)>& damage) {
+    v1::FrameResult broken = good;
+    damage(broken.mutable_packed_incomplete());
+    const absl::Status s = UnpackFrameResult(&broken);
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+    return std::string(s.message());
+  };
+  EXPECT_THAT(message_of([](v1::PackedIncomplete* p) { p->set_count(3); }),
+              HasSubstr("packed_incomplete.vehicle_ids holds 8 bytes; count 3 needs 12"));
+  EXPECT_THAT(message_of([](v1::PackedIncomplete* p) { p->mutable_neighbour_ids()->pop_back(); }),
+              HasSubstr("packed_incomplete.neighbour_ids holds 71 bytes; count 2 needs 72"));
+  EXPECT_THAT(message_of([](v1::PackedIncomplete* p) { p->mutable_reason_index()->clear(); }),
+              HasSubstr("packed_incomplete.reason_index holds 0 bytes; count 2 needs 8"));
+  EXPECT_THAT(message_of([](v1::PackedIncomplete* p) { (*p->mutable_reason_index())[4] = 1; }),
+              HasSubstr("packed_incomplete.reason_index[1] is 1; reasons holds 1"));
+  EXPECT_THAT(message_of([](v1::PackedIncomplete* p) { p->set_count(-1); }),
+              HasSubstr("packed_incomplete.count is -1"));
+}
+
 }  // namespace
 }  // namespace trajpred::api

@@ -163,8 +163,9 @@ TEST_F(StreamE2e, SharedChunkMatchesTheOfflinePiecesThroughTheSameModel) {
   RecordProperty("pieces_compared", compared);
 }
 
-// StreamConfig.packed_results (with the frames sent packed too) answers the same frames with the
-// same predictions, neighbours, fallback flags and models as the typed form.
+// StreamConfig.packed_results and packed_incomplete (with the frames sent packed too) answer the
+// same frames with the same predictions, neighbours, fallback flags, models and incomplete
+// vehicles as the typed form.
 TEST_F(StreamE2e, PackedResultsCarryTheTypedAnswers) {
   if (!std::filesystem::exists(kChunk))
     GTEST_SKIP() << "the shared NGSIM chunk is absent: " << kChunk;
@@ -186,14 +187,20 @@ TEST_F(StreamE2e, PackedResultsCarryTheTypedAnswers) {
     v1::StreamRequest config;
     config.mutable_config()->set_fallback_model("constant_velocity");
     config.mutable_config()->set_packed_results(packed);
+    config.mutable_config()->set_packed_incomplete(packed);
     EXPECT_TRUE(stream->Write(config));
     for (int32_t f = first; f <= last; ++f) {
       EXPECT_TRUE(Send(*stream, client::NgsimSceneFrame(frames, f, packed))) << f;
       v1::FrameResult r;
       EXPECT_TRUE(stream->Read(&r)) << f;
       EXPECT_EQ(r.has_packed_predictions(), packed) << f;
+      EXPECT_EQ(r.has_packed_incomplete(), packed) << f;
       EXPECT_EQ(r.predictions_size() == 0 || !packed, true) << f;
-      absl::Status s = api::UnpackFramePredictions(&r);
+      EXPECT_EQ(r.incomplete_size() == 0 || !packed, true) << f;
+      if (packed && r.packed_incomplete().count() > 20) {
+        EXPECT_LT(r.packed_incomplete().reasons_size(), r.packed_incomplete().count()) << f;
+      }
+      absl::Status s = api::UnpackFrameResult(&r);
       EXPECT_TRUE(s.ok()) << s;
       results.push_back(std::move(r));
     }
@@ -204,12 +211,21 @@ TEST_F(StreamE2e, PackedResultsCarryTheTypedAnswers) {
   const std::vector<v1::FrameResult> typed = replay(false);
   const std::vector<v1::FrameResult> packed = replay(true);
   ASSERT_EQ(packed.size(), typed.size());
-  int model_rows = 0, fallback_rows = 0;
+  int model_rows = 0, fallback_rows = 0, incomplete_rows = 0;
   for (size_t k = 0; k < typed.size(); ++k) {
     const v1::FrameResult& a = typed[k];
     const v1::FrameResult& b = packed[k];
     ASSERT_EQ(b.frame_id(), a.frame_id());
     ASSERT_EQ(b.incomplete_size(), a.incomplete_size()) << a.frame_id();
+    for (int i = 0; i < a.incomplete_size(); ++i) {
+      const v1::IncompleteVehicle& ia = a.incomplete(i);
+      const v1::IncompleteVehicle& ib = b.incomplete(i);
+      ASSERT_EQ(ib.vehicle_id(), ia.vehicle_id());
+      ASSERT_EQ(ib.reason(), ia.reason());
+      ASSERT_EQ(ib.neighbour_ids_size(), kSlots);
+      for (int s = 0; s < kSlots; ++s) ASSERT_EQ(ib.neighbour_ids(s), ia.neighbour_ids(s));
+      ++incomplete_rows;
+    }
     ASSERT_EQ(b.predictions_size(), a.predictions_size()) << a.frame_id();
     for (int i = 0; i < a.predictions_size(); ++i) {
       const v1::VehiclePrediction& pa = a.predictions(i);
@@ -231,11 +247,12 @@ TEST_F(StreamE2e, PackedResultsCarryTheTypedAnswers) {
   }
   EXPECT_GT(model_rows, 100);
   EXPECT_GT(fallback_rows, 100);
+  EXPECT_GT(incomplete_rows, 100);
 
   v1::FrameResult broken = packed.back();
   broken.mutable_packed_predictions()->set_count(3);
   broken.mutable_packed_predictions()->set_vehicle_ids(std::string(8, '\0'));
-  const absl::Status s = api::UnpackFramePredictions(&broken);
+  const absl::Status s = api::UnpackFrameResult(&broken);
   EXPECT_THAT(s.message(), HasSubstr("packed_predictions.vehicle_ids holds 8 bytes; count 3"));
 }
 
