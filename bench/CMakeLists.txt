@@ -43,7 +43,7 @@ trajpred_target(wire_bench)
 
 # The floor under Predict's latency: a bare gRPC server answering a fixed trajectory.
 add_executable(floor_server floor_server.cc)
-target_link_libraries(floor_server PRIVATE trajpred_proto absl::synchronization)
+target_link_libraries(floor_server PRIVATE trajpred_proto absl::strings absl::synchronization)
 trajpred_target(floor_server)
 
 # What Abseil's deadlock detection costs a lock (Debian's Abseil keeps it on).
