@@ -2,11 +2,15 @@
 """The wire-form and call-path benchmark of docs/BENCHMARKS.md (## Wire forms and the call path),
 everything in one run: trajpred-server and bench/floor_server (a bare gRPC server answering a
 fixed trajectory) each on TCP loopback and on a Unix domain socket, driven by trajpred-load,
-beside trajpred-load --inprocess (the model and conversion alone) as the anchor. Prints a
-Markdown table; the raw JSON lines go to --out.
+beside trajpred-load --inprocess (the model and conversion alone) as the anchor, and a third
+floor_server that keeps each Predict busy --busy_us microseconds (a server whose only work is a
+model of that duration). Prints a Markdown table per run, then the TCP trajpred-server's own
+per-Predict times from its metrics (the forward pass, and the whole handler); the raw JSON lines
+go to --out.
 
   /usr/bin/python3 bench/wire_server_bench.py [--build build/release] [--duration 5] [--runs 2]
-      [--weights models/cnn_lstm_us101.safetensors] [--out /tmp/wire_server_bench.jsonl]
+      [--weights models/cnn_lstm_us101.safetensors] [--busy_us 25]
+      [--out /tmp/wire_server_bench.jsonl]
 """
 import argparse
 import json
@@ -15,6 +19,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import urllib.request
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -35,6 +40,7 @@ def main():
     ap.add_argument("--duration", type=float, default=5)
     ap.add_argument("--runs", type=int, default=2)
     ap.add_argument("--weights", default=os.path.join(ROOT, "models", "cnn_lstm_us101.safetensors"))
+    ap.add_argument("--busy_us", type=int, default=25)
     ap.add_argument("--out", default="/tmp/wire_server_bench.jsonl")
     args = ap.parse_args()
     work = tempfile.mkdtemp(prefix="trajpred_wire_")
@@ -47,10 +53,11 @@ def main():
         ports = os.path.join(work, "ports")
         procs.append(subprocess.Popen(
             [server_bin, "--model", f"m={args.weights}", "--address", "127.0.0.1:0",
-             "--metrics_address", "", "--port_file", ports],
+             "--metrics_address", "127.0.0.1:0", "--port_file", ports],
             stderr=open(os.path.join(work, "server.log"), "w")))
         wait_for(lambda: os.path.exists(ports), procs[-1], "trajpred-server")
-        tcp = f"127.0.0.1:{open(ports).read().split()[0]}"
+        port, metrics_port = open(ports).read().split()[:2]
+        tcp = f"127.0.0.1:{port}"
         uds = f"unix:{work}/trajpred.sock"
         uports = os.path.join(work, "uports")
         procs.append(subprocess.Popen(
@@ -59,8 +66,10 @@ def main():
         wait_for(lambda: os.path.exists(uports), procs[-1], "trajpred-server on unix:")
         floor_tcp = "127.0.0.1:50871"
         floor_uds = f"unix:{work}/floor.sock"
-        for address in (floor_tcp, floor_uds):
-            procs.append(subprocess.Popen([floor_bin, address], stdout=subprocess.PIPE,
+        floor_busy = "127.0.0.1:50872"
+        for command in ([floor_tcp], [floor_uds], [floor_busy, str(args.busy_us)]):
+            address = command[0]
+            procs.append(subprocess.Popen([floor_bin] + command, stdout=subprocess.PIPE,
                                           stderr=subprocess.STDOUT))
             proc = procs[-1]
             wait_for(lambda: proc.stdout.readline(), proc, "floor_server " + address)
@@ -78,6 +87,9 @@ def main():
             cases.append((f"Predict c=1 floor_server {name}",
                           ["--target", floor_tcp if name == "TCP" else floor_uds,
                            "--concurrency=1"]))
+            if name == "TCP":
+                cases.append((f"Predict c=1 floor_server TCP, {args.busy_us} µs busy per call",
+                              ["--target", floor_busy, "--concurrency=1"]))
             for wire in ("typed", "packed"):
                 cases.append((f"Predict c=1 trajpred-server {name}, {wire}",
                               ["--target", target, "--concurrency=1", f"--wire={wire}"]))
@@ -97,11 +109,30 @@ def main():
                     lat = j["latency_us"]
                     print(f"| {what} | {j['scenes_per_s']:.0f} | {j['calls_per_s']:.1f} | "
                           f"{lat['p50']:.0f} | {lat['p90']:.0f} | {lat['p99']:.0f} |", flush=True)
+                compute, handler = predict_stage_means(metrics_port)
+                print(f"\ntrajpred-server TCP, its own means per Predict so far: forward pass "
+                      f"{compute:.1f} µs, whole handler {handler:.1f} µs", flush=True)
     finally:
         for p in procs:
             p.terminate()
         for p in procs:
             p.wait()
+
+
+def predict_stage_means(metrics_port):
+    """Mean µs per Predict of the stages `compute` and `total` from the server's histograms."""
+    text = urllib.request.urlopen(f"http://127.0.0.1:{metrics_port}/metrics", timeout=10).read()
+    sums = {}
+    for line in text.decode().splitlines():
+        for stage in ("compute", "total"):
+            for kind in ("sum", "count"):
+                key = (f'trajpred_request_latency_seconds_{kind}{{method="Predict",'
+                       f'stage="{stage}"}}')
+                if line.startswith(key + " "):
+                    sums[(stage, kind)] = float(line.split()[-1])
+    mean = [1e6 * sums[(stage, "sum")] / max(sums[(stage, "count")], 1)
+            for stage in ("compute", "total")]
+    return mean[0], mean[1]
 
 
 if __name__ == "__main__":
