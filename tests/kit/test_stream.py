@@ -105,6 +105,36 @@ def test_packed_frames_and_results_carry_the_typed_forms_values(server, ngsim_cs
     assert got[-1].error.details == want[-1].error.details
 
 
+def test_malformed_packed_results_are_named():
+    """The client's decoding of packed answers checks every length and index it relies on."""
+    from trajpred_client import client as impl
+    from trajpred_client._proto.trajpred.v1 import stream_pb2
+
+    def decoded(**fields):
+        return impl._frame_result(stream_pb2.FrameResult(frame_id=7, **fields))
+
+    ids = np.array([3, 5], dtype="<i4").tobytes()
+    neighbours = np.full((2, 9), -1, dtype="<i4").tobytes()
+    good = stream_pb2.PackedIncomplete(count=2, vehicle_ids=ids, neighbour_ids=neighbours,
+                                       reason_index=np.array([0, 0], dtype="<i4").tobytes(),
+                                       reasons=["slot 5 (ego) is empty"])
+    assert decoded(packed_incomplete=good).incomplete == {3: "slot 5 (ego) is empty",
+                                                          5: "slot 5 (ego) is empty"}
+    short = stream_pb2.PackedIncomplete()
+    short.CopyFrom(good)
+    short.neighbour_ids = neighbours[:-1]
+    with pytest.raises(tc.TrajpredError, match="frame 7: packed_incomplete.neighbour_ids holds 71"):
+        decoded(packed_incomplete=short)
+    out_of_range = stream_pb2.PackedIncomplete()
+    out_of_range.CopyFrom(good)
+    out_of_range.reason_index = np.array([0, 1], dtype="<i4").tobytes()
+    with pytest.raises(tc.TrajpredError, match="reason_index holds 0..1; reasons holds 1"):
+        decoded(packed_incomplete=out_of_range)
+    with pytest.raises(tc.TrajpredError, match="packed_predictions.futures holds 0 bytes"):
+        decoded(packed_predictions=stream_pb2.PackedPredictions(
+            count=1, vehicle_ids=ids[:4], neighbour_ids=neighbours[:36], fallback=b"\0"))
+
+
 def test_bad_config_ends_the_stream(server):
     frames = [(1, 0, [(1, 1, 0.0, 0.0)])]
     with tc.Client(server.target) as client:
