@@ -112,11 +112,11 @@ AnswerBytes BytesOf(const v1::FrameResult& r) {
                                 size);
   };
   AnswerBytes b;
-  b.total = static_cast<int64_t>(r.ByteSizeLong());
-  for (const v1::VehiclePrediction& p : r.predictions()) b.predictions += field(p.ByteSizeLong());
-  for (const v1::IncompleteVehicle& v : r.incomplete()) b.incomplete += field(v.ByteSizeLong());
-  if (r.has_packed_predictions()) b.predictions += field(r.packed_predictions().ByteSizeLong());
-  if (r.has_packed_incomplete()) b.incomplete += field(r.packed_incomplete().ByteSizeLong());
+  b.total = static_cast<int64_t>(r.ByteSizeLong());  // also caches every part's size, read below
+  for (const v1::VehiclePrediction& p : r.predictions()) b.predictions += field(p.GetCachedSize());
+  for (const v1::IncompleteVehicle& v : r.incomplete()) b.incomplete += field(v.GetCachedSize());
+  if (r.has_packed_predictions()) b.predictions += field(r.packed_predictions().GetCachedSize());
+  if (r.has_packed_incomplete()) b.incomplete += field(r.packed_incomplete().GetCachedSize());
   return b;
 }
 

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <initializer_list>
+#include <string>
 
 #include "absl/strings/str_cat.h"
 #include "model/core/scene_layout.h"
@@ -65,6 +67,44 @@ int32_t LoadInt32(const char* p) {
 void StoreInt32(int32_t value, char* p) {
   uint32_t bits = static_cast<uint32_t>(value);
   for (int i = 0; i < 4; ++i, bits >>= 8) p[i] = static_cast<char>(bits & 0xff);
+}
+
+// Appends `n` values to a little-endian int32 array.
+void AppendInt32s(const int32_t* values, int n, std::string* out) {
+  const size_t at = out->size();
+  out->resize(at + static_cast<size_t>(n) * sizeof(int32_t));
+  for (int i = 0; i < n; ++i) StoreInt32(values[i], out->data() + at + i * sizeof(int32_t));
+}
+
+// Row `row` of a little-endian int32 array of kSlots columns (neighbour ids), into `out`.
+void AddNeighbourRow(const std::string& ids, int64_t row,
+                     google::protobuf::RepeatedField<int32_t>* out) {
+  out->Reserve(kSlots);
+  for (int s = 0; s < kSlots; ++s) {
+    out->Add(LoadInt32(ids.data() + (row * kSlots + s) * sizeof(int32_t)));
+  }
+}
+
+// One array of a packed message: `field` holds `bytes`, and each of its rows takes `row_bytes`.
+struct PackedArray {
+  absl::string_view field;
+  size_t bytes;
+  size_t row_bytes;
+};
+
+// INVALID_ARGUMENT naming `message`.field when `count` is negative or an array's length is not
+// `count` rows.
+absl::Status CheckPackedArrays(absl::string_view message, int64_t count,
+                               std::initializer_list<PackedArray> arrays) {
+  if (count < 0) return absl::InvalidArgumentError(absl::StrCat(message, ".count is ", count));
+  for (const PackedArray& a : arrays) {
+    if (a.bytes != static_cast<uint64_t>(count) * a.row_bytes) {
+      return absl::InvalidArgumentError(absl::StrCat(message, ".", a.field, " holds ", a.bytes,
+                                                     " bytes; count ", count, " needs ",
+                                                     static_cast<uint64_t>(count) * a.row_bytes));
+    }
+  }
+  return absl::OkStatus();
 }
 
 struct XY {
@@ -260,18 +300,12 @@ void UnpackFuture(const char* xy, trajpred::v1::Trajectory* out) {
 void AppendPackedPrediction(int32_t vehicle_id, const float* future, const EgoOrigin& origin,
                             const int32_t* neighbour_ids, bool fallback,
                             trajpred::v1::PackedPredictions* packed) {
-  std::string* ids = packed->mutable_vehicle_ids();
   std::string* futures = packed->mutable_futures();
-  std::string* neighbours = packed->mutable_neighbour_ids();
-  const size_t i = ids->size(), j = futures->size(), k = neighbours->size();
-  ids->resize(i + sizeof(int32_t));
+  const size_t j = futures->size();
   futures->resize(j + kPackedFutureBytes);
-  neighbours->resize(k + kSlots * sizeof(int32_t));
-  StoreInt32(vehicle_id, ids->data() + i);
   DecodePackedFuture(future, origin, futures->data() + j);
-  for (int s = 0; s < kSlots; ++s) {
-    StoreInt32(neighbour_ids[s], neighbours->data() + k + s * sizeof(int32_t));
-  }
+  AppendInt32s(&vehicle_id, 1, packed->mutable_vehicle_ids());
+  AppendInt32s(neighbour_ids, kSlots, packed->mutable_neighbour_ids());
   packed->mutable_fallback()->push_back(fallback ? 1 : 0);
   packed->set_count(packed->count() + 1);
 }
@@ -282,32 +316,21 @@ absl::Status UnpackPredictions(trajpred::v1::FrameResult* result) {
   if (!result->has_packed_predictions()) return absl::OkStatus();
   const trajpred::v1::PackedPredictions& packed = result->packed_predictions();
   const int64_t n = packed.count();
-  auto wrong = [&](absl::string_view field, size_t have, int64_t row_bytes) {
-    return absl::InvalidArgumentError(absl::StrCat("packed_predictions.", field, " holds ", have,
-                                                   " bytes; count ", n, " needs ", n * row_bytes));
-  };
-  if (n < 0) return absl::InvalidArgumentError(absl::StrCat("packed_predictions.count is ", n));
-  if (packed.vehicle_ids().size() != static_cast<uint64_t>(n) * sizeof(int32_t)) {
-    return wrong("vehicle_ids", packed.vehicle_ids().size(), sizeof(int32_t));
-  }
-  if (packed.futures().size() != static_cast<uint64_t>(n) * kPackedFutureBytes) {
-    return wrong("futures", packed.futures().size(), kPackedFutureBytes);
-  }
-  if (packed.neighbour_ids().size() != static_cast<uint64_t>(n) * kSlots * sizeof(int32_t)) {
-    return wrong("neighbour_ids", packed.neighbour_ids().size(), kSlots * sizeof(int32_t));
-  }
-  if (packed.fallback().size() != static_cast<uint64_t>(n)) {
-    return wrong("fallback", packed.fallback().size(), 1);
+  if (absl::Status s = CheckPackedArrays(
+          "packed_predictions", n,
+          {{"vehicle_ids", packed.vehicle_ids().size(), sizeof(int32_t)},
+           {"futures", packed.futures().size(), kPackedFutureBytes},
+           {"neighbour_ids", packed.neighbour_ids().size(), kSlots * sizeof(int32_t)},
+           {"fallback", packed.fallback().size(), 1}});
+      !s.ok()) {
+    return s;
   }
   result->mutable_predictions()->Reserve(static_cast<int>(n));
   for (int64_t r = 0; r < n; ++r) {
     trajpred::v1::VehiclePrediction* p = result->add_predictions();
     p->set_vehicle_id(LoadInt32(packed.vehicle_ids().data() + r * sizeof(int32_t)));
     UnpackFuture(packed.futures().data() + r * kPackedFutureBytes, p->mutable_future());
-    for (int s = 0; s < kSlots; ++s) {
-      p->add_neighbour_ids(
-          LoadInt32(packed.neighbour_ids().data() + (r * kSlots + s) * sizeof(int32_t)));
-    }
+    AddNeighbourRow(packed.neighbour_ids(), r, p->mutable_neighbour_ids());
     p->set_fallback(packed.fallback()[r] != 0);
     *p->mutable_model() = p->fallback() ? packed.fallback_model() : result->model();
   }
@@ -319,19 +342,13 @@ absl::Status UnpackIncomplete(trajpred::v1::FrameResult* result) {
   if (!result->has_packed_incomplete()) return absl::OkStatus();
   const trajpred::v1::PackedIncomplete& packed = result->packed_incomplete();
   const int64_t n = packed.count();
-  auto wrong = [&](absl::string_view field, size_t have, int64_t row_bytes) {
-    return absl::InvalidArgumentError(absl::StrCat("packed_incomplete.", field, " holds ", have,
-                                                   " bytes; count ", n, " needs ", n * row_bytes));
-  };
-  if (n < 0) return absl::InvalidArgumentError(absl::StrCat("packed_incomplete.count is ", n));
-  if (packed.vehicle_ids().size() != static_cast<uint64_t>(n) * sizeof(int32_t)) {
-    return wrong("vehicle_ids", packed.vehicle_ids().size(), sizeof(int32_t));
-  }
-  if (packed.neighbour_ids().size() != static_cast<uint64_t>(n) * kSlots * sizeof(int32_t)) {
-    return wrong("neighbour_ids", packed.neighbour_ids().size(), kSlots * sizeof(int32_t));
-  }
-  if (packed.reason_index().size() != static_cast<uint64_t>(n) * sizeof(int32_t)) {
-    return wrong("reason_index", packed.reason_index().size(), sizeof(int32_t));
+  if (absl::Status s = CheckPackedArrays(
+          "packed_incomplete", n,
+          {{"vehicle_ids", packed.vehicle_ids().size(), sizeof(int32_t)},
+           {"neighbour_ids", packed.neighbour_ids().size(), kSlots * sizeof(int32_t)},
+           {"reason_index", packed.reason_index().size(), sizeof(int32_t)}});
+      !s.ok()) {
+    return s;
   }
   for (int64_t r = 0; r < n; ++r) {
     const int32_t k = LoadInt32(packed.reason_index().data() + r * sizeof(int32_t));
@@ -345,10 +362,7 @@ absl::Status UnpackIncomplete(trajpred::v1::FrameResult* result) {
     trajpred::v1::IncompleteVehicle* v = result->add_incomplete();
     v->set_vehicle_id(LoadInt32(packed.vehicle_ids().data() + r * sizeof(int32_t)));
     v->set_reason(packed.reasons(LoadInt32(packed.reason_index().data() + r * sizeof(int32_t))));
-    for (int s = 0; s < kSlots; ++s) {
-      v->add_neighbour_ids(
-          LoadInt32(packed.neighbour_ids().data() + (r * kSlots + s) * sizeof(int32_t)));
-    }
+    AddNeighbourRow(packed.neighbour_ids(), r, v->mutable_neighbour_ids());
   }
   result->clear_packed_incomplete();
   return absl::OkStatus();
@@ -367,18 +381,9 @@ void PackedIncompleteWriter::Append(int32_t vehicle_id, const int32_t* neighbour
     stored->assign(reason.data(), reason.size());
     index_of_.emplace(*stored, reason_index);  // keyed on the stored text, which stays put
   }
-  std::string* ids = out_->mutable_vehicle_ids();
-  std::string* neighbours = out_->mutable_neighbour_ids();
-  std::string* index = out_->mutable_reason_index();
-  const size_t i = ids->size(), k = neighbours->size();
-  ids->resize(i + sizeof(int32_t));
-  neighbours->resize(k + kSlots * sizeof(int32_t));
-  index->resize(i + sizeof(int32_t));
-  StoreInt32(vehicle_id, ids->data() + i);
-  for (int s = 0; s < kSlots; ++s) {
-    StoreInt32(neighbour_ids[s], neighbours->data() + k + s * sizeof(int32_t));
-  }
-  StoreInt32(reason_index, index->data() + i);
+  AppendInt32s(&vehicle_id, 1, out_->mutable_vehicle_ids());
+  AppendInt32s(neighbour_ids, kSlots, out_->mutable_neighbour_ids());
+  AppendInt32s(&reason_index, 1, out_->mutable_reason_index());
   out_->set_count(out_->count() + 1);
 }
 

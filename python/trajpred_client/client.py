@@ -382,17 +382,22 @@ def _model_info(m):
                      m.last_reload_error, m.last_reload_error_unix_ms)
 
 
+def _check_packed(r, message, n, arrays):
+    """Raises naming `message`.field when an array (bytes, bytes per row) is not n rows long."""
+    for name, (data, row) in arrays.items():
+        if n < 0 or len(data) != n * row:
+            raise errors.TrajpredError(
+                f"frame {r.frame_id}: {message}.{name} holds {len(data)} bytes, count "
+                f"{n} needs {max(n, 0) * row}")
+
+
 def _packed_predictions(r):
     """FrameResult.packed_predictions (StreamConfig.packed_results) by vehicle id."""
     packed = r.packed_predictions
     n = packed.count
-    sizes = {"vehicle_ids": (packed.vehicle_ids, 4), "futures": (packed.futures, 10 * 2 * 8),
-             "neighbour_ids": (packed.neighbour_ids, 9 * 4), "fallback": (packed.fallback, 1)}
-    for name, (data, row) in sizes.items():
-        if n < 0 or len(data) != n * row:
-            raise errors.TrajpredError(
-                f"frame {r.frame_id}: packed_predictions.{name} holds {len(data)} bytes, count "
-                f"{n} needs {max(n, 0) * row}")
+    _check_packed(r, "packed_predictions", n, {
+        "vehicle_ids": (packed.vehicle_ids, 4), "futures": (packed.futures, 10 * 2 * 8),
+        "neighbour_ids": (packed.neighbour_ids, 9 * 4), "fallback": (packed.fallback, 1)})
     ids = np.frombuffer(packed.vehicle_ids, dtype="<i4")
     futures = np.frombuffer(packed.futures, dtype=_LE_F64).reshape((n,) + FUTURE_SHAPE).copy()
     neighbours = np.frombuffer(packed.neighbour_ids, dtype="<i4").reshape(n, 9)
@@ -407,13 +412,9 @@ def _packed_incomplete(r):
     """FrameResult.packed_incomplete (StreamConfig.packed_incomplete): vehicle id -> reason."""
     packed = r.packed_incomplete
     n = packed.count
-    sizes = {"vehicle_ids": (packed.vehicle_ids, 4), "neighbour_ids": (packed.neighbour_ids, 9 * 4),
-             "reason_index": (packed.reason_index, 4)}
-    for name, (data, row) in sizes.items():
-        if n < 0 or len(data) != n * row:
-            raise errors.TrajpredError(
-                f"frame {r.frame_id}: packed_incomplete.{name} holds {len(data)} bytes, count "
-                f"{n} needs {max(n, 0) * row}")
+    _check_packed(r, "packed_incomplete", n, {
+        "vehicle_ids": (packed.vehicle_ids, 4), "neighbour_ids": (packed.neighbour_ids, 9 * 4),
+        "reason_index": (packed.reason_index, 4)})
     ids = np.frombuffer(packed.vehicle_ids, dtype="<i4")
     index = np.frombuffer(packed.reason_index, dtype="<i4")
     if n and (index.min() < 0 or index.max() >= len(packed.reasons)):

@@ -37,6 +37,12 @@ using Stream = grpc::ClientReaderWriter<v1::StreamRequest, v1::FrameResult>;
 const char kChunk[] = TRAJPRED_SHARED_DATA_DIR "/ngsim/us101-0750am-0805am-first65535.csv";
 constexpr int32_t kLastCompleteFrame = 540;  // the chunk's scene is complete up to here
 
+absl::StatusOr<NgsimFile> ReadChunk() {
+  absl::StatusOr<std::string> bytes = ReadFileBytes(kChunk);
+  if (!bytes.ok()) return bytes.status();
+  return ParseNgsim(kChunk, *bytes, {});
+}
+
 class StreamE2e : public ::testing::Test {
  protected:
   void StartServer(std::vector<std::string> extra = {}) {
@@ -90,9 +96,7 @@ v1::SceneFrame Traffic(int64_t frame_id, int64_t time_us) {
 TEST_F(StreamE2e, SharedChunkMatchesTheOfflinePiecesThroughTheSameModel) {
   if (!std::filesystem::exists(kChunk))
     GTEST_SKIP() << "the shared NGSIM chunk is absent: " << kChunk;
-  absl::StatusOr<std::string> bytes = ReadFileBytes(kChunk);
-  ASSERT_TRUE(bytes.ok()) << bytes.status();
-  absl::StatusOr<NgsimFile> file = ParseNgsim(kChunk, *bytes, {});
+  absl::StatusOr<NgsimFile> file = ReadChunk();
   ASSERT_TRUE(file.ok()) << file.status();
   ASSERT_EQ(file->recordings.size(), 1u);
   const NgsimRecording& rec = file->recordings.front();
@@ -169,9 +173,7 @@ TEST_F(StreamE2e, SharedChunkMatchesTheOfflinePiecesThroughTheSameModel) {
 TEST_F(StreamE2e, PackedResultsCarryTheTypedAnswers) {
   if (!std::filesystem::exists(kChunk))
     GTEST_SKIP() << "the shared NGSIM chunk is absent: " << kChunk;
-  absl::StatusOr<std::string> bytes = ReadFileBytes(kChunk);
-  ASSERT_TRUE(bytes.ok()) << bytes.status();
-  absl::StatusOr<NgsimFile> file = ParseNgsim(kChunk, *bytes, {});
+  absl::StatusOr<NgsimFile> file = ReadChunk();
   ASSERT_TRUE(file.ok()) << file.status();
   const NgsimRecording& rec = file->recordings.front();
   const FrameIndex frames(rec);
