@@ -15,6 +15,8 @@ option(TRAJPRED_BUILD_BENCH "Build the benchmarks" ON)
 option(TRAJPRED_WITH_SERVER "Build the gRPC server and clients" ON)
 set(TRAJPRED_SANITIZE "" CACHE STRING "Sanitizers to build with: '', 'address,undefined' or 'thread'")
 option(TRAJPRED_FUZZ "Build the libFuzzer targets of tests/fuzz (clang, with TRAJPRED_SANITIZE=address,undefined)" OFF)
+set(TRAJPRED_SHARED_DATA_DIR ${PROJECT_SOURCE_DIR}/../shared/data CACHE PATH
+    "Where the shared NGSIM chunk lives, for the tests and benchmarks that read it (the tests skip, saying so, when it is absent)")
 
 # Our own code is warning-free; third-party headers are included as SYSTEM.
 # GCC 12 reports -Wmaybe-uninitialized inside its own AVX-512 intrinsics headers when Eigen's
@@ -59,8 +61,8 @@ if(NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
 endif()
 find_package(Python3 COMPONENTS Interpreter)
 
-# A helper that applies the project's warning flags to one of our targets.
-function(trajpred_target target)
+# Applies the project's warning flags to one of our targets.
+function(trajpred_apply_warnings target)
   target_compile_options(${target} PRIVATE ${TRAJPRED_WARNINGS})
 endfunction()
 
@@ -69,13 +71,10 @@ add_subdirectory(model)
 add_subdirectory(train)
 if(TRAJPRED_WITH_SERVER)
   add_subdirectory(proto)
-  foreach(dir server client)
-    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
-      add_subdirectory(${dir})
-    endif()
-  endforeach()
+  add_subdirectory(server)
+  add_subdirectory(client)
 endif()
-if(TRAJPRED_BUILD_BENCH AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
+if(TRAJPRED_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
 endif()

@@ -7,7 +7,9 @@
 // Benchmarks are named single/ARCH/PATH and batch/ARCH/PATH/BATCH, PATH being one of the
 // packed kernels' instruction sets (baseline, avx2, avx512: those this CPU has) or `layer`, the
 // Eigen layer code the kernels replaced (constant_velocity, which has neither, is path `any`).
-// The set the server would use is the context entry trajpred_isa.
+// The set the server would use is the context entry trajpred_isa. For the architectures that
+// read neighbours, empty/single/ARCH/PATH/K and empty/batch/ARCH/PATH/K time the same with K
+// (0–8) empty neighbour slots in every scene (a batch of 256; kEmptyingOrder says which).
 //
 // With --trajpred_inputs, DIR/ARCH.default.safetensors and DIR/ARCH.scenes.f32 (written by
 // tests/reference/make_parity_case.py torch-models) are used, so that PyTorch runs on the same
@@ -17,7 +19,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <fstream>
 #include <map>
 #include <memory>
 #include <random>
@@ -48,6 +49,18 @@ namespace trajpred {
 namespace {
 
 constexpr int kPoolScenes = 1024;  // distinct scenes; batches cycle through them.
+constexpr int kEmptySlotsBatch = 256;
+
+// The first K of these slots are empty in the empty/ benchmarks: the left lane, then the right
+// lane, then the own lane's following and preceding vehicles (the whole left lane is the most
+// common gap on the US-101 chunk, next to the median).
+constexpr int kEmptyingOrder[kSlots - 1] = {0, 1, 2, 6, 7, 8, 3, 5};
+
+SlotMask WithEmptySlots(int k) {
+  SlotMask mask = kAllSlots;
+  for (int i = 0; i < k; ++i) mask &= static_cast<SlotMask>(~SlotBit(kEmptyingOrder[i]));
+  return mask;
+}
 
 struct Inputs {
   ModelParams<float> params;
@@ -69,8 +82,11 @@ std::string InputsDir() { return absl::GetFlag(FLAGS_trajpred_inputs); }
 }
 
 std::vector<float> PoolFromFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // More scenes than the pool holds would never be used.
+  absl::StatusOr<std::string> read =
+      ReadFileBytes(path, int64_t{kPoolScenes} * kSceneFloats * sizeof(float));
+  if (!read.ok()) Die(std::string(read.status().message()));
+  const std::string& bytes = *read;
   const size_t n = bytes.size() / (kSceneFloats * sizeof(float));
   if (n == 0 || bytes.size() != n * kSceneFloats * sizeof(float)) {
     Die(absl::StrCat(path, ": not a whole number of scenes (", bytes.size(), " bytes)"));
@@ -162,10 +178,12 @@ std::vector<Path> SelectedPaths() {
   return paths;
 }
 
-// One scene per call; besides the mean, the median and 99th percentile of the calls.
-void BM_SingleScene(benchmark::State& state, Architecture arch, const Path& path) {
+// One scene per call; besides the mean, the median and 99th percentile of the calls. With
+// `empty_slots` ≥ 0, the scene has that many empty neighbour slots (WithEmptySlots).
+void BM_SingleScene(benchmark::State& state, Architecture arch, const Path& path, int empty_slots) {
   const Inputs& in = InputsFor(arch);
   const std::shared_ptr<const Predictor> predictor = PredictorFor(arch, path);
+  const std::vector<SlotMask> mask(empty_slots < 0 ? 0 : 1, WithEmptySlots(empty_slots));
   std::vector<float> future(kFutureFloats);
   std::vector<double> micros;
   micros.reserve(1 << 20);
@@ -173,7 +191,7 @@ void BM_SingleScene(benchmark::State& state, Architecture arch, const Path& path
   for (auto _ : state) {
     absl::Span<const float> scene(in.scenes.data() + next * kSceneFloats, kSceneFloats);
     const auto start = std::chrono::steady_clock::now();
-    benchmark::DoNotOptimize(predictor->Predict(scene, absl::MakeSpan(future)));
+    benchmark::DoNotOptimize(predictor->Predict(scene, mask, absl::MakeSpan(future)));
     const auto end = std::chrono::steady_clock::now();
     benchmark::ClobberMemory();
     if (micros.size() < micros.capacity()) {
@@ -189,11 +207,13 @@ void BM_SingleScene(benchmark::State& state, Architecture arch, const Path& path
   state.SetItemsProcessed(state.iterations());
 }
 
-// `batch` scenes per call, as matrix–matrix products; items_per_second is scenes/s.
-void BM_Batch(benchmark::State& state, Architecture arch, const Path& path) {
+// `batch` scenes per call, as matrix–matrix products; items_per_second is scenes/s. With
+// `empty_slots` ≥ 0, every scene has that many empty neighbour slots (WithEmptySlots).
+void BM_Batch(benchmark::State& state, Architecture arch, const Path& path, int batch,
+              int empty_slots) {
   const Inputs& in = InputsFor(arch);
   const std::shared_ptr<const Predictor> predictor = PredictorFor(arch, path);
-  const int batch = static_cast<int>(state.range(0));
+  const std::vector<SlotMask> masks(empty_slots < 0 ? 0 : batch, WithEmptySlots(empty_slots));
   std::vector<float> futures(static_cast<size_t>(batch) * kFutureFloats);
   int next = 0;
   for (auto _ : state) {
@@ -201,7 +221,7 @@ void BM_Batch(benchmark::State& state, Architecture arch, const Path& path) {
     if (next + batch > kPoolScenes) next = 0;
     absl::Span<const float> scenes(in.scenes.data() + static_cast<size_t>(next) * kSceneFloats,
                                    static_cast<size_t>(batch) * kSceneFloats);
-    benchmark::DoNotOptimize(predictor->Predict(scenes, absl::MakeSpan(futures)));
+    benchmark::DoNotOptimize(predictor->Predict(scenes, masks, absl::MakeSpan(futures)));
     benchmark::ClobberMemory();
     next += batch;
   }
@@ -217,15 +237,30 @@ void RegisterAll() {
       const bool weights = TraitsOf(arch).has_weights;
       if (!weights && &path != &paths.front()) continue;
       const std::string suffix = "/" + (weights ? path.name : std::string("any"));
-      benchmark::RegisterBenchmark(("single/" + name + suffix).c_str(), BM_SingleScene, arch, path)
+      benchmark::RegisterBenchmark(("single/" + name + suffix).c_str(), BM_SingleScene, arch, path,
+                                   -1)
           ->Unit(benchmark::kMicrosecond);
-      benchmark::RegisterBenchmark(("batch/" + name + suffix).c_str(), BM_Batch, arch, path)
-          ->Arg(1)
-          ->Arg(8)
-          ->Arg(64)
-          ->Arg(256)
-          ->Arg(1024)
-          ->Unit(benchmark::kMicrosecond);
+      for (int batch : {1, 8, 64, 256, 1024}) {
+        benchmark::RegisterBenchmark(
+            ("batch/" + name + suffix + "/" + std::to_string(batch)).c_str(), BM_Batch, arch, path,
+            batch, -1)
+            ->Unit(benchmark::kMicrosecond);
+      }
+    }
+  }
+  for (Architecture arch : AllArchitectures()) {
+    if (!TraitsOf(arch).encodes_all_slots) continue;  // the others read the ego alone
+    const std::string name(ArchitectureName(arch));
+    for (const Path& path : paths) {
+      for (int k = 0; k < kSlots; ++k) {
+        const std::string suffix = "/" + name + "/" + path.name + "/" + std::to_string(k);
+        benchmark::RegisterBenchmark(("empty/single" + suffix).c_str(), BM_SingleScene, arch, path,
+                                     k)
+            ->Unit(benchmark::kMicrosecond);
+        benchmark::RegisterBenchmark(("empty/batch" + suffix).c_str(), BM_Batch, arch, path,
+                                     kEmptySlotsBatch, k)
+            ->Unit(benchmark::kMicrosecond);
+      }
     }
   }
 }

@@ -13,11 +13,11 @@
 #include <string>
 
 #include "absl/strings/str_format.h"
-#include "util/file_io.h"
+#include "model/dataset/dataset_builder.h"
 #include "model/dataset/dataset_file.h"
-#include "model/ngsim/dataset_builder.h"
-#include "model/ngsim/ngsim_reader.h"
-#include "model/ngsim/pieces.h"
+#include "model/dataset/pieces.h"
+#include "model/tracks/ngsim_reader.h"
+#include "util/file_io.h"
 
 namespace trajpred {
 namespace {
@@ -82,7 +82,7 @@ const std::string kChunk =
 void ParseBench(benchmark::State& state, const std::string& bytes, const std::string& name) {
   int64_t rows = 0;
   for (auto _ : state) {
-    absl::StatusOr<NgsimFile> file = ParseNgsim(name, bytes, {});
+    absl::StatusOr<TrackFile> file = ParseNgsim(name, bytes, {});
     if (!file.ok()) {
       state.SkipWithError(std::string(file.status().message()).c_str());
       return;
@@ -114,7 +114,7 @@ void BM_ReadSyntheticFile(benchmark::State& state) {
   int64_t rows = 0;
   for (auto _ : state) {
     absl::StatusOr<std::string> bytes = ReadFileBytes(path);
-    absl::StatusOr<NgsimFile> file = ParseNgsim(path, *bytes, {});
+    absl::StatusOr<TrackFile> file = ParseNgsim(path, *bytes, {});
     rows += file->report.rows_accepted;
   }
   state.counters["rows/s"] =
@@ -132,15 +132,15 @@ void BM_ParseSharedChunk(benchmark::State& state) {
 }
 BENCHMARK(BM_ParseSharedChunk)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-const NgsimRecording& SyntheticRecording() {
-  static const NgsimFile* file =
-      new NgsimFile(*ParseNgsim("synthetic.csv", *ReadFileBytes(SyntheticPath()), {}));
+const Recording& SyntheticRecording() {
+  static const TrackFile* file =
+      new TrackFile(*ParseNgsim("synthetic.csv", *ReadFileBytes(SyntheticPath()), {}));
   return file->recordings[0];
 }
 
 // One neighbour search in a frame of the synthetic road (~110 vehicles).
 void BM_FindNeighbours(benchmark::State& state) {
-  const NgsimRecording& rec = SyntheticRecording();
+  const Recording& rec = SyntheticRecording();
   static const FrameIndex* frames = new FrameIndex(rec);
   const int32_t frame = 4500;
   absl::Span<const VehicleState> vehicles = frames->at(frame);
@@ -156,7 +156,7 @@ BENCHMARK(BM_FindNeighbours);
 
 // Every vehicle as ego, stride as given: pieces/s including the frame index.
 void BM_ExtractEveryVehicle(benchmark::State& state) {
-  const NgsimRecording& rec = SyntheticRecording();
+  const Recording& rec = SyntheticRecording();
   PieceOptions o;
   o.egos = EgoMode::kEveryVehicle;
   o.stride = static_cast<int32_t>(state.range(0));
@@ -165,7 +165,7 @@ void BM_ExtractEveryVehicle(benchmark::State& state) {
   for (auto _ : state) {
     FrameIndex frames(rec);
     std::vector<Ego> egos;
-    for (const NgsimTrack& t : rec.tracks) egos.push_back({&t, -1});
+    for (const Track& t : rec.tracks) egos.push_back({&t, -1});
     Dataset d;
     PieceStats stats;
     ExtractPieces(rec, frames, egos, o, 0, 0, &d, &stats, nullptr);

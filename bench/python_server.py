@@ -2,7 +2,7 @@
 """The baseline a researcher would deploy: a Python gRPC server (python3-grpcio) serving
 trajpred.v1.TrajectoryPredictor's Predict and BatchPredict with the PyTorch reference model
 (tests/reference/trajpred_ref.py), doing the same metres -> ego-centred feet -> metres conversion
-as trajpred-server. Used by bench/server_bench.sh for the comparison in docs/BENCHMARKS.md.
+as trajpred-server. Used by bench/server_bench.py for the comparison in docs/BENCHMARKS.md.
 
   /usr/bin/python3 bench/python_server.py --weights FILE --address 127.0.0.1:50061 [--workers 8]
 """

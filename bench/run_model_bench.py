@@ -39,7 +39,7 @@ def run_cpp(bench, inputs, min_time, archs):
 
     Paths: "served" (the packed kernels of the set this CPU selects) and "layer" (the Eigen
     layer code they replaced, the anchor inside trajpred)."""
-    pattern = "/(" + "|".join(archs) + ")/"
+    pattern = "^(single|batch)/(" + "|".join(archs) + ")/"
     out = json.loads(subprocess.run(
         [bench, f"--trajpred_inputs={inputs}", f"--benchmark_min_time={min_time}",
          f"--benchmark_filter={pattern}", "--benchmark_format=json",

@@ -17,19 +17,10 @@ import subprocess
 import sys
 import tempfile
 import threading
-import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-
-def wait_port(path, proc, what):
-    for _ in range(600):
-        if os.path.exists(path):
-            return int(open(path).read().split()[0])
-        if proc.poll() is not None:
-            sys.exit(f"{what} exited at start")
-        time.sleep(0.05)
-    sys.exit(f"{what} did not start")
+sys.path.insert(0, os.path.join(ROOT, "tests", "harness"))
+from child_server import ChildServer, trajpred_server  # noqa: E402
 
 
 def main():
@@ -56,30 +47,22 @@ def main():
     served = os.path.join(work, "served.safetensors")
     shutil.copy(weights, served)
 
-    procs = []
-    ports = os.path.join(work, "ports")
-    procs.append(subprocess.Popen([server_bin, "--model", f"m={served}", "--address", "127.0.0.1:0",
-                                   "--metrics_address", "", "--port_file", ports,
-                                   "--reload_interval", "200ms"],
-                                  stderr=open(os.path.join(work, "server.log"), "w")))
-    cpp = f"127.0.0.1:{wait_port(ports, procs[-1], 'trajpred-server')}"
+    servers = [trajpred_server(server_bin, work, "--model", f"m={served}", "--metrics_address=",
+                               "--reload_interval", "200ms")]
+    cpp = servers[-1].target
     # Two variants for the defaults' measurements: no inline compute, and a batching delay.
     variants = {}
     for name, flags in (("noinline", ["--inline_when_idle=false"]),
                         ("delay200", ["--max_delay", "200us"])):
-        vports = os.path.join(work, f"ports_{name}")
-        procs.append(subprocess.Popen([server_bin, "--model", f"m={weights}", "--address", "127.0.0.1:0",
-                                       "--metrics_address", "", "--port_file", vports, *flags],
-                                      stderr=open(os.path.join(work, f"server_{name}.log"), "w")))
-        variants[name] = f"127.0.0.1:{wait_port(vports, procs[-1], 'trajpred-server ' + name)}"
+        servers.append(trajpred_server(server_bin, work, "--model", f"m={weights}",
+                                       "--metrics_address=", *flags, name=f"server_{name}"))
+        variants[name] = servers[-1].target
     py = None
     if not args.skip_python:
-        pyports = os.path.join(work, "pyports")
-        procs.append(subprocess.Popen([sys.executable, os.path.join(ROOT, "bench", "python_server.py"),
-                                       "--weights", weights, "--address", "127.0.0.1:0",
-                                       "--port_file", pyports],
-                                      stderr=open(os.path.join(work, "python.log"), "w")))
-        py = f"127.0.0.1:{wait_port(pyports, procs[-1], 'python_server.py')}"
+        servers.append(ChildServer([sys.executable, os.path.join(ROOT, "bench", "python_server.py"),
+                                    "--weights", weights, "--address", "127.0.0.1:0"], work,
+                                   name="python"))
+        py = servers[-1].target
 
     rows = []
     out = open(args.out, "w")
@@ -142,9 +125,8 @@ def main():
         run("python+PyTorch BatchPredict(256) c=2", "--target", py, "--mode", "batch", "--batch",
             "256", "--concurrency", "2")
 
-    for p in procs:
-        p.terminate()
-        p.wait(timeout=30)
+    for s in servers:
+        s.stop()
     print("| run | scenes/s | calls/s | p50 µs | p90 µs | p99 µs | p99.9 µs | errors |")
     print("|---|---:|---:|---:|---:|---:|---:|---|")
     for r in rows:

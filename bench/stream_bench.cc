@@ -29,12 +29,12 @@
 #include "client/replay_frames.h"
 #include "grpcpp/grpcpp.h"
 #include "model/core/model_params.h"
-#include "model/ngsim/ngsim_reader.h"
-#include "model/ngsim/pieces.h"
+#include "model/tracks/frame_index.h"
+#include "model/tracks/ngsim_reader.h"
 #include "model/weights/model_file.h"
 #include "model/weights/safetensors.h"
 #include "server/server.h"
-#include "server/stream_tracks.h"
+#include "server/stream/stream_tracks.h"
 #include "trajpred/v1/stream.grpc.pb.h"
 #include "util/file_io.h"
 #include "util/flags.h"
@@ -252,9 +252,9 @@ int Run(int argc, char** argv) {
   }
   absl::StatusOr<std::string> bytes = ReadFileBytes(ngsim);
   if (!bytes.ok()) return Fail(std::string(bytes.status().message()));
-  absl::StatusOr<NgsimFile> file = ParseNgsim(ngsim, *bytes, {});
+  absl::StatusOr<TrackFile> file = ParseNgsim(ngsim, *bytes, {});
   if (!file.ok()) return Fail(std::string(file.status().message()));
-  const NgsimRecording& rec = file->recordings.front();
+  const Recording& rec = file->recordings.front();
   const FrameIndex index(rec);
   std::vector<std::string> ab = absl::StrSplit(frames_flag, '-');
   int32_t first = 0;

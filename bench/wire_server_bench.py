@@ -22,6 +22,8 @@ import time
 import urllib.request
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "tests", "harness"))
+from child_server import trajpred_server  # noqa: E402
 
 
 def wait_for(predicate, proc, what):
@@ -48,22 +50,13 @@ def main():
     server_bin = os.path.join(args.build, "server", "trajpred-server")
     floor_bin = os.path.join(args.build, "bench", "floor_server")
 
-    procs = []
+    servers, procs = [], []
     try:
-        ports = os.path.join(work, "ports")
-        procs.append(subprocess.Popen(
-            [server_bin, "--model", f"m={args.weights}", "--address", "127.0.0.1:0",
-             "--metrics_address", "127.0.0.1:0", "--port_file", ports],
-            stderr=open(os.path.join(work, "server.log"), "w")))
-        wait_for(lambda: os.path.exists(ports), procs[-1], "trajpred-server")
-        port, metrics_port = open(ports).read().split()[:2]
-        tcp = f"127.0.0.1:{port}"
+        servers.append(trajpred_server(server_bin, work, "--model", f"m={args.weights}"))
+        tcp, metrics_port = servers[-1].target, servers[-1].metrics_port
         uds = f"unix:{work}/trajpred.sock"
-        uports = os.path.join(work, "uports")
-        procs.append(subprocess.Popen(
-            [server_bin, "--model", f"m={args.weights}", "--address", uds, "--metrics_address",
-             "", "--port_file", uports], stderr=open(os.path.join(work, "server_uds.log"), "w")))
-        wait_for(lambda: os.path.exists(uports), procs[-1], "trajpred-server on unix:")
+        servers.append(trajpred_server(server_bin, work, "--model", f"m={args.weights}",
+                                       "--address", uds, "--metrics_address=", name="server_uds"))
         floor_tcp = "127.0.0.1:50871"
         floor_uds = f"unix:{work}/floor.sock"
         floor_busy = "127.0.0.1:50872"
@@ -117,6 +110,8 @@ def main():
             p.terminate()
         for p in procs:
             p.wait()
+        for s in servers:
+            s.stop()
 
 
 def predict_stage_means(metrics_port):

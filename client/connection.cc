@@ -8,7 +8,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "util/file_io.h"
+#include "util/flags.h"
 
 ABSL_FLAG(std::string, target, "127.0.0.1:50051",
           "server HOST:PORT, or any gRPC target URI: dns:///NAME:PORT (every address the name "
@@ -31,15 +31,6 @@ ABSL_FLAG(absl::Duration, timeout, absl::Seconds(10), "per-call deadline, e.g. 1
 
 namespace trajpred::client {
 namespace {
-
-// The contents of the file a flag names; the error names the flag.
-absl::StatusOr<std::string> ReadFlagFile(absl::string_view flag, const std::string& path) {
-  absl::StatusOr<std::string> bytes = ReadFileBytes(path);
-  if (!bytes.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat("--", flag, ": ", bytes.status().message()));
-  }
-  return bytes;
-}
 
 // Retries of a call that failed UNAVAILABLE (its replica died, drained or refused the
 // connection; the server computed nothing it kept). Five attempts is gRPC's cap; the backoff

@@ -2,9 +2,9 @@
 
 #include "absl/strings/str_cat.h"
 #include "model/dataset/dataset.h"
-#include "model/ngsim/ego_selection.h"
-#include "model/ngsim/ngsim_reader.h"
-#include "model/ngsim/pieces.h"
+#include "model/dataset/ego_selection.h"
+#include "model/dataset/pieces.h"
+#include "model/tracks/ngsim_reader.h"
 #include "model/weights/safetensors.h"
 #include "util/file_io.h"
 
@@ -14,12 +14,12 @@ absl::StatusOr<NgsimScene> SceneFromNgsim(const std::string& path, int32_t vehic
                                           int32_t frame, int period) {
   absl::StatusOr<std::string> bytes = ReadFileBytes(path);
   if (!bytes.ok()) return bytes.status();
-  absl::StatusOr<NgsimFile> file = ParseNgsim(path, *bytes, NgsimReadOptions());
+  absl::StatusOr<TrackFile> file = ParseNgsim(path, *bytes, NgsimReadOptions());
   if (!file.ok()) return file.status();
   for (int p = 0; p < static_cast<int>(file->recordings.size()); ++p) {
     if (period >= 0 && p != period) continue;
-    const NgsimRecording& recording = file->recordings[p];
-    const NgsimTrack* track = recording.FindTrack(vehicle_id);
+    const Recording& recording = file->recordings[p];
+    const Track* track = recording.FindTrack(vehicle_id);
     if (track == nullptr) continue;
     if (!track->has_frame(frame)) {
       return absl::InvalidArgumentError(absl::StrCat(path, ": vehicle ", vehicle_id,
@@ -47,7 +47,7 @@ absl::StatusOr<NgsimScene> SceneFromNgsim(const std::string& path, int32_t vehic
                                                      " at frame ", frame, ": ", why));
     }
     // Back from the pipeline's ego-centred feet to NGSIM's road frame, in metres.
-    const NgsimRow& now = recording.row(*track, frame);
+    const TrackRow& now = recording.row(*track, frame);
     NgsimScene out;
     out.period = p;
     for (int s = 0; s < kSlots; ++s) {

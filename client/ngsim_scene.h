@@ -1,6 +1,6 @@
 // A wire scene built from an NGSIM file for one vehicle at one frame, with the pipeline's own
-// code (model/ngsim: reader, neighbour search, piece extraction), and the vehicle's true future:
-// what `trajpred-client predict --ngsim` sends and compares against.
+// code (model/tracks, model/scene, model/dataset: reader, neighbour search, piece extraction),
+// and the vehicle's true future: what `trajpred-client predict --ngsim` sends and compares against.
 #ifndef TRAJPRED_CLIENT_NGSIM_SCENE_H_
 #define TRAJPRED_CLIENT_NGSIM_SCENE_H_
 

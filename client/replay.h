@@ -2,7 +2,8 @@
 // would (every vehicle of every frame, metres, 10 Hz) and reports RMSE at 1–5 s against the
 // file's own future, vehicles predicted per frame and per-frame latency percentiles, optionally
 // with a progress line and every prediction saved to a file (client/replay_predictions.h).
-// trajpred-client score: the same RMSE from such a file, offline.
+// trajpred-client score: the same RMSE from such a file, offline. Both are thin commands on the
+// replay library (client/replay_*.h): they read the flags into its options, call it, and print.
 #ifndef TRAJPRED_CLIENT_REPLAY_H_
 #define TRAJPRED_CLIENT_REPLAY_H_
 

@@ -1,7 +1,7 @@
 #include "client/replay_frames.h"
 
 #include "model/core/scene_layout.h"
-#include "proto/codec/scene_codec.h"
+#include "proto/codec/stream_codec.h"
 
 namespace trajpred::client {
 

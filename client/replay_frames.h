@@ -6,7 +6,7 @@
 
 #include <cstdint>
 
-#include "model/ngsim/pieces.h"
+#include "model/tracks/frame_index.h"
 #include "trajpred/v1/stream.pb.h"
 
 namespace trajpred::client {

@@ -9,7 +9,7 @@
 
 #include "absl/strings/string_view.h"
 #include "absl/types/span.h"
-#include "model/ngsim/ngsim_reader.h"
+#include "model/tracks/ngsim_reader.h"
 
 namespace trajpred::client {
 
@@ -21,7 +21,7 @@ class HorizonRmse {
   // A prediction made at `frame` for `vehicle`: 20 values x1, y1, …, x10, y10 in metres in the
   // recording's road frame, point k at t + 0.5·k s. Counted only when the recording holds the
   // vehicle at frame + 5 s (and `xy` has 20 values); returns whether it was counted.
-  bool Add(const NgsimRecording& rec, int64_t vehicle, int64_t frame, absl::Span<const double> xy);
+  bool Add(const Recording& rec, int64_t vehicle, int64_t frame, absl::Span<const double> xy);
   // A dataset piece's predicted future against its truth, both ego-centred feet (kFutureFloats).
   void AddPiece(const float* future, const float* truth);
 

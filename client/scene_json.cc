@@ -1,10 +1,10 @@
 #include "client/scene_json.h"
 
-#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "model/core/scene_layout.h"
+#include "util/file_io.h"
 
 namespace trajpred::client {
 namespace {
@@ -48,9 +48,9 @@ absl::StatusOr<trajpred::v1::Scene> SceneFromJson(const nlohmann::json& j,
 }  // namespace
 
 absl::StatusOr<std::vector<trajpred::v1::Scene>> ReadScenesJson(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return absl::NotFoundError(absl::StrCat("cannot open '", path, "'"));
-  nlohmann::json j = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  absl::StatusOr<std::string> text = ReadFileBytes(path, kMaxScenesJsonBytes);
+  if (!text.ok()) return text.status();
+  nlohmann::json j = nlohmann::json::parse(*text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) return absl::InvalidArgumentError(absl::StrCat(path, ": not valid JSON"));
   std::vector<trajpred::v1::Scene> scenes;
   if (j.is_object() && j.contains("scenes")) {

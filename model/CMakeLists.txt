@@ -19,16 +19,14 @@ target_include_directories(trajpred_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(trajpred_model
   PUBLIC trajpred_util Eigen3::Eigen absl::status absl::statusor absl::strings absl::str_format absl::span
   PRIVATE nlohmann_json::nlohmann_json OpenSSL::Crypto)
-trajpred_target(trajpred_model)
+trajpred_apply_warnings(trajpred_model)
 # The AVX2 and AVX-512 kernels, selected at run time (kernels/isa.h). Only these files get the
 # flags, and they share no inline code with the rest (kernels/forward_kernel.inc says why).
 set_source_files_properties(kernels/forward_avx2.cc PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
 set_source_files_properties(kernels/forward_avx512.cc PROPERTIES COMPILE_OPTIONS
   "-mavx512f;-mavx2;-mfma")
 
-# Further parts of the core (NGSIM reading, scenes, training) live in their own folders.
-foreach(dir dataset scene ngsim training)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
-    add_subdirectory(${dir})
-  endif()
+# Further parts of the core (recorded tracks, scenes, datasets, training) live in their own folders.
+foreach(dir dataset scene tracks training)
+  add_subdirectory(${dir})
 endforeach()

@@ -31,9 +31,11 @@ add_library(trajpred_proto ${generated_sources})
 target_include_directories(trajpred_proto SYSTEM PUBLIC ${generated_dir})
 target_link_libraries(trajpred_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
 
-# The wire codec: validation and the metres/caller-frame <-> ego-centred feet conversion, shared
-# by the server and the clients that compare against the model in-process.
-add_library(trajpred_api codec/scene_codec.cc)
+# The wire codec: validation and the metres/caller-frame <-> ego-centred feet conversion of
+# scenes, and the SceneStream's frames and results <-> the stream tracks' types (gRPC-free, in
+# server/stream), shared by the server and the clients.
+add_library(trajpred_api codec/scene_codec.cc codec/stream_codec.cc)
 target_include_directories(trajpred_api PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(trajpred_api PUBLIC trajpred_proto trajpred_model absl::strings absl::flat_hash_map)
-trajpred_target(trajpred_api)
+target_link_libraries(trajpred_api
+  PUBLIC trajpred_proto trajpred_model trajpred_stream_core absl::strings absl::flat_hash_map)
+trajpred_apply_warnings(trajpred_api)

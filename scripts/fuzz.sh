@@ -6,7 +6,7 @@
 #
 # --seconds N (or FUZZ_SECONDS=N): fuzzing time per target, default 40 (the whole stage, a cold
 # build included, then fits in 10 minutes on 2 cores). TARGETs: safetensors ngsim dataset
-# checkpoint predict stream scene_json sumo_fcd (default: all). A crash, leak, timeout (> 10 s on one
+# checkpoint predict stream scene_json sumo_fcd flagfile (default: all). A crash, leak, timeout (> 10 s on one
 # input), out-of-memory (> 2048 MB), sanitizer report or broken invariant fails the script;
 # the input that did it is left in build/fuzz/artifacts/TARGET/. New corpus entries go to
 # build/fuzz/corpus/TARGET (the seeds in the repository are never written).
@@ -30,7 +30,7 @@ if ! [[ "$seconds" =~ ^[1-9][0-9]*$ ]]; then
   echo "fuzz.sh: --seconds must be a positive whole number of seconds, not '$seconds'" >&2
   exit 2
 fi
-all=(safetensors ngsim sumo_fcd dataset checkpoint predict stream scene_json)
+all=(safetensors ngsim sumo_fcd dataset checkpoint predict stream scene_json flagfile)
 [ ${#targets[@]} -gt 0 ] || targets=("${all[@]}")
 for t in "${targets[@]}"; do
   [ -f "tests/fuzz/${t}_fuzzer.cc" ] || { echo "fuzz.sh: no target '$t' (${all[*]})" >&2; exit 2; }

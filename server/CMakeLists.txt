@@ -11,7 +11,7 @@ add_library(trajpred_server_core
 )
 target_include_directories(trajpred_server_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(trajpred_server_core PUBLIC trajpred_model absl::synchronization absl::time)
-trajpred_target(trajpred_server_core)
+trajpred_apply_warnings(trajpred_server_core)
 
 add_library(trajpred_server_lib
   event_log.cc
@@ -19,15 +19,16 @@ add_library(trajpred_server_lib
   prediction_service.cc
   protobuf_log.cc
   rpc_common.cc
+  token_check.cc
   unary_call.cc
 )
 target_include_directories(trajpred_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(trajpred_server_lib
   PUBLIC trajpred_server_core trajpred_api prometheus-cpp::core
-  PRIVATE nlohmann_json::nlohmann_json)
-trajpred_target(trajpred_server_lib)
+  PRIVATE nlohmann_json::nlohmann_json trajpred_util)
+trajpred_apply_warnings(trajpred_server_lib)
 
-include(stream.cmake)
+add_subdirectory(stream)
 
 add_library(trajpred_server
   listen_address.cc
@@ -37,8 +38,8 @@ add_library(trajpred_server
 target_link_libraries(trajpred_server
   PUBLIC trajpred_server_lib trajpred_stream_lib absl::status absl::statusor absl::time
   PRIVATE prometheus-cpp::pull gRPC::grpc++_reflection trajpred_util)
-trajpred_target(trajpred_server)
+trajpred_apply_warnings(trajpred_server)
 
 add_executable(trajpred-server main.cc)
 target_link_libraries(trajpred-server PRIVATE trajpred_server trajpred_util)
-trajpred_target(trajpred-server)
+trajpred_apply_warnings(trajpred-server)

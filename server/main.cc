@@ -13,12 +13,10 @@
 #include "absl/flags/flag.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
-#include "absl/strings/strip.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "server/event_log.h"
 #include "server/server.h"
-#include "util/file_io.h"
 #include "util/flags.h"
 
 namespace {
@@ -76,7 +74,14 @@ ABSL_FLAG(absl::Duration, drain_delay, Defaults().drain_delay,
           "after SIGTERM/SIGINT, how long calls are still answered as usual while health reports "
           "NOT_SERVING (so load balancers move away first), 0-1h; the grace period follows");
 ABSL_FLAG(int32_t, max_concurrent_calls, Defaults().max_concurrent_calls,
-          "unary calls in flight beyond which calls get RESOURCE_EXHAUSTED, 1-1048576");
+          "unary calls in flight (received, not yet answered) beyond which calls get "
+          "RESOURCE_EXHAUSTED, 1-1048576");
+ABSL_FLAG(int32_t, max_undelivered_per_connection, Defaults().max_undelivered_per_connection,
+          "answers one connection may leave unread (its client's HTTP/2 window closed) before its "
+          "new calls get RESOURCE_EXHAUSTED, 1-1048576");
+ABSL_FLAG(absl::Duration, send_timeout, Defaults().send_timeout,
+          "how long an answer may wait to be sent before its call is cancelled, more than 0 and "
+          "at most 1h");
 ABSL_FLAG(int32_t, max_concurrent_streams, Defaults().max_concurrent_streams,
           "calls one connection may have open at once (HTTP/2 streams), 1-1048576");
 ABSL_FLAG(int64_t, grpc_memory_bytes, Defaults().grpc_memory_bytes,
@@ -95,8 +100,9 @@ ABSL_FLAG(std::string, tls_key, "", "PEM private key file of --tls_cert");
 ABSL_FLAG(std::string, tls_client_ca, "",
           "PEM CA bundle file: require and verify client certificates (mTLS)");
 ABSL_FLAG(std::string, auth_token_file, "",
-          "file holding a bearer token every call must present ('authorization: Bearer <token>'; "
-          "health and reflection stay open)");
+          "file holding the bearer tokens, one per line, of which every call must present one "
+          "('authorization: Bearer <token>'; health and reflection stay open); re-read on SIGHUP "
+          "and every --reload_interval, so a rotation needs no restart");
 ABSL_FLAG(int32_t, stream_max_streams, Defaults().stream_max_streams,
           "most concurrent SceneStream calls, 0-4096");
 ABSL_FLAG(int32_t, stream_max_vehicles, Defaults().stream_max_vehicles,
@@ -113,19 +119,10 @@ constexpr char kProgram[] = "trajpred-server";
 constexpr char kUsage[] =
     "usage: trajpred-server [flags]\n"
     "Serves trajpred.v1.TrajectoryPredictor and trajpred.v1.SceneStream (docs/API.md); operations\n"
-    "in docs/OPERATIONS.md. SIGHUP re-checks the weights files now; SIGTERM/SIGINT drain and exit\n"
-    "0. Exit 2: the command line is wrong; exit 1: the server could not start; exit 3: gRPC "
-    "stopped\n"
-    "accepting connections (out of file descriptors), so the server drained for a restart.";
-
-// The contents of the file a flag names.
-absl::StatusOr<std::string> ReadFlagFile(const char* flag, const std::string& path) {
-  absl::StatusOr<std::string> bytes = ReadFileBytes(path);
-  if (!bytes.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat("--", flag, ": ", bytes.status().message()));
-  }
-  return bytes;
-}
+    "in docs/OPERATIONS.md. SIGHUP re-checks the weights files and the token file now;\n"
+    "SIGTERM/SIGINT drain and exit 0. Exit 2: the command line is wrong; exit 1: the server\n"
+    "could not start; exit 3: gRPC stopped accepting connections (out of file descriptors), so\n"
+    "the server drained for a restart.";
 
 // The flags as Server::Options, or the usage error; the files flags name are read by
 // ReadFlagFiles.
@@ -155,6 +152,8 @@ absl::StatusOr<Server::Options> OptionsFromFlags() {
   o.grace_period = absl::GetFlag(FLAGS_grace_period);
   o.drain_delay = absl::GetFlag(FLAGS_drain_delay);
   o.max_concurrent_calls = absl::GetFlag(FLAGS_max_concurrent_calls);
+  o.max_undelivered_per_connection = absl::GetFlag(FLAGS_max_undelivered_per_connection);
+  o.send_timeout = absl::GetFlag(FLAGS_send_timeout);
   o.max_concurrent_streams = absl::GetFlag(FLAGS_max_concurrent_streams);
   o.grpc_memory_bytes = absl::GetFlag(FLAGS_grpc_memory_bytes);
   o.grpc_max_threads = absl::GetFlag(FLAGS_grpc_max_threads);
@@ -165,10 +164,12 @@ absl::StatusOr<Server::Options> OptionsFromFlags() {
   o.stream_max_vehicles = absl::GetFlag(FLAGS_stream_max_vehicles);
   o.stream_forget_after = absl::GetFlag(FLAGS_stream_forget_after);
   o.port_file = absl::GetFlag(FLAGS_port_file);
+  o.auth_token_file = absl::GetFlag(FLAGS_auth_token_file);
   return o;
 }
 
-// Fills the options that come from files (TLS, token).
+// Fills the options that come from files (TLS; the server reads the token file itself, to reload
+// it).
 absl::Status ReadFlagFiles(Server::Options* o) {
   struct Pem {
     const char* flag;
@@ -187,16 +188,6 @@ absl::Status ReadFlagFiles(Server::Options* o) {
       return absl::InvalidArgumentError(absl::StrCat("--", pem.flag, " ", path, " is empty"));
     }
     *pem.out = *std::move(text);
-  }
-  const std::string token_file = absl::GetFlag(FLAGS_auth_token_file);
-  if (!token_file.empty()) {
-    absl::StatusOr<std::string> token = ReadFlagFile("auth_token_file", token_file);
-    if (!token.ok()) return token.status();
-    o->bearer_token = std::string(absl::StripAsciiWhitespace(*token));
-    if (o->bearer_token.empty()) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("--auth_token_file ", token_file, " holds no token"));
-    }
   }
   return absl::OkStatus();
 }

@@ -3,6 +3,7 @@
 #include <utility>
 
 #include "absl/status/status.h"
+#include "prometheus/text_serializer.h"
 
 namespace trajpred::server {
 namespace {
@@ -107,11 +108,21 @@ Metrics::Metrics()
     }
   }
   batch_histogram_ = &batch_.Add({}, BatchBuckets());
-  calls_in_flight_ = AddGauge(*registry_, "trajpred_calls_in_flight",
-                              "Unary calls received and not yet answered and sent");
+  calls_in_flight_ =
+      AddGauge(*registry_, "trajpred_calls_in_flight", "Unary calls received and not yet answered");
   calls_capacity_ = AddGauge(*registry_, "trajpred_calls_capacity",
                              "Unary calls in flight beyond which calls get RESOURCE_EXHAUSTED "
                              "(--max_concurrent_calls)");
+  calls_undelivered_ = AddGauge(*registry_, "trajpred_calls_undelivered",
+                                "Unary calls answered whose answer is not sent yet (the client "
+                                "is not reading, or the network is slow)");
+  send_timeouts_ = AddCounter(*registry_, "trajpred_calls_send_timeouts_total",
+                              "Unary calls cancelled because their answer could not be sent "
+                              "within --send_timeout");
+}
+
+std::string Metrics::Text() const {
+  return prometheus::TextSerializer().Serialize(registry_->Collect());
 }
 
 void Metrics::RecordRequest(Method method, int code, absl::Duration total) {
@@ -175,5 +186,9 @@ void Metrics::RecordStreamFrameSkipped() { frames_skipped_->Increment(); }
 void Metrics::AddCallsInFlight(double delta) { calls_in_flight_->Increment(delta); }
 
 void Metrics::SetCallsCapacity(double calls) { calls_capacity_->Set(calls); }
+
+void Metrics::AddCallsUndelivered(double delta) { calls_undelivered_->Increment(delta); }
+
+void Metrics::RecordSendTimeout() { send_timeouts_->Increment(); }
 
 }  // namespace trajpred::server

@@ -34,6 +34,8 @@ class Metrics {
   Metrics& operator=(const Metrics&) = delete;
 
   std::shared_ptr<prometheus::Registry> registry() const { return registry_; }
+  // Every metric in the Prometheus text format, as the /metrics endpoint serves them.
+  std::string Text() const;
 
   // code is a grpc::StatusCode value.
   void RecordRequest(Method method, int code, absl::Duration total);
@@ -63,10 +65,14 @@ class Metrics {
   void RecordStreamFrameRefused();
   void RecordStreamFrameSkipped();
 
-  // Unary calls begun and not yet done with (trajpred_calls_in_flight), and their bound
+  // Unary calls begun and not yet answered (trajpred_calls_in_flight), and their bound
   // (--max_concurrent_calls).
   void AddCallsInFlight(double delta);
   void SetCallsCapacity(double calls);
+  // Unary calls answered whose answer gRPC has not sent yet (trajpred_calls_undelivered), and
+  // those cancelled for waiting longer than --send_timeout.
+  void AddCallsUndelivered(double delta);
+  void RecordSendTimeout();
 
  private:
   std::shared_ptr<prometheus::Registry> registry_;
@@ -90,6 +96,8 @@ class Metrics {
   prometheus::Histogram* batch_histogram_;
   prometheus::Gauge* calls_in_flight_ = nullptr;
   prometheus::Gauge* calls_capacity_ = nullptr;
+  prometheus::Gauge* calls_undelivered_ = nullptr;
+  prometheus::Counter* send_timeouts_ = nullptr;
   absl::Mutex mu_;
   std::map<std::string, prometheus::Gauge*, std::less<>> version_gauges_ ABSL_GUARDED_BY(mu_);
 };

@@ -8,6 +8,8 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "model/core/architecture.h"
+#include "model/core/predictor.h"
 #include "model/weights/safetensors.h"
 #include "model/weights/sha256.h"
 #include "util/file_io.h"
@@ -19,7 +21,21 @@ int64_t Nanos(const struct timespec& ts) {
   return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
 }
 
+std::shared_ptr<const ServedModel> BuiltInConstantVelocity() {
+  auto cv = std::make_shared<ServedModel>();
+  cv->name = std::string(ArchitectureName(Architecture::kConstantVelocity));
+  cv->source_path = "(built in)";
+  cv->loaded_at = absl::Now();
+  cv->model.architecture = Architecture::kConstantVelocity;
+  cv->model.predictor = MakeConstantVelocityPredictor();
+  cv->model.version = "builtin";
+  return cv;
+}
+
 }  // namespace
+
+ModelRegistry::ModelRegistry(Options options, ReloadListener* listener)
+    : options_(options), listener_(listener), constant_velocity_(BuiltInConstantVelocity()) {}
 
 absl::Status ModelRegistry::Add(absl::string_view name, absl::string_view path) {
   if (name.empty()) return absl::InvalidArgumentError("a model needs a name (NAME=PATH)");
@@ -68,6 +84,16 @@ absl::StatusOr<std::shared_ptr<const ServedModel>> ModelRegistry::Get(
                                                it->second->last_error));
   }
   return it->second->current;
+}
+
+absl::StatusOr<std::shared_ptr<const ServedModel>> ModelRegistry::GetOrBuiltIn(
+    absl::string_view name) const {
+  absl::StatusOr<std::shared_ptr<const ServedModel>> model = Get(name);
+  if (!model.ok() && model.status().code() == absl::StatusCode::kNotFound &&
+      name == constant_velocity_->name) {
+    return constant_velocity_;
+  }
+  return model;
 }
 
 int ModelRegistry::Poll(bool ignore_settle) {

@@ -7,7 +7,11 @@
 // passes. A path that is not a regular file (a FIFO would block the reader) or is larger than
 // Options::max_file_bytes is refused without being read. A refused file leaves the old model
 // serving, is reported to the listener and shown in the entry's status; the same bytes are not
-// retried, but any later change is. Thread-safe.
+// retried, but any later change is.
+//
+// Beside the entries, the registry holds the built-in models, which need no file and are always
+// ready: constant_velocity. GetOrBuiltIn gives them where a caller may name one (a stream's
+// fallback_model); Get, List and the default are the entries alone. Thread-safe.
 #ifndef TRAJPRED_SERVER_MODEL_REGISTRY_H_
 #define TRAJPRED_SERVER_MODEL_REGISTRY_H_
 
@@ -67,8 +71,7 @@ class ModelRegistry {
     int64_t max_file_bytes = int64_t{256} << 20;
   };
   explicit ModelRegistry(ReloadListener* listener = nullptr) : ModelRegistry(Options(), listener) {}
-  ModelRegistry(Options options, ReloadListener* listener)
-      : options_(options), listener_(listener) {}
+  ModelRegistry(Options options, ReloadListener* listener);
   ModelRegistry(const ModelRegistry&) = delete;
   ModelRegistry& operator=(const ModelRegistry&) = delete;
 
@@ -81,6 +84,9 @@ class ModelRegistry {
   // The serving snapshot of `name` ("" = default). NotFound for an unknown name, Unavailable
   // while the entry has no weights that passed the checks.
   absl::StatusOr<std::shared_ptr<const ServedModel>> Get(absl::string_view name) const;
+  // Get, except that a name no entry has may be a built-in model's (an entry of the same name
+  // takes its place).
+  absl::StatusOr<std::shared_ptr<const ServedModel>> GetOrBuiltIn(absl::string_view name) const;
 
   // Checks every entry's file and swaps in those that changed, have settled (unless
   // `ignore_settle`: at start and on an operator's SIGHUP the files are taken as complete) and
@@ -124,6 +130,7 @@ class ModelRegistry {
 
   const Options options_;
   ReloadListener* const listener_;
+  const std::shared_ptr<const ServedModel> constant_velocity_;  // the built-in model
   // std::mutex rather than absl::Mutex: Debian's Abseil is not built for TSan, which would
   // then not see these locks. poll_mu_ is taken before mu_.
   std::mutex poll_mu_;

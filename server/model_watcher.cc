@@ -1,9 +1,15 @@
 #include "server/model_watcher.h"
 
+#include <utility>
+
 namespace trajpred::server {
 
-ModelWatcher::ModelWatcher(ModelRegistry* registry, absl::Duration interval)
-    : registry_(registry), interval_(interval), thread_([this] { Run(); }) {}
+ModelWatcher::ModelWatcher(ModelRegistry* registry, absl::Duration interval,
+                           std::function<void(bool ignore_settle)> also_poll)
+    : registry_(registry),
+      interval_(interval),
+      also_poll_(std::move(also_poll)),
+      thread_([this] { Run(); }) {}
 
 ModelWatcher::~ModelWatcher() { Stop(); }
 
@@ -37,6 +43,7 @@ void ModelWatcher::Run() {
       triggered_ = false;
     }
     registry_->Poll(/*ignore_settle=*/now);
+    if (also_poll_) also_poll_(now);
   }
 }
 

@@ -74,14 +74,17 @@ PredictionService::PredictionService(ModelRegistry* registry, InferenceQueue* qu
       queue_(queue),
       metrics_(metrics),
       options_(std::move(options)),
-      calls_(metrics, [metrics](Method method, absl::Time start, const grpc::Status& status) {
-        metrics->RecordRequest(method, status.error_code(), absl::Now() - start);
-      }) {
+      calls_(metrics, options_.delivery,
+             [metrics](Method method, absl::Time start, const grpc::Status& status) {
+               metrics->RecordRequest(method, status.error_code(), absl::Now() - start);
+             }) {
   metrics_->SetCallsCapacity(options_.max_concurrent_calls);
 }
 
-grpc::Status PredictionService::Admit(const grpc::CallbackServerContext& ctx) const {
+grpc::Status PredictionService::Admit(const UnaryCall& call,
+                                      const grpc::CallbackServerContext& ctx) {
   if (calls_.draining()) return ShuttingDownStatus();
+  if (grpc::Status s = calls_.CheckConnection(call); !s.ok()) return s;
   // The count includes this call.
   if (calls_.in_flight() > options_.max_concurrent_calls) {
     return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
@@ -89,7 +92,7 @@ grpc::Status PredictionService::Admit(const grpc::CallbackServerContext& ctx) co
                                      " calls in flight, its limit (--max_concurrent_calls); retry "
                                      "with backoff"));
   }
-  return CheckBearerToken(ctx, options_.bearer_token);
+  return CheckBearerToken(ctx, options_.token);
 }
 
 bool PredictionService::Finish(UnaryCall& call, const grpc::Status& status,
@@ -108,8 +111,8 @@ int PredictionService::Drain(absl::Time deadline) {
 grpc::ServerUnaryReactor* PredictionService::Predict(grpc::CallbackServerContext* ctx,
                                                      const grpc::ByteBuffer* raw,
                                                      grpc::ByteBuffer* raw_response) {
-  std::shared_ptr<UnaryCall> call = calls_.Begin(Method::kPredict, raw_response);
-  if (grpc::Status admit = Admit(*ctx); !admit.ok()) {
+  std::shared_ptr<UnaryCall> call = calls_.Begin(Method::kPredict, ctx, raw_response);
+  if (grpc::Status admit = Admit(*call, *ctx); !admit.ok()) {
     Finish(*call, admit);
     return call.get();
   }
@@ -185,8 +188,8 @@ grpc::ServerUnaryReactor* PredictionService::Predict(grpc::CallbackServerContext
 grpc::ServerUnaryReactor* PredictionService::BatchPredict(grpc::CallbackServerContext* ctx,
                                                           const grpc::ByteBuffer* raw,
                                                           grpc::ByteBuffer* raw_response) {
-  std::shared_ptr<UnaryCall> call = calls_.Begin(Method::kBatchPredict, raw_response);
-  if (grpc::Status admit = Admit(*ctx); !admit.ok()) {
+  std::shared_ptr<UnaryCall> call = calls_.Begin(Method::kBatchPredict, ctx, raw_response);
+  if (grpc::Status admit = Admit(*call, *ctx); !admit.ok()) {
     Finish(*call, admit);
     return call.get();
   }
@@ -335,8 +338,8 @@ grpc::ServerUnaryReactor* PredictionService::BatchPredict(grpc::CallbackServerCo
 grpc::ServerUnaryReactor* PredictionService::GetModelInfo(grpc::CallbackServerContext* ctx,
                                                           const grpc::ByteBuffer* raw,
                                                           grpc::ByteBuffer* raw_response) {
-  std::shared_ptr<UnaryCall> call = calls_.Begin(Method::kGetModelInfo, raw_response);
-  if (grpc::Status admit = Admit(*ctx); !admit.ok()) {
+  std::shared_ptr<UnaryCall> call = calls_.Begin(Method::kGetModelInfo, ctx, raw_response);
+  if (grpc::Status admit = Admit(*call, *ctx); !admit.ok()) {
     Finish(*call, admit);
     return call.get();
   }
@@ -356,8 +359,8 @@ grpc::ServerUnaryReactor* PredictionService::GetModelInfo(grpc::CallbackServerCo
 grpc::ServerUnaryReactor* PredictionService::ListModels(grpc::CallbackServerContext* ctx,
                                                         const grpc::ByteBuffer* raw,
                                                         grpc::ByteBuffer* raw_response) {
-  std::shared_ptr<UnaryCall> call = calls_.Begin(Method::kListModels, raw_response);
-  if (grpc::Status admit = Admit(*ctx); !admit.ok()) {
+  std::shared_ptr<UnaryCall> call = calls_.Begin(Method::kListModels, ctx, raw_response);
+  if (grpc::Status admit = Admit(*call, *ctx); !admit.ok()) {
     Finish(*call, admit);
     return call.get();
   }

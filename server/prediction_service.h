@@ -1,8 +1,9 @@
 // The gRPC service trajpred.v1.TrajectoryPredictor (raw callback API, server/unary_call.h):
 // parses and validates each request on the network thread, hands the forward pass to the
 // InferenceQueue and answers from the worker that ran it, so network threads never wait for
-// inference. Calls beyond max_concurrent_calls in flight, and calls arriving while draining, are
-// refused at once; Drain() answers the calls still running UNAVAILABLE.
+// inference. Calls beyond max_concurrent_calls in flight, calls on a connection whose client is
+// not reading its answers, and calls arriving while draining are refused at once; Drain()
+// answers the calls still running UNAVAILABLE.
 #ifndef TRAJPRED_SERVER_PREDICTION_SERVICE_H_
 #define TRAJPRED_SERVER_PREDICTION_SERVICE_H_
 
@@ -15,6 +16,7 @@
 #include "server/inference_queue.h"
 #include "server/metrics.h"
 #include "server/model_registry.h"
+#include "server/token_check.h"
 #include "server/unary_call.h"
 #include "trajpred/v1/trajpred.grpc.pb.h"
 
@@ -32,9 +34,12 @@ class PredictionService final : public internal::RawTrajectoryPredictor {
   struct Options {
     int max_batch_scenes = 4096;  // BatchPredict larger than this is INVALID_ARGUMENT
     int min_chunk_scenes = 16;    // a BatchPredict is split into at most one chunk per worker
-    // Calls in flight beyond which a call gets RESOURCE_EXHAUSTED naming the bound.
+    // Calls in flight (received, not yet answered) beyond which a call gets RESOURCE_EXHAUSTED
+    // naming the bound.
     int max_concurrent_calls = 4096;
-    std::string bearer_token;  // non-empty: every call needs "authorization: Bearer <token>"
+    // Answers not yet sent on one connection, and how long one may wait (UnaryCallSet).
+    UnaryCallSet::Options delivery;
+    const TokenCheck* token = nullptr;  // non-null: every call needs one of its tokens
   };
 
   PredictionService(ModelRegistry* registry, InferenceQueue* queue, Metrics* metrics,
@@ -63,8 +68,9 @@ class PredictionService final : public internal::RawTrajectoryPredictor {
   int Drain(absl::Time deadline);
 
  private:
-  // OK when the call may proceed: not draining, under the in-flight bound, authorized.
-  grpc::Status Admit(const grpc::CallbackServerContext& ctx) const;
+  // OK when the call may proceed: not draining, its connection reading its answers, under the
+  // in-flight bound, authorized.
+  grpc::Status Admit(const UnaryCall& call, const grpc::CallbackServerContext& ctx);
   // Claims and finishes `call`; false when someone else had claimed it.
   static bool Finish(UnaryCall& call, const grpc::Status& status,
                      const google::protobuf::MessageLite* response = nullptr);

@@ -1,5 +1,6 @@
-// What every trajpred gRPC service does the same way: naming the model behind an answer, checking
-// the bearer token, and keeping what a client sent short where a status or a log line repeats it.
+// What every trajpred gRPC service does the same way: naming the model behind an answer, and
+// keeping what a client sent short where a status or a log line repeats it (the bearer token is
+// checked by server/token_check.h).
 #ifndef TRAJPRED_SERVER_RPC_COMMON_H_
 #define TRAJPRED_SERVER_RPC_COMMON_H_
 
@@ -16,12 +17,6 @@ namespace trajpred::server {
 
 // The model's name, weights version and architecture, as every response carries them.
 void FillModelRef(const ServedModel& model, trajpred::v1::ModelRef* ref);
-
-// OK when `bearer_token` is empty (no token configured) or the call's metadata carries
-// "authorization: Bearer <bearer_token>", compared in constant time so that the token cannot be
-// guessed byte by byte from timings; UNAUTHENTICATED saying what is missing otherwise.
-grpc::Status CheckBearerToken(const grpc::CallbackServerContext& ctx,
-                              absl::string_view bearer_token);
 
 // `text` if at most `max_bytes` long, otherwise its first `max_bytes` (cut at a UTF-8 character
 // boundary) followed by "…(N bytes)": how a client-supplied string is quoted in a status or a

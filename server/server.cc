@@ -28,7 +28,8 @@
 #include "server/model_watcher.h"
 #include "server/prediction_service.h"
 #include "server/protobuf_log.h"
-#include "server/stream_service.h"
+#include "server/stream/stream_service.h"
+#include "server/token_check.h"
 #include "util/cpu_limit.h"
 
 namespace trajpred::server {
@@ -153,8 +154,14 @@ absl::Status Server::Options::Validate() const {
            InRange("max_connection_idle", max_connection_idle, absl::ZeroDuration(),
                    absl::Hours(24)),
            InRange("stream_max_vehicles", stream_max_vehicles, 1, 100000),
+           InRange("max_undelivered_per_connection", max_undelivered_per_connection, 1, 1048576),
        }) {
     if (!s.ok()) return s;
+  }
+  if (send_timeout <= absl::ZeroDuration() || send_timeout > absl::Hours(1)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--send_timeout must be more than 0 and at most 1h, got ",
+                     absl::FormatDuration(send_timeout)));
   }
   if (stream_forget_after <= absl::ZeroDuration() || stream_forget_after > absl::Hours(1)) {
     return absl::InvalidArgumentError(
@@ -175,6 +182,9 @@ absl::Status Server::Options::Validate() const {
           tls_client_ca.empty() ? absl::OkStatus() : CheckPem("tls_client_ca", tls_client_ca)}) {
       if (!s.ok()) return s;
     }
+  }
+  if (!bearer_token.empty() && !auth_token_file.empty()) {
+    return absl::InvalidArgumentError("set the bearer token or --auth_token_file, not both");
   }
   for (char c : bearer_token) {
     if (!absl::ascii_isgraph(static_cast<unsigned char>(c))) {
@@ -274,6 +284,14 @@ absl::Status Server::Serve() {
     }
   }
   registry_->Poll(/*ignore_settle=*/true);  // the first load, before the port opens
+  if (!options_.auth_token_file.empty()) {
+    absl::StatusOr<std::unique_ptr<TokenCheck>> token =
+        TokenCheck::FromFile(options_.auth_token_file, options_.reload_settle);
+    if (!token.ok()) return token.status();
+    token_ = *std::move(token);
+  } else if (!options_.bearer_token.empty()) {
+    token_ = std::make_unique<TokenCheck>(std::vector<std::string>{options_.bearer_token});
+  }
 
   workers_ = options_.workers > 0 ? options_.workers : UsableCpus();
   InferenceQueue::Options queue_options;
@@ -291,7 +309,9 @@ absl::Status Server::Serve() {
   PredictionService::Options service_options;
   service_options.max_batch_scenes = options_.max_batch_scenes;
   service_options.max_concurrent_calls = options_.max_concurrent_calls;
-  service_options.bearer_token = options_.bearer_token;
+  service_options.delivery.max_undelivered_per_connection = options_.max_undelivered_per_connection;
+  service_options.delivery.send_timeout = options_.send_timeout;
+  service_options.token = token_.get();
   service_ =
       std::make_unique<PredictionService>(registry_.get(), queue_.get(), metrics, service_options);
   StreamService::Options stream_options;
@@ -299,7 +319,7 @@ absl::Status Server::Serve() {
   stream_options.tracks.max_vehicles = options_.stream_max_vehicles;
   stream_options.tracks.max_tracked = options_.stream_max_vehicles * 4;
   stream_options.tracks.forget_after_us = absl::ToInt64Microseconds(options_.stream_forget_after);
-  stream_options.bearer_token = options_.bearer_token;
+  stream_options.token = token_.get();
   stream_service_ = std::make_unique<StreamService>(registry_.get(), queue_.get(), metrics,
                                                     std::move(stream_options));
 
@@ -378,7 +398,12 @@ absl::Status Server::Serve() {
     if (!ports.empty()) metrics_port_ = ports.front();
   }
 
-  watcher_ = std::make_unique<ModelWatcher>(registry_.get(), options_.reload_interval);
+  std::function<void(bool)> reload_token;
+  if (token_ != nullptr) {
+    reload_token = [token = token_.get()](bool ignore_settle) { token->Reload(ignore_settle); };
+  }
+  watcher_ = std::make_unique<ModelWatcher>(registry_.get(), options_.reload_interval,
+                                            std::move(reload_token));
   if (!options_.port_file.empty()) {
     if (absl::Status s = WritePortFile(options_.port_file, port_, metrics_port_); !s.ok()) {
       return s;
@@ -394,7 +419,7 @@ absl::Status Server::Serve() {
                        {"tls", options_.tls_cert.empty()        ? "off"
                                : options_.tls_client_ca.empty() ? "tls"
                                                                 : "mtls"},
-                       {"auth", options_.bearer_token.empty() ? "off" : "bearer"},
+                       {"auth", token_ == nullptr ? "off" : "bearer"},
                        {"workers", absl::StrCat(workers_)},
                        {"max_batch", absl::StrCat(options_.max_batch)},
                        {"max_delay", absl::FormatDuration(options_.max_delay)}});
@@ -441,6 +466,9 @@ void Server::Shutdown() {
   }
   if (watcher_ != nullptr) watcher_->Stop();
   if (queue_ != nullptr) queue_->Stop();
+  // civetweb takes up to a second or two to stop; a restart right after the drained line must
+  // find the port free.
+  exposer_.reset();
   if (serving_) {
     const StreamService::DrainCounts streams = stream_service_->drain_counts();
     LogEvent("drained", {{"calls_started", absl::StrCat(service_->calls_started())},
@@ -456,6 +484,8 @@ void Server::Shutdown() {
   }
   shut_down_cv_.notify_all();
 }
+
+std::string Server::MetricsText() const { return metrics_->Text(); }
 
 void Server::Wait() {
   std::unique_lock<std::mutex> lock(shutdown_mu_);

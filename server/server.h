@@ -41,6 +41,7 @@ class ModelRegistry;
 class ModelWatcher;
 class PredictionService;
 class StreamService;
+class TokenCheck;
 
 class Server {
  public:
@@ -51,9 +52,9 @@ class Server {
     std::string path;
   };
 
-  // Every field is named after the trajpred-server flag that sets it (bearer_token after
-  // --auth_token_file; the flags of the TLS fields name files), and Validate() names that flag
-  // ("--max_batch must be …"). The ranges below are what Validate() accepts.
+  // Every field is named after the trajpred-server flag that sets it (bearer_token, which no flag
+  // sets, after --auth_token_file; the flags of the TLS fields name files), and Validate() names
+  // that flag ("--max_batch must be …"). The ranges below are what Validate() accepts.
   struct Options {
     // The models to serve, in order; at least one, names unique and non-empty. A model whose
     // file is missing or refused at start is listed but UNAVAILABLE until a good file appears.
@@ -114,9 +115,16 @@ class Server {
     absl::Duration drain_delay = absl::ZeroDuration();
 
     // Resource bounds (docs/OPERATIONS.md, "Resource bounds").
-    // Unary calls in flight (received, not yet answered and sent) beyond which a call gets
+    // Unary calls in flight (received, not yet answered) beyond which a call gets
     // RESOURCE_EXHAUSTED, 1–1048576.
     int max_concurrent_calls = 4096;
+    // Answers one connection may leave unread (computed, but not sent: its client's HTTP/2
+    // window is closed) before its new calls get RESOURCE_EXHAUSTED, 1–1048576; other
+    // connections are served meanwhile.
+    int max_undelivered_per_connection = 64;
+    // How long an answer may wait to be sent before its call is cancelled (counted in
+    // trajpred_calls_send_timeouts_total), more than 0 and at most 1 h.
+    absl::Duration send_timeout = absl::Seconds(30);
     // HTTP/2 streams (calls) one connection may have open; a client beyond it waits on its own
     // side. 1–1048576.
     int max_concurrent_streams = 256;
@@ -143,8 +151,13 @@ class Server {
     std::string tls_key;
     std::string tls_client_ca;
 
-    // Non-empty: every trajpred.v1 call must carry "authorization: Bearer <bearer_token>"
-    // (health and reflection stay open). trajpred-server reads it from --auth_token_file.
+    // Non-empty: every trajpred.v1 call must carry "authorization: Bearer <token>" (health and
+    // reflection stay open), with a token of this file (server/token_check.h: one per line),
+    // re-read on every reload check (reload_interval, TriggerReload) so that a rotated or
+    // revoked token takes effect without a restart. Start fails if the file holds no valid
+    // token; a later unusable version keeps the tokens in force (and is logged).
+    std::string auth_token_file;
+    // A fixed token instead of auth_token_file (for in-process servers; not both).
     std::string bearer_token;
 
     // Most concurrent SceneStream calls, 0–4096 (0: streaming refused).
@@ -193,9 +206,13 @@ class Server {
   // port stops accepting, unary calls arriving from now
   // on are answered UNAVAILABLE, calls in flight get up to grace_period to finish (then unary
   // calls are answered UNAVAILABLE and streams cancelled), the watcher stops and the workers
-  // finish the queue; logs "drained" with the calls started, finished and cut. Metrics stay
-  // served until the Server is destroyed. Later calls return at once.
+  // finish the queue, the metrics endpoint closes (so that a new server can bind its port at
+  // once); logs "drained" with the calls started, finished and cut. Later calls return at once.
   void Shutdown();
+
+  // Every metric in the Prometheus text format, as the endpoint serves them; also after
+  // Shutdown().
+  std::string MetricsText() const;
 
   // Blocks until Shutdown() (from another thread) has finished.
   void Wait();
@@ -210,6 +227,7 @@ class Server {
   std::unique_ptr<Metrics> metrics_;
   std::unique_ptr<HealthAndLog> health_;
   std::unique_ptr<ModelRegistry> registry_;
+  std::unique_ptr<TokenCheck> token_;  // null: no token required
   std::unique_ptr<InferenceQueue> queue_;
   std::unique_ptr<PredictionService> service_;
   std::unique_ptr<StreamService> stream_service_;

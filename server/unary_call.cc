@@ -32,8 +32,14 @@ std::string WhyNotParsed(absl::string_view logged) {
 
 }  // namespace
 
-UnaryCall::UnaryCall(UnaryCallSet* set, Method method, grpc::ByteBuffer* response)
-    : set_(set), method_(method), start_(absl::Now()), response_(response) {}
+UnaryCall::UnaryCall(UnaryCallSet* set, Method method, grpc::CallbackServerContext* ctx,
+                     grpc::ByteBuffer* response)
+    : set_(set),
+      method_(method),
+      start_(absl::Now()),
+      peer_(ctx->peer()),
+      response_(response),
+      ctx_(ctx) {}
 
 grpc::Status UnaryCall::ParseInto(const grpc::ByteBuffer& request,
                                   google::protobuf::MessageLite* message) {
@@ -73,21 +79,42 @@ void UnaryCall::Finish(const grpc::Status& status, const google::protobuf::Messa
 
 void UnaryCall::OnCancel() { cancelled_.store(true); }
 
-void UnaryCall::OnDone() {
-  // The last reference may be this one: nothing of the call is touched after the reset.
-  std::shared_ptr<UnaryCall> self = std::move(self_);
-  UnaryCallSet* set = set_;
-  self.reset();
-  set->Done();
+void UnaryCall::CancelUnsent() {
+  // gRPC runs this reactor's OnDone on its executor, never inside TryCancel, so the lock cannot
+  // be taken twice on one thread.
+  std::lock_guard<std::mutex> lock(ctx_mu_);
+  if (ctx_ != nullptr) ctx_->TryCancel();
 }
 
-UnaryCallSet::UnaryCallSet(Metrics* metrics, FinishedHook finished)
-    : metrics_(metrics), finished_hook_(std::move(finished)) {}
+void UnaryCall::OnDone() {
+  {
+    std::lock_guard<std::mutex> lock(ctx_mu_);
+    ctx_ = nullptr;
+  }
+  set_->Done(*this);
+  // The last reference may be this one: nothing of the call is touched after the reset.
+  std::shared_ptr<UnaryCall> self = std::move(self_);
+  self.reset();
+}
 
-UnaryCallSet::~UnaryCallSet() = default;
+UnaryCallSet::UnaryCallSet(Metrics* metrics, Options options, FinishedHook finished)
+    : metrics_(metrics),
+      options_(options),
+      finished_hook_(std::move(finished)),
+      send_timer_([this] { CancelLateSends(); }) {}
 
-std::shared_ptr<UnaryCall> UnaryCallSet::Begin(Method method, grpc::ByteBuffer* response) {
-  auto call = std::make_shared<UnaryCall>(this, method, response);
+UnaryCallSet::~UnaryCallSet() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    stopping_ = true;
+  }
+  unsent_changed_.notify_all();
+  send_timer_.join();
+}
+
+std::shared_ptr<UnaryCall> UnaryCallSet::Begin(Method method, grpc::CallbackServerContext* ctx,
+                                               grpc::ByteBuffer* response) {
+  auto call = std::make_shared<UnaryCall>(this, method, ctx, response);
   call->self_ = call;
   started_.fetch_add(1);
   in_flight_.fetch_add(1);
@@ -103,14 +130,76 @@ void UnaryCallSet::Claimed(UnaryCall* call) {
   if (unclaimed_.empty()) all_claimed_.notify_all();
 }
 
-void UnaryCallSet::Finished(const UnaryCall& call, const grpc::Status& status) {
-  finished_hook_(call.method(), call.start(), status);
-  finished_.fetch_add(1);
+grpc::Status UnaryCallSet::CheckConnection(const UnaryCall& call) {
+  int unsent = 0;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = unsent_by_peer_.find(call.peer());
+    if (it != unsent_by_peer_.end()) unsent = it->second;
+  }
+  if (unsent < options_.max_undelivered_per_connection) return grpc::Status::OK;
+  return grpc::Status(
+      grpc::StatusCode::RESOURCE_EXHAUSTED,
+      absl::StrCat("the server holds ", unsent,
+                   " answers on this connection that it cannot send because its client is not "
+                   "reading them (the HTTP/2 window is closed), its limit "
+                   "(--max_undelivered_per_connection); read the answers before calling again"));
 }
 
-void UnaryCallSet::Done() {
+void UnaryCallSet::Finished(UnaryCall& call, const grpc::Status& status) {
+  finished_hook_(call.method(), call.start(), status);
+  finished_.fetch_add(1);
   in_flight_.fetch_sub(1);
   metrics_->AddCallsInFlight(-1);
+  metrics_->AddCallsUndelivered(1);
+  bool first = false;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    ++unsent_by_peer_[call.peer()];
+    call.send_deadline_ = absl::Now() + options_.send_timeout;
+    first = unsent_.empty();
+    call.unsent_at_ = unsent_.insert(unsent_.end(), &call);
+    call.waiting_to_send_ = true;
+  }
+  if (first) unsent_changed_.notify_all();
+}
+
+void UnaryCallSet::Done(UnaryCall& call) {
+  metrics_->AddCallsUndelivered(-1);
+  std::lock_guard<std::mutex> lock(mu_);
+  if (call.waiting_to_send_) unsent_.erase(call.unsent_at_);
+  auto it = unsent_by_peer_.find(call.peer());
+  if (--it->second == 0) unsent_by_peer_.erase(it);
+}
+
+void UnaryCallSet::CancelLateSends() {
+  std::unique_lock<std::mutex> lock(mu_);
+  while (!stopping_) {
+    if (unsent_.empty()) {
+      unsent_changed_.wait(lock);
+      continue;
+    }
+    const absl::Time now = absl::Now();
+    if (unsent_.front()->send_deadline_ > now) {
+      unsent_changed_.wait_until(lock, absl::ToChronoTime(unsent_.front()->send_deadline_));
+      continue;
+    }
+    // A call waiting to send is not done, so gRPC still holds it and self_ is set.
+    std::vector<std::shared_ptr<UnaryCall>> late;
+    while (!unsent_.empty() && unsent_.front()->send_deadline_ <= now) {
+      UnaryCall* call = unsent_.front();
+      call->waiting_to_send_ = false;
+      unsent_.pop_front();
+      late.push_back(call->self_);
+    }
+    lock.unlock();
+    for (const std::shared_ptr<UnaryCall>& call : late) {
+      call->CancelUnsent();
+      metrics_->RecordSendTimeout();
+    }
+    late.clear();  // may destroy calls gRPC was done with meanwhile: outside the lock
+    lock.lock();
+  }
 }
 
 bool UnaryCallSet::AwaitUnclaimed(absl::Time deadline) {

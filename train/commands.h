@@ -15,6 +15,8 @@ namespace trajpred {
 
 Command PredictCommand();
 Command DatasetCommand();
+Command MergeCommand();
+Command DatasetStatsCommand();
 Command TrainCommand();
 Command EvaluateCommand();
 Command CrossvalCommand();

@@ -12,9 +12,9 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
+#include "model/dataset/dataset_builder.h"
 #include "model/dataset/dataset_file.h"
 #include "model/dataset/provenance.h"
-#include "model/ngsim/dataset_builder.h"
 #include "train/commands.h"
 #include "train/shared_flags.h"
 #include "util/file_io.h"
@@ -178,7 +178,7 @@ Json ReportJson(const DatasetBuild& build, EgoMode mode, double seconds) {
     rejected += s.read.rows_rejected;
     sources.push_back({{"path", s.path},
                        {"sha256", s.sha256},
-                       {"shape", NgsimShapeName(s.read.shape)},
+                       {"shape", TrackFileShapeName(s.read.shape)},
                        {"periods", s.periods},
                        {"data_lines", s.read.data_lines},
                        {"rows_accepted", s.read.rows_accepted},

@@ -17,9 +17,7 @@
 #include "train/commands.h"
 #include "train/in_sample.h"
 #include "train/shared_flags.h"
-#include "util/file_io.h"
 
-ABSL_FLAG(std::string, json, "", "write the JSON here instead of after the Markdown on stdout");
 ABSL_FLAG(std::string, subset, "test",
           "which side of the dataset's split to evaluate on: test or train");
 
@@ -113,14 +111,7 @@ int Run(const std::vector<std::string>& args) {
     }
     json["models"].push_back(entry);
   }
-  std::fputs(md.c_str(), stdout);
-  if (const std::string json_path = absl::GetFlag(FLAGS_json); !json_path.empty()) {
-    if (absl::Status s = WriteFileAtomically(json_path, json.dump(2) + "\n"); !s.ok()) {
-      return fail(s);
-    }
-  } else {
-    std::printf("\n```json\n%s\n```\n", json.dump(2).c_str());
-  }
+  if (absl::Status s = PrintMarkdownAndJson(md, json.dump(2)); !s.ok()) return fail(s);
   return 0;
 }
 

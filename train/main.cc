@@ -3,12 +3,14 @@
 #include "util/flags.h"
 
 int main(int argc, char** argv) {
-  const trajpred::Command commands[] = {trajpred::PredictCommand(),  trajpred::DatasetCommand(),
-                                        trajpred::TrainCommand(),    trajpred::EvaluateCommand(),
-                                        trajpred::CrossvalCommand(), trajpred::PlotCommand()};
+  const trajpred::Command commands[] = {
+      trajpred::PredictCommand(),      trajpred::DatasetCommand(), trajpred::MergeCommand(),
+      trajpred::DatasetStatsCommand(), trajpred::TrainCommand(),   trajpred::EvaluateCommand(),
+      trajpred::CrossvalCommand(),     trajpred::PlotCommand()};
   return trajpred::RunCommand(argc, argv, "trajpred",
                               "usage: trajpred COMMAND [flags]\n"
-                              "The offline CLI: NGSIM files to datasets, training, evaluation, "
-                              "cross-validation, figures and one-off predictions.",
+                              "The offline CLI: NGSIM and SUMO files to datasets, mixing and "
+                              "describing datasets, training, evaluation, cross-validation, "
+                              "figures and one-off predictions.",
                               commands);
 }

@@ -3,7 +3,6 @@
 // one the server accepts, and the future comes back in the scene's own frame.
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -19,6 +18,7 @@
 #include "train/commands.h"
 #include "train/shared_flags.h"
 #include "trajpred/v1/trajpred.pb.h"
+#include "util/file_io.h"
 
 ABSL_FLAG(std::string, scene, "",
           "JSON scene file, metres in any fixed road frame (the client's format): "
@@ -30,12 +30,16 @@ namespace trajpred {
 namespace {
 
 constexpr char kName[] = "predict";
+// One scene is about 3 KB of JSON (examples/scene.json: 2.9 KB).
+constexpr int64_t kMaxSceneFileBytes = 1 << 20;
 
 // Only the JSON structure is checked here; counts and values are the codec's, as on the server.
 absl::StatusOr<v1::Scene> ReadSceneJson(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return absl::NotFoundError(absl::StrCat("--scene: cannot open '", path, "'"));
-  const nlohmann::json json = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  absl::StatusOr<std::string> text = ReadFileBytes(path, kMaxSceneFileBytes);
+  if (!text.ok()) {
+    return absl::Status(text.status().code(), absl::StrCat("--scene: ", text.status().message()));
+  }
+  const nlohmann::json json = nlohmann::json::parse(*text, nullptr, /*allow_exceptions=*/false);
   if (json.is_discarded()) return absl::InvalidArgumentError(absl::StrCat(path, ": not JSON"));
   if (!json.is_object() || !json.contains("tracks") || !json["tracks"].is_array()) {
     return absl::InvalidArgumentError(

@@ -1,5 +1,5 @@
-// The flags several `trajpred` commands take, defined once in shared_flags.cc; each command
-// lists the ones it uses.
+// The flags several `trajpred` commands take, defined once in shared_flags.cc (each command
+// lists the ones it uses), and how the commands with a table print it.
 #ifndef TRAJPRED_TRAIN_SHARED_FLAGS_H_
 #define TRAJPRED_TRAIN_SHARED_FLAGS_H_
 
@@ -8,10 +8,22 @@
 #include <vector>
 
 #include "absl/flags/declare.h"
+#include "absl/status/status.h"
+#include "absl/strings/string_view.h"
 
-ABSL_DECLARE_FLAG(std::string, dataset);               // train, evaluate, plot
-ABSL_DECLARE_FLAG(std::vector<std::string>, weights);  // predict (one), evaluate, plot
-ABSL_DECLARE_FLAG(std::string, out);                   // dataset, train
-ABSL_DECLARE_FLAG(uint64_t, seed);                     // dataset, train
+ABSL_DECLARE_FLAG(std::string, dataset);                // train, evaluate, plot
+ABSL_DECLARE_FLAG(std::vector<std::string>, weights);   // predict (one), evaluate, plot
+ABSL_DECLARE_FLAG(std::string, out);                    // dataset, merge, train
+ABSL_DECLARE_FLAG(uint64_t, seed);                      // dataset, train
+ABSL_DECLARE_FLAG(std::vector<std::string>, datasets);  // merge, dataset-stats
+ABSL_DECLARE_FLAG(std::string, json);                   // evaluate, dataset-stats
+
+namespace trajpred {
+
+// The Markdown on stdout, then the JSON: to the --json file when one is given, else after the
+// Markdown in a ```json block. The error is the file's.
+absl::Status PrintMarkdownAndJson(absl::string_view markdown, absl::string_view json);
+
+}  // namespace trajpred
 
 #endif  // TRAJPRED_TRAIN_SHARED_FLAGS_H_

@@ -5,21 +5,30 @@
 // is a usage error (exit 2) naming the flag: an unknown flag, a value that does not parse as the
 // flag's type (an int32 flag refuses 2147483648), a flag of another subcommand. --help (or -h)
 // prints the usage text and the flags this binary or subcommand takes, with their defaults, and
-// exits 0; --version prints "PROGRAM VERSION (commit …)" and exits 0; --helpfull (every flag
-// linked in) and --flagfile=FILE behave as in any Abseil program. Repeated values are comma lists
-// (std::vector<std::string> flags); giving such a flag twice is a usage error, since Abseil would
-// keep only the last. Range checks belong to the caller, reported with UsageError.
+// exits 0; --version prints "PROGRAM VERSION (commit …)" and exits 0; --helpfull lists every
+// flag linked in. --flagfile=FILE[,FILE…] holds one --name=value per line (blank and '#' lines
+// skipped), at most kMaxFlagfileBytes in all; its flags take the place of the --flagfile and get
+// every check above, and a flagfile naming another (or --fromenv) is a usage error. --fromenv=A,B
+// and --tryfromenv likewise stand for --A=$FLAGS_A …. Repeated values are comma lists
+// (std::vector<std::string> flags); giving such a flag twice, wherever, is a usage error, since
+// Abseil would keep only the last. Range checks belong to the caller, reported with UsageError.
 #ifndef TRAJPRED_UTIL_FLAGS_H_
 #define TRAJPRED_UTIL_FLAGS_H_
 
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
 
+#include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 #include "absl/types/span.h"
 
 namespace trajpred {
+
+// Real flagfiles are a few hundred bytes; the bound keeps a wrong path from making a binary read
+// without end before it starts.
+inline constexpr int64_t kMaxFlagfileBytes = 1 << 20;
 
 // For a binary without subcommands: parses argv into the flags or exits (0 after --help or
 // --version, 2 on a usage error). `usage` is the text --help prints above the flags, e.g.
@@ -44,6 +53,14 @@ int RunCommand(int argc, char** argv, absl::string_view program, absl::string_vi
 
 // Prints "PROGRAM: MESSAGE" to stderr and returns 2, the exit code of a usage error.
 int UsageError(absl::string_view program, absl::string_view message);
+
+// The bytes of the file that --`flag` names (a key, a certificate, a token), at most
+// kMaxFlagNamedFileBytes. The error is the command line's: InvalidArgument "--FLAG: " and
+// ReadFileBytes' message, which names the path (and the bound, or that it is not a regular file).
+absl::StatusOr<std::string> ReadFlagFile(absl::string_view flag, const std::string& path);
+
+// A PEM key, certificate chain or CA bundle (Debian's whole bundle is 220 KB), or a token.
+inline constexpr int64_t kMaxFlagNamedFileBytes = 16 << 20;
 
 // The help lines of the named flags ("  --name (default: …)\n      help"), in the given order.
 std::string FlagsHelp(absl::Span<const std::string> names);

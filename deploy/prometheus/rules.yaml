@@ -1,6 +1,6 @@
 # Prometheus alerting rules for trajpred-server (load with `rule_files:`; the scrape job's
 # targets are the servers' --metrics_address). Thresholds are starting points: tune them to the
-# traffic. Checked by `promtool check rules` and unit-tested (tests/kit/rules_test.yaml).
+# traffic. Checked by `promtool check rules` and unit-tested (tests/deploy/rules_test.yaml).
 groups:
   - name: trajpred
     rules:

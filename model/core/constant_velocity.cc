@@ -9,7 +9,9 @@ class ConstantVelocityPredictor final : public Predictor {
   Architecture architecture() const override { return Architecture::kConstantVelocity; }
 
  protected:
-  void PredictBatch(const float* scenes, int n, float* futures) const override {
+  // Reads the ego alone, whose slot is never empty: the masks change nothing.
+  void PredictBatch(const float* scenes, const SlotMask* /*masks*/, int n,
+                    float* futures) const override {
     constexpr float kStepsPerFuturePoint =
         static_cast<float>(kFutureStepSeconds / kHistoryStepSeconds);  // 2.5
     for (int s = 0; s < n; ++s) {

@@ -4,6 +4,7 @@
 // pass is the packed one (neural_predictor.cc); this is the reference it is tested against
 // and the anchor it is measured against.
 #include <algorithm>
+#include <bit>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -29,7 +30,7 @@ constexpr int kWholeHistoryScenes = 1;
 // which depend on the allocator's state, the same batch ran up to 1.7 times slower.
 constexpr size_t kAlignFloats = 64 / sizeof(float);
 // More than the Take calls of one chunk (plus one for the start), so that rounding up fits.
-constexpr size_t kMaxTakes = 16;
+constexpr size_t kMaxTakes = 18;
 
 // Scratch space of the calling thread, grown on demand and then reused by every call.
 float* ThreadScratch(size_t floats) {
@@ -76,23 +77,26 @@ class LayerPredictor final : public Predictor {
   Architecture architecture() const override { return p_.arch; }
 
  protected:
-  void PredictBatch(const float* scenes, int n, float* futures) const override {
+  void PredictBatch(const float* scenes, const SlotMask* masks, int n,
+                    float* futures) const override {
     for (int start = 0; start < n; start += kChunkScenes) {
       const int count = std::min(kChunkScenes, n - start);
-      PredictChunk(scenes + static_cast<size_t>(start) * kSceneFloats, count,
+      PredictChunk(scenes + static_cast<size_t>(start) * kSceneFloats,
+                   masks == nullptr ? nullptr : masks + start, count,
                    futures + static_cast<size_t>(start) * kFutureFloats);
     }
   }
 
  private:
-  // Floats of scratch space a chunk of n scenes needs; mirrors the Take calls below.
-  size_t ScratchFloatsFor(int n) const {
-    const size_t slots = traits_.encodes_all_slots ? kSlots : 1;
-    const size_t seqs = slots * n;
-    size_t total = (slots == 1 ? kCoords * kHistoryPoints * seqs : 0) +
+  // Floats of scratch space a chunk of n scenes with `seqs` encoder sequences needs, the
+  // sequences gathered from the scenes or not, and the encodings scattered into a grid with
+  // empty cells or not; mirrors the Take calls below.
+  size_t ScratchFloatsFor(int n, size_t seqs, bool gathered, bool scattered) const {
+    size_t total = (gathered ? kCoords * kHistoryPoints * seqs : 0) +
                    (kEmbedding + (4 + 2) * kEncoderHidden) * seqs;
     if (n <= kWholeHistoryScenes)
       total += (kEmbedding + 4 * kEncoderHidden) * kHistoryPoints * seqs;
+    if (scattered) total += static_cast<size_t>(kEncoderHidden) * kSlots * n;
     if (traits_.has_cnn) {
       total += static_cast<size_t>(4 * kEncoderHidden) * 4 * n +
                static_cast<size_t>(kConv1Channels) * 4 * n + kConv2Channels * n;
@@ -103,22 +107,47 @@ class LayerPredictor final : public Predictor {
     return total;
   }
 
-  void PredictChunk(const float* scenes, int n, float* futures) const {
-    ScratchCursor scratch(ScratchFloatsFor(n));
-    const int slots = traits_.encodes_all_slots ? kSlots : 1;
-    const int seqs = slots * n;
+  // A chunk's scenes are encoded as one of three sets of sequences:
+  //   complete   all nine slots of every scene, in the scene layout: sequence s·9 + slot;
+  //   ego only   the ego of every scene (vanilla_lstm): sequence s;
+  //   masked     the present slots only, gathered egos first: sequence s is scene s's ego,
+  //              then the present neighbours of scene 0, scene 1, … in slot order.
+  // In the last two the ego of scene s is sequence s.
+  void PredictChunk(const float* scenes, const SlotMask* masks, int n, float* futures) const {
+    if (!traits_.encodes_all_slots ||
+        (masks != nullptr &&
+         std::all_of(masks, masks + n, [](SlotMask m) { return m == kAllSlots; }))) {
+      masks = nullptr;
+    }
+    const bool ego_only = !traits_.encodes_all_slots;
+    const bool masked = masks != nullptr;
+    const bool interaction = traits_.has_cnn || traits_.has_fc_interaction;
+    int seqs = ego_only ? n : kSlots * n;
+    if (masked) {
+      seqs = 0;
+      for (int s = 0; s < n; ++s) seqs += std::popcount(masks[s]);
+    }
     const int steps = seqs * kHistoryPoints;
+    ScratchCursor scratch(ScratchFloatsFor(n, seqs, ego_only || masked, masked && interaction));
 
     // Encoder input: one column per (sequence, time step), sequence-major. With all nine slots
-    // that is exactly the scene layout; the ego alone is gathered.
+    // that is exactly the scene layout; otherwise the sequences are gathered.
     const float* history = scenes;
-    if (slots == 1) {
-      StridedMap<float> ego = scratch.Take(kCoords, steps);
-      for (int s = 0; s < n; ++s) {
-        std::copy_n(scenes + s * kSceneFloats + SceneIndex(kEgoSlot, 0, 0),
-                    kHistoryPoints * kCoords, ego.data() + s * kHistoryPoints * kCoords);
+    if (ego_only || masked) {
+      StridedMap<float> gathered = scratch.Take(kCoords, steps);
+      constexpr int kSequenceFloats = kHistoryPoints * kCoords;
+      float* next = gathered.data();
+      for (int s = 0; s < n; ++s, next += kSequenceFloats) {
+        std::copy_n(scenes + s * kSceneFloats + SceneIndex(kEgoSlot, 0, 0), kSequenceFloats, next);
       }
-      history = ego.data();
+      for (int s = 0; masked && s < n; ++s) {
+        for (int slot = 0; slot < kSlots; ++slot) {
+          if (slot == kEgoSlot || !SlotPresent(masks[s], slot)) continue;
+          std::copy_n(scenes + s * kSceneFloats + SceneIndex(slot, 0, 0), kSequenceFloats, next);
+          next += kSequenceFloats;
+        }
+      }
+      history = gathered.data();
     }
 
     // The encoder's input projection (emb, LeakyReLU, W_ih): for a few scenes, one product over
@@ -158,21 +187,36 @@ class LayerPredictor final : public Predictor {
     // Decoder input z = [N; E] (interaction features first), written in place by the layers.
     const int z_rows = traits_.decoder_input;
     StridedMap<float> z = scratch.Take(z_rows, n);
-    const int ego_row = traits_.has_cnn || traits_.has_fc_interaction ? kInteractionFeatures : 0;
+    const int ego_row = interaction ? kInteractionFeatures : 0;
     if (traits_.has_ego_channel) {
-      const int ego_offset = slots == 1 ? 0 : kEgoSlot * kEncoderHidden;
-      ConstStridedMap<float> ego_h(h.data() + ego_offset, kEncoderHidden, n,
-                                   Eigen::OuterStride<>(slots * kEncoderHidden));
+      const bool complete = !ego_only && !masked;
+      ConstStridedMap<float> ego_h(h.data() + (complete ? kEgoSlot * kEncoderHidden : 0),
+                                   kEncoderHidden, n,
+                                   Eigen::OuterStride<>((complete ? kSlots : 1) * kEncoderHidden));
       auto ego_features = z.middleRows(ego_row, kEgoFeatures);
       LinearForward<float>(p_.fc_e, ego_h, ego_features);
       LeakyReluInPlace<float>(ego_features, kLeakySlope);
     }
-    if (traits_.has_cnn || traits_.has_fc_interaction) {
-      LeakyReluInPlace<float>(h, kLeakySlope);
-      StridedMap<float> hidden = traits_.has_cnn ? Grid(h, n, scratch) : Dense(h, n, scratch);
-      auto interaction = z.topRows(kInteractionFeatures);
-      LinearForward<float>(p_.fc_n, hidden, interaction);
-      LeakyReluInPlace<float>(interaction, kLeakySlope);
+    if (interaction) {
+      // The nine encodings of each scene in slot order, an empty slot's being zero.
+      StridedMap<float> encodings = masked ? scratch.Take(kEncoderHidden, kSlots * n) : h;
+      if (masked) {
+        encodings.setZero();
+        int next = n;
+        for (int s = 0; s < n; ++s) {
+          for (int slot = 0; slot < kSlots; ++slot) {
+            if (!SlotPresent(masks[s], slot)) continue;
+            encodings.col(s * kSlots + slot) = h.col(slot == kEgoSlot ? s : next++);
+          }
+        }
+      }
+      // LeakyReLU(0) = 0: an empty slot's encoding stays zero.
+      LeakyReluInPlace<float>(encodings, kLeakySlope);
+      StridedMap<float> hidden =
+          traits_.has_cnn ? Grid(encodings, n, scratch) : Dense(encodings, n, scratch);
+      auto features = z.topRows(kInteractionFeatures);
+      LinearForward<float>(p_.fc_n, hidden, features);
+      LeakyReluInPlace<float>(features, kLeakySlope);
     }
 
     // The decoder sees the same z at every step, so its input projection is computed once.

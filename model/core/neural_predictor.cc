@@ -17,8 +17,9 @@ class NeuralPredictor final : public Predictor {
   Architecture architecture() const override { return arch_; }
 
  protected:
-  void PredictBatch(const float* scenes, int n, float* futures) const override {
-    model_.Forward(scenes, n, futures);
+  void PredictBatch(const float* scenes, const SlotMask* masks, int n,
+                    float* futures) const override {
+    model_.Forward(scenes, masks, n, futures);
   }
 
  private:

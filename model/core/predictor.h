@@ -1,4 +1,5 @@
-// The one interface every architecture serves: N ego-centred scenes in feet → N futures.
+// The one interface every architecture serves: N ego-centred scenes in feet, each with the slot
+// mask of which neighbours it holds (scene_layout.h; none given: all nine), → N futures.
 //
 // A Predictor is immutable once built and safe to call from many threads at once. Each calling
 // thread reuses its own scratch space, so the single-scene path allocates nothing after the
@@ -10,6 +11,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "absl/types/span.h"
 #include "model/core/architecture.h"
 #include "model/core/model_params.h"
@@ -25,14 +27,30 @@ class Predictor {
   virtual Architecture architecture() const = 0;
 
   // scenes holds n·kSceneFloats values (see scene_layout.h), futures n·kFutureFloats; n ≥ 0.
-  // InvalidArgument if the sizes disagree. Inputs are not checked for finiteness here: that
-  // is the caller's validation (a NaN in gives NaN out, never a crash).
-  absl::Status Predict(absl::Span<const float> scenes, absl::Span<float> futures) const;
+  // masks is empty (every slot of every scene present) or holds one mask per scene. An empty
+  // slot's encoder is not run and its history values are not read, whatever they hold
+  // (docs/MODEL.md, "Empty slots"); architectures that read only the ego ignore the masks.
+  // InvalidArgument if the sizes disagree or a mask fails CheckSlotMasks. Inputs are not
+  // checked for finiteness here: that is the caller's validation (a NaN in a present slot gives
+  // NaN out, never a crash). A scene whose mask is kAllSlots is predicted exactly as without
+  // a mask.
+  absl::Status Predict(absl::Span<const float> scenes, absl::Span<const SlotMask> masks,
+                       absl::Span<float> futures) const;
+  absl::Status Predict(absl::Span<const float> scenes, absl::Span<float> futures) const {
+    return Predict(scenes, {}, futures);
+  }
 
  protected:
-  // n scenes, sizes already checked.
-  virtual void PredictBatch(const float* scenes, int n, float* futures) const = 0;
+  // n ≥ 1 scenes, sizes already checked; masks is null when every slot of every scene is
+  // present, otherwise n masks that passed CheckSlotMasks.
+  virtual void PredictBatch(const float* scenes, const SlotMask* masks, int n,
+                            float* futures) const = 0;
 };
+
+// OkStatus when every mask has the ego's bit and no bit beyond the nine slots; otherwise
+// InvalidArgument naming the first offending mask as "<what> <index>" and the slot. This is
+// the check Predict applies; the trainer and the evaluation apply it to a dataset's pieces.
+absl::Status CheckSlotMasks(absl::Span<const SlotMask> masks, absl::string_view what = "scene");
 
 // A predictor for the given parameters (for constant_velocity, no parameters are read): the
 // weights packed once for the forward kernels of SelectedIsa() (model/kernels/isa.h).

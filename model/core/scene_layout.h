@@ -3,10 +3,13 @@
 // A scene is 9 slots × 16 history points × (x, y), float, slot-major then time, ego-centred
 // (the ego's position at the current time is the origin), in feet. A future is the ego's
 // 10 points × (x, y) at t+0.5 s … t+5.0 s in the same frame. Batches are scenes back to back.
+// A scene's slot mask says which of its nine slots hold a vehicle; an empty slot's history
+// values are never read (docs/MODEL.md, "Empty slots").
 #ifndef TRAJPRED_MODEL_CORE_SCENE_LAYOUT_H_
 #define TRAJPRED_MODEL_CORE_SCENE_LAYOUT_H_
 
 #include <cstddef>
+#include <cstdint>
 
 namespace trajpred {
 
@@ -35,6 +38,15 @@ inline const char* SlotName(int slot) {
                                                  "right-lane preceding"};
   return kNames[slot];
 }
+
+// Which slots of a scene hold a vehicle: bit s set = 0-based slot s present. The ego's bit is
+// always set (Predictor::Predict refuses a mask without it, see CheckSlotMasks); bits above
+// slot 9 are never set.
+using SlotMask = uint16_t;
+inline constexpr SlotMask kAllSlots = (1u << kSlots) - 1;  // 0x1FF: a complete scene
+
+constexpr SlotMask SlotBit(int slot) { return static_cast<SlotMask>(1u << slot); }
+constexpr bool SlotPresent(SlotMask mask, int slot) { return (mask & SlotBit(slot)) != 0; }
 
 // Index of (slot, point, coord) inside one scene.
 constexpr std::size_t SceneIndex(int slot, int point, int coord) {

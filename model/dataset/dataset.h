@@ -1,6 +1,6 @@
 // A dataset of pieces (docs/MODEL.md): ego-centred scenes and the ego's true futures, with where
-// each piece came from and which side of the split it is on. Written by `trajpred dataset`, read by
-// the trainer and the evaluator.
+// each piece came from and which side of the split it is on. Built by `trajpred dataset` or mixed
+// from others by `trajpred merge`, read by the trainer and the evaluator.
 #ifndef TRAJPRED_MODEL_DATASET_DATASET_H_
 #define TRAJPRED_MODEL_DATASET_DATASET_H_
 

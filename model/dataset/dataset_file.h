@@ -1,4 +1,5 @@
-// The dataset file written by `trajpred dataset` and read by the trainer and the evaluator.
+// The dataset file: this module is its only writer and reader. `trajpred dataset` and `trajpred
+// merge` write it, the trainer, the evaluator and the other commands read it, all through here.
 //
 // Layout (version 1, little-endian):
 //   "TRAJPDS\n"  8 bytes magic
@@ -7,8 +8,9 @@
 //       (scene_floats 288, future_floats 20), sources (path, sha256), options (how it was
 //       built), pieces_sha256 (of the body below: the dataset's identity, see provenance.h)
 //   pieces × 15 i32: source, period, vehicle_id, frame, lane_change_frame, split, 9 slot ids
-//   pieces × 288 f32 scenes, then pieces × 20 f32 futures (the layout of docs/MODEL.md, ego-centred
-//   feet) 64 bytes: SHA-256 (lowercase hex) of everything before it
+//   pieces × 288 f32 scenes, then pieces × 20 f32 futures (the layout of docs/MODEL.md,
+//   ego-centred feet)
+//   64 bytes: SHA-256 (lowercase hex) of everything before it
 //
 // The reader trusts nothing: lengths, counts, the checksum, every piece's source index and
 // split, the train/test counts and the finiteness of every float are checked, and a truncated or

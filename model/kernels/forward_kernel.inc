@@ -262,9 +262,13 @@ struct Buffers {
   float* dec_h[2];  // decoder hidden state, double-buffered
   float* dec_cell;  // decoder cell state
   float* point;     // out's padded output per scene
+  float* history;   // the present slots' histories, gathered (scenes with empty slots)
 };
 
 int Slots(const PackedNet& net) { return net.encodes_all_slots ? kSlots : 1; }
+
+// SlotPresent of scene_layout.h, local to this set's namespace (see the file comment).
+bool Present(SlotMask mask, int slot) { return ((mask >> slot) & 1u) != 0; }
 
 // Floats of each buffer above, in order (the layout both Carve and ScratchFloats follow).
 template <typename Visit>
@@ -288,12 +292,13 @@ void ForEachBuffer(const PackedNet& net, int n, Visit&& visit) {
   visit(static_cast<std::size_t>(net.dec.hidden) * n);
   visit(static_cast<std::size_t>(net.dec.hidden) * n);
   visit(static_cast<std::size_t>(net.out.out_padded) * n);
+  visit(net.encodes_all_slots ? seqs * kHistoryPoints * kCoords : 0);
 }
 
 Buffers Carve(const PackedNet& net, int n, float* scratch) {
   Buffers b{};
   float** order[] = {&b.x[0], &b.x[1], &b.cell,     &b.grid,     &b.patches,  &b.conv1, &b.hidden,
-                     &b.z,    &b.gin,  &b.dec_h[0], &b.dec_h[1], &b.dec_cell, &b.point};
+                     &b.z,    &b.gin,  &b.dec_h[0], &b.dec_h[1], &b.dec_cell, &b.point, &b.history};
   int next = 0;
   ForEachBuffer(net, n, [&](std::size_t floats) {
     *order[next++] = scratch;
@@ -302,17 +307,48 @@ Buffers Carve(const PackedNet& net, int n, float* scratch) {
   return b;
 }
 
-// The encoder over all sequences; returns the buffer holding the last hidden states (at offset
+// The histories the encoder reads: sequence q's point t is at history + q·stride + t·kCoords.
+struct Sequences {
+  const float* history;
+  std::ptrdiff_t stride;
+  int count;
+  bool egos_first;  // sequence s is scene s's ego (else the scene layout: sequence s·9 + slot)
+};
+
+// Every slot of each scene as laid out in the scene, or the ego's slot alone (vanilla_lstm).
+Sequences SceneSequences(const PackedNet& net, const float* scenes, int n) {
+  if (net.encodes_all_slots) return {scenes, kHistoryPoints * kCoords, kSlots * n, false};
+  return {scenes + SceneIndex(kEgoSlot, 0, 0), static_cast<std::ptrdiff_t>(kSceneFloats), n, true};
+}
+
+// The present slots only, copied into b.history: the n egos first, then the present
+// neighbours of scene 0, scene 1, … in slot order. An empty slot's history is never read.
+Sequences PresentSequences(const float* scenes, const SlotMask* masks, int n, const Buffers& b) {
+  constexpr int kSequenceFloats = kHistoryPoints * kCoords;
+  float* next = b.history;
+  const auto copy = [&](const float* from) {
+    for (int j = 0; j < kSequenceFloats; j += kL) Store(next + j, Load(from + j));
+    next += kSequenceFloats;
+  };
+  for (int s = 0; s < n; ++s) copy(scenes + s * kSceneFloats + SceneIndex(kEgoSlot, 0, 0));
+  for (int s = 0; s < n; ++s) {
+    for (int slot = 0; slot < kSlots; ++slot) {
+      if (slot != kEgoSlot && Present(masks[s], slot)) {
+        copy(scenes + s * kSceneFloats + SceneIndex(slot, 0, 0));
+      }
+    }
+  }
+  return {b.history, kSequenceFloats, static_cast<int>((next - b.history) / kSequenceFloats), true};
+}
+
+// The encoder over the sequences; returns the buffer holding the last hidden states (at offset
 // `in` of each column) after the cell states.
-float* Encode(const PackedNet& net, const float* scenes, int n, const Buffers& b) {
-  const int seqs = Slots(net) * n;
+float* Encode(const PackedNet& net, const Sequences& sequences, const Buffers& b) {
+  const int seqs = sequences.count;
   const int in = net.emb.out;  // the embedding is the first part of each column
   const std::ptrdiff_t col = net.enc.in;
-  // Sequence q's point t is at history + q·stride + t·kCoords: consecutive slots of each scene,
-  // or only the ego's slot of each scene.
-  const float* history = net.encodes_all_slots ? scenes : scenes + SceneIndex(kEgoSlot, 0, 0);
-  const std::ptrdiff_t stride =
-      net.encodes_all_slots ? kHistoryPoints * kCoords : static_cast<std::ptrdiff_t>(kSceneFloats);
+  const float* history = sequences.history;
+  const std::ptrdiff_t stride = sequences.stride;
   for (std::size_t i = 0; i < static_cast<std::size_t>(seqs) * net.enc.hidden; ++i) b.cell[i] = 0;
   float* cur = b.x[0];
   float* next = b.x[1];
@@ -328,15 +364,26 @@ float* Encode(const PackedNet& net, const float* scenes, int n, const Buffers& b
   return cur;
 }
 
-void Interaction(const PackedNet& net, const float* enc, int n, const Buffers& b) {
+// The nine encodings of each scene after LeakyReLU, in slot order, an empty slot's zero
+// (masks null: every slot present, the sequences in the scene layout; otherwise egos first).
+void Interaction(const PackedNet& net, const float* enc, const SlotMask* masks, int n,
+                 const Buffers& b) {
   const int in = net.emb.out;
   const int hid = net.enc.hidden;
   const std::ptrdiff_t col = net.enc.in;
   const std::ptrdiff_t grid_col = static_cast<std::ptrdiff_t>(kSlots) * hid;
+  std::ptrdiff_t next_neighbour = n;
   for (int s = 0; s < n; ++s) {
     for (int slot = 0; slot < kSlots; ++slot) {
-      const float* h = enc + (static_cast<std::ptrdiff_t>(s) * kSlots + slot) * col + in;
       float* g = b.grid + s * grid_col + slot * hid;
+      if (masks != nullptr && !Present(masks[s], slot)) {
+        for (int j = 0; j < hid; j += kL) Store(g + j, Set1(0.0f));
+        continue;
+      }
+      const std::ptrdiff_t q = masks == nullptr   ? static_cast<std::ptrdiff_t>(s) * kSlots + slot
+                               : slot == kEgoSlot ? s
+                                                  : next_neighbour++;
+      const float* h = enc + q * col + in;
       for (int j = 0; j < hid; j += kL) Store(g + j, LeakyRelu(Load(h + j)));
     }
   }
@@ -397,18 +444,22 @@ std::size_t ScratchFloats(const PackedNet& net, int n) {
   return total;
 }
 
-void Forward(const PackedNet& net, const float* scenes, int n, float* futures, float* scratch) {
+void Forward(const PackedNet& net, const float* scenes, const SlotMask* masks, int n,
+             float* futures, float* scratch) {
   const Buffers b = Carve(net, n, scratch);
-  const float* enc = Encode(net, scenes, n, b);
+  if (!net.encodes_all_slots) masks = nullptr;  // the ego alone is read, and it is never empty
+  const Sequences sequences =
+      masks == nullptr ? SceneSequences(net, scenes, n) : PresentSequences(scenes, masks, n, b);
+  const float* enc = Encode(net, sequences, b);
   const int in = net.emb.out;
   const std::ptrdiff_t col = net.enc.in;
-  if (net.has_cnn || net.has_fc_interaction) Interaction(net, enc, n, b);
+  if (net.has_cnn || net.has_fc_interaction) Interaction(net, enc, masks, n, b);
   if (net.has_ego_channel) {
     // fc_e reads the ego's raw last hidden state; E follows N in z.
-    const int slots = Slots(net);
-    const int ego = net.encodes_all_slots ? kEgoSlot : 0;
+    const int ego = sequences.egos_first ? 0 : kEgoSlot;
+    const int stride = sequences.egos_first ? 1 : kSlots;
     const int row = net.has_cnn || net.has_fc_interaction ? net.fc_n.out : 0;
-    Linear(net.fc_e, enc + ego * col + in, slots * col, b.z + row, net.decoder_input, n, true);
+    Linear(net.fc_e, enc + ego * col + in, stride * col, b.z + row, net.decoder_input, n, true);
   }
   Decode(net, n, futures, b);
 }

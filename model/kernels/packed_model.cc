@@ -180,11 +180,12 @@ float* PackedModel::Store(std::vector<float> packed) {
   return storage_.back().data();
 }
 
-void PackedModel::Forward(const float* scenes, int n, float* futures) const {
+void PackedModel::Forward(const float* scenes, const SlotMask* masks, int n, float* futures) const {
   float* scratch = ThreadScratch(scratch_floats_(net_, std::min(n, kChunkScenes)));
   for (int start = 0; start < n; start += kChunkScenes) {
     const int count = std::min(kChunkScenes, n - start);
-    forward_(net_, scenes + static_cast<size_t>(start) * kSceneFloats, count,
+    forward_(net_, scenes + static_cast<size_t>(start) * kSceneFloats,
+             masks == nullptr ? nullptr : masks + start, count,
              futures + static_cast<size_t>(start) * kFutureFloats, scratch);
   }
 }

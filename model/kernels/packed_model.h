@@ -25,12 +25,14 @@ class PackedModel {
 
   Isa isa() const { return isa_; }
 
-  // n ≥ 1 scenes (scene_layout.h) → n futures.
-  void Forward(const float* scenes, int n, float* futures) const;
+  // n ≥ 1 scenes (scene_layout.h) → n futures; masks is null (every slot present) or holds
+  // n masks that passed CheckSlotMasks (predictor.h).
+  void Forward(const float* scenes, const SlotMask* masks, int n, float* futures) const;
 
  private:
   using ScratchFn = std::size_t (*)(const kernels::PackedNet&, int);
-  using ForwardFn = void (*)(const kernels::PackedNet&, const float*, int, float*, float*);
+  using ForwardFn = void (*)(const kernels::PackedNet&, const float*, const SlotMask*, int, float*,
+                             float*);
 
   // Packed copies of the weights, which net_ points into.
   float* Store(std::vector<float> packed);

@@ -20,6 +20,8 @@
 
 #include <cstddef>
 
+#include "model/core/scene_layout.h"
+
 namespace trajpred::kernels {
 
 struct PackedLinear {
@@ -53,23 +55,28 @@ struct PackedNet {
 
 // One instruction set's kernels. Forward predicts n scenes (scene_layout.h) into futures using
 // scratch, which must hold ScratchFloats(net, n) floats and start on a 64-byte boundary; it
-// allocates nothing. The net must have been packed for that set's kLanes.
+// allocates nothing. masks is null (every slot present) or holds n masks with the ego's bit:
+// an empty slot's encoder is not run and its encoding is zero. The net must have been packed
+// for that set's kLanes.
 namespace baseline {  // SSE2, which every x86-64 CPU has
 extern const int kLanes;
 std::size_t ScratchFloats(const PackedNet& net, int n);
-void Forward(const PackedNet& net, const float* scenes, int n, float* futures, float* scratch);
+void Forward(const PackedNet& net, const float* scenes, const SlotMask* masks, int n,
+             float* futures, float* scratch);
 }  // namespace baseline
 
 namespace avx2 {  // AVX2 and FMA
 extern const int kLanes;
 std::size_t ScratchFloats(const PackedNet& net, int n);
-void Forward(const PackedNet& net, const float* scenes, int n, float* futures, float* scratch);
+void Forward(const PackedNet& net, const float* scenes, const SlotMask* masks, int n,
+             float* futures, float* scratch);
 }  // namespace avx2
 
 namespace avx512 {  // AVX-512F (which includes FMA)
 extern const int kLanes;
 std::size_t ScratchFloats(const PackedNet& net, int n);
-void Forward(const PackedNet& net, const float* scenes, int n, float* futures, float* scratch);
+void Forward(const PackedNet& net, const float* scenes, const SlotMask* masks, int n,
+             float* futures, float* scratch);
 }  // namespace avx512
 
 }  // namespace trajpred::kernels

@@ -11,4 +11,4 @@ add_library(trajpred_training
 )
 target_include_directories(trajpred_training PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(trajpred_training PUBLIC trajpred_model absl::statusor absl::strings)
-trajpred_target(trajpred_training)
+trajpred_apply_warnings(trajpred_training)

@@ -28,6 +28,12 @@ void MirrorPiece(float* scene, float* future) {
   for (int p = 0; p < kFuturePoints; ++p) future[FutureIndex(p, 0)] *= -1;
 }
 
+SlotMask MirrorSlotMask(SlotMask mask) {
+  constexpr SlotMask kLeftLane = 0b000000111, kOwnLane = 0b000111000, kRightLane = 0b111000000;
+  return static_cast<SlotMask>((mask & kOwnLane) | (mask & kLeftLane) << 6 |
+                               (mask & kRightLane) >> 6);
+}
+
 void AddNeighbourNoise(float* scene, double sigma, std::mt19937_64& rng) {
   for (int s = 0; s < kSlots; ++s) {
     if (s == kEgoSlot) continue;

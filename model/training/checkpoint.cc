@@ -17,6 +17,10 @@ namespace {
 
 constexpr const char* kKind = "trajpred training checkpoint";
 
+// The history is kept in the header, a line of at most 307 bytes per epoch (the epoch and 12
+// numbers printed to round-trip): the 100,000 epochs the trainer allows need up to 31 MB.
+constexpr size_t kMaxCheckpointHeaderBytes = 64 << 20;
+
 void PutAll(TensorMap& out, const std::string& prefix, const ModelParams<float>& p) {
   for (const ParamTensor<const float>& t : ParamTensorsOf(p)) {
     out[prefix + t.name] = Tensor{{t.size}, std::vector<float>(t.data, t.data + t.size)};
@@ -107,7 +111,8 @@ absl::StatusOr<Checkpoint> LoadCheckpoint(const std::string& path, const ModelPa
   };
   absl::StatusOr<std::string> bytes = ReadFileBytes(path);
   if (!bytes.ok()) return bytes.status();
-  absl::StatusOr<SafetensorsContents> contents = ParseSafetensors(*bytes);
+  absl::StatusOr<SafetensorsContents> contents =
+      ParseSafetensors(*bytes, {.max_header_bytes = kMaxCheckpointHeaderBytes});
   if (!contents.ok()) return fail(contents.status());
   std::map<std::string, std::string>& meta = contents->metadata;
   if (meta["kind"] != kKind) return fail(absl::InvalidArgumentError("not a training checkpoint"));

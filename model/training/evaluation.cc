@@ -63,33 +63,45 @@ std::vector<size_t> PiecesOf(const Dataset& data, Split split) {
 namespace {
 
 absl::StatusOr<std::vector<float>> PredictPieces(const Predictor& predictor, const Dataset& data,
-                                                 const std::vector<size_t>& indices) {
+                                                 const std::vector<size_t>& indices,
+                                                 absl::Span<const SlotMask> masks) {
+  if (!masks.empty() && masks.size() != data.size()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(masks.size(), " slot masks for a dataset of ", data.size(), " pieces"));
+  }
+  if (absl::Status s = CheckSlotMasks(masks, "piece"); !s.ok()) return s;
   std::vector<float> scenes(indices.size() * kSceneFloats);
+  std::vector<SlotMask> scene_masks;
   for (size_t k = 0; k < indices.size(); ++k) {
     std::copy_n(data.scene(indices[k]), kSceneFloats, scenes.data() + k * kSceneFloats);
+    if (!masks.empty()) scene_masks.push_back(masks[indices[k]]);
   }
   std::vector<float> predicted(indices.size() * kFutureFloats);
-  if (absl::Status s = predictor.Predict(scenes, absl::MakeSpan(predicted)); !s.ok()) return s;
+  if (absl::Status s = predictor.Predict(scenes, scene_masks, absl::MakeSpan(predicted)); !s.ok()) {
+    return s;
+  }
   return predicted;
 }
 
 }  // namespace
 
 absl::StatusOr<Rmse> EvaluatePieces(const Predictor& predictor, const Dataset& data,
-                                    const std::vector<size_t>& indices) {
+                                    const std::vector<size_t>& indices,
+                                    absl::Span<const SlotMask> masks) {
   if (indices.empty()) return absl::InvalidArgumentError("no pieces to evaluate");
-  absl::StatusOr<std::vector<float>> predicted = PredictPieces(predictor, data, indices);
+  absl::StatusOr<std::vector<float>> predicted = PredictPieces(predictor, data, indices, masks);
   if (!predicted.ok()) return predicted.status();
   return RmseOf(data, indices, predicted->data());
 }
 
-absl::StatusOr<Evaluation> Evaluate(const Predictor& predictor, const Dataset& data, Split split) {
+absl::StatusOr<Evaluation> Evaluate(const Predictor& predictor, const Dataset& data, Split split,
+                                    absl::Span<const SlotMask> masks) {
   const std::vector<size_t> indices = PiecesOf(data, split);
   if (indices.empty()) {
     return absl::InvalidArgumentError(absl::StrCat(
         "the dataset has no ", split == Split::kTest ? "test" : "training", " pieces"));
   }
-  absl::StatusOr<std::vector<float>> prediction = PredictPieces(predictor, data, indices);
+  absl::StatusOr<std::vector<float>> prediction = PredictPieces(predictor, data, indices, masks);
   if (!prediction.ok()) return prediction.status();
   const std::vector<float>& predicted = *prediction;
   Evaluation e;

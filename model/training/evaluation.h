@@ -47,13 +47,19 @@ struct Evaluation {
 // Indices of the pieces on one side of the split.
 std::vector<size_t> PiecesOf(const Dataset& data, Split split);
 
+// In both evaluations below, `masks` is empty (every slot of every piece present) or holds one
+// slot mask per piece of `data` (scene_layout.h), handed to the predictor with each scene;
+// InvalidArgument when its size is neither or a mask fails CheckSlotMasks.
+
 // RMSE of `predictor` over the pieces listed in `indices`. InvalidArgument when it is empty.
 absl::StatusOr<Rmse> EvaluatePieces(const Predictor& predictor, const Dataset& data,
-                                    const std::vector<size_t>& indices);
+                                    const std::vector<size_t>& indices,
+                                    absl::Span<const SlotMask> masks = {});
 
 // Predicts every piece of `split` with `predictor` and evaluates it. InvalidArgument when that
 // side of the split is empty.
-absl::StatusOr<Evaluation> Evaluate(const Predictor& predictor, const Dataset& data, Split split);
+absl::StatusOr<Evaluation> Evaluate(const Predictor& predictor, const Dataset& data, Split split,
+                                    absl::Span<const SlotMask> masks = {});
 
 }  // namespace trajpred
 

@@ -1,5 +1,6 @@
 #include "model/training/model_gradients.h"
 
+#include <algorithm>
 #include <utility>
 
 #include "model/core/architecture.h"
@@ -13,27 +14,46 @@
 namespace trajpred {
 
 template <typename T>
-T LossAndGradients(const ModelParams<T>& p, const float* scenes, const float* futures, int n,
-                   TrainingWorkspace<T>& ws, ModelParams<T>* grads, float* pred_out) {
+T LossAndGradients(const ModelParams<T>& p, const float* scenes, const SlotMask* masks,
+                   const float* futures, int n, TrainingWorkspace<T>& ws, ModelParams<T>* grads,
+                   float* pred_out) {
   const ArchitectureTraits traits = TraitsOf(p.arch);
   const T slope = static_cast<T>(kLeakySlope);
   const int slots = traits.encodes_all_slots ? kSlots : 1;
-  const int seqs = slots * n;  // sequence q = scene · slots + slot
   const int eh = kEncoderHidden;
   const int dh = kDecoderHidden;
   const bool interaction = traits.has_cnn || traits.has_fc_interaction;
 
+  // The sequences the encoder runs, as in the served forward pass: with every slot present,
+  // q = scene · slots + slot; with empty slots, only the present ones, the n egos first
+  // (q = scene), then the present neighbours in (scene, slot) order, ws.cell_of[q] naming each
+  // one's grid cell. Either way the ego of scene s is at ego_offset + s · ego_stride.
+  const bool masked = traits.encodes_all_slots && masks != nullptr &&
+                      std::any_of(masks, masks + n, [](SlotMask m) { return m != kAllSlots; });
+  ws.cell_of.clear();
+  if (masked) {
+    for (int s = 0; s < n; ++s) ws.cell_of.push_back(s * kSlots + kEgoSlot);
+    for (int s = 0; s < n; ++s) {
+      for (int slot = 0; slot < kSlots; ++slot) {
+        if (slot != kEgoSlot && SlotPresent(masks[s], slot))
+          ws.cell_of.push_back(s * kSlots + slot);
+      }
+    }
+  }
+  const int seqs = masked ? static_cast<int>(ws.cell_of.size()) : slots * n;
+  const bool egos_first = masked || slots == 1;
+  const int ego_offset = (egos_first ? 0 : kEgoSlot) * eh;
+  const int ego_stride = (egos_first ? 1 : slots) * eh;
+
   // Encoder input, column (step t, sequence q) at t · seqs + q.
   ws.x.resize(kCoords, kHistoryPoints * seqs);
-  for (int s = 0; s < n; ++s) {
-    for (int k = 0; k < slots; ++k) {
-      const int slot = slots == 1 ? kEgoSlot : k;
-      for (int t = 0; t < kHistoryPoints; ++t) {
-        const float* point =
-            scenes + static_cast<size_t>(s) * kSceneFloats + SceneIndex(slot, t, 0);
-        ws.x(0, t * seqs + s * slots + k) = static_cast<T>(point[0]);
-        ws.x(1, t * seqs + s * slots + k) = static_cast<T>(point[1]);
-      }
+  for (int q = 0; q < seqs; ++q) {
+    const int s = masked ? ws.cell_of[q] / kSlots : q / slots;
+    const int slot = masked ? ws.cell_of[q] % kSlots : slots == 1 ? kEgoSlot : q % slots;
+    for (int t = 0; t < kHistoryPoints; ++t) {
+      const float* point = scenes + static_cast<size_t>(s) * kSceneFloats + SceneIndex(slot, t, 0);
+      ws.x(0, t * seqs + q) = static_cast<T>(point[0]);
+      ws.x(1, t * seqs + q) = static_cast<T>(point[1]);
     }
   }
   ws.emb.resize(kEmbedding, kHistoryPoints * seqs);
@@ -56,10 +76,15 @@ T LossAndGradients(const ModelParams<T>& p, const float* scenes, const float* fu
   // Decoder input z = [N; E], as in the served forward pass.
   ws.z.resize(traits.decoder_input, n);
   const int ego_row = interaction ? kInteractionFeatures : 0;
-  const int ego_offset = (slots == 1 ? 0 : kEgoSlot) * eh;
   MatrixT<T>* hidden = nullptr;
   if (interaction) {
-    ws.enc_act = ws.enc_h.middleCols(last, seqs);
+    // The nine encodings of each scene in slot order, an empty slot's zero (as LeakyReLU keeps it).
+    if (masked) {
+      ws.enc_act.setZero(eh, kSlots * n);
+      for (int q = 0; q < seqs; ++q) ws.enc_act.col(ws.cell_of[q]) = ws.enc_h.col(last + q);
+    } else {
+      ws.enc_act = ws.enc_h.middleCols(last, seqs);
+    }
     LeakyReluInPlace<T>(ws.enc_act, slope);
     if (traits.has_cnn) {
       ws.patches.resize(4 * eh, 4 * n);
@@ -82,7 +107,7 @@ T LossAndGradients(const ModelParams<T>& p, const float* scenes, const float* fu
     LinearForward<T>(p.fc_n, *hidden, ws.z.topRows(kInteractionFeatures));
     LeakyReluInPlace<T>(ws.z.topRows(kInteractionFeatures), slope);
   }
-  ConstStridedMap<T> ego_h(encodings + ego_offset, eh, n, Eigen::OuterStride<>(slots * eh));
+  ConstStridedMap<T> ego_h(encodings + ego_offset, eh, n, Eigen::OuterStride<>(ego_stride));
   if (traits.has_ego_channel) {
     LinearForward<T>(p.fc_e, ego_h, ws.z.middleRows(ego_row, kEgoFeatures));
     LeakyReluInPlace<T>(ws.z.middleRows(ego_row, kEgoFeatures), slope);
@@ -163,7 +188,7 @@ T LossAndGradients(const ModelParams<T>& p, const float* scenes, const float* fu
     ws.d_hidden.resize(hidden->rows(), n);
     LinearBackward<T>(p.fc_n, *hidden, ws.d_z.topRows(kInteractionFeatures), g.fc_n, ws.d_hidden);
     LeakyReluBackwardInPlace<T>(*hidden, ws.d_hidden, slope);
-    ws.d_enc_act.resize(eh, seqs);
+    ws.d_enc_act.resize(eh, kSlots * n);
     if (traits.has_cnn) {
       ws.d_conv1.resize(kConv1Channels, 4 * n);
       LinearBackward<T>(
@@ -180,13 +205,17 @@ T LossAndGradients(const ModelParams<T>& p, const float* scenes, const float* fu
                         Eigen::Map<MatrixT<T>>(ws.d_enc_act.data(), kSlots * eh, n));
     }
     LeakyReluBackwardInPlace<T>(ws.enc_act, ws.d_enc_act, slope);
-    ws.d_enc_dh = ws.d_enc_act;
+    if (masked) {  // an empty slot's encoding is a constant: its gradient goes nowhere
+      for (int q = 0; q < seqs; ++q) ws.d_enc_dh.col(q) = ws.d_enc_act.col(ws.cell_of[q]);
+    } else {
+      ws.d_enc_dh = ws.d_enc_act;
+    }
   }
   if (traits.has_ego_channel) {
     auto d_ego = ws.d_z.middleRows(ego_row, kEgoFeatures);
     LeakyReluBackwardInPlace<T>(ws.z.middleRows(ego_row, kEgoFeatures), d_ego, slope);
     LinearBackwardParams<T>(ego_h, d_ego, g.fc_e);
-    StridedMap<T> d_ego_h(ws.d_enc_dh.data() + ego_offset, eh, n, Eigen::OuterStride<>(slots * eh));
+    StridedMap<T> d_ego_h(ws.d_enc_dh.data() + ego_offset, eh, n, Eigen::OuterStride<>(ego_stride));
     d_ego_h.noalias() += p.fc_e.weight.transpose() * d_ego;
   }
 
@@ -208,10 +237,11 @@ T LossAndGradients(const ModelParams<T>& p, const float* scenes, const float* fu
   return static_cast<T>(loss);
 }
 
-template float LossAndGradients<float>(const ModelParams<float>&, const float*, const float*, int,
-                                       TrainingWorkspace<float>&, ModelParams<float>*, float*);
-template double LossAndGradients<double>(const ModelParams<double>&, const float*, const float*,
-                                         int, TrainingWorkspace<double>&, ModelParams<double>*,
-                                         float*);
+template float LossAndGradients<float>(const ModelParams<float>&, const float*, const SlotMask*,
+                                       const float*, int, TrainingWorkspace<float>&,
+                                       ModelParams<float>*, float*);
+template double LossAndGradients<double>(const ModelParams<double>&, const float*, const SlotMask*,
+                                         const float*, int, TrainingWorkspace<double>&,
+                                         ModelParams<double>*, float*);
 
 }  // namespace trajpred

@@ -8,7 +8,10 @@
 #ifndef TRAJPRED_MODEL_TRAINING_MODEL_GRADIENTS_H_
 #define TRAJPRED_MODEL_TRAINING_MODEL_GRADIENTS_H_
 
+#include <vector>
+
 #include "model/core/model_params.h"
+#include "model/core/scene_layout.h"
 #include "model/layers/tensor_types.h"
 
 namespace trajpred {
@@ -22,29 +25,44 @@ inline constexpr double kLossWeightY = 0.5;
 template <typename T>
 struct TrainingWorkspace {
   MatrixT<T> x, emb, enc_gin, enc_gates, enc_c, enc_h;  // encoder, columns (step, sequence)
-  MatrixT<T> enc_act;                                   // LeakyReLU of the last h
-  MatrixT<T> patches, conv1, conv2, fc_i;               // interaction
-  MatrixT<T> z, dec_gin, dec_gates, dec_c, dec_h;       // decoder; columns (step, sample)
-  MatrixT<T> pred;                                      // 2 × (step, sample)
+  std::vector<int> cell_of;  // with empty slots: each sequence's grid cell, scene · 9 + slot
+  MatrixT<T> enc_act;        // LeakyReLU of the last h, one column per grid cell
+  MatrixT<T> patches, conv1, conv2, fc_i;          // interaction
+  MatrixT<T> z, dec_gin, dec_gates, dec_c, dec_h;  // decoder; columns (step, sample)
+  MatrixT<T> pred;                                 // 2 × (step, sample)
   // Gradients.
   MatrixT<T> d_pred, d_dec_h, d_dec_gates, d_dec_gin, d_dec_dh, d_dec_dh_prev, d_dec_c, d_z;
   MatrixT<T> d_hidden, d_conv1, d_patches, d_enc_act, d_enc_gates, d_enc_dh, d_enc_dh_prev, d_enc_c,
       d_emb;
 };
 
-// Runs the forward pass for n scenes (kSceneFloats each) and returns the mean loss against the
-// n futures. When `grads` is not null it is overwritten with ∂loss/∂params (same shapes as p).
-// `pred_out`, when not null, receives the n predicted futures (kFutureFloats each).
+// Runs the forward pass for n scenes (kSceneFloats each) with their slot masks and returns the
+// mean loss against the n futures. masks is null (every slot present) or holds n masks that
+// passed CheckSlotMasks (model/core/predictor.h): an empty slot's encoder is not run, its
+// encoding is zero, its history values are not read, and nothing of it enters the gradient, as
+// in the served forward pass. When `grads` is not null it is overwritten with ∂loss/∂params
+// (same shapes as p). `pred_out`, when not null, receives the n predicted futures
+// (kFutureFloats each).
+template <typename T>
+T LossAndGradients(const ModelParams<T>& p, const float* scenes, const SlotMask* masks,
+                   const float* futures, int n, TrainingWorkspace<T>& ws, ModelParams<T>* grads,
+                   float* pred_out = nullptr);
+
+// Every slot of every scene present.
 template <typename T>
 T LossAndGradients(const ModelParams<T>& p, const float* scenes, const float* futures, int n,
-                   TrainingWorkspace<T>& ws, ModelParams<T>* grads, float* pred_out = nullptr);
+                   TrainingWorkspace<T>& ws, ModelParams<T>* grads, float* pred_out = nullptr) {
+  return LossAndGradients<T>(p, scenes, nullptr, futures, n, ws, grads, pred_out);
+}
 
-extern template float LossAndGradients<float>(const ModelParams<float>&, const float*, const float*,
-                                              int, TrainingWorkspace<float>&, ModelParams<float>*,
+extern template float LossAndGradients<float>(const ModelParams<float>&, const float*,
+                                              const SlotMask*, const float*, int,
+                                              TrainingWorkspace<float>&, ModelParams<float>*,
                                               float*);
 extern template double LossAndGradients<double>(const ModelParams<double>&, const float*,
-                                                const float*, int, TrainingWorkspace<double>&,
-                                                ModelParams<double>*, float*);
+                                                const SlotMask*, const float*, int,
+                                                TrainingWorkspace<double>&, ModelParams<double>*,
+                                                float*);
 
 }  // namespace trajpred
 

@@ -30,9 +30,14 @@ double SecondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
+bool HasEmptySlot(absl::Span<const SlotMask> masks) {
+  return std::any_of(masks.begin(), masks.end(), [](SlotMask m) { return m != kAllSlots; });
+}
+
 // The options a checkpoint must have been written with to be resumed by this run.
 // Options that are off do not enter, so checkpoints of runs without them stay resumable.
-std::map<std::string, std::string> RunKeys(const Dataset& data, const TrainOptions& o) {
+std::map<std::string, std::string> RunKeys(const Dataset& data, absl::Span<const SlotMask> masks,
+                                           const TrainOptions& o) {
   std::map<std::string, std::string> keys = {
       {"architecture", std::string(ArchitectureName(o.arch))},
       {"seed", absl::StrCat(o.seed)},
@@ -47,6 +52,10 @@ std::map<std::string, std::string> RunKeys(const Dataset& data, const TrainOptio
   if (o.mirror) keys.emplace("mirror", "true");
   if (o.neighbour_noise_ft != 0) {
     keys["neighbour_noise_ft"] = absl::StrFormat("%.17g", o.neighbour_noise_ft);
+  }
+  if (HasEmptySlot(masks)) {
+    keys["slot_masks_sha256"] = Sha256Hex(absl::string_view(
+        reinterpret_cast<const char*>(masks.data()), masks.size() * sizeof(SlotMask)));
   }
   return keys;
 }
@@ -86,11 +95,16 @@ absl::Status CheckOptions(const TrainOptions& o) {
   return absl::OkStatus();
 }
 
-absl::Status CheckData(const Dataset& data) {
+absl::Status CheckData(const Dataset& data, absl::Span<const SlotMask> masks) {
   if (data.scenes.size() != data.size() * kSceneFloats ||
       data.futures.size() != data.size() * kFutureFloats) {
     return absl::InvalidArgumentError("dataset: scene/future arrays do not match the piece count");
   }
+  if (!masks.empty() && masks.size() != data.size()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(masks.size(), " slot masks for a dataset of ", data.size(), " pieces"));
+  }
+  if (absl::Status s = CheckSlotMasks(masks, "piece"); !s.ok()) return s;
   for (size_t i = 0; i < data.scenes.size(); ++i) {
     if (!std::isfinite(data.scenes[i])) {
       return absl::InvalidArgumentError(
@@ -136,12 +150,17 @@ std::vector<size_t> EpochOrder(size_t count, uint64_t seed, int epoch) {
 
 absl::StatusOr<TrainResult> Train(const Dataset& data, const TrainOptions& o,
                                   const TrainCallbacks& callbacks) {
+  return Train(data, {}, o, callbacks);
+}
+
+absl::StatusOr<TrainResult> Train(const Dataset& data, absl::Span<const SlotMask> masks,
+                                  const TrainOptions& o, const TrainCallbacks& callbacks) {
   if (!TraitsOf(o.arch).has_weights) {
     return absl::InvalidArgumentError(
         absl::StrCat(ArchitectureName(o.arch), " has no weights to train"));
   }
   if (absl::Status s = CheckOptions(o); !s.ok()) return s;
-  if (absl::Status s = CheckData(data); !s.ok()) return s;
+  if (absl::Status s = CheckData(data, masks); !s.ok()) return s;
   TrainResult result;
   result.fit_pieces = PiecesOf(data, Split::kTrain);
   if (result.fit_pieces.empty()) {
@@ -155,20 +174,29 @@ absl::StatusOr<TrainResult> Train(const Dataset& data, const TrainOptions& o,
     result.validation_pieces = std::move(h->held_out);
   }
   const std::vector<size_t>& train = result.fit_pieces;
+  result.trained_with_empty_slots =
+      !masks.empty() && std::any_of(train.begin(), train.end(),
+                                    [&](size_t piece) { return masks[piece] != kAllSlots; });
 
   result.params = InitParams(o.arch, o.seed);
   Adam adam(result.params, AdamOptions{.lr = o.lr, .weight_decay = o.weight_decay});
   std::optional<ModelParams<float>> best;  // with early stopping
-  const std::map<std::string, std::string> run = RunKeys(data, o);
+  const std::map<std::string, std::string> run = RunKeys(data, masks, o);
   if (!o.checkpoint_path.empty() && std::filesystem::exists(o.checkpoint_path)) {
     absl::StatusOr<Checkpoint> c = LoadCheckpoint(o.checkpoint_path, result.params);
     if (!c.ok()) return c.status();
-    for (const auto& [key, value] : run) {
-      auto it = c->run.find(key);
-      if (it == c->run.end() || it->second != value) {
+    // Both ways: an option this run has that the checkpoint's lacks, or the other way round.
+    std::map<std::string, std::string> keys = run;
+    keys.insert(c->run.begin(), c->run.end());
+    for (const auto& [key, unused] : keys) {
+      auto ours = run.find(key);
+      auto theirs = c->run.find(key);
+      const std::string value = ours == run.end() ? "" : ours->second;
+      const std::string checkpoint_value = theirs == c->run.end() ? "" : theirs->second;
+      if (ours == run.end() || theirs == c->run.end() || value != checkpoint_value) {
         return absl::FailedPreconditionError(
             absl::StrCat("checkpoint '", o.checkpoint_path, "' is of another run: its ", key,
-                         " is '", it == c->run.end() ? "" : it->second, "', this run's is '", value,
+                         " is '", checkpoint_value, "', this run's is '", value,
                          "' (delete it to start over)"));
       }
     }
@@ -199,6 +227,7 @@ absl::StatusOr<TrainResult> Train(const Dataset& data, const TrainOptions& o,
   ModelParams<float> grads = ZerosLike(result.params);
   std::vector<float> scenes(static_cast<size_t>(o.batch) * kSceneFloats);
   std::vector<float> futures(static_cast<size_t>(o.batch) * kFutureFloats);
+  std::vector<SlotMask> batch_masks(masks.empty() ? 0 : o.batch);
   // The best epoch so far (by validation score) and how many epochs have passed since.
   int best_epoch = 0;
   double best_score = std::numeric_limits<double>::infinity();
@@ -228,11 +257,16 @@ absl::StatusOr<TrainResult> Train(const Dataset& data, const TrainOptions& o,
         float* future = futures.data() + k * kFutureFloats;
         std::copy_n(data.scene(piece), kSceneFloats, scene);
         std::copy_n(data.future(piece), kFutureFloats, future);
-        if (o.mirror && (augment() >> 63) != 0) MirrorPiece(scene, future);
+        if (!masks.empty()) batch_masks[k] = masks[piece];
+        if (o.mirror && (augment() >> 63) != 0) {
+          MirrorPiece(scene, future);
+          if (!masks.empty()) batch_masks[k] = MirrorSlotMask(batch_masks[k]);
+        }
         if (o.neighbour_noise_ft > 0) AddNeighbourNoise(scene, o.neighbour_noise_ft, augment);
       }
-      const float loss =
-          LossAndGradients<float>(result.params, scenes.data(), futures.data(), n, ws, &grads);
+      const float loss = LossAndGradients<float>(result.params, scenes.data(),
+                                                 masks.empty() ? nullptr : batch_masks.data(),
+                                                 futures.data(), n, ws, &grads);
       if (!std::isfinite(loss)) {
         return absl::InternalError(absl::StrCat("the loss became ", loss, " at epoch ", epoch,
                                                 ", batch ", b + 1, " (try a smaller --lr)"));
@@ -253,13 +287,14 @@ absl::StatusOr<TrainResult> Train(const Dataset& data, const TrainOptions& o,
     record.train_loss = loss_sum / static_cast<double>(batches);
     record.seconds = SecondsSince(epoch_start);
     if (o.validate && !PiecesOf(data, Split::kTest).empty()) {
-      absl::StatusOr<Evaluation> e = Evaluate(*MakePredictor(result.params), data, Split::kTest);
+      absl::StatusOr<Evaluation> e =
+          Evaluate(*MakePredictor(result.params), data, Split::kTest, masks);
       if (!e.ok()) return e.status();
       record.test_rmse = e->all.metres;
     }
     if (!result.validation_pieces.empty()) {
       absl::StatusOr<Rmse> v =
-          EvaluatePieces(*MakePredictor(result.params), data, result.validation_pieces);
+          EvaluatePieces(*MakePredictor(result.params), data, result.validation_pieces, masks);
       if (!v.ok()) return v.status();
       record.validation_rmse = v->metres;
       if (ValidationScore(v->metres) < best_score) {

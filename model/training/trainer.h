@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "absl/types/span.h"
 #include "model/core/architecture.h"
 #include "model/core/model_params.h"
 #include "model/dataset/dataset.h"
@@ -68,12 +69,23 @@ struct TrainResult {
   int best_epoch = 0;                     // the epoch `params` are from
   std::vector<size_t> fit_pieces;         // the training pieces the weights were fitted on
   std::vector<size_t> validation_pieces;  // the training pieces held out to validate
+  // Some fitted piece had an empty slot: the weights' metadata should say so
+  // (kEmptySlotsKey, model/weights/model_file.h).
+  bool trained_with_empty_slots = false;
 };
 
 // The mean over the five horizons of an epoch's validation RMSE, the score early stopping
 // minimises.
 double ValidationScore(const std::array<double, kHorizons>& rmse);
 
+// Trains on `data` with the slot masks of its pieces: `masks` is empty (every slot of every
+// piece present) or holds one mask per piece (scene_layout.h), which go with their pieces
+// through batching, mirroring and evaluation. InvalidArgument when its size is neither or a
+// mask fails CheckSlotMasks. Masks with empty slots are part of the run a checkpoint belongs to.
+absl::StatusOr<TrainResult> Train(const Dataset& data, absl::Span<const SlotMask> masks,
+                                  const TrainOptions& options,
+                                  const TrainCallbacks& callbacks = {});
+// Every slot of every piece present.
 absl::StatusOr<TrainResult> Train(const Dataset& data, const TrainOptions& options,
                                   const TrainCallbacks& callbacks = {});
 

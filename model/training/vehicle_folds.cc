@@ -8,6 +8,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "util/random.h"
 
 namespace trajpred {
 namespace {
@@ -15,16 +16,6 @@ namespace {
 using EgoKey = std::tuple<uint32_t, int32_t, int32_t>;
 
 EgoKey KeyOf(const PieceInfo& p) { return {p.source, p.period, p.vehicle_id}; }
-
-// Uniform in [0, n) without the modulo bias, from the standard-defined 64-bit stream.
-uint64_t UniformBelow(std::mt19937_64& rng, uint64_t n) {
-  const uint64_t limit = UINT64_MAX - UINT64_MAX % n;
-  uint64_t x;
-  do {
-    x = rng();
-  } while (x >= limit);
-  return x % n;
-}
 
 // The egos of `indices` with their piece counts, in a seeded random order.
 std::vector<std::pair<EgoKey, size_t>> ShuffledEgos(const Dataset& data,
@@ -34,7 +25,7 @@ std::vector<std::pair<EgoKey, size_t>> ShuffledEgos(const Dataset& data,
   for (size_t i : indices) ++count[KeyOf(data.pieces[i])];
   std::vector<std::pair<EgoKey, size_t>> egos(count.begin(), count.end());
   std::mt19937_64 rng(seed);
-  for (size_t i = egos.size(); i > 1; --i) std::swap(egos[i - 1], egos[UniformBelow(rng, i)]);
+  Shuffle(egos, rng);
   return egos;
 }
 

@@ -25,6 +25,11 @@ std::vector<float> CanaryScene() {
   return scene;
 }
 
+bool TrainedWithEmptySlots(const std::map<std::string, std::string>& metadata) {
+  auto it = metadata.find(kEmptySlotsKey);
+  return it != metadata.end() && it->second == kEmptySlotsTrained;
+}
+
 namespace {
 
 absl::StatusOr<LoadedModel> LoadParsed(SafetensorsContents contents, std::string version) {
@@ -48,6 +53,12 @@ absl::StatusOr<LoadedModel> LoadParsed(SafetensorsContents contents, std::string
   if (units != contents.metadata.end() && units->second != "ft") {
     return absl::InvalidArgumentError(
         absl::StrCat("model file: units are '", units->second, "', the model works in 'ft'"));
+  }
+  auto empty_slots = contents.metadata.find(kEmptySlotsKey);
+  if (empty_slots != contents.metadata.end() && empty_slots->second != kEmptySlotsTrained) {
+    return absl::InvalidArgumentError(absl::StrCat("model file: ", kEmptySlotsKey, " is '",
+                                                   empty_slots->second, "', expected '",
+                                                   kEmptySlotsTrained, "' or no entry"));
   }
   absl::StatusOr<ModelParams<float>> params = ParamsFromTensors(*arch, contents.tensors);
   if (!params.ok()) {
@@ -86,7 +97,7 @@ absl::StatusOr<LoadedModel> LoadModelFromBytes(std::string&& bytes) {
 }
 
 absl::StatusOr<LoadedModel> LoadModelFile(const std::string& path) {
-  absl::StatusOr<std::string> bytes = ReadFileBytes(path);
+  absl::StatusOr<std::string> bytes = ReadFileBytes(path, kMaxModelFileBytes);
   if (!bytes.ok()) return bytes.status();
   absl::StatusOr<LoadedModel> model = LoadModelFromBytes(*std::move(bytes));
   if (!model.ok()) {

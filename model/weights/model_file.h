@@ -4,6 +4,7 @@
 #define TRAJPRED_MODEL_WEIGHTS_MODEL_FILE_H_
 
 #include <cstddef>
+#include <cstdint>
 #include <map>
 #include <memory>
 #include <string>
@@ -28,13 +29,28 @@ struct LoadedModel {
 // always fits in a reply.
 inline constexpr size_t kMaxModelMetadataBytes = 64 << 10;
 
+// The metadata entry saying the weights were trained on scenes with empty slots (docs/MODEL.md,
+// "Empty slots"): kEmptySlotsKey = kEmptySlotsTrained. Absent, the model was trained on
+// complete scenes only, and is still served as before for complete scenes.
+inline constexpr char kEmptySlotsKey[] = "empty_slots";
+inline constexpr char kEmptySlotsTrained[] = "trained";
+
+// Whether a loaded model's metadata says it was trained with empty slots.
+bool TrainedWithEmptySlots(const std::map<std::string, std::string>& metadata);
+
 // Parses and checks a model file's bytes. Errors: InvalidArgument naming the problem. The
-// metadata must hold `architecture`, and `units` if present must be "ft".
+// metadata must hold `architecture`, `units` if present must be "ft", and `empty_slots` if
+// present must be "trained".
 absl::StatusOr<LoadedModel> LoadModelFromBytes(absl::string_view bytes);
 // The same, taking the bytes: they are freed once parsed, so a large file is not held twice.
 absl::StatusOr<LoadedModel> LoadModelFromBytes(std::string&& bytes);
 
-// ReadFileBytes + LoadModelFromBytes; errors are prefixed with the path.
+// The largest file LoadModelFile reads: the server's default --max_weights_bytes (the largest
+// shipped model is 397 KB).
+inline constexpr int64_t kMaxModelFileBytes = int64_t{256} << 20;
+
+// ReadFileBytes (at most kMaxModelFileBytes) + LoadModelFromBytes; errors are prefixed with the
+// path.
 absl::StatusOr<LoadedModel> LoadModelFile(const std::string& path);
 
 // Serialises parameters with architecture and units added to `metadata`.

@@ -82,6 +82,57 @@ absl::Status Invalid(absl::string_view what) {
   return absl::InvalidArgumentError(absl::StrCat("safetensors: ", what));
 }
 
+// A first pass over the header that keeps nothing: it stops at the first container nested deeper
+// than a header's, or the first value past the count bound, before the tree is built (the tree of
+// a 40 MB header of nested '[' took 1.5 GB).
+class HeaderShapeCheck : public nlohmann::json_sax<nlohmann::json> {
+ public:
+  explicit HeaderShapeCheck(size_t max_values) : max_values_(max_values) {}
+  absl::Status status() const { return status_; }
+
+  bool null() override { return Value(); }
+  bool boolean(bool) override { return Value(); }
+  bool number_integer(number_integer_t) override { return Value(); }
+  bool number_unsigned(number_unsigned_t) override { return Value(); }
+  bool number_float(number_float_t, const string_t&) override { return Value(); }
+  bool string(string_t&) override { return Value(); }
+  bool binary(binary_t&) override { return Value(); }
+  bool start_object(std::size_t) override { return Open(); }
+  bool start_array(std::size_t) override { return Open(); }
+  bool key(string_t&) override { return true; }
+  bool end_object() override { return Close(); }
+  bool end_array() override { return Close(); }
+  bool parse_error(std::size_t position, const std::string&,
+                   const nlohmann::detail::exception&) override {
+    status_ = Invalid(absl::StrCat("header is not valid JSON (at byte ", position, ")"));
+    return false;
+  }
+
+ private:
+  bool Value() {
+    if (++values_ <= max_values_) return true;
+    status_ = Invalid(absl::StrCat("header has more than ", max_values_,
+                                   " JSON values (a real one has about 10 per tensor)"));
+    return false;
+  }
+  bool Open() {
+    if (++depth_ <= kMaxSafetensorsHeaderDepth) return Value();
+    status_ = Invalid(absl::StrCat("header nests deeper than ", kMaxSafetensorsHeaderDepth,
+                                   " levels (the header object, a tensor's object, its shape "
+                                   "and data_offsets arrays)"));
+    return false;
+  }
+  bool Close() {
+    --depth_;
+    return true;
+  }
+
+  const size_t max_values_;
+  int depth_ = 0;
+  size_t values_ = 0;
+  absl::Status status_;
+};
+
 absl::StatusOr<Entry> ParseEntry(const std::string& name, const nlohmann::json& value) {
   Entry entry;
   entry.name = name;
@@ -106,9 +157,9 @@ absl::StatusOr<Entry> ParseEntry(const std::string& name, const nlohmann::json& 
   uint64_t elements = 1;
   for (const nlohmann::json& dim : *shape) {
     if (!dim.is_number_unsigned() || dim.get<uint64_t>() > (uint64_t{1} << 40)) {
-      // A nested dimension is named by its type: dumping it recurses once per level (a stack
-      // overflow on a hostile header), and a long string would flood the message.
-      std::string shown = dim.is_primitive() ? dim.dump() : std::string(dim.type_name());
+      // A dimension is a scalar (HeaderShapeCheck refuses anything nested deeper); a long
+      // string would flood the message.
+      std::string shown = dim.dump();
       if (shown.size() > 40) shown = absl::StrCat(shown.substr(0, 40), "...");
       return Invalid(absl::StrCat("tensor '", name, "' has an invalid dimension ", shown));
     }
@@ -140,7 +191,8 @@ absl::StatusOr<Entry> ParseEntry(const std::string& name, const nlohmann::json& 
 
 }  // namespace
 
-absl::StatusOr<SafetensorsContents> ParseSafetensors(absl::string_view bytes) {
+absl::StatusOr<SafetensorsContents> ParseSafetensors(absl::string_view bytes,
+                                                     const SafetensorsLimits& limits) {
   if (bytes.size() < 8) {
     return Invalid(absl::StrCat("file is ", bytes.size(), " bytes, too short for a header"));
   }
@@ -149,14 +201,17 @@ absl::StatusOr<SafetensorsContents> ParseSafetensors(absl::string_view bytes) {
     return Invalid(absl::StrCat("header length ", header_len, " runs past the end of the ",
                                 bytes.size(), "-byte file"));
   }
-  if (header_len > kMaxSafetensorsHeaderBytes) {
+  if (header_len > limits.max_header_bytes) {
     return Invalid(absl::StrCat("header length ", header_len, " exceeds the limit of ",
-                                kMaxSafetensorsHeaderBytes));
+                                limits.max_header_bytes, " bytes"));
   }
-  const absl::string_view header = bytes.substr(8, header_len);
+  const std::string_view header(bytes.data() + 8, header_len);
   const absl::string_view data = bytes.substr(8 + header_len);
-  nlohmann::json json = nlohmann::json::parse(std::string_view(header.data(), header.size()),
-                                              nullptr, /*allow_exceptions=*/false);
+  HeaderShapeCheck check(limits.max_header_values);
+  if (!nlohmann::json::sax_parse(header, &check)) {
+    return check.status().ok() ? Invalid("header is not valid JSON") : check.status();
+  }
+  nlohmann::json json = nlohmann::json::parse(header, nullptr, /*allow_exceptions=*/false);
   if (json.is_discarded()) return Invalid("header is not valid JSON");
   if (!json.is_object()) return Invalid("header is not a JSON object");
 

@@ -23,10 +23,23 @@ struct SafetensorsContents {
   std::map<std::string, std::string> metadata;  // "__metadata__": string → string
 };
 
-// Headers larger than this are refused before they are parsed.
-inline constexpr size_t kMaxSafetensorsHeaderBytes = 100 << 20;
+// What a header may hold; anything beyond is refused before a tree of it is built, so that the
+// memory a header costs stays a small multiple of its size. The shipped models' headers are
+// 2.1–3.2 KB of 127–188 JSON values; a header is an object of tensor objects whose shape and
+// data_offsets are arrays, 3 levels deep, and nothing valid nests deeper.
+inline constexpr size_t kMaxSafetensorsHeaderBytes = 1 << 20;
+inline constexpr size_t kMaxSafetensorsHeaderValues = 1 << 16;
+inline constexpr int kMaxSafetensorsHeaderDepth = 3;
 
-absl::StatusOr<SafetensorsContents> ParseSafetensors(absl::string_view bytes);
+// For files whose header is larger than a weights file's (a training checkpoint keeps its history
+// there) and for the fuzzer, whose inputs are too small to reach the defaults.
+struct SafetensorsLimits {
+  size_t max_header_bytes = kMaxSafetensorsHeaderBytes;
+  size_t max_header_values = kMaxSafetensorsHeaderValues;
+};
+
+absl::StatusOr<SafetensorsContents> ParseSafetensors(absl::string_view bytes,
+                                                     const SafetensorsLimits& limits = {});
 
 // Serialises with the tensors in name order, the header padded with spaces to 8 bytes.
 std::string SerializeSafetensors(const SafetensorsContents& contents);

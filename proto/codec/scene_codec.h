@@ -8,17 +8,16 @@
 // The packed form (PackedScenes, PackedTrajectories) carries the same float64 metres as one
 // little-endian byte string; EncodePackedScene checks and converts exactly as EncodeScene does,
 // so the two forms give the model the same floats and the caller the same answers to the bit.
+// The SceneStream's messages are stream_codec.h's.
 #ifndef TRAJPRED_PROTO_CODEC_SCENE_CODEC_H_
 #define TRAJPRED_PROTO_CODEC_SCENE_CODEC_H_
 
 #include <optional>
 #include <string>
 
-#include "absl/container/flat_hash_map.h"
 #include "absl/status/status.h"
 #include "absl/strings/string_view.h"
 #include "model/core/scene_layout.h"
-#include "trajpred/v1/stream.pb.h"
 #include "trajpred/v1/trajpred.pb.h"
 
 namespace trajpred::api {
@@ -64,25 +63,6 @@ std::optional<SceneProblem> EncodePackedScene(const char* xy, absl::string_view 
 // is not 9 tracks of 16 points (the packed form has no way to say it).
 absl::Status AppendPackedScene(const trajpred::v1::Scene& scene, std::string* xy);
 
-// One row of a PackedVehicles.
-struct PackedVehicle {
-  int32_t id = 0;
-  int32_t lane = 0;
-  double x = 0;
-  double y = 0;
-};
-
-// Checks that `packed` holds `count` whole vehicles; `field` names it in the message.
-// INVALID_ARGUMENT if not.
-absl::Status CheckPackedVehicles(const trajpred::v1::PackedVehicles& packed,
-                                 absl::string_view field);
-
-// Vehicle `i` of a checked `packed`.
-PackedVehicle PackedVehicleAt(const trajpred::v1::PackedVehicles& packed, int i);
-
-// Appends `vehicle` to `packed`, counting it.
-void AppendPackedVehicle(const PackedVehicle& vehicle, trajpred::v1::PackedVehicles* packed);
-
 // Writes the kFutureFloats model floats of `future` into `out` in the caller's frame, metres.
 void DecodeFuture(const float* future, const EgoOrigin& origin, trajpred::v1::Trajectory* out);
 
@@ -91,35 +71,6 @@ void DecodePackedFuture(const float* future, const EgoOrigin& origin, char* xy);
 
 // The kPackedFutureBytes at `xy` as a Trajectory: the inverse of DecodePackedFuture.
 void UnpackFuture(const char* xy, trajpred::v1::Trajectory* out);
-
-// Appends one streamed prediction to `packed` (the model's future decoded as DecodePackedFuture
-// does, the kSlots neighbour ids, the fallback flag), counting it.
-void AppendPackedPrediction(int32_t vehicle_id, const float* future, const EgoOrigin& origin,
-                            const int32_t* neighbour_ids, bool fallback,
-                            trajpred::v1::PackedPredictions* packed);
-
-// Fills a PackedIncomplete row by row, storing each distinct reason text once. Not thread-safe;
-// `out` must outlive the writer and not be changed by anyone else meanwhile.
-class PackedIncompleteWriter {
- public:
-  explicit PackedIncompleteWriter(trajpred::v1::PackedIncomplete* out) : out_(out) {}
-  PackedIncompleteWriter(const PackedIncompleteWriter&) = delete;
-  PackedIncompleteWriter& operator=(const PackedIncompleteWriter&) = delete;
-
-  // `neighbour_ids`: kSlots ids in slot order.
-  void Append(int32_t vehicle_id, const int32_t* neighbour_ids, absl::string_view reason);
-
- private:
-  trajpred::v1::PackedIncomplete* const out_;
-  // Views of the texts in out_->reasons(), whose strings do not move as the field grows.
-  absl::flat_hash_map<absl::string_view, int32_t> index_of_;
-};
-
-// Moves result->packed_predictions into typed `predictions` (models from result->model and the
-// packed fallback_model) and result->packed_incomplete into typed `incomplete`, for callers that
-// consume messages. INVALID_ARGUMENT naming the field when an array's length does not match its
-// `count` or a reason index is out of range; parts that are not packed are left as they are.
-absl::Status UnpackFrameResult(trajpred::v1::FrameResult* result);
 
 }  // namespace trajpred::api
 

@@ -1,13 +1,17 @@
 // The real trajpred-client binary against the real server: predict from the example scene (its
 // JSON answer equals the in-process model), batch, info, health and its exit codes; and its
 // command line: each command's --help, flags of other commands, bad values, --version.
+#include <sys/stat.h>
+
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "client/scene_json.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -89,6 +93,25 @@ TEST(ClientCliTest, PredictInfoBatchAndHealth) {
   EXPECT_THAT(RunClient("predict --scene " + dir + "/bad.json" + target, &code),
               HasSubstr("slot 1 point 1: not [x, y] in metres"));
   EXPECT_EQ(code, 1);
+}
+
+// A directory aborted predict and batch (an uncaught std::ios_failure) and a FIFO blocked them
+// forever; `timeout` bounds each run. No server is needed: the file is read first.
+TEST(ClientCliTest, ADirectoryOrAFifoAsTheSceneFileIsRefusedNamingIt) {
+  const std::string dir = MakeTempDir("client");
+  const std::string fifo = dir + "/scenes.fifo";
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  for (const std::string& path : {dir, fifo}) {
+    for (const char* command : {"predict --scene ", "batch --scenes "}) {
+      int code = -1;
+      const std::string out = RunCommand(absl::StrCat("timeout -k 5 20 ", TRAJPRED_CLIENT_BINARY,
+                                                      " ", command, path, " --target 127.0.0.1:1"),
+                                         &code);
+      EXPECT_EQ(code, 1) << command << path << "\n" << out;
+      EXPECT_THAT(out, HasSubstr("'" + path + "' is not a regular file")) << command << path;
+    }
+  }
+  std::filesystem::remove_all(dir);
 }
 
 // A scene built from the shared US-101 chunk by the NGSIM pipeline; the printed truth is the

@@ -1,6 +1,11 @@
-# The command lines shown in README.md and docs/*.md, checked against the binaries' flags.
+# The command lines shown in README.md, docs/*.md and docs/benchmarks/*.md, checked against the
+# binaries' flags; and docs/ARCHITECTURE.md's module tables, dependency list and page list,
+# checked against the source tree and its CMakeLists (no build needed).
 if(Python3_EXECUTABLE)
   add_test(NAME doc_commands
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/doc_commands_test.py
       --source ${PROJECT_SOURCE_DIR} --build ${PROJECT_BINARY_DIR})
+  add_test(NAME architecture_doc
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/architecture_doc_test.py
+      --source ${PROJECT_SOURCE_DIR})
 endif()

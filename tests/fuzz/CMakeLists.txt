@@ -21,19 +21,14 @@ function(trajpred_fuzzer name)
   target_include_directories(${name}_fuzzer PRIVATE ${PROJECT_SOURCE_DIR})
   target_link_libraries(${name}_fuzzer PRIVATE ${ARG_LIBS})
   target_link_options(${name}_fuzzer PRIVATE -fsanitize=fuzzer)
-  trajpred_target(${name}_fuzzer)
+  trajpred_apply_warnings(${name}_fuzzer)
   add_dependencies(trajpred_fuzzers ${name}_fuzzer)
 endfunction()
 
 trajpred_fuzzer(safetensors SOURCES safetensors_fuzzer.cc LIBS trajpred_model)
-# The reader alone, without the rest of the NGSIM pipeline: less to build for the same target.
-trajpred_fuzzer(ngsim
-  SOURCES ngsim_fuzzer.cc ${PROJECT_SOURCE_DIR}/model/ngsim/ngsim_reader.cc
-  LIBS absl::status absl::statusor absl::strings ZLIB::ZLIB)
-trajpred_fuzzer(sumo_fcd
-  SOURCES sumo_fcd_fuzzer.cc ${PROJECT_SOURCE_DIR}/model/ngsim/sumo_fcd_reader.cc
-          ${PROJECT_SOURCE_DIR}/model/ngsim/ngsim_reader.cc
-  LIBS trajpred_model absl::flat_hash_map ZLIB::ZLIB EXPAT::EXPAT)
+# The readers, without what is built on them (model/dataset): less to build for the same targets.
+trajpred_fuzzer(ngsim SOURCES ngsim_fuzzer.cc LIBS trajpred_tracks)
+trajpred_fuzzer(sumo_fcd SOURCES sumo_fcd_fuzzer.cc LIBS trajpred_tracks)
 trajpred_fuzzer(dataset SOURCES dataset_fuzzer.cc LIBS trajpred_dataset)
 # The checkpoint reader alone: the rest of trajpred_training (the backward passes, the trainer)
 # is code this target never calls.
@@ -43,3 +38,4 @@ trajpred_fuzzer(checkpoint
 trajpred_fuzzer(predict SOURCES predict_fuzzer.cc LIBS trajpred_api)
 trajpred_fuzzer(stream SOURCES stream_fuzzer.cc LIBS trajpred_stream_core trajpred_api)
 trajpred_fuzzer(scene_json SOURCES scene_json_fuzzer.cc LIBS trajpred_client_lib trajpred_api)
+trajpred_fuzzer(flagfile SOURCES flagfile_fuzzer.cc LIBS trajpred_util absl::flags absl::time)

@@ -79,6 +79,12 @@ def safetensors_seeds():
         "e": ("F32", [], f32([7])),
         "f": ("F32", [0, 3], b""),
     }, {"architecture": "cnn_lstm", "note": "not a model"}))
+    # Past the bounds the fuzzer also parses with (a 512-byte header of 48 values): accepted
+    # only under the defaults. And one level deeper than a header nests.
+    write("safetensors", "many_values", safetensors(
+        {"a": ("F32", [1], f32([1]))}, {"k%02d" % i: "v" for i in range(50)}))
+    deep = b'{"a":{"dtype":"F32","shape":[[1]],"data_offsets":[0,4]}}'
+    write("safetensors", "too_deep", struct.pack("<Q", len(deep)) + deep + f32([1]))
 
 
 NGSIM_COLUMNS = ["Vehicle_ID", "Frame_ID", "Total_Frames", "Global_Time", "Local_X", "Local_Y",
@@ -309,6 +315,15 @@ def scene_json_seeds():
     write("scene_json", "bad_point", json.dumps({"tracks": [[[1, 2], [3]]]}))
 
 
+def flagfile_seeds():
+    # The first byte: bit 0 gives --fuzz_list=a on the command line too.
+    write("flagfile", "every_kind", b"\x00# a comment\n\n  --fuzz_count=5\n--fuzz_switch\n"
+          b"--nofuzz_switch\n--fuzz_wait=250ms\n--fuzz_list=a,b\n-fuzz_text=--x\n")
+    write("flagfile", "list_twice", b"\x01--fuzz_list=b\n")
+    write("flagfile", "nested", b"\x00--fuzz_count=1\n--flagfile=/dev/null\n")
+    write("flagfile", "bad_lines", b"\x00--fuzz_count=abc\nin.csv\n--fuzz_other=x\n--undefok\n")
+
+
 def main():
     safetensors_seeds()
     ngsim_seeds()
@@ -320,6 +335,7 @@ def main():
         predict_seeds(pb)
         stream_seeds(spb)
     scene_json_seeds()
+    flagfile_seeds()
 
 
 if __name__ == "__main__":

@@ -1,9 +1,12 @@
 // The safetensors reader and the model-file checks on arbitrary bytes. A file the reader
 // accepts must survive the writer (what SerializeSafetensors makes of it reads back bit for bit),
 // and a model file that passes its checks must predict finite futures for the canary scene.
+// The reader runs a second time with header bounds small enough for the fuzzer's inputs to
+// reach: the bounds are then the only reason for it to answer differently.
 #include <cmath>
 #include <cstring>
 
+#include "absl/strings/match.h"
 #include "absl/types/span.h"
 #include "model/weights/model_file.h"
 #include "model/weights/safetensors.h"
@@ -35,6 +38,18 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const absl::string_view bytes = fuzz::AsBytes(data, size);
 
   absl::StatusOr<SafetensorsContents> contents = ParseSafetensors(bytes);
+  constexpr SafetensorsLimits kSmall = {.max_header_bytes = 512, .max_header_values = 48};
+  absl::StatusOr<SafetensorsContents> small = ParseSafetensors(bytes, kSmall);
+  if (small.ok()) {
+    FUZZ_CHECK(contents.ok(), "refused under the default bounds but not the small ones: ",
+               contents.status().ToString());
+    CheckSameContents(*contents, *small);
+  } else if (contents.ok()) {
+    const absl::string_view why = small.status().message();
+    FUZZ_CHECK(absl::StrContains(why, "exceeds the limit of 512 bytes") ||
+                   absl::StrContains(why, "more than 48 JSON values"),
+               "an accepted file refused under the small bounds for another reason: ", why);
+  }
   if (contents.ok()) {
     absl::StatusOr<SafetensorsContents> again = ParseSafetensors(SerializeSafetensors(*contents));
     FUZZ_CHECK(again.ok(), "the writer's file is refused: ", again.status().ToString());

@@ -1,7 +1,7 @@
 // A SceneStream call's frames into the stream tracks and the neighbour search. The first byte
 // chooses the StreamTracksOptions (small limits, so that they are reached); the rest is a
 // sequence of StreamRequest messages, each a 2-byte little-endian length and that many bytes.
-// Frames go through the service's steps (count check, copy, Ingest, Build). A refused frame
+// Frames go through the service's steps (DecodeFrame, Ingest, Build). A refused frame
 // must leave the tracks unchanged; a built batch must list the frame's vehicles in id order, and
 // its scenes must be finite ego-centred feet within the neighbourhood's bounds. Each frame is
 // also searched in the columns mode, with made-up Preceding/Following ids.
@@ -9,8 +9,8 @@
 #include <cmath>
 
 #include "model/scene/neighbours.h"
-#include "proto/codec/scene_codec.h"
-#include "server/stream_tracks.h"
+#include "proto/codec/stream_codec.h"
+#include "server/stream/stream_tracks.h"
 #include "tests/fuzz/fuzz_util.h"
 #include "trajpred/v1/stream.pb.h"
 
@@ -83,27 +83,10 @@ void CheckBatch(const StreamBatch& batch, const StreamFrameIn& frame) {
   }
 }
 
-void Frame(StreamTracks& tracks, const v1::SceneFrame& f) {
+void Frame(StreamTracks& tracks, int max_vehicles, const v1::SceneFrame& f) {
   StreamFrameIn in;
-  in.frame_id = f.frame_id();
-  in.time_us = f.time_us();
-  // As the service reads a frame: packed vehicles when they are whole and alone.
-  const bool packed = f.has_packed_vehicles();
-  if (packed && (f.vehicles_size() > 0 ||
-                 !api::CheckPackedVehicles(f.packed_vehicles(), "packed_vehicles").ok())) {
-    return;
-  }
-  const int count = packed ? f.packed_vehicles().count() : f.vehicles_size();
-  if (!tracks.CheckCount(in.frame_id, count).ok()) return;
-  for (int i = 0; i < count; ++i) {
-    if (packed) {
-      const api::PackedVehicle v = api::PackedVehicleAt(f.packed_vehicles(), i);
-      in.vehicles.push_back({v.id, v.lane, v.x, v.y});
-    } else {
-      const v1::VehicleObservation& v = f.vehicles(i);
-      in.vehicles.push_back({v.id(), v.lane(), v.x(), v.y()});
-    }
-  }
+  // As the service reads a frame: refused as a whole when its form or count is wrong.
+  if (!api::DecodeFrame(f, max_vehicles, &in).ok()) return;
   const int tracked = tracks.tracked();
   if (absl::Status s = tracks.Ingest(in); !s.ok()) {
     FUZZ_CHECK(!s.message().empty(), "an error without a message");
@@ -135,7 +118,8 @@ void Frame(StreamTracks& tracks, const v1::SceneFrame& f) {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace trajpred;
   if (size == 0) return 0;
-  StreamTracks tracks(OptionsFor(data[0]));
+  const StreamTracksOptions options = OptionsFor(data[0]);
+  StreamTracks tracks(options);
   size_t pos = 1;
   while (pos + 2 <= size) {
     const size_t len = data[pos] | static_cast<size_t>(data[pos + 1]) << 8;
@@ -144,7 +128,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     v1::StreamRequest request;
     const bool parsed = request.ParseFromArray(data + pos, static_cast<int>(len));
     pos += len;
-    if (parsed && request.has_frame()) Frame(tracks, request.frame());
+    if (parsed && request.has_frame()) Frame(tracks, options.max_vehicles, request.frame());
   }
   return 0;
 }

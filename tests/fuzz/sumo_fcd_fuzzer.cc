@@ -4,9 +4,7 @@
 // 100,000 so that a gzip bomb of rows is refused within the run's memory. Whatever is accepted
 // must hold the reader's promises: tracks sorted and gap-free at 100 ms, lanes from 1, every row
 // accounted for in the report, a SUMO id for every vehicle number.
-#include <algorithm>
-
-#include "model/ngsim/sumo_fcd_reader.h"
+#include "model/tracks/sumo_fcd_reader.h"
 #include "tests/fuzz/fuzz_util.h"
 #include "tests/fuzz/recording_checks.h"
 
@@ -28,26 +26,18 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     FUZZ_CHECK(!fcd.status().message().empty(), "an error without a message");
     return 0;
   }
-  const NgsimReadReport& report = fcd->file.report;
+  fuzz::CheckRecordings(fcd->file, options.strict);
+  const TrackReadReport& report = fcd->file.report;
   FUZZ_CHECK(fcd->file.recordings.size() <= 1, "FCD gives one recording at most");
-  int64_t rows = 0;
-  for (const NgsimRecording& rec : fcd->file.recordings) {
-    fuzz::CheckRecording(rec);
-    for (const NgsimRow& r : rec.rows) {
+  for (const Recording& rec : fcd->file.recordings) {
+    for (const TrackRow& r : rec.rows) {
       FUZZ_CHECK(r.lane >= 1 && r.lane <= 99, "lane ", r.lane, " of vehicle ", r.vehicle_id);
       FUZZ_CHECK(r.x >= 0, "a lateral position beside the median: ", r.x);
       FUZZ_CHECK(static_cast<size_t>(r.vehicle_id) <= fcd->sumo_ids.size(), "vehicle ",
                  r.vehicle_id, " has no SUMO id");
     }
-    rows += static_cast<int64_t>(rec.rows.size());
   }
-  FUZZ_CHECK(rows == report.rows_accepted, rows, " rows held, the report says ",
-             report.rows_accepted);
   FUZZ_CHECK(report.rows_accepted + report.rows_rejected == report.data_lines,
              "rows accepted and rejected do not add up to the vehicle rows read");
-  FUZZ_CHECK(std::is_sorted(report.dropped_vehicles.begin(), report.dropped_vehicles.end()),
-             "dropped vehicles not sorted");
-  FUZZ_CHECK(report.problems.size() <= kMaxReportedProblems, "too many problems kept");
-  FUZZ_CHECK(!options.strict || report.problems.empty(), "strict mode went on past a problem");
   return 0;
 }

@@ -8,11 +8,15 @@ import shlex
 import shutil
 import socket
 import subprocess
+import sys
 import time
 
 import pytest
 
 SOURCE_DIR = os.environ["TRAJPRED_SOURCE_DIR"]
+sys.path.insert(0, os.path.join(SOURCE_DIR, "tests", "harness"))
+from child_server import trajpred_server  # noqa: E402
+
 HOST_SERVER = os.environ["TRAJPRED_SERVER"]
 HOST_CLIENT = os.environ["TRAJPRED_CLIENT"]
 MODELS = os.path.join(SOURCE_DIR, "models")
@@ -94,22 +98,14 @@ def test_health_and_a_prediction_equal_to_the_host_binary(container, tmp_path):
     podman("cp", scene, f"{container['name']}:/tmp/scene.json", check=False)
     # --read-only: /tmp is a tmpfs podman mounts, so the copy lands there.
     in_image = exec_client(container, "predict", "--scene=/tmp/scene.json").stdout
-    port_file = tmp_path / "ports"
-    host = subprocess.Popen([HOST_SERVER, "--address=127.0.0.1:0", "--metrics_address=",
-                             f"--port_file={port_file}",
-                             f"--model=cnn_lstm={container['models']}/model.safetensors"])
+    host = trajpred_server(HOST_SERVER, str(tmp_path), "--metrics_address=",
+                           f"--model=cnn_lstm={container['models']}/model.safetensors")
     try:
-        deadline = time.monotonic() + 30
-        while not port_file.exists() or not port_file.read_text().endswith("\n"):
-            assert host.poll() is None and time.monotonic() < deadline, "host server did not start"
-            time.sleep(0.05)
-        port = port_file.read_text().split()[0]
         on_host = subprocess.run([HOST_CLIENT, "predict", f"--scene={scene}",
-                                  f"--target=127.0.0.1:{port}"], capture_output=True, text=True,
+                                  f"--target={host.target}"], capture_output=True, text=True,
                                  timeout=60, check=True).stdout
     finally:
-        host.terminate()
-        host.wait(timeout=30)
+        host.stop()
     assert in_image and in_image == on_host
 
 

@@ -51,6 +51,25 @@ TEST_P(AllocationTest, SingleScenePathAllocatesNothingAfterWarmUp) {
   EXPECT_EQ(allocations - before, 0);
 }
 
+TEST_P(AllocationTest, SingleSceneWithEmptySlotsAllocatesNothingAfterWarmUp) {
+  std::unique_ptr<Predictor> predictor = MakePredictor(InitParams(GetParam(), 1));
+  const std::vector<float> scenes = testing::RandomScenes(2, 3);
+  const std::vector<SlotMask> masks = testing::RandomMasks(9, 4);
+  std::vector<float> future(kFutureFloats);
+  ASSERT_TRUE(predictor
+                  ->Predict(absl::MakeConstSpan(scenes.data(), kSceneFloats),
+                            absl::MakeConstSpan(&masks[8], 1), absl::MakeSpan(future))
+                  .ok());
+  const long before = allocations;
+  for (int repeat = 0; repeat < 10; ++repeat) {
+    absl::Status status =
+        predictor->Predict(absl::MakeConstSpan(scenes.data() + kSceneFloats, kSceneFloats),
+                           absl::MakeConstSpan(&masks[repeat % 9], 1), absl::MakeSpan(future));
+    EXPECT_TRUE(status.ok());
+  }
+  EXPECT_EQ(allocations - before, 0);
+}
+
 INSTANTIATE_TEST_SUITE_P(AllArchitectures, AllocationTest, ::testing::ValuesIn(AllArchitectures()),
                          [](const auto& info) {
                            return std::string(ArchitectureName(info.param));

@@ -12,6 +12,7 @@
 #include <map>
 #include <string>
 
+#include "absl/strings/str_cat.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "model/weights/safetensors.h"
@@ -114,6 +115,27 @@ TEST(ModelFileTest, RefusesMissingOrUnknownArchitectureAndWrongUnits) {
   ExpectRefused(CnnLstmBytes(tensors, {{"architecture", "fc_lstm"}}), "fc_lstm");
 }
 
+TEST(ModelFileTest, SaysWhetherTheModelWasTrainedWithEmptySlots) {
+  const ModelParams<float> params = InitParams(Architecture::kCnnLstm, 1);
+  absl::StatusOr<LoadedModel> complete = LoadModelFromBytes(SerializeModel(params, {}));
+  ASSERT_TRUE(complete.ok()) << complete.status();
+  EXPECT_FALSE(TrainedWithEmptySlots(complete->metadata));
+  absl::StatusOr<LoadedModel> trained =
+      LoadModelFromBytes(SerializeModel(params, {{kEmptySlotsKey, kEmptySlotsTrained}}));
+  ASSERT_TRUE(trained.ok()) << trained.status();
+  EXPECT_TRUE(TrainedWithEmptySlots(trained->metadata));
+  EXPECT_EQ(trained->metadata.at("empty_slots"), "trained");
+  // The flag changes the file, not the weights' layout or what they predict.
+  const std::vector<float> scenes = testing::RandomScenes(4, 2);
+  const std::vector<SlotMask> masks = testing::RandomMasks(4, 3);
+  std::vector<float> a(4 * kFutureFloats), b(4 * kFutureFloats);
+  ASSERT_TRUE(complete->predictor->Predict(scenes, masks, absl::MakeSpan(a)).ok());
+  ASSERT_TRUE(trained->predictor->Predict(scenes, masks, absl::MakeSpan(b)).ok());
+  EXPECT_EQ(a, b);
+  ExpectRefused(SerializeModel(params, {{kEmptySlotsKey, "yes"}}),
+                "empty_slots is 'yes', expected 'trained' or no entry");
+}
+
 TEST(ModelFileTest, RefusesMetadataTooLargeForAReply) {
   const TensorMap tensors = TensorsFromParams(InitParams(Architecture::kCnnLstm, 1));
   std::map<std::string, std::string> metadata = {{"architecture", "cnn_lstm"}};
@@ -162,6 +184,19 @@ TEST(ModelFileTest, AFileOverTheReadLimitIsRefusedNamingIt) {
   absl::StatusOr<std::string> at = ReadFileBytes(path, 1000);
   ASSERT_TRUE(at.ok());
   EXPECT_EQ(at->size(), 1000u);
+  std::filesystem::remove(path);
+}
+
+// The trajpred commands read weights files without a bound (the server had its own).
+TEST(ModelFileTest, LoadModelFileRefusesAFileOverItsBoundUnread) {
+  const std::string path =
+      ::testing::TempDir() + "/huge_" + std::to_string(getpid()) + ".safetensors";
+  ASSERT_TRUE(WriteFileAtomically(path, "").ok());
+  ASSERT_EQ(truncate(path.c_str(), kMaxModelFileBytes + 1), 0);  // sparse: no disk, no reading
+  absl::StatusOr<LoadedModel> model = LoadModelFile(path);
+  EXPECT_EQ(model.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_THAT(model.status().message(),
+              HasSubstr(absl::StrCat("the limit of ", kMaxModelFileBytes, " bytes")));
   std::filesystem::remove(path);
 }
 

@@ -1,7 +1,8 @@
 // The packed forward kernels (model/kernels) against the layer code they replace in serving,
 // for every neural architecture and every instruction set this CPU has: the same futures to
 // within rounding (the kernels sum in another order, and with AVX2 fuse multiply–adds), on
-// random weights and on the shipped trained models, for batches around the chunk size.
+// random weights and on the shipped trained models, for batches around the chunk size, with
+// every slot present and with empty slots.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -21,10 +22,17 @@
 namespace trajpred {
 namespace {
 
+using ::trajpred::testing::FillEmptySlots;
+using ::trajpred::testing::RandomMasks;
 using ::trajpred::testing::RandomScenes;
 
 // Futures are tens to hundreds of feet; rounding differences are around 1e-5 ft.
 constexpr double kTolFeet = 2e-4;
+// The shipped models were trained on complete scenes only, and on scenes with empty slots the
+// shipped interaction_only amplifies rounding: measured against a forward pass in double, the
+// packed kernels are off by up to 7e-4 ft and the layer code by up to 1.6e-3 ft there (both
+// under 1.3e-4 ft on complete scenes, and for the other architectures with empty slots).
+constexpr double kShippedEmptySlotsTolFeet = 4e-3;
 
 struct Case {
   Architecture arch;
@@ -44,12 +52,14 @@ std::vector<Case> AllCases() {
   return cases;
 }
 
-// The largest |packed − layer| over n scenes, in feet; fails on a non-finite future.
-double MaxDifference(const ModelParams<float>& params, Isa isa, const std::vector<float>& scenes) {
+// The largest |packed − layer| over n scenes with their masks (none: every slot present), in
+// feet; fails on a non-finite future.
+double MaxDifference(const ModelParams<float>& params, Isa isa, const std::vector<float>& scenes,
+                     const std::vector<SlotMask>& masks = {}) {
   const size_t n = scenes.size() / kSceneFloats;
   std::vector<float> packed(n * kFutureFloats), layer(n * kFutureFloats);
-  EXPECT_TRUE(MakePredictor(params, isa)->Predict(scenes, absl::MakeSpan(packed)).ok());
-  EXPECT_TRUE(MakeLayerPredictor(params)->Predict(scenes, absl::MakeSpan(layer)).ok());
+  EXPECT_TRUE(MakePredictor(params, isa)->Predict(scenes, masks, absl::MakeSpan(packed)).ok());
+  EXPECT_TRUE(MakeLayerPredictor(params)->Predict(scenes, masks, absl::MakeSpan(layer)).ok());
   double worst = 0;
   for (size_t i = 0; i < packed.size(); ++i) {
     EXPECT_TRUE(std::isfinite(packed[i])) << "future value " << i;
@@ -75,6 +85,20 @@ TEST_P(PackedKernelsTest, MatchesLayerCodeOnRandomWeights) {
   }
 }
 
+// Every count of empty neighbours, the empty slots holding NaN, which neither path may read.
+TEST_P(PackedKernelsTest, MatchesLayerCodeWithEmptySlots) {
+  const ModelParams<float> params = InitParams(GetParam().arch, 12);
+  for (int n : {1, 2, 3, 4, 5, 9, 31, 32, 33, 100}) {
+    std::vector<float> scenes = RandomScenes(n, 50 + n);
+    // For n < 9, the masks of scenes 9 − n … 8, the emptiest ones.
+    std::vector<SlotMask> masks = RandomMasks(std::max(n, kSlots), 60 + n);
+    masks.erase(masks.begin(), masks.end() - n);
+    FillEmptySlots(scenes, masks, std::nanf(""));
+    const double worst = MaxDifference(params, GetParam().isa, scenes, masks);
+    EXPECT_LT(worst, kTolFeet) << n << " scenes";
+  }
+}
+
 TEST_P(PackedKernelsTest, MatchesLayerCodeOnShippedModel) {
   const std::string path = absl::StrCat(TRAJPRED_SOURCE_DIR, "/models/",
                                         ArchitectureName(GetParam().arch), "_us101.safetensors");
@@ -90,6 +114,12 @@ TEST_P(PackedKernelsTest, MatchesLayerCodeOnShippedModel) {
               std::string(ArchitectureName(GetParam().arch)).c_str(),
               std::string(IsaName(GetParam().isa)).c_str(), worst * kMetresPerFoot);
   EXPECT_LT(worst, kTolFeet);
+  const double masked =
+      MaxDifference(*params, GetParam().isa, RandomScenes(500, 8), RandomMasks(500, 9));
+  std::printf("%s, %s: with empty slots, max |packed − layer| over 500 scenes = %.3g m\n",
+              std::string(ArchitectureName(GetParam().arch)).c_str(),
+              std::string(IsaName(GetParam().isa)).c_str(), masked * kMetresPerFoot);
+  EXPECT_LT(masked, kShippedEmptySlotsTolFeet);
 }
 
 TEST_P(PackedKernelsTest, ChunksDoNotChangeAScenesFuture) {

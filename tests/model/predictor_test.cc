@@ -13,10 +13,14 @@ namespace trajpred {
 namespace {
 
 using ::testing::HasSubstr;
+using ::trajpred::testing::FillEmptySlots;
+using ::trajpred::testing::RandomMasks;
 using ::trajpred::testing::RandomScenes;
 
-// docs/MODEL.md written out literally for one scene, in double, without the core's batching.
-std::vector<double> NaiveForward(const ModelParams<float>& pf, const float* scene) {
+// docs/MODEL.md written out literally for one scene, in double, without the core's batching:
+// an empty slot's encoding is zero and its history is not looked at.
+std::vector<double> NaiveForward(const ModelParams<float>& pf, const float* scene,
+                                 SlotMask mask = kAllSlots) {
   const ArchitectureTraits traits = TraitsOf(pf.arch);
   using M = Eigen::MatrixXd;
   using V = Eigen::VectorXd;
@@ -34,9 +38,10 @@ std::vector<double> NaiveForward(const ModelParams<float>& pf, const float* scen
     c = f.cwiseProduct(c) + i.cwiseProduct(gg);
     h = o.cwiseProduct(V(c.array().tanh()));
   };
-  std::vector<V> enc(kSlots);
+  std::vector<V> enc(kSlots, V::Zero(kEncoderHidden));
   for (int slot = 0; slot < kSlots; ++slot) {
     if (!traits.encodes_all_slots && slot != kEgoSlot) continue;
+    if (!SlotPresent(mask, slot)) continue;
     V h = V::Zero(kEncoderHidden), c = V::Zero(kEncoderHidden);
     for (int t = 0; t < kHistoryPoints; ++t) {
       V x(2);
@@ -104,6 +109,71 @@ TEST_P(NeuralPredictorTest, MatchesLiteralForwardPass) {
     for (size_t i = 0; i < kFutureFloats; ++i) {
       EXPECT_NEAR(futures[s * kFutureFloats + i], expected[i], 1e-4 + 1e-5 * std::abs(expected[i]))
           << "scene " << s << " value " << i;
+    }
+  }
+}
+
+// Both forward paths, the packed kernels of the selected instruction set and the layer code.
+std::vector<std::unique_ptr<Predictor>> BothPaths(const ModelParams<float>& params) {
+  std::vector<std::unique_ptr<Predictor>> paths;
+  paths.push_back(MakePredictor(params));
+  paths.push_back(MakeLayerPredictor(params));
+  return paths;
+}
+
+TEST_P(NeuralPredictorTest, MatchesLiteralForwardPassWithEmptySlots) {
+  const ModelParams<float> params = InitParams(GetParam(), 7);
+  const int n = 27;  // every count of empty neighbours three times
+  const std::vector<SlotMask> masks = RandomMasks(n, 3);
+  std::vector<float> scenes = RandomScenes(n, 11);
+  const std::vector<float> clean = scenes;
+  FillEmptySlots(scenes, masks, std::nanf(""));
+  for (const std::unique_ptr<Predictor>& predictor : BothPaths(params)) {
+    std::vector<float> futures(n * kFutureFloats);
+    ASSERT_TRUE(predictor->Predict(scenes, masks, absl::MakeSpan(futures)).ok());
+    for (int s = 0; s < n; ++s) {
+      const std::vector<double> expected =
+          NaiveForward(params, clean.data() + s * kSceneFloats, masks[s]);
+      for (size_t i = 0; i < kFutureFloats; ++i) {
+        ASSERT_NEAR(futures[s * kFutureFloats + i], expected[i],
+                    1e-4 + 1e-5 * std::abs(expected[i]))
+            << "scene " << s << " (mask " << masks[s] << ") value " << i;
+      }
+    }
+  }
+}
+
+TEST_P(NeuralPredictorTest, AllSlotsMasksChangeNoBit) {
+  const ModelParams<float> params = InitParams(GetParam(), 4);
+  for (int n : {1, 70}) {
+    const std::vector<float> scenes = RandomScenes(n, 21);
+    const std::vector<SlotMask> full(n, kAllSlots);
+    for (const std::unique_ptr<Predictor>& predictor : BothPaths(params)) {
+      std::vector<float> without(n * kFutureFloats), with(n * kFutureFloats);
+      ASSERT_TRUE(predictor->Predict(scenes, absl::MakeSpan(without)).ok());
+      ASSERT_TRUE(predictor->Predict(scenes, full, absl::MakeSpan(with)).ok());
+      EXPECT_EQ(without, with) << n << " scenes";
+    }
+  }
+}
+
+TEST_P(NeuralPredictorTest, MaskedBatchEqualsSingleScenesAcrossChunks) {
+  const int n = 150;
+  const std::vector<float> scenes = RandomScenes(n, 6);
+  const std::vector<SlotMask> masks = RandomMasks(n, 8);
+  for (const std::unique_ptr<Predictor>& predictor : BothPaths(InitParams(GetParam(), 3))) {
+    std::vector<float> batch(n * kFutureFloats);
+    ASSERT_TRUE(predictor->Predict(scenes, masks, absl::MakeSpan(batch)).ok());
+    for (int s = 0; s < n; ++s) {
+      std::vector<float> single(kFutureFloats);
+      ASSERT_TRUE(predictor
+                      ->Predict(absl::MakeConstSpan(scenes.data() + s * kSceneFloats, kSceneFloats),
+                                absl::MakeConstSpan(&masks[s], 1), absl::MakeSpan(single))
+                      .ok());
+      for (size_t i = 0; i < kFutureFloats; ++i) {
+        ASSERT_NEAR(batch[s * kFutureFloats + i], single[i], 1e-4 + 1e-5 * std::abs(single[i]))
+            << "scene " << s;
+      }
     }
   }
 }
@@ -186,6 +256,58 @@ TEST(PredictorTest, VanillaLstmIgnoresNeighboursAndCnnLstmDoesNot) {
   for (size_t i = 0; i < kFutureFloats; ++i)
     difference += std::abs(out[i] - out[kFutureFloats + i]);
   EXPECT_GT(difference, 1e-4);
+}
+
+// Models that read only the ego give the same futures whatever the masks say; the interaction
+// models' futures change when a neighbour is empty.
+TEST(PredictorTest, EmptySlotsChangeOnlyTheModelsThatReadNeighbours) {
+  const int n = 18;
+  const std::vector<float> scenes = RandomScenes(n, 19);
+  const std::vector<SlotMask> masks = RandomMasks(n, 2);
+  for (Architecture arch : AllArchitectures()) {
+    SCOPED_TRACE(ArchitectureName(arch));
+    for (const std::unique_ptr<Predictor>& predictor : BothPaths(InitParams(arch, 1))) {
+      std::vector<float> complete(n * kFutureFloats), masked(n * kFutureFloats);
+      ASSERT_TRUE(predictor->Predict(scenes, absl::MakeSpan(complete)).ok());
+      ASSERT_TRUE(predictor->Predict(scenes, masks, absl::MakeSpan(masked)).ok());
+      for (int s = 0; s < n; ++s) {
+        double difference = 0;
+        for (size_t i = 0; i < kFutureFloats; ++i) {
+          difference += std::abs(complete[s * kFutureFloats + i] - masked[s * kFutureFloats + i]);
+        }
+        if (!TraitsOf(arch).encodes_all_slots) {
+          EXPECT_EQ(difference, 0) << "scene " << s;
+        } else if (masks[s] == kAllSlots) {  // the same, but batched with other scenes
+          EXPECT_LT(difference, 1e-5) << "scene " << s;
+        } else {
+          EXPECT_GT(difference, 1e-4) << "scene " << s;
+        }
+      }
+    }
+  }
+}
+
+TEST(PredictorTest, RejectsMasksWithoutTheEgoOrOfTheWrongCount) {
+  const std::vector<float> scenes = RandomScenes(3, 1);
+  std::vector<float> futures(3 * kFutureFloats);
+  for (Architecture arch : AllArchitectures()) {
+    SCOPED_TRACE(ArchitectureName(arch));
+    for (const std::unique_ptr<Predictor>& predictor : BothPaths(InitParams(arch, 1))) {
+      const SlotMask no_ego = kAllSlots & ~SlotBit(kEgoSlot);
+      absl::Status s = predictor->Predict(
+          scenes, std::vector<SlotMask>{kAllSlots, no_ego, kAllSlots}, absl::MakeSpan(futures));
+      EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+      EXPECT_THAT(s.message(), HasSubstr("scene 1: slot 5 (ego) is empty"));
+      s = predictor->Predict(scenes, std::vector<SlotMask>{kAllSlots, kAllSlots, 0x3ff},
+                             absl::MakeSpan(futures));
+      EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+      EXPECT_THAT(s.message(), HasSubstr("scene 2: slot mask 0x3ff has bits beyond slot 9"));
+      s = predictor->Predict(scenes, std::vector<SlotMask>{kAllSlots, kAllSlots},
+                             absl::MakeSpan(futures));
+      EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+      EXPECT_THAT(s.message(), HasSubstr("2 slot masks for 3 scenes"));
+    }
+  }
 }
 
 TEST(PredictorTest, ConstantVelocityHoldsTheLastStep) {

@@ -3,6 +3,7 @@
 #include <cstring>
 #include <random>
 
+#include "absl/strings/str_cat.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 
@@ -141,19 +142,49 @@ TEST(SafetensorsTest, RejectsMalformedEntries) {
   ExpectInvalid(File(R"({"__metadata__":{"k":1}})"), "__metadata__ value 'k' is not a string");
 }
 
-// Dumping a deeply nested dimension into the message recursed once per level and overflowed
-// the stack.
-TEST(SafetensorsTest, NamesANestedOrLongDimensionWithoutDumpingIt) {
-  const std::string deep = std::string(1'000'000, '[') + std::string(1'000'000, ']');
-  ExpectInvalid(
-      File(R"({"a":{"dtype":"F32","shape":[)" + deep + R"(],"data_offsets":[0,4]}})", Floats({1})),
-      "tensor 'a' has an invalid dimension array");
+// A long dimension string was dumped into the message whole.
+TEST(SafetensorsTest, NamesALongDimensionShortened) {
   const std::string long_string = "\"" + std::string(100'000, 'x') + "\"";
   absl::StatusOr<SafetensorsContents> parsed = ParseSafetensors(
       File(R"({"a":{"dtype":"F32","shape":[)" + long_string + R"(],"data_offsets":[0,4]}})",
            Floats({1})));
   ASSERT_FALSE(parsed.ok());
+  EXPECT_THAT(parsed.status().message(), HasSubstr("tensor 'a' has an invalid dimension"));
   EXPECT_LT(parsed.status().message().size(), 200u);
+}
+
+// A tree of a header of nested '[' cost about 77 times its size (3 GB for 40 MB): nesting
+// deeper than the format's is refused by a pass that builds nothing, wherever it is.
+TEST(SafetensorsTest, RefusesNestingDeeperThanAHeaders) {
+  const std::string deep = std::string(100'000, '[') + std::string(100'000, ']');
+  ExpectInvalid(File(deep), "header nests deeper than 3 levels");
+  ExpectInvalid(
+      File(R"({"a":{"dtype":"F32","shape":[)" + deep + R"(],"data_offsets":[0,4]}})", Floats({1})),
+      "header nests deeper than 3 levels");
+  ExpectInvalid(File(R"({"__metadata__":{"k":{"deeper":[1]}}})"), "nests deeper than 3 levels");
+  // Only the first levels are ever looked at: an unclosed nesting is refused just the same.
+  ExpectInvalid(File(std::string(100'000, '[')), "header nests deeper than 3 levels");
+}
+
+TEST(SafetensorsTest, RefusesAHeaderOverTheBoundBeforeParsingIt) {
+  const std::string padding(kMaxSafetensorsHeaderBytes - 2, ' ');
+  absl::StatusOr<SafetensorsContents> at = ParseSafetensors(File("{" + padding + "}"));
+  ASSERT_TRUE(at.ok()) << at.status();
+  ExpectInvalid(File("{ " + padding + "}"),
+                absl::StrCat("header length ", kMaxSafetensorsHeaderBytes + 1,
+                             " exceeds the limit of ", kMaxSafetensorsHeaderBytes, " bytes"));
+  // A file that needs more (a training checkpoint's history) says so.
+  EXPECT_TRUE(ParseSafetensors(File("{ " + padding + "}"), {.max_header_bytes = 2 << 20}).ok());
+}
+
+TEST(SafetensorsTest, RefusesMoreValuesThanTheBound) {
+  std::string many = R"({"__metadata__":{)";
+  for (size_t i = 0; i < kMaxSafetensorsHeaderValues; ++i) {
+    absl::StrAppend(&many, i ? "," : "", "\"", i, "\":\"\"");
+  }
+  ExpectInvalid(File(many + "}}"),
+                absl::StrCat("more than ", kMaxSafetensorsHeaderValues, " JSON values"));
+  EXPECT_TRUE(ParseSafetensors(File(many + "}}"), {.max_header_values = 1 << 17}).ok());
 }
 
 // Property: no truncation or corruption of a valid file crashes the parser or reads out of

@@ -1,7 +1,9 @@
-// Helpers shared by the model tests: random plausible scenes and random parameters.
+// Helpers shared by the model tests: random plausible scenes and their slot masks.
 #ifndef TRAJPRED_TESTS_MODEL_TEST_UTIL_H_
 #define TRAJPRED_TESTS_MODEL_TEST_UTIL_H_
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 #include <vector>
 
@@ -31,6 +33,37 @@ inline std::vector<float> RandomScenes(int n, unsigned seed) {
     }
   }
   return scenes;
+}
+
+// n slot masks, scene s with s mod 9 of its eight neighbours empty (which ones drawn from
+// `seed`), so that every count 0–8 occurs once n ≥ 9.
+inline std::vector<SlotMask> RandomMasks(int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::vector<SlotMask> masks;
+  for (int s = 0; s < n; ++s) {
+    int neighbours[kSlots - 1];
+    for (int k = 0, slot = 0; slot < kSlots; ++slot) {
+      if (slot != kEgoSlot) neighbours[k++] = slot;
+    }
+    std::shuffle(neighbours, neighbours + kSlots - 1, rng);
+    SlotMask mask = kAllSlots;
+    for (int k = 0; k < s % kSlots; ++k) mask &= static_cast<SlotMask>(~SlotBit(neighbours[k]));
+    masks.push_back(mask);
+  }
+  return masks;
+}
+
+// Overwrites every empty slot's history with `value` (NaN, or a huge number), which the model
+// must never read.
+inline void FillEmptySlots(std::vector<float>& scenes, const std::vector<SlotMask>& masks,
+                           float value) {
+  for (size_t s = 0; s < masks.size(); ++s) {
+    for (int slot = 0; slot < kSlots; ++slot) {
+      if (SlotPresent(masks[s], slot)) continue;
+      std::fill_n(scenes.begin() + s * kSceneFloats + SceneIndex(slot, 0, 0),
+                  kHistoryPoints * kCoords, value);
+    }
+  }
 }
 
 }  // namespace trajpred::testing

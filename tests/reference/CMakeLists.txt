@@ -10,7 +10,7 @@ target_compile_definitions(parity_test PRIVATE
   TRAJPRED_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   TRAJPRED_PYTHON="${Python3_EXECUTABLE}"
   TRAJPRED_PARITY_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/make_parity_case.py")
-trajpred_target(parity_test)
+trajpred_apply_warnings(parity_test)
 foreach(isa baseline avx2 avx512)
   gtest_discover_tests(parity_test TEST_PREFIX "${isa}."
     PROPERTIES LABELS "asan" ENVIRONMENT "TRAJPRED_ISA=${isa}" DISCOVERY_TIMEOUT 60)

@@ -12,10 +12,17 @@
                                      to check that the C++ reader keeps every value unchanged
       DIR/ARCH.VARIANT.futures.f32   PyTorch's futures, (BATCH, 10, 2) little-endian float32
       DIR/ARCH.scenes.f32            BATCH plausible scenes, (BATCH, 9, 16, 2) float32
+      DIR/ARCH.masks.u16             BATCH slot masks, little-endian uint16 (bit s = slot s
+                                     present), scene s with s mod 9 of its neighbours empty
+      DIR/ARCH.masked_scenes.f32     the scenes with every empty slot's history set to NaN
+      DIR/ARCH.VARIANT.masked_futures.f32   PyTorch's futures for the masked scenes
 
   make_parity_case.py torch-predict MODEL SCENES FUTURES [MODEL SCENES FUTURES ...]
       Loads a weights file (e.g. written by the C++ core) into TrajPred with load_state_dict
       (strict: names and shapes must match exactly) and writes its futures for SCENES.
+
+  make_parity_case.py torch-predict-masked MODEL SCENES MASKS FUTURES [...]
+      The same with the scenes' slot masks (MASKS as ARCH.masks.u16 above).
 
 Both take many cases per call because importing torch costs about a second.
 Exits with 77 when torch cannot be imported, so that the caller can skip rather than fail.
@@ -47,11 +54,32 @@ def _read_scenes(path):
     return torch.frombuffer(raw, dtype=torch.float32).reshape(-1, *SCENE_SHAPE)
 
 
-def _predict(arch, model, scenes):
+def _write_masks(path, masks):
+    with open(path, "wb") as f:
+        f.write(ref.masks_to_bits(masks).numpy().astype("<u2").tobytes())
+
+
+def _read_masks(path):
+    with open(path, "rb") as f:
+        raw = bytearray(f.read())
+    return ref.masks_from_bits(torch.frombuffer(raw, dtype=torch.int16).to(torch.int64) & 0xFFFF)
+
+
+def plausible_masks(batch, generator):
+    """(batch, 9) bool: scene s has s mod 9 of its eight neighbours empty, which ones drawn."""
+    neighbours = torch.tensor([s for s in range(9) if s != ref.EGO_SLOT])
+    masks = torch.ones(batch, 9, dtype=torch.bool)
+    for s in range(batch):
+        empty = neighbours[torch.randperm(8, generator=generator)[:s % 9]]
+        masks[s, empty] = False
+    return masks
+
+
+def _predict(arch, model, scenes, masks=None):
     with torch.no_grad():
         if arch == "constant_velocity":
             return ref.constant_velocity(scenes)
-        return model(scenes)
+        return model(scenes, masks)
 
 
 def _scaled(model):
@@ -65,6 +93,11 @@ def _scaled(model):
 def torch_model(arch, batch, seed, out_dir):
     scenes = ref.plausible_scenes(batch, torch.Generator().manual_seed(seed + 1))
     _write_f32(os.path.join(out_dir, f"{arch}.scenes.f32"), scenes)
+    masks = plausible_masks(batch, torch.Generator().manual_seed(seed + 2))
+    masked_scenes = scenes.clone()
+    masked_scenes[~masks] = float("nan")
+    _write_masks(os.path.join(out_dir, f"{arch}.masks.u16"), masks)
+    _write_f32(os.path.join(out_dir, f"{arch}.masked_scenes.f32"), masked_scenes)
     for variant in ("default", "scaled"):
         torch.manual_seed(seed)
         model = None
@@ -85,16 +118,18 @@ def torch_model(arch, batch, seed, out_dir):
         with open(stem + ".tensors.json", "w") as f:
             json.dump(manifest, f)
         _write_f32(stem + ".futures.f32", _predict(arch, model, scenes))
+        _write_f32(stem + ".masked_futures.f32", _predict(arch, model, masked_scenes, masks))
 
 
-def torch_predict(model_path, scenes_path, futures_path):
+def torch_predict(model_path, scenes_path, futures_path, masks_path=None):
     tensors, meta = ref.load_safetensors(model_path)
     arch = meta["architecture"]
     model = None
     if arch != "constant_velocity":
         model = ref.TrajPred(arch).eval()
         model.load_state_dict(tensors, strict=True)
-    _write_f32(futures_path, _predict(arch, model, _read_scenes(scenes_path)))
+    masks = None if masks_path is None else _read_masks(masks_path)
+    _write_f32(futures_path, _predict(arch, model, _read_scenes(scenes_path), masks))
 
 
 def main(argv):
@@ -104,6 +139,10 @@ def main(argv):
     elif len(argv) >= 5 and (len(argv) - 2) % 3 == 0 and argv[1] == "torch-predict":
         for k in range(2, len(argv), 3):
             torch_predict(*argv[k:k + 3])
+    elif len(argv) >= 6 and (len(argv) - 2) % 4 == 0 and argv[1] == "torch-predict-masked":
+        for k in range(2, len(argv), 4):
+            model, scenes, masks, futures = argv[k:k + 4]
+            torch_predict(model, scenes, futures, masks)
     else:
         sys.stderr.write(__doc__)
         return 2

@@ -1,7 +1,9 @@
 // Parity of the C++ core with the PyTorch reference (trajpred_ref.py), in both directions:
 // weights PyTorch wrote with save_safetensors(state_dict()) are served unchanged and give
 // PyTorch's futures, and weights the core writes load into the PyTorch module and give the
-// core's futures. Fixtures are generated at test time by make_parity_case.py.
+// core's futures; both with every slot present and with empty slots (the reference's own
+// implementation of the convention, which never reads an empty slot's history: the fixtures
+// hold NaN there). Fixtures are generated at test time by make_parity_case.py.
 #include <sys/wait.h>
 
 #include <algorithm>
@@ -105,6 +107,26 @@ std::vector<float> ReadFloats(const fs::path& path) {
   return floats;
 }
 
+// Little-endian uint16 slot masks, as make_parity_case.py writes them.
+std::vector<SlotMask> ReadMasks(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)),
+                                   std::istreambuf_iterator<char>());
+  std::vector<SlotMask> masks(bytes.size() / 2);
+  for (size_t i = 0; i < masks.size(); ++i) {
+    masks[i] = static_cast<SlotMask>(bytes[2 * i] | bytes[2 * i + 1] << 8);
+  }
+  return masks;
+}
+
+void WriteMasks(const fs::path& path, const std::vector<SlotMask>& masks) {
+  std::ofstream out(path, std::ios::binary);
+  for (SlotMask m : masks) {
+    const char bytes[2] = {static_cast<char>(m & 0xff), static_cast<char>(m >> 8)};
+    out.write(bytes, 2);
+  }
+}
+
 void WriteFloats(const fs::path& path, const std::vector<float>& floats) {
   std::ofstream out(path, std::ios::binary);
   out.write(reinterpret_cast<const char*>(floats.data()),
@@ -143,13 +165,15 @@ testing::AssertionResult FuturesMatch(const std::vector<float>& got,
          << want[worst];
 }
 
-// The futures of scenes [first, first + count) in one call.
+// The futures of scenes [first, first + count) in one call, with their masks if any are given.
 std::vector<float> PredictRange(const Predictor& predictor, const std::vector<float>& scenes,
-                                int first, int count) {
+                                int first, int count, const std::vector<SlotMask>& masks = {}) {
   std::vector<float> futures(static_cast<size_t>(count) * kFutureFloats);
   absl::Span<const float> in(scenes.data() + static_cast<size_t>(first) * kSceneFloats,
                              static_cast<size_t>(count) * kSceneFloats);
-  EXPECT_TRUE(predictor.Predict(in, absl::MakeSpan(futures)).ok());
+  absl::Span<const SlotMask> in_masks;
+  if (!masks.empty()) in_masks = absl::MakeConstSpan(masks.data() + first, count);
+  EXPECT_TRUE(predictor.Predict(in, in_masks, absl::MakeSpan(futures)).ok());
   return futures;
 }
 
@@ -233,6 +257,41 @@ TEST_P(ParityTest, TorchStateDictServedUnchanged) {
                                Slice(want, s * kFutureFloats, kFutureFloats)))
           << "scene " << s << " alone";
     }
+
+    // With empty slots: the served path as above, and the layer code (what training
+    // differentiates) in one batch.
+    const std::vector<float> masked_scenes =
+        ReadFloats(dir.path() / (arch_name() + ".masked_scenes.f32"));
+    const std::vector<SlotMask> masks = ReadMasks(dir.path() / (arch_name() + ".masks.u16"));
+    ASSERT_EQ(masked_scenes.size(), kBatch * kSceneFloats);
+    ASSERT_EQ(masks.size(), static_cast<size_t>(kBatch));
+    const std::vector<float> masked_want = ReadFloats(stem.string() + ".masked_futures.f32");
+    ASSERT_EQ(masked_want.size(), kBatch * kFutureFloats);
+    const testing::AssertionResult masked =
+        FuturesMatch(PredictRange(predictor, masked_scenes, 0, kBatch, masks), masked_want);
+    EXPECT_TRUE(masked) << "batch of " << kBatch << " with empty slots";
+    std::printf("%s, %s weights, batch of %d with empty slots: %s\n", arch_name().c_str(),
+                variant.c_str(), kBatch, masked.message());
+    for (int count : {kSmallBatch, 64, 65}) {
+      EXPECT_TRUE(
+          FuturesMatch(PredictRange(predictor, masked_scenes, kBatch - count, count, masks),
+                       Slice(masked_want, (kBatch - count) * kFutureFloats, count * kFutureFloats)))
+          << "batch of the last " << count << " scenes with empty slots";
+    }
+    for (int s = 0; s < kBatch; ++s) {
+      ASSERT_TRUE(FuturesMatch(PredictRange(predictor, masked_scenes, s, 1, masks),
+                               Slice(masked_want, s * kFutureFloats, kFutureFloats)))
+          << "scene " << s << " alone, with empty slots";
+    }
+    absl::StatusOr<std::string> bytes = ReadFileBytes(model_path.string());
+    ASSERT_TRUE(bytes.ok()) << bytes.status();
+    absl::StatusOr<SafetensorsContents> contents = ParseSafetensors(*bytes);
+    ASSERT_TRUE(contents.ok()) << contents.status();
+    absl::StatusOr<ModelParams<float>> params = ParamsFromTensors(GetParam(), contents->tensors);
+    ASSERT_TRUE(params.ok()) << params.status();
+    EXPECT_TRUE(FuturesMatch(
+        PredictRange(*MakeLayerPredictor(*params), masked_scenes, 0, kBatch, masks), masked_want))
+        << "layer code, batch of " << kBatch << " with empty slots";
   }
 }
 
@@ -262,6 +321,36 @@ std::vector<float> CppScenes(int n, uint32_t seed) {
   return scenes;
 }
 
+// Slot masks made on the C++ side: scene s with s mod 9 of its neighbours empty, drawn from the
+// seed; and the scenes with NaN in every empty slot.
+std::vector<SlotMask> CppMasks(int n, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::vector<SlotMask> masks;
+  for (int s = 0; s < n; ++s) {
+    std::vector<int> neighbours;
+    for (int slot = 0; slot < kSlots; ++slot) {
+      if (slot != kEgoSlot) neighbours.push_back(slot);
+    }
+    std::shuffle(neighbours.begin(), neighbours.end(), rng);
+    SlotMask mask = kAllSlots;
+    for (int k = 0; k < s % kSlots; ++k) mask &= static_cast<SlotMask>(~SlotBit(neighbours[k]));
+    masks.push_back(mask);
+  }
+  return masks;
+}
+
+std::vector<float> WithNanInEmptySlots(std::vector<float> scenes,
+                                       const std::vector<SlotMask>& masks) {
+  for (size_t s = 0; s < masks.size(); ++s) {
+    for (int slot = 0; slot < kSlots; ++slot) {
+      if (SlotPresent(masks[s], slot)) continue;
+      std::fill_n(scenes.begin() + s * kSceneFloats + SceneIndex(slot, 0, 0),
+                  kHistoryPoints * kCoords, std::nanf(""));
+    }
+  }
+  return scenes;
+}
+
 // C++ → PyTorch: a file the core writes loads into the PyTorch module with strict
 // load_state_dict, and PyTorch's futures are the core's.
 TEST_P(ParityTest, CppWeightsLoadIntoTorch) {
@@ -280,15 +369,29 @@ TEST_P(ParityTest, CppWeightsLoadIntoTorch) {
   ASSERT_TRUE(SaveModelFile(model_path.string(), params, {{"source", "parity_test"}}).ok());
   const std::vector<float> scenes = CppScenes(kSmallBatch, 42);
   WriteFloats(scenes_path, scenes);
+  // The same scenes with empty slots, NaN in them.
+  const fs::path masks_path = dir.path() / "cpp.masks.u16";
+  const fs::path masked_scenes_path = dir.path() / "cpp.masked_scenes.f32";
+  const fs::path masked_futures_path = dir.path() / "torch.masked_futures.f32";
+  const std::vector<SlotMask> masks = CppMasks(kSmallBatch, 43);
+  const std::vector<float> masked_scenes = WithNanInEmptySlots(scenes, masks);
+  WriteMasks(masks_path, masks);
+  WriteFloats(masked_scenes_path, masked_scenes);
 
-  const ScriptRun run = RunScript(
+  ScriptRun run = RunScript(
       {"torch-predict", model_path.string(), scenes_path.string(), futures_path.string()});
   if (run.skipped) GTEST_SKIP() << run.skip_reason;
+  ASSERT_EQ(run.error, "");
+  run = RunScript({"torch-predict-masked", model_path.string(), masked_scenes_path.string(),
+                   masks_path.string(), masked_futures_path.string()});
   ASSERT_EQ(run.error, "");
 
   std::unique_ptr<Predictor> predictor = MakePredictor(params);
   EXPECT_TRUE(
       FuturesMatch(PredictRange(*predictor, scenes, 0, kSmallBatch), ReadFloats(futures_path)));
+  EXPECT_TRUE(FuturesMatch(PredictRange(*predictor, masked_scenes, 0, kSmallBatch, masks),
+                           ReadFloats(masked_futures_path)))
+      << "with empty slots";
 }
 
 INSTANTIATE_TEST_SUITE_P(AllArchitectures, ParityTest, testing::ValuesIn(AllArchitectures()),

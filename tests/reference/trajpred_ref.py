@@ -6,7 +6,9 @@ A model trained with this module saves its state_dict() straight into a file tra
     model = TrajPred("cnn_lstm")
     save_safetensors("m.safetensors", model.state_dict(), {"architecture": "cnn_lstm", "units": "ft"})
 
-Scenes are (batch, 9, 16, 2) ego-centred feet in slot order; futures (batch, 10, 2).
+Scenes are (batch, 9, 16, 2) ego-centred feet in slot order; futures (batch, 10, 2). Slot masks,
+where given, are (batch, 9) bool, True where the slot holds a vehicle (the ego's always is): an
+empty slot's history is not read, its encoder is not run, and its encoding is zero.
 """
 import json
 import struct
@@ -48,13 +50,24 @@ class TrajPred(nn.Module):
         self.dec = nn.LSTM(dec_in, 64)
         self.out = nn.Linear(64, 2)
 
-    def forward(self, scenes):
+    def forward(self, scenes, masks=None):
         batch = scenes.shape[0]
         hist = scenes if self.all_slots else scenes[:, EGO_SLOT:EGO_SLOT + 1]
         slots = hist.shape[1]
-        x = hist.reshape(batch * slots, 16, 2).transpose(0, 1)  # (time, sequences, 2)
-        _, (h, _) = self.enc(_act(self.emb(x)))
-        h = h[0].reshape(batch, slots, 32)  # the encodings: last hidden states
+        sequences = hist.reshape(batch * slots, 16, 2)
+        present = None
+        if masks is not None and self.all_slots:
+            if not bool(masks[:, EGO_SLOT].all()):
+                raise ValueError("the ego slot is never empty")
+            present = masks.reshape(batch * slots)
+            sequences = sequences[present]  # the empty slots' histories are never looked at
+        _, (h, _) = self.enc(_act(self.emb(sequences.transpose(0, 1))))  # (time, sequences, 2)
+        h = h[0]  # the encodings: last hidden states
+        if present is not None:
+            encodings = torch.zeros(batch * slots, 32, dtype=h.dtype)
+            encodings[present] = h  # an empty slot's encoding is zero
+            h = encodings
+        h = h.reshape(batch, slots, 32)
         parts = []
         if self.cnn or self.fc:
             enc = _act(h)
@@ -70,6 +83,16 @@ class TrajPred(nn.Module):
         z = torch.cat(parts, dim=1)
         hd, _ = self.dec(z.unsqueeze(0).repeat(10, 1, 1))
         return self.out(hd).transpose(0, 1)
+
+
+def masks_from_bits(bits):
+    """(batch,) integer slot masks of trajpred (bit s = slot s present) → (batch, 9) bool."""
+    return (bits.reshape(-1, 1).to(torch.int64) >> torch.arange(9)) & 1 == 1
+
+
+def masks_to_bits(masks):
+    """The inverse of masks_from_bits."""
+    return (masks.to(torch.int64) << torch.arange(9)).sum(dim=1)
 
 
 def constant_velocity(scenes):

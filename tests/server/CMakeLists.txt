@@ -1,12 +1,19 @@
 # The server's tests: the concurrent core in-process (TSan), the Server in-process and the real
 # binary end to end (ASan+UBSan: gRPC from Debian is not TSan-instrumented, and its hand-offs
 # between threads, through its own uninstrumented locks, would read as races). The Python
-# client's tests are in tests/kit.
+# client's tests are in tests/python_client.
 add_library(trajpred_server_testing server_process.cc batch_load.cc)
-target_link_libraries(trajpred_server_testing PUBLIC trajpred_model trajpred_proto trajpred_client_lib GTest::gtest)
+target_link_libraries(trajpred_server_testing PUBLIC trajpred_child_server trajpred_model
+  trajpred_proto trajpred_client_lib GTest::gtest)
 target_compile_definitions(trajpred_server_testing PRIVATE
   TRAJPRED_SERVER_BINARY="$<TARGET_FILE:trajpred-server>")
-trajpred_target(trajpred_server_testing)
+trajpred_apply_warnings(trajpred_server_testing)
+
+# The fixture of the in-process Server tests (server_tests, server_hardening_tests).
+add_library(trajpred_in_process_server_testing in_process_server.cc)
+target_link_libraries(trajpred_in_process_server_testing PUBLIC trajpred_server
+  trajpred_server_testing GTest::gtest)
+trajpred_apply_warnings(trajpred_in_process_server_testing)
 
 trajpred_test(server_e2e_tests
   SOURCES e2e_test.cc
@@ -16,7 +23,7 @@ add_dependencies(server_e2e_tests trajpred-server)
 
 trajpred_test(server_tests
   SOURCES server_test.cc
-  LIBS trajpred_server trajpred_server_testing trajpred_client_lib
+  LIBS trajpred_in_process_server_testing trajpred_client_lib
   LABELS "asan")
 
 trajpred_test(server_cli_tests
@@ -46,11 +53,16 @@ add_dependencies(server_security_tests trajpred-server)
 
 trajpred_test(server_hardening_tests
   SOURCES hardening_test.cc
-  LIBS trajpred_server trajpred_server_testing trajpred_client_lib
+  LIBS trajpred_in_process_server_testing trajpred_client_lib
   LABELS "asan")
 add_dependencies(server_hardening_tests trajpred-server)
 
-trajpred_test(scene_codec_tests
-  SOURCES scene_codec_test.cc
-  LIBS trajpred_api
+trajpred_test(server_slow_reader_tests
+  SOURCES slow_reader_test.cc
+  LIBS trajpred_server trajpred_server_testing trajpred_client_lib
+  LABELS "asan")
+
+trajpred_test(rpc_common_tests
+  SOURCES rpc_common_test.cc
+  LIBS trajpred_server_lib
   LABELS "asan")

@@ -25,6 +25,7 @@
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
 #include "server/server.h"
+#include "tests/server/in_process_server.h"
 #include "tests/server/server_process.h"
 #include "tests/server/test_models.h"
 #include "trajpred/v1/trajpred.grpc.pb.h"
@@ -71,37 +72,7 @@ std::string PredictBodyWithModel(const std::string& model) {
   return body + model;
 }
 
-class HardeningTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = MakeTempDir("hardening");
-    WriteFile(dir_ + "/cnn.safetensors", ModelBytes(Architecture::kCnnLstm, 3));
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
-
-  Server::Options Options() const {
-    Server::Options o;
-    o.models = {{"cnn", dir_ + "/cnn.safetensors"}};
-    o.address = "127.0.0.1:0";
-    o.metrics_address = "127.0.0.1:0";
-    o.workers = 2;
-    o.reload_interval = absl::ZeroDuration();
-    return o;
-  }
-  static std::unique_ptr<Server> Start(Server::Options options) {
-    absl::StatusOr<std::unique_ptr<Server>> server = Server::Start(std::move(options));
-    EXPECT_TRUE(server.ok()) << server.status();
-    return server.ok() ? *std::move(server) : nullptr;
-  }
-  static std::shared_ptr<grpc::Channel> Channel(int port) {
-    grpc::ChannelArguments args;
-    args.SetInt("grpc.use_local_subchannel_pool", 1);  // a connection of its own per channel
-    return grpc::CreateCustomChannel("127.0.0.1:" + std::to_string(port),
-                                     grpc::InsecureChannelCredentials(), args);
-  }
-
-  std::string dir_;
-};
+class HardeningTest : public InProcessServerTest {};
 
 // gRPC's typed handlers answered these UNIMPLEMENTED with an empty message, uncounted.
 TEST_F(HardeningTest, AnUnparsableBodyIsInvalidArgumentNamingTheMessageAndIsCounted) {

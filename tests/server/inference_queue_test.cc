@@ -35,7 +35,8 @@ class GatePredictor : public Predictor {
   }
 
  protected:
-  void PredictBatch(const float* scenes, int n, float* futures) const override {
+  void PredictBatch(const float* scenes, const SlotMask* /*masks*/, int n,
+                    float* futures) const override {
     std::unique_lock<std::mutex> lock(mu_);
     ++calls_;
     batches_.push_back(n);

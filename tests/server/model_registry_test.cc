@@ -87,6 +87,47 @@ TEST(ModelRegistryTest, UnknownUnloadedAndLoadedModels) {
   EXPECT_FALSE(registry.DefaultReady());
 }
 
+// constant_velocity is always there for those who ask for a built-in, and only for them; an
+// entry of that name takes its place, loaded or not.
+TEST(ModelRegistryTest, TheBuiltInConstantVelocityStandsInOnlyForAMissingEntry) {
+  const std::string dir = MakeTempDir("registry");
+  ModelRegistry registry(NoSettle(), nullptr);
+  ASSERT_TRUE(registry.Add("a", dir + "/a.safetensors").ok());
+  WriteFile(dir + "/a.safetensors", ModelBytes(Architecture::kCnnLstm, 3));
+  ASSERT_EQ(registry.Poll(), 1);
+  EXPECT_EQ(registry.Get("constant_velocity").status().code(), absl::StatusCode::kNotFound);
+  absl::StatusOr<std::shared_ptr<const ServedModel>> cv =
+      registry.GetOrBuiltIn("constant_velocity");
+  ASSERT_TRUE(cv.ok()) << cv.status();
+  EXPECT_EQ((*cv)->name, "constant_velocity");
+  EXPECT_EQ((*cv)->source_path, "(built in)");
+  EXPECT_EQ((*cv)->model.version, "builtin");
+  EXPECT_EQ((*cv)->model.architecture, Architecture::kConstantVelocity);
+  // The ego's last 0.2 s step, held: the canary scene's future is finite and moves.
+  const std::vector<float> scene = CanaryScene();
+  std::vector<float> future(kFutureFloats);
+  ASSERT_TRUE((*cv)->model.predictor->Predict(scene, absl::MakeSpan(future)).ok());
+  EXPECT_NE(future[FutureIndex(kFuturePoints - 1, 1)], 0.0f);
+  // Not an entry: not listed, not a default, and every other name is as Get has it.
+  ASSERT_EQ(registry.List().size(), 1u);
+  EXPECT_EQ(registry.List()[0].name, "a");
+  EXPECT_FALSE(registry.SetDefault("constant_velocity").ok());
+  EXPECT_EQ(registry.GetOrBuiltIn("zzz").status().code(), absl::StatusCode::kNotFound);
+  ASSERT_TRUE(registry.GetOrBuiltIn("").ok());
+  EXPECT_EQ((*registry.GetOrBuiltIn(""))->name, "a");
+
+  // An entry named constant_velocity is served instead, and while it has no weights, nothing is.
+  ASSERT_TRUE(registry.Add("constant_velocity", dir + "/cv.safetensors").ok());
+  EXPECT_EQ(registry.GetOrBuiltIn("constant_velocity").status().code(),
+            absl::StatusCode::kUnavailable);
+  WriteFile(dir + "/cv.safetensors", ModelBytes(Architecture::kVanillaLstm, 4));
+  ASSERT_EQ(registry.Poll(), 1);
+  cv = registry.GetOrBuiltIn("constant_velocity");
+  ASSERT_TRUE(cv.ok()) << cv.status();
+  EXPECT_EQ((*cv)->model.architecture, Architecture::kVanillaLstm);
+  EXPECT_EQ((*cv)->source_path, dir + "/cv.safetensors");
+}
+
 TEST(ModelRegistryTest, RefusedFilesKeepTheOldModelAndAreNotRejudged) {
   const std::string dir = MakeTempDir("registry");
   const std::string path = dir + "/m.safetensors";

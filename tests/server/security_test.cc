@@ -1,11 +1,18 @@
 // TLS, mTLS and the bearer token end to end, with certificates made by the openssl CLI for the
-// test (a CA, a server certificate for localhost/127.0.0.1, a client certificate).
+// test (a CA, a server certificate for localhost/127.0.0.1, a client certificate), and the token
+// file's rotation without a restart.
+#include <signal.h>
+
+#include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <random>
 #include <sstream>
+#include <thread>
 
 #include "client/generated_scenes.h"
+#include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/server/server_process.h"
 
@@ -70,6 +77,39 @@ class SecurityTest : public ::testing::Test {
     return grpc::SslCredentials(ssl);
   }
 
+  // Waits (≤ 20 s) until the server's log holds `event` `count` times; true if it did.
+  static bool AwaitLogged(const ServerProcess& server, const std::string& event, int count) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    do {
+      const std::string log = server.Log();
+      int seen = 0;
+      for (size_t at = log.find(event); at != std::string::npos; at = log.find(event, at + 1)) {
+        ++seen;
+      }
+      if (seen >= count) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    } while (std::chrono::steady_clock::now() < until);
+    return false;
+  }
+
+  // Calls (≤ 20 s) until `token` is answered OK; true if it was.
+  bool AwaitAccepted(const std::string& target, const std::string& token) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    do {
+      if (Call(target, grpc::InsecureChannelCredentials(), token) == grpc::StatusCode::OK) {
+        return true;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    } while (std::chrono::steady_clock::now() < until);
+    return false;
+  }
+
+  // Replaces the token file by rename, as a secret store or a ConfigMap update does.
+  void RotateTokenFile(const std::string& text) {
+    WriteFile(dir_ + "/token.new", text);
+    ASSERT_EQ(std::rename((dir_ + "/token.new").c_str(), (dir_ + "/token").c_str()), 0);
+  }
+
   std::string dir_;
 };
 
@@ -105,6 +145,47 @@ TEST_F(SecurityTest, TokenOverTls) {
   EXPECT_EQ(Call(target, Tls(false), "tok-123"), grpc::StatusCode::OK);
   EXPECT_EQ(Call(target, Tls(false), "tok-124"), grpc::StatusCode::UNAUTHENTICATED);
   EXPECT_EQ(Call(target, Tls(false)), grpc::StatusCode::UNAUTHENTICATED);
+}
+
+// The token file was read once at start: after a rotation and SIGHUP the revoked token still
+// worked and the new one was refused until a restart, and nothing was logged.
+TEST_F(SecurityTest, ARotatedTokenTakesEffectOnSighupWithoutARestart) {
+  WriteFile(dir_ + "/token", "old-token\n");
+  ServerProcess server({"--model", "m=" + dir_ + "/model.safetensors", "--auth_token_file",
+                        dir_ + "/token", "--reload_interval=0"});
+  const auto plain = grpc::InsecureChannelCredentials();
+  EXPECT_EQ(Call(server.target(), plain, "old-token"), grpc::StatusCode::OK);
+  EXPECT_EQ(Call(server.target(), plain, "new-token"), grpc::StatusCode::UNAUTHENTICATED);
+
+  RotateTokenFile("new-token\n");
+  server.Signal(SIGHUP);
+  ASSERT_TRUE(AwaitAccepted(server.target(), "new-token")) << server.Log();
+  EXPECT_EQ(Call(server.target(), plain, "old-token"), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_TRUE(AwaitLogged(server, "auth_token_reloaded", 1)) << server.Log();
+  EXPECT_EQ(server.Log().find("new-token"), std::string::npos) << "the log must not hold a token";
+
+  // A version that holds no token leaves the tokens in force, and says why.
+  RotateTokenFile(" \n");
+  server.Signal(SIGHUP);
+  ASSERT_TRUE(AwaitLogged(server, "auth_token_refused", 1)) << server.Log();
+  EXPECT_THAT(server.Log(), ::testing::HasSubstr("holds no token"));
+  EXPECT_EQ(Call(server.target(), plain, "new-token"), grpc::StatusCode::OK);
+}
+
+// The periodic reload check (--reload_interval) re-reads the token file too; a file of two tokens
+// accepts both while clients move from one to the other.
+TEST_F(SecurityTest, TheTokenFileIsReloadedOnTheReloadInterval) {
+  WriteFile(dir_ + "/token", "old-token\n");
+  ServerProcess server({"--model", "m=" + dir_ + "/model.safetensors", "--auth_token_file",
+                        dir_ + "/token", "--reload_interval=100ms"});
+  const auto plain = grpc::InsecureChannelCredentials();
+  RotateTokenFile("old-token\nnew-token\n");
+  ASSERT_TRUE(AwaitAccepted(server.target(), "new-token")) << server.Log();
+  EXPECT_EQ(Call(server.target(), plain, "old-token"), grpc::StatusCode::OK);
+  RotateTokenFile("new-token\n");
+  ASSERT_TRUE(AwaitLogged(server, "auth_token_reloaded", 2)) << server.Log();
+  EXPECT_EQ(Call(server.target(), plain, "old-token"), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(Call(server.target(), plain, "new-token"), grpc::StatusCode::OK);
 }
 
 }  // namespace

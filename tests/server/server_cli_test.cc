@@ -1,11 +1,16 @@
 // trajpred-server's command line, against the real binary: every mistake is a usage error (exit
 // 2) naming the flag, before anything starts; a server that cannot start exits 1 saying why.
-// Every run is bounded by `timeout`, so a server that wrongly starts fails the test, not hangs it.
+// Every run is bounded, so a server that wrongly starts fails the test, not hangs it.
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "absl/status/statusor.h"
+#include "absl/strings/str_split.h"
+#include "absl/time/time.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "tests/harness/child_server.h"
 #include "tests/server/server_process.h"
 #include "tests/server/test_models.h"
 
@@ -24,14 +29,21 @@ class ServerCliTest : public ::testing::Test {
   }
   void TearDown() override { std::filesystem::remove_all(dir_); }
 
-  // Runs the server with `flags` on free ports (serving m=model_ unless `flags` name models);
-  // returns its output, and the exit code in *code.
+  // Runs the server to its exit (at most 20 s) with `flags`, words split at spaces, on free
+  // ports (serving m=model_ unless `flags` name models); returns its output, and the exit code
+  // in *code (-1 when it did not exit by itself).
   std::string Run(const std::string& flags, int* code) const {
-    const std::string model =
-        flags.find("--model") == std::string::npos ? " --model=m=" + model_ : "";
-    return RunCommand(std::string("timeout 20 ") + TRAJPRED_SERVER_BINARY + model +
-                          " --address=127.0.0.1:0 --metrics_address= " + flags,
-                      code);
+    std::vector<std::string> args = {"--address=127.0.0.1:0", "--metrics_address="};
+    if (flags.find("--model") == std::string::npos) args.push_back("--model=m=" + model_);
+    for (absl::string_view word : absl::StrSplit(flags, ' ', absl::SkipEmpty())) {
+      args.emplace_back(word);
+    }
+    return RunServer(args, code);
+  }
+  static std::string RunServer(const std::vector<std::string>& args, int* code) {
+    absl::StatusOr<ProcessExit> run = RunToExit(TRAJPRED_SERVER_BINARY, args, absl::Seconds(20));
+    *code = run.ok() ? run->code : -1;
+    return run.ok() ? run->output : std::string(run.status().message());
   }
 
   std::string dir_;
@@ -95,11 +107,11 @@ TEST_F(ServerCliTest, EveryBadFlagIsAUsageErrorNamingIt) {
 
 TEST_F(ServerCliTest, VersionAndHelp) {
   int code = 0;
-  std::string out = RunCommand(std::string(TRAJPRED_SERVER_BINARY) + " --version", &code);
+  std::string out = RunServer({"--version"}, &code);
   EXPECT_EQ(code, 0);
   EXPECT_THAT(out, ::testing::StartsWith("trajpred-server "));
   EXPECT_THAT(out, HasSubstr("(commit "));
-  out = RunCommand(std::string(TRAJPRED_SERVER_BINARY) + " --help", &code);
+  out = RunServer({"--help"}, &code);
   EXPECT_EQ(code, 0);
   for (const char* line : {"usage: trajpred-server [flags]",
                            "--model (default: "
@@ -135,6 +147,37 @@ TEST_F(ServerCliTest, AServerThatCannotStartExitsOneSayingWhy) {
   out = Run("--auth_token_file=" + dir_ + "/token", &code);
   EXPECT_EQ(code, 1) << out;
   EXPECT_THAT(out, HasSubstr("--auth_token_file " + dir_ + "/token holds no token"));
+}
+
+// Abseil read flagfiles after the command line's checks: a --model given twice there (or there
+// and on the command line) kept the last, so a listed model was not served; a flagfile that named
+// itself grew without bound; --flagfile=/dev/zero read gigabytes and then the server started.
+TEST_F(ServerCliTest, AFlagfileGetsTheCommandLinesChecks) {
+  WriteFile(dir_ + "/twice.flags", "--model=a=" + model_ + "\n--model=b=" + model_ + "\n");
+  WriteFile(dir_ + "/once.flags", "--model=a=" + model_ + "\n");
+  WriteFile(dir_ + "/self.flags", "--flagfile=" + dir_ + "/self.flags\n");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"--flagfile=" + dir_ + "/twice.flags",
+       "--model in '" + dir_ + "/twice.flags' line 2 is given twice"},
+      {"--flagfile=" + dir_ + "/once.flags --model=b=" + model_, "--model is given twice"},
+      {"--flagfile=" + dir_ + "/self.flags", "flagfiles do not nest"},
+      {"--flagfile=/dev/zero", "'/dev/zero' is not a regular file"},
+  };
+  for (const auto& [flags, message] : cases) {
+    int code = 0;
+    // -k: the self-including flagfile kept the server from heeding SIGTERM.
+    const std::string out = RunCommand(std::string("timeout -k 5 20 ") + TRAJPRED_SERVER_BINARY +
+                                           " --address=127.0.0.1:0 --metrics_address= " + flags,
+                                       &code);
+    EXPECT_EQ(code, 2) << flags << "\n" << out;
+    EXPECT_THAT(out, HasSubstr(message)) << flags;
+    EXPECT_THAT(out, Not(HasSubstr("serving"))) << flags;
+  }
+
+  WriteFile(dir_ + "/good.flags", "# both models\n--model=a=" + model_ + ",b=" + model_ + "\n");
+  ServerProcess server({"--flagfile=" + dir_ + "/good.flags"});
+  EXPECT_THAT(server.Log(), HasSubstr("model=a "));
+  EXPECT_THAT(server.Log(), HasSubstr("model=b "));
 }
 
 // gRPC sets SO_REUSEPORT unless told not to: a second server on the same port then started and

@@ -1,76 +1,38 @@
 #include "tests/server/server_process.h"
 
 #include <arpa/inet.h>
-#include <fcntl.h>
 #include <netinet/in.h>
-#include <signal.h>
-#include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <atomic>
-#include <chrono>
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
-#include <thread>
 
+#include "absl/status/statusor.h"
+#include "absl/time/time.h"
 #include "gtest/gtest.h"
-#include "model/core/model_params.h"
-#include "model/weights/model_file.h"
 
 namespace trajpred::testing {
 
-ServerProcess::ServerProcess(const std::vector<std::string>& args, int max_fds) {
-  Start(args, max_fds);
-}
-
-void ServerProcess::Start(const std::vector<std::string>& args, int max_fds) {
-  dir_ = MakeTempDir("server");
-  const std::string port_file = dir_ + "/ports";
-  const std::string log_file = dir_ + "/log";
-  std::vector<std::string> argv = {
-      TRAJPRED_SERVER_BINARY, "--address",   "127.0.0.1:0", "--metrics_address",
-      "127.0.0.1:0",          "--port_file", port_file};
-  argv.insert(argv.end(), args.begin(), args.end());
-  pid_ = fork();
-  if (pid_ == 0) {
-    int fd = open(log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(fd, 2);
-    dup2(fd, 1);
-    if (max_fds > 0) {
-      const rlimit limit{static_cast<rlim_t>(max_fds), static_cast<rlim_t>(max_fds)};
-      if (setrlimit(RLIMIT_NOFILE, &limit) != 0) _exit(126);
-    }
-    std::vector<char*> cargv;
-    for (std::string& a : argv) cargv.push_back(a.data());
-    cargv.push_back(nullptr);
-    execv(cargv[0], cargv.data());
-    _exit(127);
+ServerProcess::ServerProcess(const std::vector<std::string>& args, int max_fds)
+    : dir_(MakeTempDir("server")) {
+  ChildServer::Options options;
+  options.binary = TRAJPRED_SERVER_BINARY;
+  options.args = {"--address", "127.0.0.1:0", "--metrics_address", "127.0.0.1:0"};
+  options.args.insert(options.args.end(), args.begin(), args.end());
+  options.dir = dir_;
+  options.max_fds = max_fds;
+  absl::StatusOr<std::unique_ptr<ChildServer>> child = ChildServer::Start(std::move(options));
+  if (child.ok()) {
+    child_ = *std::move(child);
+  } else {
+    ADD_FAILURE() << child.status();
   }
-  ASSERT_GT(pid_, 0);
-  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-  while (std::chrono::steady_clock::now() < until) {
-    std::ifstream in(port_file);
-    if (in >> port_ >> metrics_port_) break;
-    int status;
-    if (waitpid(pid_, &status, WNOHANG) == pid_) {
-      pid_ = -1;
-      FAIL() << "the server exited at start:\n" << Log();
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  ASSERT_GT(port_, 0) << "the server did not start in 20 s:\n" << Log();
 }
 
 ServerProcess::~ServerProcess() {
-  if (pid_ > 0) {
-    kill(pid_, SIGKILL);
-    waitpid(pid_, nullptr, 0);
-  }
+  child_.reset();
   std::filesystem::remove_all(dir_);
 }
 
@@ -86,29 +48,16 @@ std::unique_ptr<trajpred::v1::TrajectoryPredictor::Stub> ServerProcess::Stub() c
 }
 
 void ServerProcess::Signal(int sig) const {
-  if (pid_ > 0) kill(pid_, sig);
+  if (child_) child_->Signal(sig);
 }
 
 int ServerProcess::Wait(double timeout_s) {
-  const auto until = std::chrono::steady_clock::now() +
-                     std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000));
-  while (pid_ > 0 && std::chrono::steady_clock::now() < until) {
-    int status;
-    if (waitpid(pid_, &status, WNOHANG) == pid_) {
-      pid_ = -1;
-      return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return -1;
+  if (!child_) return -1;
+  absl::StatusOr<int> code = child_->Wait(absl::Milliseconds(timeout_s * 1000));
+  return code.ok() ? *code : -1;
 }
 
-std::string ServerProcess::Log() const {
-  std::ifstream in(dir_ + "/log");
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+std::string ServerProcess::Log() const { return child_ ? child_->Log() : ""; }
 
 std::string HttpGet(int port, const std::string& path) {
   int fd = socket(AF_INET, SOCK_STREAM, 0);

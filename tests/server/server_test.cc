@@ -27,6 +27,7 @@
 #include "gtest/gtest.h"
 #include "model/weights/sha256.h"
 #include "tests/server/batch_load.h"
+#include "tests/server/in_process_server.h"
 #include "tests/server/server_process.h"
 #include "tests/server/test_models.h"
 #include "trajpred/v1/trajpred.grpc.pb.h"
@@ -38,42 +39,14 @@ namespace v1 = trajpred::v1;
 using server::Server;
 using ::testing::HasSubstr;
 
-class ServerTest : public ::testing::Test {
+class ServerTest : public InProcessServerTest {
  protected:
-  void SetUp() override {
-    dir_ = MakeTempDir("server");
-    WriteFile(dir_ + "/cnn.safetensors", ModelBytes(Architecture::kCnnLstm, 3));
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
-
-  Server::Options Options() const {
-    Server::Options o;
-    o.models = {{"cnn", dir_ + "/cnn.safetensors"}};
-    o.address = "127.0.0.1:0";
-    o.metrics_address = "127.0.0.1:0";
-    o.workers = 2;
-    o.reload_interval = absl::ZeroDuration();
-    return o;
-  }
-  static std::unique_ptr<Server> Start(Server::Options options) {
-    absl::StatusOr<std::unique_ptr<Server>> server = Server::Start(std::move(options));
-    EXPECT_TRUE(server.ok()) << server.status();
-    return server.ok() ? *std::move(server) : nullptr;
-  }
-  static std::unique_ptr<v1::TrajectoryPredictor::Stub> Stub(const Server& server) {
-    grpc::ChannelArguments args;
-    args.SetInt("grpc.use_local_subchannel_pool", 1);  // a connection of its own per stub
-    return v1::TrajectoryPredictor::NewStub(grpc::CreateCustomChannel(
-        "127.0.0.1:" + std::to_string(server.port()), grpc::InsecureChannelCredentials(), args));
-  }
   // The value of an unlabelled metric line "NAME VALUE", or -1.
   static double Metric(const std::string& text, const std::string& name) {
     std::smatch m;
     if (!std::regex_search(text, m, std::regex("\n" + name + " ([0-9.e+-]+)"))) return -1;
     return std::atof(m[1].str().c_str());
   }
-
-  std::string dir_;
 };
 
 TEST_F(ServerTest, ValidateNamesTheFlagOfTheOptionOutOfRange) {
@@ -119,6 +92,15 @@ TEST_F(ServerTest, ValidateNamesTheFlagOfTheOptionOutOfRange) {
        },
        "--tls_cert holds no PEM block"},
       {[](Server::Options& o) { o.bearer_token = "two words"; }, "--auth_token_file"},
+      {[](Server::Options& o) {
+         o.bearer_token = "token";
+         o.auth_token_file = "token.txt";
+       },
+       "set the bearer token or --auth_token_file, not both"},
+      {[](Server::Options& o) { o.max_undelivered_per_connection = 0; },
+       "--max_undelivered_per_connection must be between 1 and 1048576, got 0"},
+      {[](Server::Options& o) { o.send_timeout = absl::ZeroDuration(); },
+       "--send_timeout must be more than 0 and at most 1h, got 0"},
       {[](Server::Options& o) { o.max_concurrent_calls = 0; },
        "--max_concurrent_calls must be between 1 and 1048576, got 0"},
       {[](Server::Options& o) { o.max_concurrent_streams = 1 << 21; },
@@ -226,6 +208,20 @@ TEST_F(ServerTest, ServesOnTheChosenPortsAndRefusesToShareThem) {
   // The first server is untouched by both attempts.
   grpc::ClientContext again;
   EXPECT_TRUE(Stub(*server)->Predict(&again, request, &response).ok());
+}
+
+// civetweb held the metrics port for up to 2 s after the drained line, so a server restarted at
+// once failed with "cannot serve metrics on ...: address already in use".
+TEST_F(ServerTest, TheMetricsPortIsFreeOnceShutdownHasReturned) {
+  std::unique_ptr<Server> first = Start(Options());
+  ASSERT_NE(first, nullptr);
+  first->Shutdown();  // returns after logging "drained"
+  Server::Options o = Options();
+  o.metrics_address = "127.0.0.1:" + std::to_string(first->metrics_port());
+  std::unique_ptr<Server> second = Start(o);
+  ASSERT_NE(second, nullptr);
+  EXPECT_EQ(second->metrics_port(), first->metrics_port());
+  EXPECT_THAT(HttpGet(second->metrics_port(), "/metrics"), HasSubstr("trajpred_requests_total"));
 }
 
 // A Unix domain socket for clients on the same host: served, not taken from a server already
@@ -355,7 +351,7 @@ TEST_F(ServerTest, ShutdownUnderLoadCompletesAcceptedCalls) {
       << "the drain needs no grace period when every call completes";
   load.Stop();
   EXPECT_EQ(load.broken(), 0) << load.first_broken();
-  const std::string metrics = HttpGet(server->metrics_port(), "/metrics");
+  const std::string metrics = server->MetricsText();  // the endpoint closed with the drain
   const std::regex line(
       "trajpred_requests_total\\{code=\"([A-Z_]+)\",method=\"BatchPredict\"\\} ([0-9]+)");
   int codes = 0;
@@ -424,7 +420,7 @@ TEST_F(ServerTest, CallsCutByTheGracePeriodEndUnavailable) {
     EXPECT_EQ(c->status.error_code(), grpc::StatusCode::UNAVAILABLE) << c->status.error_message();
     EXPECT_THAT(c->status.error_message(), HasSubstr("shutting down"));
   }
-  const std::string metrics = HttpGet(server->metrics_port(), "/metrics");
+  const std::string metrics = server->MetricsText();  // the endpoint closed with the drain
   EXPECT_THAT(metrics,
               HasSubstr("trajpred_requests_total{code=\"UNAVAILABLE\",method=\"Predict\"} " +
                         std::to_string(kCalls)));

@@ -2,10 +2,10 @@
 // when, and the counters read from the metrics text.
 #include <vector>
 
-#include "bench/soak_growth.h"
-#include "bench/soak_metrics.h"
-#include "bench/soak_tally.h"
 #include "gtest/gtest.h"
+#include "tests/soak/soak_growth.h"
+#include "tests/soak/soak_metrics.h"
+#include "tests/soak/soak_tally.h"
 
 namespace trajpred::soak {
 namespace {

@@ -17,13 +17,13 @@
 #include "gmock/gmock.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
-#include "model/ngsim/ngsim_reader.h"
-#include "model/ngsim/pieces.h"
+#include "model/dataset/pieces.h"
+#include "model/tracks/ngsim_reader.h"
 #include "model/weights/model_file.h"
 #include "model/weights/safetensors.h"
-#include "proto/codec/scene_codec.h"
-#include "tests/server/server_process.h"
+#include "proto/codec/stream_codec.h"
 #include "tests/server/test_models.h"
+#include "tests/stream/stream_server_test.h"
 #include "trajpred/v1/stream.grpc.pb.h"
 #include "util/file_io.h"
 
@@ -32,48 +32,17 @@ namespace {
 
 namespace v1 = trajpred::v1;
 using ::testing::HasSubstr;
-using Stream = grpc::ClientReaderWriter<v1::StreamRequest, v1::FrameResult>;
 
 const char kChunk[] = TRAJPRED_SHARED_DATA_DIR "/ngsim/us101-0750am-0805am-first65535.csv";
 constexpr int32_t kLastCompleteFrame = 540;  // the chunk's scene is complete up to here
 
-absl::StatusOr<NgsimFile> ReadChunk() {
+absl::StatusOr<TrackFile> ReadChunk() {
   absl::StatusOr<std::string> bytes = ReadFileBytes(kChunk);
   if (!bytes.ok()) return bytes.status();
   return ParseNgsim(kChunk, *bytes, {});
 }
 
-class StreamE2e : public ::testing::Test {
- protected:
-  void StartServer(std::vector<std::string> extra = {}) {
-    dir_ = MakeTempDir("stream_e2e");
-    model_path_ = dir_ + "/cnn.safetensors";
-    WriteFile(model_path_, ModelBytes(Architecture::kCnnLstm, 7));
-    std::vector<std::string> args = {"--model", "cnn_lstm=" + model_path_, "--workers", "2"};
-    args.insert(args.end(), extra.begin(), extra.end());
-    server_ = std::make_unique<ServerProcess>(args);
-    stub_ = v1::SceneStream::NewStub(server_->Channel());
-  }
-  void TearDown() override {
-    server_.reset();
-    if (!dir_.empty()) std::filesystem::remove_all(dir_);
-  }
-  std::unique_ptr<Stream> Open(grpc::ClientContext* ctx, double timeout_s = 60) {
-    ctx->set_deadline(std::chrono::system_clock::now() +
-                      std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000)));
-    return stub_->StreamScene(ctx);
-  }
-  static bool Send(Stream& s, const v1::SceneFrame& f) {
-    v1::StreamRequest r;
-    *r.mutable_frame() = f;
-    return s.Write(r);
-  }
-
-  std::string dir_;
-  std::string model_path_;
-  std::unique_ptr<ServerProcess> server_;
-  std::unique_ptr<v1::SceneStream::Stub> stub_;
-};
+using StreamE2e = StreamServerTest;
 
 // A small synthetic frame: three lanes of three vehicles at 25 m/s.
 v1::SceneFrame Traffic(int64_t frame_id, int64_t time_us) {
@@ -96,19 +65,19 @@ v1::SceneFrame Traffic(int64_t frame_id, int64_t time_us) {
 TEST_F(StreamE2e, SharedChunkMatchesTheOfflinePiecesThroughTheSameModel) {
   if (!std::filesystem::exists(kChunk))
     GTEST_SKIP() << "the shared NGSIM chunk is absent: " << kChunk;
-  absl::StatusOr<NgsimFile> file = ReadChunk();
+  absl::StatusOr<TrackFile> file = ReadChunk();
   ASSERT_TRUE(file.ok()) << file.status();
   ASSERT_EQ(file->recordings.size(), 1u);
-  const NgsimRecording& rec = file->recordings.front();
+  const Recording& rec = file->recordings.front();
   const FrameIndex frames(rec);
   // Replayed frames; kept short for the sanitizer builds, long enough for hundreds of pieces.
   int32_t first = INT32_MAX;
-  for (const NgsimTrack& t : rec.tracks) first = std::min(first, t.first_frame);
+  for (const Track& t : rec.tracks) first = std::min(first, t.first_frame);
   const int32_t last = std::min(kLastCompleteFrame, first + 250);
 
   // The offline pipeline: every vehicle, every frame, all lanes.
   std::vector<Ego> egos;
-  for (const NgsimTrack& t : rec.tracks) egos.push_back(Ego{&t, -1});
+  for (const Track& t : rec.tracks) egos.push_back(Ego{&t, -1});
   PieceOptions options;
   options.egos = EgoMode::kEveryVehicle;
   options.last_frame = last;
@@ -152,7 +121,7 @@ TEST_F(StreamE2e, SharedChunkMatchesTheOfflinePiecesThroughTheSameModel) {
     const v1::VehiclePrediction& p = it->second;
     ASSERT_EQ(p.neighbour_ids_size(), kSlots);
     for (int s = 0; s < kSlots; ++s) EXPECT_EQ(p.neighbour_ids(s), info.neighbour_ids[s]) << s;
-    const NgsimRow& now = rec.row(*rec.FindTrack(info.vehicle_id), info.frame);
+    const TrackRow& now = rec.row(*rec.FindTrack(info.vehicle_id), info.frame);
     ASSERT_EQ(p.future().points_size(), kFuturePoints);
     for (int k = 0; k < kFuturePoints; ++k) {
       const float* o = offline.data() + i * kFutureFloats;
@@ -173,12 +142,12 @@ TEST_F(StreamE2e, SharedChunkMatchesTheOfflinePiecesThroughTheSameModel) {
 TEST_F(StreamE2e, PackedResultsCarryTheTypedAnswers) {
   if (!std::filesystem::exists(kChunk))
     GTEST_SKIP() << "the shared NGSIM chunk is absent: " << kChunk;
-  absl::StatusOr<NgsimFile> file = ReadChunk();
+  absl::StatusOr<TrackFile> file = ReadChunk();
   ASSERT_TRUE(file.ok()) << file.status();
-  const NgsimRecording& rec = file->recordings.front();
+  const Recording& rec = file->recordings.front();
   const FrameIndex frames(rec);
   int32_t first = INT32_MAX;
-  for (const NgsimTrack& t : rec.tracks) first = std::min(first, t.first_frame);
+  for (const Track& t : rec.tracks) first = std::min(first, t.first_frame);
   const int32_t last = first + 180;  // the road fills up about 130 frames in
   StartServer();
 
@@ -541,7 +510,7 @@ TEST_F(StreamE2e, AClientThatNeverReadsGetsFramesSkippedNotQueued) {
     GTEST_SKIP() << "the shared NGSIM chunk is absent: " << kChunk;
   absl::StatusOr<std::string> bytes = ReadFileBytes(kChunk);
   ASSERT_TRUE(bytes.ok());
-  absl::StatusOr<NgsimFile> file = ParseNgsim(kChunk, *bytes, {});
+  absl::StatusOr<TrackFile> file = ParseNgsim(kChunk, *bytes, {});
   ASSERT_TRUE(file.ok());
   const FrameIndex frames(file->recordings.front());
   StartServer({"--workers", "1"});

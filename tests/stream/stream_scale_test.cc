@@ -6,7 +6,6 @@
 #include <chrono>
 #include <cmath>
 #include <csignal>
-#include <filesystem>
 #include <memory>
 #include <random>
 #include <string>
@@ -19,18 +18,16 @@
 #include "gtest/gtest.h"
 #include "model/weights/model_file.h"
 #include "proto/codec/scene_codec.h"
-#include "server/stream_tracks.h"
-#include "tests/server/server_process.h"
-#include "tests/server/test_models.h"
+#include "proto/codec/stream_codec.h"
+#include "server/stream/stream_tracks.h"
+#include "tests/stream/stream_server_test.h"
 #include "trajpred/v1/stream.grpc.pb.h"
-#include "util/file_io.h"
 
 namespace trajpred::testing {
 namespace {
 
 namespace v1 = trajpred::v1;
 using ::testing::HasSubstr;
-using Stream = grpc::ClientReaderWriter<v1::StreamRequest, v1::FrameResult>;
 using Clock = std::chrono::steady_clock;
 
 constexpr int64_t kStepUs = 200'000;  // 5 Hz: frame 15 is the first with a full 3 s history
@@ -54,41 +51,12 @@ v1::SceneFrame BigFrame(int64_t frame_id, int vehicles) {
   return f;
 }
 
-server::StreamFrameIn ToTracks(const v1::SceneFrame& f) {
-  server::StreamFrameIn in;
-  in.frame_id = f.frame_id();
-  in.time_us = f.time_us();
-  for (const v1::VehicleObservation& v : f.vehicles()) {
-    in.vehicles.push_back({v.id(), v.lane(), v.x(), v.y()});
-  }
-  return in;
-}
-
-class StreamScale : public ::testing::Test {
+class StreamScale : public StreamServerTest {
  protected:
-  void StartServer(std::vector<std::string> extra) {
-    dir_ = MakeTempDir("stream_scale");
-    model_path_ = dir_ + "/cnn.safetensors";
-    WriteFile(model_path_, ModelBytes(Architecture::kCnnLstm, 7));
-    std::vector<std::string> args = {"--model", "cnn_lstm=" + model_path_, "--workers",
-                                     "2",       "--stream_max_vehicles",   "5000"};
-    args.insert(args.end(), extra.begin(), extra.end());
-    server_ = std::make_unique<ServerProcess>(args);
-    stub_ = v1::SceneStream::NewStub(server_->Channel());
-  }
-  void TearDown() override {
-    server_.reset();
-    if (!dir_.empty()) std::filesystem::remove_all(dir_);
-  }
-  std::unique_ptr<Stream> Open(grpc::ClientContext* ctx, double timeout_s = 120) {
-    ctx->set_deadline(std::chrono::system_clock::now() +
-                      std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000)));
-    return stub_->StreamScene(ctx);
-  }
-  static bool Send(Stream& s, const v1::SceneFrame& f) {
-    v1::StreamRequest r;
-    *r.mutable_frame() = f;
-    return s.Write(r);
+  // The fixture's server, taking frames of up to 5,000 vehicles.
+  void StartBigServer(std::vector<std::string> extra) {
+    extra.insert(extra.begin(), {"--stream_max_vehicles", "5000"});
+    StartServer(extra);
   }
   // Frames 0..last in lockstep; the last result.
   static v1::FrameResult Lockstep(Stream& s, int64_t last, int vehicles) {
@@ -100,19 +68,14 @@ class StreamScale : public ::testing::Test {
     }
     return r;
   }
-
-  std::string dir_;
-  std::string model_path_;
-  std::unique_ptr<ServerProcess> server_;
-  std::unique_ptr<v1::SceneStream::Stub> stub_;
 };
 
 TEST_F(StreamScale, AFrameSplitOverTheWorkersIsBitIdenticalToOneForwardPass) {
-  StartServer({});
+  StartBigServer({});
   constexpr int kVehicles = 2000;
   constexpr int64_t kLast = 17;
   grpc::ClientContext ctx;
-  std::unique_ptr<Stream> stream = Open(&ctx);
+  std::unique_ptr<Stream> stream = Open(&ctx, 120);
   const v1::FrameResult served = Lockstep(*stream, kLast, kVehicles);
   stream->WritesDone();
   ASSERT_TRUE(stream->Finish().ok());
@@ -121,8 +84,11 @@ TEST_F(StreamScale, AFrameSplitOverTheWorkersIsBitIdenticalToOneForwardPass) {
   server::StreamTracksOptions options;
   options.max_vehicles = kVehicles;
   server::StreamTracks tracks(options);
-  for (int64_t f = 0; f <= kLast; ++f)
-    ASSERT_TRUE(tracks.Ingest(ToTracks(BigFrame(f, kVehicles))).ok());
+  for (int64_t f = 0; f <= kLast; ++f) {
+    server::StreamFrameIn in;
+    ASSERT_TRUE(api::DecodeFrame(BigFrame(f, kVehicles), kVehicles, &in).ok());
+    ASSERT_TRUE(tracks.Ingest(in).ok());
+  }
   const server::StreamBatch batch = tracks.Build();
   const int n = static_cast<int>(batch.scene_of.size());
   ASSERT_GT(n, 1000) << "too few complete vehicles to split";
@@ -149,7 +115,7 @@ TEST_F(StreamScale, AFrameSplitOverTheWorkersIsBitIdenticalToOneForwardPass) {
 }
 
 TEST_F(StreamScale, UnaryPredictsKeepShortDeadlinesWhileStreamsSendHugeFrames) {
-  StartServer({});
+  StartBigServer({});
   constexpr int kVehicles = 5000;
   std::atomic<bool> stop{false};
   std::atomic<int64_t> predicted_frames{0};
@@ -157,7 +123,7 @@ TEST_F(StreamScale, UnaryPredictsKeepShortDeadlinesWhileStreamsSendHugeFrames) {
   for (int s = 0; s < 2; ++s) {
     streams.emplace_back([&] {
       grpc::ClientContext ctx;
-      std::unique_ptr<Stream> stream = Open(&ctx);
+      std::unique_ptr<Stream> stream = Open(&ctx, 120);
       // Frames at 10 Hz, as a traffic centre sends them; results read on another thread.
       std::thread reader([&] {
         v1::FrameResult r;
@@ -213,15 +179,15 @@ TEST_F(StreamScale, UnaryPredictsKeepShortDeadlinesWhileStreamsSendHugeFrames) {
 }
 
 TEST_F(StreamScale, SigtermEndsOpenStreamsUnavailableAfterTheirFrameInFlight) {
-  StartServer({"--grace_period=60s"});
+  StartBigServer({"--grace_period=60s"});
   constexpr int kVehicles = 2000;
   // An idle stream: its history, then nothing.
   grpc::ClientContext idle_ctx;
-  std::unique_ptr<Stream> idle = Open(&idle_ctx);
+  std::unique_ptr<Stream> idle = Open(&idle_ctx, 120);
   Lockstep(*idle, 3, 50);
   // A busy one: full histories, then a frame that is computing when the signal comes.
   grpc::ClientContext busy_ctx;
-  std::unique_ptr<Stream> busy = Open(&busy_ctx);
+  std::unique_ptr<Stream> busy = Open(&busy_ctx, 120);
   Lockstep(*busy, 15, kVehicles);
   ASSERT_TRUE(Send(*busy, BigFrame(16, kVehicles)));
   std::this_thread::sleep_for(std::chrono::milliseconds(30));

@@ -1,6 +1,6 @@
 // StreamTracks: resampling 10 Hz, 5 Hz and jittered feeds onto the 0.2 s grid, the dataset
 // builder's neighbours, refused frames leaving the state alone, and bounded memory.
-#include "server/stream_tracks.h"
+#include "server/stream/stream_tracks.h"
 
 #include <cmath>
 #include <limits>

@@ -1,8 +1,8 @@
 # Simulated corridors: scripts/sumo/ (the SUMO scenario generator and the TraCI bridge) against
 # the real server, and fcd_tools.py's reshaping of FCD for the scale measurements (no SUMO
-# needed for that one). Not labelled asan: the server's stream path is the kit's, tested there
-# under the sanitizers, and a sanitized server would only slow the lock-step run. The SUMO
-# tests skip, saying so, when SUMO is not installed.
+# needed for that one). Not labelled asan: the server's stream path is tested under the
+# sanitizers by tests/python_client, and a sanitized server would only slow the lock-step run.
+# The SUMO tests skip, saying so, when SUMO is not installed.
 if(Python3_EXECUTABLE)
   add_test(NAME sumo_python
     COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR})

@@ -20,6 +20,9 @@ import pytest
 SOURCE_DIR = os.environ.get("TRAJPRED_SOURCE_DIR",
                             os.path.dirname(os.path.dirname(os.path.dirname(__file__))))
 SCRIPTS = os.path.join(SOURCE_DIR, "scripts", "sumo")
+sys.path.insert(0, os.path.join(SOURCE_DIR, "tests", "harness"))
+from child_server import trajpred_server  # noqa: E402
+
 MODELS = os.path.join(SOURCE_DIR, "models")
 SUMO_TOOLS = os.path.join(os.environ.get("SUMO_HOME", "/usr/share/sumo"), "tools")
 LANE_WIDTH_M = 3.2
@@ -30,16 +33,6 @@ if not (shutil.which("sumo") and shutil.which("netconvert")
              or importlib.util.find_spec("traci"))):
     pytest.skip("SUMO is not installed (Debian: apt-get install sumo sumo-tools)",
                 allow_module_level=True)
-
-
-def _kit_conftest():
-    """tests/kit/conftest.py, for its ServerProcess (a conftest is not importable by name
-    from another folder)."""
-    path = os.path.join(SOURCE_DIR, "tests", "kit", "conftest.py")
-    spec = importlib.util.spec_from_file_location("kit_conftest", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def required_env(name):
@@ -64,12 +57,12 @@ def bridge(*flags):
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
     """The shipped default models, as scripts/run.sh serves them."""
-    s = _kit_conftest().ServerProcess(
-        str(tmp_path_factory.mktemp("server")),
+    s = trajpred_server(
+        required_env("TRAJPRED_SERVER"), str(tmp_path_factory.mktemp("server")),
         f"--model=vanilla_lstm={MODELS}/vanilla_lstm_us101.safetensors,"
         f"cnn_lstm={MODELS}/cnn_lstm_improved_us101.safetensors")
     yield s
-    s.stop()
+    assert s.stop() == 0, s.log()
 
 
 def test_the_same_seed_gives_the_same_files(tmp_path):
@@ -259,14 +252,24 @@ def test_fcd_becomes_the_pieces_an_independent_reading_expects_and_replays_answe
     assert got == dict(expected)
     assert sum(expected.values()) == report["candidates"]["kept"] > 500
 
-    # scripts/merge_datasets.py writes the format the C++ reader reads: the file through it alone
-    # evaluates exactly as the original, and a speed band keeps fewer pieces.
+    # `trajpred merge` of the file alone evaluates exactly as the original, a speed band keeps
+    # fewer pieces, and `trajpred dataset-stats` counts the band's pieces as merge kept them.
     evaluate = [cli, "evaluate", f"--weights={MODELS}/vanilla_lstm_us101.safetensors"]
-    merge = [sys.executable, os.path.join(SOURCE_DIR, "scripts", "merge_datasets.py")]
-    subprocess.run(merge + ["--out", str(tmp_path / "m.tpds"), str(tmp_path / "d.tpds")],
-                   check=True, capture_output=True, timeout=60)
-    subprocess.run(merge + ["--out", str(tmp_path / "fast.tpds"), "--speed=20-",
-                            str(tmp_path / "d.tpds")], check=True, capture_output=True, timeout=60)
+    merge = [cli, "merge", f"--datasets={tmp_path / 'd.tpds'}"]
+    subprocess.run(merge + [f"--out={tmp_path / 'm.tpds'}"], check=True, capture_output=True,
+                   timeout=60)
+    subprocess.run(merge + [f"--out={tmp_path / 'fast.tpds'}", "--speed=22-"], check=True,
+                   capture_output=True, timeout=60)
+    stats_path = tmp_path / "stats.json"
+    subprocess.run([cli, "dataset-stats", f"--datasets={tmp_path / 'd.tpds'},"
+                    f"{tmp_path / 'fast.tpds'}", f"--json={stats_path}"], check=True,
+                   capture_output=True, timeout=60)
+    stats = [d["subsets"]["all"] for d in json.loads(stats_path.read_text())["datasets"]]
+    assert stats[0]["pieces"] == report["pieces"]
+    fast = [b for b in stats[0]["speed_bands"] if b["band"] == "22-"]
+    assert fast[0]["pieces"] == stats[1]["pieces"] == stats[1]["speed_bands"][2]["pieces"] > 0
+    assert stats[1]["pieces"] < stats[0]["pieces"]
+    assert stats[1]["speed_m_s"]["min"] >= 22
     tables = [subprocess.run(evaluate + [f"--dataset={tmp_path / name}"], capture_output=True,
                              text=True, timeout=120) for name in ("d.tpds", "m.tpds", "fast.tpds")]
     for t in tables:

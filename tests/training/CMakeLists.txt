@@ -8,10 +8,3 @@ trajpred_test(training_parity_tests
   LIBS trajpred_training
   LABELS "asan")
 target_compile_definitions(training_parity_tests PRIVATE TRAJPRED_PYTHON="${Python3_EXECUTABLE}")
-
-trajpred_test(training_cli_tests
-  SOURCES cli_test.cc
-  LIBS trajpred_training trajpred_dataset trajpred_util
-  LABELS "asan")
-target_compile_definitions(training_cli_tests PRIVATE TRAJPRED_BINARY="$<TARGET_FILE:trajpred>")
-add_dependencies(training_cli_tests trajpred)

@@ -70,6 +70,19 @@ TEST(AugmentationTest, MirrorMapsTheSceneToItsHandComputedMirror) {
   EXPECT_EQ(future, original_future);
 }
 
+TEST(AugmentationTest, MirrorExchangesTheSideLanesOfTheSlotMask) {
+  // Left lane following and nearest present, right lane empty, own lane full.
+  EXPECT_EQ(MirrorSlotMask(0b000111011), 0b011111000);
+  EXPECT_EQ(MirrorSlotMask(kAllSlots), kAllSlots);
+  EXPECT_EQ(MirrorSlotMask(SlotBit(kEgoSlot)), SlotBit(kEgoSlot));
+  // Each slot's bit goes where MirrorPiece moves that slot's history.
+  constexpr int kMirror[kSlots] = {6, 7, 8, 3, 4, 5, 0, 1, 2};
+  for (int s = 0; s < kSlots; ++s) EXPECT_EQ(MirrorSlotMask(SlotBit(s)), SlotBit(kMirror[s])) << s;
+  for (int mask = 0; mask <= kAllSlots; ++mask) {
+    ASSERT_EQ(MirrorSlotMask(MirrorSlotMask(static_cast<SlotMask>(mask))), mask);
+  }
+}
+
 TEST(AugmentationTest, NeighbourNoiseLeavesTheEgoAndHasTheAskedSpread) {
   std::vector<float> scene, future;
   HandMadePiece(scene, future);

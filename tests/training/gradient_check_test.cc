@@ -1,5 +1,5 @@
 // Finite-difference checks, in double, of every layer's backward pass and of the whole training
-// backward pass of each architecture.
+// backward pass of each architecture, with every slot present and with empty slots.
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -154,15 +154,15 @@ TEST(LayerGradientTest, Conv2x2OnThreeByThreeGrid) {
 
 class ArchitectureGradientTest : public ::testing::TestWithParam<Architecture> {};
 
-TEST_P(ArchitectureGradientTest, MatchesFiniteDifferences) {
-  const Dataset data = SyntheticDataset(3, 7);
-  ModelParams<double> p = CastParams<double>(InitParams(GetParam(), 11));
+// Finite differences of the whole model's loss on three scenes with the given slot masks (null:
+// every slot present).
+void ExpectModelGradients(Architecture arch, const float* scenes, const SlotMask* masks,
+                          const float* futures) {
+  ModelParams<double> p = CastParams<double>(InitParams(arch, 11));
   TrainingWorkspace<double> ws;
   ModelParams<double> grads;
-  LossAndGradients<double>(p, data.scenes.data(), data.futures.data(), 3, ws, &grads);
-  auto loss = [&] {
-    return LossAndGradients<double>(p, data.scenes.data(), data.futures.data(), 3, ws, nullptr);
-  };
+  LossAndGradients<double>(p, scenes, masks, futures, 3, ws, &grads);
+  auto loss = [&] { return LossAndGradients<double>(p, scenes, masks, futures, 3, ws, nullptr); };
   std::vector<ParamTensor<double>> values = ParamTensorsOf(p);
   std::vector<ParamTensor<double>> analytic = ParamTensorsOf(grads);
   ASSERT_EQ(values.size(), analytic.size());
@@ -174,6 +174,73 @@ TEST_P(ArchitectureGradientTest, MatchesFiniteDifferences) {
     const double step = values[i].name == "emb.weight" ? 1e-6 : 1e-4;
     ExpectGradient(values[i].name, values[i].data, values[i].size, analytic[i].data, loss, 40,
                    step);
+  }
+}
+
+// The masks of the three scenes below: the left lane empty; the ego alone; two neighbours.
+SlotMask Without(std::initializer_list<int> slots) {
+  SlotMask mask = kAllSlots;
+  for (int slot : slots) mask &= static_cast<SlotMask>(~SlotBit(slot));
+  return mask;
+}
+const SlotMask kMasks[3] = {Without({0, 1, 2}), SlotBit(kEgoSlot), Without({0, 2, 3, 6, 7, 8})};
+
+// The scenes of SyntheticDataset(3, 7) with every empty slot's history set to `value`.
+std::vector<float> WithEmptySlots(const Dataset& data, float value) {
+  std::vector<float> scenes = data.scenes;
+  for (int s = 0; s < 3; ++s) {
+    for (int slot = 0; slot < kSlots; ++slot) {
+      if (SlotPresent(kMasks[s], slot)) continue;
+      std::fill_n(scenes.begin() + s * kSceneFloats + SceneIndex(slot, 0, 0),
+                  kHistoryPoints * kCoords, value);
+    }
+  }
+  return scenes;
+}
+
+TEST_P(ArchitectureGradientTest, MatchesFiniteDifferences) {
+  const Dataset data = SyntheticDataset(3, 7);
+  ExpectModelGradients(GetParam(), data.scenes.data(), nullptr, data.futures.data());
+}
+
+TEST_P(ArchitectureGradientTest, MatchesFiniteDifferencesWithEmptySlots) {
+  const Dataset data = SyntheticDataset(3, 7);
+  const std::vector<float> scenes = WithEmptySlots(data, std::nanf(""));
+  ExpectModelGradients(GetParam(), scenes.data(), kMasks, data.futures.data());
+}
+
+// An empty slot's history is not read, so nothing of it reaches the loss or the gradient: the
+// same bits whatever it holds. With interaction, the masks do change them.
+TEST_P(ArchitectureGradientTest, EmptySlotsAreNotReadAndGetNoGradient) {
+  const Dataset data = SyntheticDataset(3, 7);
+  const ModelParams<float> p = InitParams(GetParam(), 11);
+  TrainingWorkspace<float> ws;
+  struct Run {
+    float loss;
+    TensorMap grads;
+  };
+  auto run = [&](const std::vector<float>& scenes, const SlotMask* masks) {
+    ModelParams<float> grads;
+    const float loss =
+        LossAndGradients<float>(p, scenes.data(), masks, data.futures.data(), 3, ws, &grads);
+    return Run{loss, TensorsFromParams(grads)};
+  };
+  const Run zeros = run(WithEmptySlots(data, 0.0f), kMasks);
+  const Run huge = run(WithEmptySlots(data, 1e30f), kMasks);
+  const Run nan = run(WithEmptySlots(data, std::nanf("")), kMasks);
+  ASSERT_TRUE(std::isfinite(zeros.loss));
+  EXPECT_EQ(zeros.loss, huge.loss);
+  EXPECT_EQ(zeros.loss, nan.loss);
+  for (const auto& [name, tensor] : zeros.grads) {
+    EXPECT_EQ(tensor.data, huge.grads.at(name).data) << name;
+    EXPECT_EQ(tensor.data, nan.grads.at(name).data) << name;
+  }
+  const Run complete = run(data.scenes, nullptr);
+  if (TraitsOf(GetParam()).encodes_all_slots) {
+    EXPECT_NE(zeros.loss, complete.loss);
+  } else {
+    EXPECT_EQ(zeros.loss, complete.loss);
+    EXPECT_EQ(zeros.grads.at("enc.weight_hh_l0").data, complete.grads.at("enc.weight_hh_l0").data);
   }
 }
 

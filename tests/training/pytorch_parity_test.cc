@@ -1,8 +1,10 @@
 // Parity with PyTorch 1.13 (tests/reference/trajpred_ref.py): from the same initial weights and
 // the same batch, the loss and every gradient agree; after 50 Adam steps on the same batches
-// the weights still agree. The Python side is generated into a temporary directory and run
-// with the interpreter CMake found (Debian's, which has python3-torch); the test skips, saying
-// so, when that interpreter or torch is missing.
+// the weights still agree. Both with every slot present and with empty slots, where the
+// reference (TrajPred.forward with masks) has its own implementation of the convention and the
+// empty slots hold NaN on both sides. The Python side is generated into a temporary directory
+// and run with the interpreter CMake found (Debian's, which has python3-torch); the test skips,
+// saying so, when that interpreter or torch is missing.
 #include <unistd.h>
 
 #include <cmath>
@@ -22,6 +24,7 @@
 #include "model/training/synthetic_dataset.h"
 #include "model/weights/model_file.h"
 #include "model/weights/safetensors.h"
+#include "tests/model/test_util.h"
 #include "util/file_io.h"
 
 namespace trajpred {
@@ -34,33 +37,43 @@ constexpr const char* kScript = R"PY(
 import struct, sys
 sys.path.insert(0, sys.argv[1])
 import torch
-from trajpred_ref import TrajPred, paper_loss, load_safetensors, save_safetensors
+from trajpred_ref import (TrajPred, paper_loss, load_safetensors, save_safetensors,
+                          masks_from_bits)
 torch.set_num_threads(1)
 base, archs, batch, steps = sys.argv[2], sys.argv[3].split(","), int(sys.argv[4]), int(sys.argv[5])
-raw = open(base + "/batches.bin", "rb").read()
-data = torch.frombuffer(bytearray(raw), dtype=torch.float32)
 per = batch * (288 + 20)
-def batch_at(k):
-    chunk = data[k * per:(k + 1) * per]
-    return chunk[:batch * 288].reshape(batch, 9, 16, 2), chunk[batch * 288:].reshape(batch, 10, 2)
-for arch in archs:
+def batches(name):
+    raw = open(base + "/" + name, "rb").read()
+    return torch.frombuffer(bytearray(raw), dtype=torch.float32)
+raw = open(base + "/masks.bin", "rb").read()
+all_masks = masks_from_bits(torch.frombuffer(bytearray(raw), dtype=torch.int16).to(torch.int64)
+                            & 0xFFFF)
+def run(arch, data, masks, suffix):
+    def batch_at(k):
+        chunk = data[k * per:(k + 1) * per]
+        return (chunk[:batch * 288].reshape(batch, 9, 16, 2),
+                None if masks is None else masks[k * batch:(k + 1) * batch],
+                chunk[batch * 288:].reshape(batch, 10, 2))
     work = base + "/" + arch
     init, _ = load_safetensors(work + "/init.safetensors")
     model = TrajPred(arch)
     model.load_state_dict(init)
-    scenes, futures = batch_at(0)
-    loss = paper_loss(model(scenes), futures)
+    scenes, scene_masks, futures = batch_at(0)
+    loss = paper_loss(model(scenes, scene_masks), futures)
     loss.backward()
-    save_safetensors(work + "/grads.safetensors", {n: p.grad for n, p in model.named_parameters()},
-                     {"loss": repr(loss.item())})
+    save_safetensors(work + "/grads" + suffix + ".safetensors",
+                     {n: p.grad for n, p in model.named_parameters()}, {"loss": repr(loss.item())})
     model.zero_grad()
     opt = torch.optim.Adam(model.parameters(), lr=1e-3, betas=(0.9, 0.999), eps=1e-8)
     for k in range(steps):
-        scenes, futures = batch_at(k)
+        scenes, scene_masks, futures = batch_at(k)
         opt.zero_grad()
-        paper_loss(model(scenes), futures).backward()
+        paper_loss(model(scenes, scene_masks), futures).backward()
         opt.step()
-    save_safetensors(work + "/trained.safetensors", model.state_dict())
+    save_safetensors(work + "/trained" + suffix + ".safetensors", model.state_dict())
+for arch in archs:
+    run(arch, batches("batches.bin"), None, "")
+    run(arch, batches("masked_batches.bin"), all_masks, "_masked")
 )PY";
 
 struct Diff {
@@ -107,14 +120,21 @@ class PyTorchParityTest : public ::testing::Test {
       }
       archs += (archs.empty() ? "" : ",") + name;
     }
-    const Dataset& d = data();
-    {
-      std::ofstream out(base_ + "/batches.bin", std::ios::binary);
+    for (const Dataset* d : {&data(), &masked_data()}) {
+      std::ofstream out(base_ + (d == &data() ? "/batches.bin" : "/masked_batches.bin"),
+                        std::ios::binary);
       for (int k = 0; k < kSteps; ++k) {
-        out.write(reinterpret_cast<const char*>(d.scene(k * kBatch)),
+        out.write(reinterpret_cast<const char*>(d->scene(k * kBatch)),
                   sizeof(float) * kSceneFloats * kBatch);
-        out.write(reinterpret_cast<const char*>(d.future(k * kBatch)),
+        out.write(reinterpret_cast<const char*>(d->future(k * kBatch)),
                   sizeof(float) * kFutureFloats * kBatch);
+      }
+    }
+    {
+      std::ofstream out(base_ + "/masks.bin", std::ios::binary);
+      for (SlotMask m : masks()) {
+        const char bytes[2] = {static_cast<char>(m & 0xff), static_cast<char>(m >> 8)};
+        out.write(bytes, 2);
       }
     }
     { std::ofstream(base_ + "/parity.py") << kScript; }
@@ -127,24 +147,42 @@ class PyTorchParityTest : public ::testing::Test {
     static const Dataset* d = new Dataset(SyntheticDataset(kBatch * kSteps, 4, 0.0));
     return *d;
   }
+  // Every count of empty neighbours, and the same pieces with NaN in the empty slots.
+  static const std::vector<SlotMask>& masks() {
+    static const auto* m = new std::vector<SlotMask>(testing::RandomMasks(kBatch * kSteps, 5));
+    return *m;
+  }
+  static const Dataset& masked_data() {
+    static const Dataset* d = [] {
+      auto* masked = new Dataset(data());
+      testing::FillEmptySlots(masked->scenes, masks(), std::nanf(""));
+      return masked;
+    }();
+    return *d;
+  }
   static std::string base_, skip_reason_;
   static int python_status_;
 };
 std::string PyTorchParityTest::base_, PyTorchParityTest::skip_reason_;
 int PyTorchParityTest::python_status_ = -1;
 
-void ExpectParity(const std::string& base, Architecture arch, const Dataset& data) {
-  const std::string name(ArchitectureName(arch));
+// masks: null (every slot present) or one per piece of `data`; suffix names the Python run.
+void ExpectParity(const std::string& base, Architecture arch, const Dataset& data,
+                  const SlotMask* masks, const std::string& suffix) {
+  const std::string name = absl::StrCat(ArchitectureName(arch), masks ? " with empty slots" : "");
   SCOPED_TRACE(name);
-  const std::filesystem::path work = std::filesystem::path(base) / name;
+  const std::filesystem::path work =
+      std::filesystem::path(base) / std::string(ArchitectureName(arch));
   const ModelParams<float> init = InitParams(arch, 21);
+  auto masks_at = [&](int k) { return masks == nullptr ? nullptr : masks + k * kBatch; };
 
   // Loss and gradients of the first batch.
   TrainingWorkspace<float> ws;
   ModelParams<float> grads;
   const float loss =
-      LossAndGradients<float>(init, data.scene(0), data.future(0), kBatch, ws, &grads);
-  absl::StatusOr<std::string> bytes = ReadFileBytes((work / "grads.safetensors").string());
+      LossAndGradients<float>(init, data.scene(0), masks_at(0), data.future(0), kBatch, ws, &grads);
+  absl::StatusOr<std::string> bytes =
+      ReadFileBytes((work / ("grads" + suffix + ".safetensors")).string());
   ASSERT_TRUE(bytes.ok());
   absl::StatusOr<SafetensorsContents> torch_grads = ParseSafetensors(*bytes);
   ASSERT_TRUE(torch_grads.ok());
@@ -164,11 +202,11 @@ void ExpectParity(const std::string& base, Architecture arch, const Dataset& dat
   ModelParams<float> params = init;
   Adam adam(params, AdamOptions{});
   for (int k = 0; k < kSteps; ++k) {
-    LossAndGradients<float>(params, data.scene(k * kBatch), data.future(k * kBatch), kBatch, ws,
-                            &grads);
+    LossAndGradients<float>(params, data.scene(k * kBatch), masks_at(k), data.future(k * kBatch),
+                            kBatch, ws, &grads);
     adam.Step(params, grads);
   }
-  bytes = ReadFileBytes((work / "trained.safetensors").string());
+  bytes = ReadFileBytes((work / ("trained" + suffix + ".safetensors")).string());
   ASSERT_TRUE(bytes.ok());
   absl::StatusOr<SafetensorsContents> torch_trained = ParseSafetensors(*bytes);
   ASSERT_TRUE(torch_trained.ok());
@@ -188,7 +226,10 @@ void ExpectParity(const std::string& base, Architecture arch, const Dataset& dat
 TEST_F(PyTorchParityTest, LossGradientsAndFiftyAdamSteps) {
   if (!skip_reason_.empty()) GTEST_SKIP() << skip_reason_;
   ASSERT_EQ(python_status_, 0) << "the PyTorch side failed (see its output above)";
-  for (Architecture arch : kNeural) ExpectParity(base_, arch, data());
+  for (Architecture arch : kNeural) {
+    ExpectParity(base_, arch, data(), nullptr, "");
+    ExpectParity(base_, arch, masked_data(), masks().data(), "_masked");
+  }
 }
 
 }  // namespace

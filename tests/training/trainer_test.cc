@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -15,10 +16,13 @@
 #include "gtest/gtest.h"
 #include "model/core/predictor.h"
 #include "model/training/adam.h"
+#include "model/training/checkpoint.h"
 #include "model/training/evaluation.h"
 #include "model/training/model_gradients.h"
 #include "model/training/param_tensors.h"
 #include "model/training/synthetic_dataset.h"
+#include "model/weights/model_file.h"
+#include "tests/model/test_util.h"
 
 namespace trajpred {
 namespace {
@@ -57,6 +61,21 @@ TEST_P(PerArchitecture, TrainingForwardIsTheServedForward) {
   LossAndGradients<float>(params, data.scenes.data(), data.futures.data(), 5, ws, nullptr,
                           trained.data());
   ASSERT_TRUE(MakePredictor(params)->Predict(data.scenes, absl::MakeSpan(served)).ok());
+  for (size_t i = 0; i < served.size(); ++i) {
+    EXPECT_NEAR(trained[i], served[i], 1e-4f * (1 + std::abs(served[i]))) << i;
+  }
+}
+
+TEST_P(PerArchitecture, TrainingForwardIsTheServedForwardWithEmptySlots) {
+  const int n = 18;
+  const Dataset data = SyntheticDataset(n, 3);
+  const std::vector<SlotMask> masks = testing::RandomMasks(n, 5);
+  const ModelParams<float> params = InitParams(GetParam(), 5);
+  TrainingWorkspace<float> ws;
+  std::vector<float> trained(n * kFutureFloats), served(n * kFutureFloats);
+  LossAndGradients<float>(params, data.scenes.data(), masks.data(), data.futures.data(), n, ws,
+                          nullptr, trained.data());
+  ASSERT_TRUE(MakePredictor(params)->Predict(data.scenes, masks, absl::MakeSpan(served)).ok());
   for (size_t i = 0; i < served.size(); ++i) {
     EXPECT_NEAR(trained[i], served[i], 1e-4f * (1 + std::abs(served[i]))) << i;
   }
@@ -102,6 +121,29 @@ TEST(TrainerTest, ResumedRunEqualsUninterruptedRun) {
   EXPECT_EQ(resumed->history[2].train_loss, straight->history[2].train_loss);
 }
 
+// The history lives in the checkpoint's header: the longest run the trainer allows, every epoch
+// monitored and validated with the longest numbers, must fit under the checkpoint's header bound.
+TEST(TrainerTest, ACheckpointOfTheMostEpochsReadsBack) {
+  Checkpoint c;
+  c.params = InitParams(Architecture::kCnnLstm, 1);
+  c.adam_m = c.adam_v = c.params;
+  c.best = c.params;
+  c.run = {{"seed", "1"}};
+  const double longest = -1.2345678901234567e-300;
+  for (int epoch = 1; epoch <= 100'000; ++epoch) {
+    std::array<double, kHorizons> rmse;
+    rmse.fill(longest);
+    c.history.push_back({epoch, longest, longest, rmse, rmse});
+  }
+  const std::string path = TempPath("long.ckpt");
+  ASSERT_TRUE(SaveCheckpoint(path, c).ok());
+  absl::StatusOr<Checkpoint> loaded = LoadCheckpoint(path, c.params);
+  std::filesystem::remove(path);
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  ASSERT_EQ(loaded->history.size(), c.history.size());
+  EXPECT_EQ(loaded->history.back().validation_rmse, c.history.back().validation_rmse);
+}
+
 TEST(TrainerTest, RefusesACheckpointOfAnotherRun) {
   const Dataset data = SyntheticDataset(20, 2);
   const std::string path = TempPath("other.ckpt");
@@ -126,6 +168,69 @@ TEST(TrainerTest, RejectsBadOptionsAndData) {
   absl::StatusOr<TrainResult> r = Train(data, Options(Architecture::kCnnLstm, 1, 1));
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.status().message().find("piece 3"), absl::string_view::npos) << r.status();
+}
+
+// Masks go with their pieces: a run with empty slots is reproducible, differs from the run on
+// complete scenes, validates with the masks, says it was trained with empty slots, and its
+// checkpoint is not resumed by a run with other masks.
+TEST(TrainerTest, TrainsWithSlotMasksPerPiece) {
+  const Dataset data = SyntheticDataset(60, 1);
+  const std::vector<SlotMask> masks = testing::RandomMasks(60, 2);
+  TrainOptions o = Options(Architecture::kCnnLstm, 2, 3);
+  o.mirror = true;
+  o.validation_fraction = 0.2;
+  absl::StatusOr<TrainResult> a = Train(data, masks, o), b = Train(data, masks, o);
+  ASSERT_TRUE(a.ok()) << a.status();
+  ASSERT_TRUE(b.ok()) << b.status();
+  EXPECT_TRUE(BitIdentical(a->params, b->params));
+  EXPECT_TRUE(a->trained_with_empty_slots);
+  absl::StatusOr<TrainResult> complete = Train(data, o);
+  ASSERT_TRUE(complete.ok());
+  EXPECT_FALSE(complete->trained_with_empty_slots);
+  EXPECT_FALSE(BitIdentical(a->params, complete->params));
+  absl::StatusOr<TrainResult> all_present = Train(data, std::vector<SlotMask>(60, kAllSlots), o);
+  ASSERT_TRUE(all_present.ok());
+  EXPECT_FALSE(all_present->trained_with_empty_slots);
+  EXPECT_TRUE(BitIdentical(all_present->params, complete->params));
+
+  // The validation RMSE of the last epoch is that of the masked evaluation.
+  absl::StatusOr<Rmse> v =
+      EvaluatePieces(*MakePredictor(a->params), data, a->validation_pieces, masks);
+  ASSERT_TRUE(v.ok());
+  ASSERT_TRUE(a->history.back().validation_rmse.has_value());
+  EXPECT_EQ((*a->history.back().validation_rmse)[4], v->metres[4]);
+
+  const std::string path = TempPath("masks.ckpt");
+  std::filesystem::remove(path);
+  o.checkpoint_path = path;
+  o.epochs = 1;
+  ASSERT_TRUE(Train(data, masks, o).ok());
+  o.epochs = 2;
+  absl::StatusOr<TrainResult> other = Train(data, o);
+  ASSERT_FALSE(other.ok());
+  EXPECT_NE(other.status().message().find("slot_masks_sha256"), absl::string_view::npos)
+      << other.status();
+  absl::StatusOr<TrainResult> resumed = Train(data, masks, o);
+  ASSERT_TRUE(resumed.ok()) << resumed.status();
+  EXPECT_TRUE(BitIdentical(resumed->params, a->params));
+  std::filesystem::remove(path);
+}
+
+TEST(TrainerTest, RejectsMasksOfTheWrongCountOrWithoutTheEgo) {
+  const Dataset data = SyntheticDataset(10, 2);
+  const TrainOptions o = Options(Architecture::kCnnLstm, 1, 1);
+  absl::StatusOr<TrainResult> r = Train(data, std::vector<SlotMask>(9, kAllSlots), o);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("9 slot masks for a dataset of 10 pieces"),
+            absl::string_view::npos)
+      << r.status();
+  std::vector<SlotMask> masks(10, kAllSlots);
+  masks[4] = 0x00f;
+  r = Train(data, masks, o);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("piece 4: slot 5 (ego) is empty"), absl::string_view::npos)
+      << r.status();
+  EXPECT_FALSE(Evaluate(*MakeConstantVelocityPredictor(), data, Split::kTest, masks).ok());
 }
 
 TEST(TrainerTest, LearnsAndBeatsItsInitialisation) {

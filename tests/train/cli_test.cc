@@ -1,0 +1,433 @@
+// End to end through the `trajpred` binary: train → evaluate → plot on a small synthetic
+// dataset file, predict on the client's scene file, what the weights record of their origin,
+// and the errors a user gets for bad flags or unusable results.
+#include <sys/stat.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "model/core/model_params.h"
+#include "model/core/predictor.h"
+#include "model/core/scene_layout.h"
+#include "model/dataset/dataset_file.h"
+#include "model/dataset/provenance.h"
+#include "model/training/synthetic_dataset.h"
+#include "model/weights/model_file.h"
+#include "nlohmann/json.hpp"
+#include "tests/train/trajpred_cli.h"
+#include "util/version.h"
+
+namespace trajpred {
+namespace {
+
+using testing::Slurp;
+
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = testing::FreshTestDirectory().string();
+    ASSERT_TRUE(WriteDatasetFile(dir_ + "/d.tpds", SyntheticDataset(120, 3, 0.3, 6)).ok());
+  }
+  // Runs `trajpred ARGS`, returns the exit code; stdout and stderr go to dir_/out, dir_/err.
+  int Run(const std::string& args) { return testing::RunTrajpred(args, dir_); }
+  std::string dir_;
+};
+
+using ::testing::HasSubstr;
+
+// The scene file the client's README uses.
+constexpr char kExampleScene[] = TRAJPRED_SOURCE_DIR "/examples/scene.json";
+using ::testing::Not;
+
+// The rows "t x y dx dy" of `trajpred predict`'s table.
+std::vector<std::vector<double>> PredictRows(const std::string& out) {
+  std::vector<std::vector<double>> rows;
+  for (absl::string_view line : absl::StrSplit(out, '\n')) {
+    std::vector<std::string> cells = absl::StrSplit(line, ' ', absl::SkipWhitespace());
+    std::vector<double> row;
+    for (const std::string& c : cells) {
+      char* end = nullptr;
+      const double v = std::strtod(c.c_str(), &end);
+      if (end == c.c_str() || *end != '\0') break;
+      row.push_back(v);
+    }
+    if (row.size() == 5) rows.push_back(row);
+  }
+  return rows;
+}
+
+TEST_F(CliTest, TrainEvaluatePlot) {
+  ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch cnn_lstm --epochs 2 --out ",
+                             dir_, "/m.safetensors --csv ", dir_, "/log.csv --checkpoint ", dir_,
+                             "/m.ckpt --validate")),
+            0)
+      << Slurp(dir_ + "/err");
+  const std::string csv = Slurp(dir_ + "/log.csv");
+  EXPECT_EQ(csv.rfind("epoch,train_loss,seconds,test_rmse_1s_m", 0), 0u) << csv;
+  EXPECT_NE(csv.find("\n2,"), std::string::npos) << csv;
+  absl::StatusOr<LoadedModel> model = LoadModelFile(dir_ + "/m.safetensors");
+  ASSERT_TRUE(model.ok()) << model.status();
+  EXPECT_EQ(model->architecture, Architecture::kCnnLstm);
+  for (const char* key :
+       {"dataset_sha256", "split", "epochs", "seed", "test_rmse_m_1s_to_5s", "dataset_sources"}) {
+    EXPECT_TRUE(model->metadata.count(key)) << key;
+  }
+  EXPECT_EQ(model->metadata["epochs"], "2");
+  // Provenance: the dataset by its pieces and a path that is not this machine's, the trainer by
+  // its version and commit.
+  absl::StatusOr<Dataset> dataset = ReadDatasetFile(dir_ + "/d.tpds");
+  ASSERT_TRUE(dataset.ok()) << dataset.status();
+  EXPECT_EQ(model->metadata["dataset_sha256"], DatasetSha256(*dataset));
+  EXPECT_EQ(model->metadata["dataset"], RecordedPath(dir_ + "/d.tpds"));
+  EXPECT_FALSE(std::filesystem::path(model->metadata["dataset"]).is_absolute());
+  EXPECT_EQ(model->metadata["trainer_version"], ProjectVersion());
+  EXPECT_EQ(model->metadata["trainer_commit"], GitCommit());
+
+  // A dataset written with an absolute source path (as older builds did) is not passed on.
+  Dataset absolute = *dataset;
+  absolute.sources[0].path = "/home/someone/data/x.csv";
+  ASSERT_TRUE(WriteDatasetFile(dir_ + "/abs.tpds", absolute).ok());
+  ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/abs.tpds --arch vanilla_lstm --epochs 1 ",
+                             "--quiet --out ", dir_, "/abs.safetensors")),
+            0)
+      << Slurp(dir_ + "/err");
+  const std::string sources = LoadModelFile(dir_ + "/abs.safetensors")->metadata["dataset_sources"];
+  EXPECT_THAT(sources, HasSubstr("\"path\":\"x.csv\""));
+  EXPECT_THAT(sources, Not(HasSubstr("/home")));
+
+  // A rerun with the finished checkpoint trains nothing more and writes the same weights.
+  ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch cnn_lstm --epochs 2 --out ",
+                             dir_, "/m2.safetensors --checkpoint ", dir_, "/m.ckpt --quiet")),
+            0)
+      << Slurp(dir_ + "/err");
+  EXPECT_EQ(LoadModelFile(dir_ + "/m2.safetensors")->version, model->version);
+
+  ASSERT_EQ(Run(absl::StrCat("evaluate --dataset ", dir_, "/d.tpds --weights ", dir_,
+                             "/m.safetensors --json ", dir_, "/t.json")),
+            0)
+      << Slurp(dir_ + "/err");
+  const std::string table = Slurp(dir_ + "/out");
+  EXPECT_NE(table.find("| cnn_lstm"), std::string::npos) << table;
+  EXPECT_NE(table.find("| constant_velocity | 36 |"), std::string::npos) << table;
+  EXPECT_NE(table.find("Phase: during"), std::string::npos) << table;
+  EXPECT_NE(Slurp(dir_ + "/t.json").find("\"by_phase\""), std::string::npos);
+
+  // Two weights files as a comma list: two rows besides the baseline.
+  ASSERT_EQ(Run(absl::StrCat("evaluate --dataset=", dir_, "/d.tpds --subset=train --weights=", dir_,
+                             "/m.safetensors,", dir_, "/m2.safetensors")),
+            0)
+      << Slurp(dir_ + "/err");
+  EXPECT_THAT(Slurp(dir_ + "/out"), HasSubstr("on the train pieces"));
+  EXPECT_THAT(Slurp(dir_ + "/out"),
+              HasSubstr(absl::StrCat("| cnn_lstm (", dir_, "/m2.safetensors)")));
+
+  // The figures' directory is created, parents included.
+  const std::string figs = dir_ + "/figs/deeper";
+  ASSERT_FALSE(std::filesystem::exists(dir_ + "/figs"));
+  ASSERT_EQ(Run(absl::StrCat("plot --dataset ", dir_, "/d.tpds --weights ", dir_,
+                             "/m.safetensors --out_dir ", figs)),
+            0)
+      << Slurp(dir_ + "/err");
+  for (const char* phase : {"before", "during", "after"}) {
+    const std::string svg = Slurp(absl::StrCat(figs, "/fig_", phase, ".svg"));
+    EXPECT_EQ(svg.rfind("<svg", 0), 0u) << phase;
+    EXPECT_NE(svg.find("cnn_lstm"), std::string::npos) << phase;
+    EXPECT_NE(svg.find("</svg>"), std::string::npos) << phase;
+  }
+}
+
+TEST_F(CliTest, BadFlagsAreNamed) {
+  // Usage errors (exit 2) name the flag.
+  const std::string io = absl::StrCat(" --dataset ", dir_, "/d.tpds --out ", dir_, "/x");
+  for (const auto& [args, named] : std::vector<std::pair<std::string, std::string>>{
+           {absl::StrCat("train", io, " --arch lstm9"), "lstm9"},
+           {absl::StrCat("train", io), "--arch"},
+           {absl::StrCat("train --dataset ", dir_, "/d.tpds --arch cnn_lstm"), "--out"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --epochs 0"), "--epochs"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --epochs 2147483648"), "--epochs"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --batch 65537"), "--batch"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --lr nan"), "--lr"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --lr 0"), "--lr"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --seed -1"), "--seed"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --ngsim x"), "--ngsim"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --recipe fast"), "--recipe"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --early_stopping 3"), "--early_stopping"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --validation 1"), "--validation"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --weight_decay -1"), "--weight_decay"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --neighbour_noise inf"),
+            "--neighbour_noise"},
+           {absl::StrCat("crossval --dataset ", dir_, "/d.tpds --folds 1"), "--folds"},
+           {absl::StrCat("crossval --dataset ", dir_, "/d.tpds --archs cnn_lstm,cnn_lstm"),
+            "--archs"},
+           {absl::StrCat("crossval --dataset ", dir_, "/d.tpds --archs constant_velocity"),
+            "--archs"},
+           {absl::StrCat("crossval --dataset ", dir_, "/d.tpds --jobs 0"), "--jobs"},
+           {absl::StrCat("evaluate --dataset ", dir_, "/d.tpds --subset all"), "--subset"},
+           {absl::StrCat("evaluate --dataset ", dir_, "/d.tpds --weights a b"), "'b'"},
+           {"evaluate", "--dataset"},
+           {absl::StrCat("plot --dataset ", dir_, "/d.tpds --vehicle -3"), "--vehicle"},
+           {"predict --weights a,b", "--weights"},
+           {"predict --bogus 1", "--bogus"},
+       }) {
+    EXPECT_EQ(Run(args), 2) << args;
+    EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr(named)) << args;
+  }
+  // Failures (exit 1) name the file or value.
+  EXPECT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/missing.tpds --arch cnn_lstm --out ", dir_,
+                             "/x")),
+            1);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("missing.tpds"));
+  EXPECT_EQ(Run(absl::StrCat("evaluate --dataset ", dir_, "/d.tpds --weights ", dir_, "/d.tpds")),
+            1);
+  EXPECT_EQ(Run(absl::StrCat("plot --dataset ", dir_, "/d.tpds --vehicle 999999")), 1);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("999999"));
+}
+
+TEST_F(CliTest, ImprovedRecipeValidatesStopsEarlyAndRecordsItself) {
+  ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch vanilla_lstm --recipe ",
+                             "improved --epochs 3 --quiet --out ", dir_, "/m.safetensors --csv ",
+                             dir_, "/log.csv")),
+            0)
+      << Slurp(dir_ + "/err");
+  const std::string csv = Slurp(dir_ + "/log.csv");
+  EXPECT_EQ(csv.rfind("epoch,train_loss,seconds,validation_rmse_1s_m", 0), 0u) << csv;
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("validation RMSE 1–5 s"));
+  absl::StatusOr<LoadedModel> model = LoadModelFile(dir_ + "/m.safetensors");
+  ASSERT_TRUE(model.ok()) << model.status();
+  std::map<std::string, std::string>& m = model->metadata;
+  EXPECT_EQ(m["recipe"], "improved");
+  EXPECT_EQ(m["epochs"], "3");  // the flag overrides the recipe's 30
+  EXPECT_EQ(m["early_stopping"], "4");
+  EXPECT_EQ(m["validation_fraction"], "0.2");
+  EXPECT_EQ(m["optimizer"], "AdamW");
+  EXPECT_EQ(m["weight_decay"], "0.01");
+  EXPECT_EQ(m["mirror"], "true");
+  EXPECT_EQ(m["neighbour_noise_ft"], "1");
+  EXPECT_GT(std::stoi(m["validation_pieces"]), 0);
+  const int epoch = std::stoi(m["weights_epoch"]);
+  EXPECT_GE(epoch, 1);
+  EXPECT_LE(epoch, 3);
+  EXPECT_TRUE(m.count("validation_rmse_m_1s_to_5s"));
+  // A recipe value given as a flag wins over the recipe.
+  ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch vanilla_lstm --recipe ",
+                             "improved --epochs 1 --mirror=false --quiet --out ", dir_,
+                             "/n.safetensors")),
+            0)
+      << Slurp(dir_ + "/err");
+  EXPECT_EQ(LoadModelFile(dir_ + "/n.safetensors")->metadata["mirror"], "false");
+  // The paper's protocol stays the default and records itself as such.
+  ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch vanilla_lstm --epochs 1 ",
+                             "--quiet --out ", dir_, "/p.safetensors")),
+            0);
+  absl::StatusOr<LoadedModel> paper = LoadModelFile(dir_ + "/p.safetensors");
+  ASSERT_TRUE(paper.ok());
+  EXPECT_EQ(paper->metadata["recipe"], "paper");
+  EXPECT_EQ(paper->metadata["optimizer"], "Adam");
+  EXPECT_EQ(paper->metadata["weights_epoch"], "1");
+  EXPECT_FALSE(paper->metadata.count("validation_pieces"));
+}
+
+TEST_F(CliTest, CrossvalHoldsEveryPieceOutOnce) {
+  ASSERT_EQ(Run(absl::StrCat("crossval --dataset ", dir_, "/d.tpds --folds 3 --archs ",
+                             "vanilla_lstm --epochs 1 --jobs 2 --crossval_json ", dir_, "/k.json")),
+            0)
+      << Slurp(dir_ + "/err");
+  const std::string table = Slurp(dir_ + "/out");
+  EXPECT_THAT(table, HasSubstr("3-fold vehicle cross-validation"));
+  EXPECT_THAT(table, HasSubstr("| vanilla_lstm | "));
+  EXPECT_THAT(table, HasSubstr("| constant_velocity | "));
+  EXPECT_THAT(table, HasSubstr(" ± "));
+  const nlohmann::json json = nlohmann::json::parse(Slurp(dir_ + "/k.json"));
+  ASSERT_EQ(json["models"].size(), 2u);
+  for (const nlohmann::json& model : json["models"]) {
+    ASSERT_EQ(model["folds"].size(), 3u) << model["model"];
+    int64_t pieces = 0;
+    for (const nlohmann::json& fold : model["folds"]) pieces += fold["test_pieces"].get<int64_t>();
+    EXPECT_EQ(pieces, 120) << model["model"];
+    EXPECT_EQ(model["mean_m"].size(), 5u);
+    EXPECT_LE(model["min_m"][4].get<double>(), model["mean_m"][4].get<double>());
+    EXPECT_GE(model["max_m"][4].get<double>(), model["mean_m"][4].get<double>());
+  }
+  // Six egos in three folds: each model trained on the other two folds' four egos.
+  EXPECT_EQ(json["models"][0]["folds"][0]["train_pieces"].get<int64_t>() +
+                json["models"][0]["folds"][0]["test_pieces"].get<int64_t>(),
+            120);
+}
+
+TEST_F(CliTest, InSampleEvaluationIsWarnedWithItsCount) {
+  // d.tpds cycles its 6 egos through both sides of its split; v.tpds has the same pieces with
+  // egos 5 and 6 as its test set.
+  Dataset by_vehicle = SyntheticDataset(120, 3, 0.3, 6);
+  for (PieceInfo& p : by_vehicle.pieces) {
+    p.split = p.vehicle_id >= 5 ? Split::kTest : Split::kTrain;
+  }
+  ASSERT_TRUE(WriteDatasetFile(dir_ + "/v.tpds", by_vehicle).ok());
+  for (const char* d : {"d", "v"}) {
+    ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/", d, ".tpds --arch vanilla_lstm ",
+                               "--epochs 1 --quiet --out ", dir_, "/", d, ".safetensors")),
+              0)
+        << Slurp(dir_ + "/err");
+  }
+  // Trained on d's training side, every one of d's 36 test pieces has a seen ego.
+  ASSERT_EQ(Run(absl::StrCat("evaluate --dataset ", dir_, "/d.tpds --json ", dir_,
+                             "/t.json --weights ", dir_, "/d.safetensors")),
+            0);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("warning: 36 of the 36 test pieces"));
+  EXPECT_THAT(Slurp(dir_ + "/t.json"), HasSubstr("\"in_sample_pieces\": 36"));
+  // Trained on egos 1–4: its own test set is held out, no warning…
+  ASSERT_EQ(Run(absl::StrCat("evaluate --dataset ", dir_, "/v.tpds --json ", dir_,
+                             "/t.json --weights ", dir_, "/v.safetensors")),
+            0);
+  EXPECT_THAT(Slurp(dir_ + "/err"), Not(HasSubstr("warning")));
+  EXPECT_THAT(Slurp(dir_ + "/err"), Not(HasSubstr("note")));
+  EXPECT_THAT(Slurp(dir_ + "/t.json"), HasSubstr("\"in_sample_pieces\": 0"));
+  // …but on d's test pieces, those of egos 1–4 (6 each of the 36) are in-sample.
+  ASSERT_EQ(Run(absl::StrCat("evaluate --dataset ", dir_, "/d.tpds --json ", dir_,
+                             "/t.json --weights ", dir_, "/v.safetensors")),
+            0);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("warning: 24 of the 36 test pieces"));
+  // Weights that record neither their egos nor this dataset: a note, not silence.
+  absl::StatusOr<LoadedModel> v = LoadModelFile(dir_ + "/v.safetensors");
+  ASSERT_TRUE(v.ok());
+  std::map<std::string, std::string> old = v->metadata;
+  old.erase("training_egos");
+  ASSERT_TRUE(
+      SaveModelFile(dir_ + "/old.safetensors", InitParams(Architecture::kVanillaLstm, 1), old)
+          .ok());
+  ASSERT_EQ(Run(absl::StrCat("evaluate --dataset ", dir_, "/d.tpds --json ", dir_,
+                             "/t.json --weights ", dir_, "/old.safetensors")),
+            0);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("cannot be told"));
+  // A plot of a vehicle the model was trained on says so.
+  ASSERT_EQ(Run(absl::StrCat("plot --dataset ", dir_, "/d.tpds --weights ", dir_,
+                             "/d.safetensors --out_dir ", dir_, "/figs")),
+            0)
+      << Slurp(dir_ + "/err");
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("warning: "));
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("pieces of the plotted vehicle"));
+}
+
+TEST_F(CliTest, HelpListsTheCommandsOwnFlags) {
+  ASSERT_EQ(Run("train --help"), 0);
+  const std::string help = Slurp(dir_ + "/out");
+  EXPECT_THAT(help, HasSubstr("usage: trajpred train"));
+  for (const char* flag :
+       {"--dataset", "--arch", "--epochs", "recipe paper: 20", "--seed (default: 1)",
+        "--recipe (default: paper)", "--early_stopping", "--weight_decay", "--mirror"}) {
+    EXPECT_THAT(help, HasSubstr(flag));
+  }
+  EXPECT_THAT(help, Not(HasSubstr("--ngsim")));
+  EXPECT_THAT(help, Not(HasSubstr("--scene")));
+  ASSERT_EQ(Run("evaluate --help"), 0);
+  EXPECT_THAT(Slurp(dir_ + "/out"), HasSubstr("comma list"));
+  ASSERT_EQ(Run("--version"), 0);
+  EXPECT_THAT(Slurp(dir_ + "/out"), HasSubstr(absl::StrCat("trajpred ", ProjectVersion())));
+  EXPECT_EQ(Run("fly"), 2);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("fly"));
+}
+
+TEST_F(CliTest, PredictReadsTheClientsSceneFile) {
+  ASSERT_EQ(Run(absl::StrCat("predict --scene ", kExampleScene)), 0) << Slurp(dir_ + "/err");
+  const std::vector<std::vector<double>> rows = PredictRows(Slurp(dir_ + "/out"));
+  ASSERT_EQ(rows.size(), static_cast<size_t>(kFuturePoints)) << Slurp(dir_ + "/out");
+  // The example's ego (slot 5) is at (7.03, 348.55) m now, driving ~23 m/s along y: the future is
+  // in the file's frame, in metres, and its feet columns are the offsets from the ego.
+  EXPECT_DOUBLE_EQ(rows[0][0], 0.5);
+  EXPECT_NEAR(rows[0][1], 7.0, 0.5);
+  EXPECT_NEAR(rows[0][2], 348.5 + 11.6, 2.0);
+  EXPECT_NEAR(rows[9][2], 348.5 + 116, 10.0);
+  for (const std::vector<double>& r : rows) {
+    EXPECT_NEAR(r[2] - 348.546, r[4] * kMetresPerFoot, 0.01);
+  }
+  // The same scene through a trained model.
+  ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch vanilla_lstm --epochs 1 ",
+                             "--quiet --out ", dir_, "/v.safetensors")),
+            0)
+      << Slurp(dir_ + "/err");
+  ASSERT_EQ(Run(absl::StrCat("predict --weights ", dir_, "/v.safetensors --scene ", kExampleScene)),
+            0)
+      << Slurp(dir_ + "/err");
+  EXPECT_THAT(Slurp(dir_ + "/out"), HasSubstr("model: vanilla_lstm"));
+  EXPECT_EQ(PredictRows(Slurp(dir_ + "/out")).size(), static_cast<size_t>(kFuturePoints));
+}
+
+TEST_F(CliTest, PredictRefusesWhatTheServerRefuses) {
+  const std::string old_format = dir_ + "/old.json", short_scene = dir_ + "/short.json";
+  std::ofstream(old_format) << "{\"scene\": []}";
+  std::string eight = Slurp(kExampleScene);
+  eight = eight.substr(0, eight.rfind(",\n  [[")) + "\n]}";  // the last track removed
+  std::ofstream(short_scene) << eight;
+  EXPECT_EQ(Run("predict --scene " + old_format), 1);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("\"tracks\""));
+  EXPECT_EQ(Run("predict --scene " + short_scene), 1);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("8 tracks"));
+  EXPECT_EQ(Run("predict --scene " + dir_ + "/none.json"), 1);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("none.json"));
+}
+
+// A directory aborted the command (an uncaught std::ios_failure) and a FIFO blocked it forever;
+// `timeout` bounds the run, so a blocked read fails the test rather than hanging it.
+TEST_F(CliTest, PredictRefusesADirectoryOrAFifoAsTheScene) {
+  const std::string fifo = dir_ + "/scene.fifo";
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  for (const std::string& scene : {dir_, fifo}) {
+    EXPECT_EQ(testing::RunTrajpred("predict --scene " + scene, dir_, {}, /*timeout_s=*/20), 1)
+        << scene;
+    EXPECT_THAT(Slurp(dir_ + "/err"),
+                HasSubstr(absl::StrCat("--scene: '", scene, "' is not a regular file")));
+  }
+}
+
+TEST_F(CliTest, PredictRefusesANonFiniteFuture) {
+  // Weights that pass the loader's canary scene but overflow on a scene of larger coordinates:
+  // the input embedding of a vanilla LSTM scaled up until the far scene's embedding is ±inf (and
+  // the gates NaN) while the canary's is finite. (Scaling every tensor overflows inside the sums
+  // instead, which an FMA kernel keeps finite as ±inf saturating the gates.)
+  // Nine tracks 3,000 ft (914 m) long ending at the ego's position now, lanes 12 ft apart.
+  std::vector<float> feet(kSceneFloats);
+  std::string json = "{\"tracks\": [";
+  for (int s = 0; s < kSlots; ++s) {
+    absl::StrAppend(&json, s ? "," : "", "[");
+    for (int t = 0; t < kHistoryPoints; ++t) {
+      const double x = (s / 3 - 1) * 12.0, y = -3000.0 + 200.0 * t;
+      feet[SceneIndex(s, t, 0)] = static_cast<float>(x);
+      feet[SceneIndex(s, t, 1)] = static_cast<float>(y);
+      absl::StrAppend(&json, t ? "," : "", "[", x * kMetresPerFoot, ",", y * kMetresPerFoot, "]");
+    }
+    absl::StrAppend(&json, "]");
+  }
+  absl::StrAppend(&json, "]}");
+  const std::string weights = dir_ + "/overflow.safetensors";
+  bool overflows = false;
+  for (float scale = 1e30f; scale < 1e38f && !overflows; scale *= 2) {
+    TensorMap tensors = TensorsFromParams(InitParams(Architecture::kVanillaLstm, 1));
+    for (float& v : tensors.at("emb.weight").data) v *= scale;
+    absl::StatusOr<ModelParams<float>> params =
+        ParamsFromTensors(Architecture::kVanillaLstm, tensors);
+    ASSERT_TRUE(params.ok()) << params.status();
+    ASSERT_TRUE(SaveModelFile(weights, *params, {}).ok());
+    if (!LoadModelFile(weights).ok()) continue;  // the canary overflows too
+    std::vector<float> future(kFutureFloats);
+    ASSERT_TRUE(MakePredictor(*params)->Predict(feet, absl::MakeSpan(future)).ok());
+    overflows = !std::isfinite(future[0]);
+  }
+  ASSERT_TRUE(overflows) << "no scale overflows on the far scene alone";  // the premise
+  std::ofstream(dir_ + "/far.json") << json;
+
+  EXPECT_EQ(Run(absl::StrCat("predict --weights ", weights, " --scene ", dir_, "/far.json")), 1);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("non-finite"));
+  EXPECT_THAT(Slurp(dir_ + "/out"), Not(HasSubstr("nan")));
+}
+
+}  // namespace
+}  // namespace trajpred
