@@ -33,13 +33,16 @@ TrackFile AcceleratingRoad() {
   return testing::ParseOrDie(testing::Render(road, {}));
 }
 
-TEST(OfflineRmseTest, ScoresEveryPieceOfTheFramesInEveryLane) {
+absl::StatusOr<HorizonRmse> ConstantVelocityRmse(FrameRange range) {
   const TrackFile file = AcceleratingRoad();
   const Recording& rec = file.recordings.at(0);
   const FrameIndex frames(rec);
   const std::unique_ptr<Predictor> constant_velocity = MakeConstantVelocityPredictor();
-  const absl::StatusOr<HorizonRmse> rmse =
-      OfflineRmse(rec, frames, FrameRange{100, 150}, *constant_velocity);
+  return OfflineRmse(rec, frames, range, *constant_velocity);
+}
+
+TEST(OfflineRmseTest, ScoresEveryPieceOfTheFramesInEveryLane) {
+  const absl::StatusOr<HorizonRmse> rmse = ConstantVelocityRmse(FrameRange{100, 150});
   ASSERT_TRUE(rmse.ok()) << rmse.status();
   // The vehicles with all eight neighbours: lanes 2–6, not first or last of their lane, at each
   // of the 51 frames. The dataset's default lanes (1–4) would give fewer.
@@ -53,12 +56,7 @@ TEST(OfflineRmseTest, ScoresEveryPieceOfTheFramesInEveryLane) {
 }
 
 TEST(OfflineRmseTest, FramesWithoutAFullHistoryGiveNoPiece) {
-  const TrackFile file = AcceleratingRoad();
-  const Recording& rec = file.recordings.at(0);
-  const FrameIndex frames(rec);
-  const std::unique_ptr<Predictor> constant_velocity = MakeConstantVelocityPredictor();
-  const absl::StatusOr<HorizonRmse> rmse =
-      OfflineRmse(rec, frames, FrameRange{0, 29}, *constant_velocity);
+  const absl::StatusOr<HorizonRmse> rmse = ConstantVelocityRmse(FrameRange{0, 29});
   ASSERT_TRUE(rmse.ok()) << rmse.status();
   EXPECT_EQ(rmse->n(), 0);
 }

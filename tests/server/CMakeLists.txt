@@ -59,7 +59,7 @@ add_dependencies(server_hardening_tests trajpred-server)
 
 trajpred_test(server_slow_reader_tests
   SOURCES slow_reader_test.cc
-  LIBS trajpred_server trajpred_server_testing trajpred_client_lib
+  LIBS trajpred_in_process_server_testing trajpred_server_testing trajpred_client_lib
   LABELS "asan")
 
 trajpred_test(rpc_common_tests

@@ -126,18 +126,11 @@ struct BadInput {
   const char* message;
 };
 
-TEST_F(E2eTest, EveryBadInputIsInvalidArgumentNamingTheField) {
-  ServerProcess server(ModelArgs());
-  auto stub = server.Stub();
-  std::mt19937_64 rng(7);
-  const v1::Scene good = client::GenerateScene(rng);
+// Bad values in a well-formed scene, which the typed and the packed form name alike.
+std::vector<BadInput> BadPointCases() {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double inf = std::numeric_limits<double>::infinity();
-  const std::vector<BadInput> cases = {
-      {"no tracks", [](v1::Scene& s) { s.clear_tracks(); }, "scene has 0 tracks, expected 9"},
-      {"ten tracks", [](v1::Scene& s) { *s.add_tracks() = s.tracks(0); }, "has 10 tracks"},
-      {"short track", [](v1::Scene& s) { s.mutable_tracks(6)->mutable_points()->RemoveLast(); },
-       "slot 7 (right-lane following) has 15 points, expected 16"},
+  return {
       {"NaN", [nan](v1::Scene& s) { s.mutable_tracks(8)->mutable_points(3)->set_x(nan); },
        "slot 9 (right-lane preceding) point 3: x is NaN"},
       {"Inf", [inf](v1::Scene& s) { s.mutable_tracks(0)->mutable_points(0)->set_y(-inf); },
@@ -151,6 +144,20 @@ TEST_F(E2eTest, EveryBadInputIsInvalidArgumentNamingTheField) {
        [](v1::Scene& s) { s.mutable_tracks(1)->mutable_points(15)->set_x(5000.0); },
        "slot 2 (left-lane nearest) point 15: x = 5000 m is"},
   };
+}
+
+TEST_F(E2eTest, EveryBadInputIsInvalidArgumentNamingTheField) {
+  ServerProcess server(ModelArgs());
+  auto stub = server.Stub();
+  std::mt19937_64 rng(7);
+  const v1::Scene good = client::GenerateScene(rng);
+  std::vector<BadInput> cases = {
+      {"no tracks", [](v1::Scene& s) { s.clear_tracks(); }, "scene has 0 tracks, expected 9"},
+      {"ten tracks", [](v1::Scene& s) { *s.add_tracks() = s.tracks(0); }, "has 10 tracks"},
+      {"short track", [](v1::Scene& s) { s.mutable_tracks(6)->mutable_points()->RemoveLast(); },
+       "slot 7 (right-lane following) has 15 points, expected 16"},
+  };
+  for (BadInput& c : BadPointCases()) cases.push_back(std::move(c));
   for (const BadInput& c : cases) {
     v1::PredictRequest request;
     *request.mutable_scene() = good;
@@ -289,22 +296,7 @@ TEST_F(E2eTest, EveryBadPackedInputIsInvalidArgumentNamingTheField) {
   auto stub = server.Stub();
   std::mt19937_64 rng(7);
   const v1::Scene good = client::GenerateScene(rng);
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  const double inf = std::numeric_limits<double>::infinity();
-  const std::vector<BadInput> cases = {
-      {"NaN", [nan](v1::Scene& s) { s.mutable_tracks(8)->mutable_points(3)->set_x(nan); },
-       "slot 9 (right-lane preceding) point 3: x is NaN"},
-      {"Inf", [inf](v1::Scene& s) { s.mutable_tracks(0)->mutable_points(0)->set_y(-inf); },
-       "slot 1 (left-lane following) point 0: y is infinite"},
-      {"ego NaN now", [nan](v1::Scene& s) { s.mutable_tracks(4)->mutable_points(15)->set_x(nan); },
-       "slot 5 (ego) point 15: x is NaN"},
-      {"absurd magnitude",
-       [](v1::Scene& s) { s.mutable_tracks(5)->mutable_points(9)->set_y(3e12); },
-       "slot 6 (own-lane preceding) point 9: y = 3e+12 m is beyond"},
-      {"far from the ego",
-       [](v1::Scene& s) { s.mutable_tracks(1)->mutable_points(15)->set_x(5000.0); },
-       "slot 2 (left-lane nearest) point 15: x = 5000 m is"},
-  };
+  const std::vector<BadInput> cases = BadPointCases();
   for (const BadInput& c : cases) {
     v1::Scene bad = good;
     c.spoil(bad);

@@ -137,33 +137,14 @@ TEST_F(HardeningTest, CallsBeyondTheInFlightBoundAreRefusedAndCounted) {
   v1::BatchPredictRequest request;
   for (int i = 0; i < 32; ++i) *request.add_scenes() = client::GenerateScene(rng);
   constexpr int kCalls = 1000;
-  struct Call {
-    grpc::ClientContext ctx;
-    v1::BatchPredictResponse response;
-    grpc::Status status;
-  };
-  std::vector<std::unique_ptr<Call>> calls;
-  std::mutex mu;
-  std::condition_variable cv;
-  int done = 0;
-  for (int i = 0; i < kCalls; ++i) {
-    calls.push_back(std::make_unique<Call>());
-    Call* c = calls.back().get();
-    c->ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+  AsyncCalls<v1::BatchPredictResponse> calls;
+  calls.Start(kCalls, absl::Seconds(60), [&](int i, auto* c, auto done) {
     stubs[i % stubs.size()]->async()->BatchPredict(&c->ctx, &request, &c->response,
-                                                   [&, c](grpc::Status s) {
-                                                     std::lock_guard<std::mutex> lock(mu);
-                                                     c->status = std::move(s);
-                                                     ++done;
-                                                     cv.notify_all();
-                                                   });
-  }
-  {
-    std::unique_lock<std::mutex> lock(mu);
-    ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(90), [&] { return done == kCalls; }));
-  }
+                                                   std::move(done));
+  });
+  ASSERT_TRUE(calls.AwaitAll(absl::Seconds(90)));
   int ok = 0, refused = 0;
-  for (const auto& c : calls) {
+  for (const auto& c : calls.calls()) {
     if (c->status.ok()) {
       ++ok;
       continue;

@@ -10,11 +10,9 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <condition_variable>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <mutex>
 #include <random>
 #include <regex>
 #include <string>
@@ -386,37 +384,18 @@ TEST_F(ServerTest, CallsCutByTheGracePeriodEndUnavailable) {
   v1::PredictRequest request;
   *request.mutable_scene() = client::GenerateScene(rng);
   constexpr int kCalls = 8;
-  struct Call {
-    grpc::ClientContext ctx;
-    v1::PredictResponse response;
-    grpc::Status status;
-  };
-  std::vector<std::unique_ptr<Call>> calls;
-  std::mutex mu;
-  std::condition_variable cv;
-  int done = 0;
-  for (int i = 0; i < kCalls; ++i) {
-    calls.push_back(std::make_unique<Call>());
-    Call* c = calls.back().get();
-    c->ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
-    stub->async()->Predict(&c->ctx, &request, &c->response, [&, c](grpc::Status s) {
-      std::lock_guard<std::mutex> lock(mu);
-      c->status = std::move(s);
-      ++done;
-      cv.notify_all();
-    });
-  }
+  AsyncCalls<v1::PredictResponse> calls;
+  calls.Start(kCalls, absl::Seconds(60), [&](int, auto* c, auto done) {
+    stub->async()->Predict(&c->ctx, &request, &c->response, std::move(done));
+  });
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
   while (Metric(HttpGet(server->metrics_port(), "/metrics"), "trajpred_calls_in_flight") < kCalls &&
          std::chrono::steady_clock::now() < until) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   server->Shutdown();
-  {
-    std::unique_lock<std::mutex> lock(mu);
-    ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(30), [&] { return done == kCalls; }));
-  }
-  for (const auto& c : calls) {
+  ASSERT_TRUE(calls.AwaitAll(absl::Seconds(30)));
+  for (const auto& c : calls.calls()) {
     EXPECT_EQ(c->status.error_code(), grpc::StatusCode::UNAVAILABLE) << c->status.error_message();
     EXPECT_THAT(c->status.error_message(), HasSubstr("shutting down"));
   }

@@ -21,8 +21,8 @@
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
 #include "server/server.h"
+#include "tests/server/in_process_server.h"
 #include "tests/server/server_process.h"
-#include "tests/server/test_models.h"
 #include "trajpred/v1/trajpred.grpc.pb.h"
 
 namespace trajpred::testing {
@@ -143,24 +143,12 @@ std::string PredictCount(const std::string& code) {
   return "trajpred_requests_total{code=\"" + code + "\",method=\"Predict\"}";
 }
 
-class SlowReaderTest : public ::testing::Test {
+class SlowReaderTest : public InProcessServerTest {
  protected:
   void SetUp() override {
-    dir_ = MakeTempDir("slow_reader");
-    WriteFile(dir_ + "/cnn.safetensors", ModelBytes(Architecture::kCnnLstm, 3));
+    InProcessServerTest::SetUp();
     std::mt19937_64 rng(7);
     *request_.mutable_scene() = client::GenerateScene(rng);
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
-
-  Server::Options Options() const {
-    Server::Options o;
-    o.models = {{"cnn", dir_ + "/cnn.safetensors"}};
-    o.address = "127.0.0.1:0";
-    o.metrics_address = "127.0.0.1:0";
-    o.workers = 2;
-    o.reload_interval = absl::ZeroDuration();
-    return o;
   }
 
   // Pumps `connections` until `done` holds of the metrics page or 60 s pass; the last page.
@@ -179,17 +167,12 @@ class SlowReaderTest : public ::testing::Test {
   }
 
   grpc::Status WellBehavedPredict(const Server& server) const {
-    grpc::ChannelArguments args;
-    args.SetInt("grpc.use_local_subchannel_pool", 1);  // a connection of its own
-    auto stub = v1::TrajectoryPredictor::NewStub(grpc::CreateCustomChannel(
-        "127.0.0.1:" + std::to_string(server.port()), grpc::InsecureChannelCredentials(), args));
     v1::PredictResponse response;
     grpc::ClientContext ctx;
     ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
-    return stub->Predict(&ctx, request_, &response);
+    return Stub(server)->Predict(&ctx, request_, &response);
   }
 
-  std::string dir_;
   v1::PredictRequest request_;
 };
 
