@@ -105,6 +105,7 @@ int Run(const std::vector<std::string>& args) {
 
   absl::StatusOr<Dataset> data = ReadDatasetFile(dataset_path);
   if (!data.ok()) return fail(data.status());
+  const std::vector<SlotMask> masks = SlotMasksOf(*data);
   std::vector<size_t> all(data->size());
   for (size_t i = 0; i < all.size(); ++i) all[i] = i;
   absl::StatusOr<std::vector<int>> fold_of = VehicleFolds(*data, all, folds, options.seed);
@@ -131,7 +132,7 @@ int Run(const std::vector<std::string>& args) {
       absl::Status status;
       if (task.model == kBaseline) {
         absl::StatusOr<Rmse> r =
-            EvaluatePieces(*MakeConstantVelocityPredictor(), *data, test_of[task.fold]);
+            EvaluatePieces(*MakeConstantVelocityPredictor(), *data, test_of[task.fold], masks);
         status = r.status();
         if (r.ok()) task.result.rmse = *r;
       } else {
@@ -141,11 +142,11 @@ int Run(const std::vector<std::string>& args) {
         }
         TrainOptions o = options;
         o.arch = *ParseArchitecture(task.model);
-        absl::StatusOr<TrainResult> trained = Train(fold_data, o);
+        absl::StatusOr<TrainResult> trained = Train(fold_data, masks, o);
         status = trained.status();
         if (trained.ok()) {
           absl::StatusOr<Rmse> r =
-              EvaluatePieces(*MakePredictor(trained->params), fold_data, test_of[task.fold]);
+              EvaluatePieces(*MakePredictor(trained->params), fold_data, test_of[task.fold], masks);
           status = r.status();
           if (r.ok()) {
             task.result.rmse = *r;

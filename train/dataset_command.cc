@@ -41,6 +41,9 @@ ABSL_FLAG(std::string, split, "random",
 ABSL_FLAG(double, test_fraction, 0.3, "share of pieces in the test split, in [0, 1]");
 ABSL_FLAG(std::string, neighbours, "geometric",
           "geometric (by Local_Y within lanes) or columns (NGSIM Preceding/Following)");
+ABSL_FLAG(int32_t, min_neighbours, 8,
+          "keep pieces with at least K of the 8 neighbour slots present (0 to 8); the others are "
+          "empty slots in the piece's slot mask. 8, the paper's, needs all eight");
 ABSL_FLAG(std::string, location, "us-101", "for combined CSVs: the Location to keep");
 ABSL_FLAG(bool, strict, false,
           "stop at the first problem in the input instead of dropping the track");
@@ -113,6 +116,12 @@ absl::StatusOr<DatasetBuildOptions> OptionsFromFlags() {
     return absl::InvalidArgumentError(
         absl::StrCat("--neighbours must be geometric or columns, got '", neighbours, "'"));
   }
+  const int32_t min_neighbours = absl::GetFlag(FLAGS_min_neighbours);
+  if (min_neighbours < 0 || min_neighbours > 8) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--min_neighbours must be between 0 and 8, got ", min_neighbours));
+  }
+  o.pieces.min_neighbours = min_neighbours;
   o.read.ngsim.location = absl::GetFlag(FLAGS_location);
   o.read.ngsim.strict = absl::GetFlag(FLAGS_strict);
   o.read.sumo.median_y_m = absl::GetFlag(FLAGS_sumo_median_y);
@@ -137,6 +146,8 @@ Json FunnelJson(const Funnel& f, EgoMode mode) {
 }
 
 Json CandidatesJson(const PieceStats& s) {
+  Json by_present = Json::object();
+  for (int k = 0; k < kSlots; ++k) by_present[absl::StrCat(k)] = s.kept_by_present[k];
   return Json{{"candidates", s.candidates},
               {"outside_frames", s.outside_frames},
               {"ego_history_short", s.ego_history_short},
@@ -144,7 +155,9 @@ Json CandidatesJson(const PieceStats& s) {
               {"ego_lane_not_in_set", s.ego_lane_not_in_set},
               {"neighbour_missing", s.neighbour_missing},
               {"neighbour_history_short", s.neighbour_history_short},
-              {"kept", s.kept}};
+              {"kept", s.kept},
+              {"kept_by_present_neighbours", by_present},
+              {"short_history_slots", s.short_history_slots}};
 }
 
 Json DisagreementJson(const PieceStats& s) {
@@ -289,7 +302,8 @@ Command DatasetCommand() {
       "s "
       "history, the ego's 5 s future) and splits them into train and test.",
       {"ngsim", "sumo_fcd", "sumo_median_y", "sumo_lane_width", "out", "report", "lanes", "frames",
-       "egos", "stride", "split", "test_fraction", "seed", "neighbours", "location", "strict"},
+       "egos", "stride", "split", "test_fraction", "seed", "neighbours", "min_neighbours",
+       "location", "strict"},
       Run};
 }
 

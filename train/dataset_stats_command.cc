@@ -56,8 +56,11 @@ Json StatisticsJson(const PieceStatistics& s) {
          {"pieces", b.pieces},
          {"share", s.pieces > 0 ? Json(static_cast<double>(b.pieces) / s.pieces) : Json(nullptr)}});
   }
+  Json by_present = Json::object();
+  for (int k = 0; k < kSlots; ++k) by_present[absl::StrCat(k)] = s.by_present_neighbours[k];
   return Json{{"pieces", s.pieces},
               {"egos", s.egos},
+              {"by_present_neighbours", by_present},
               {"speed_m_s", DistributionJson(s.speed_ms)},
               {"speed_bands", bands},
               {"lateral_motion_ft", DistributionJson(s.lateral_motion_ft)}};
@@ -100,6 +103,10 @@ int Run(const std::vector<std::string>& args) {
   for (size_t i = 0; i < columns.size(); ++i) absl::StrAppend(&md, "---|");
   absl::StrAppend(&md, "\n");
 
+  std::string neighbours_md =
+      "\nPieces by number of present neighbours (of the 8 neighbour slots)\n\n"
+      "| dataset | subset | 0 | 1 | 2 | 3 | 4 | 5 | 6 | 7 | 8 |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|\n";
   Json json = {{"speed_edges_m_s", kSpeedEdges}, {"datasets", Json::array()}};
   for (const std::string& path : paths) {
     absl::StatusOr<Dataset> d = ReadDatasetFile(path);
@@ -112,6 +119,8 @@ int Run(const std::vector<std::string>& args) {
     for (const Subset& subset : kSubsets) {
       const PieceStatistics s = ComputePieceStatistics(*d, subset.split, bands);
       MarkdownRow(md, path, subset.name, s);
+      absl::StrAppend(&neighbours_md, "| ", path, " | ", subset.name, " | ",
+                      absl::StrJoin(s.by_present_neighbours, " | "), " |\n");
       subsets[subset.name] = StatisticsJson(s);
     }
     json["datasets"].push_back({{"path", path},
@@ -120,6 +129,7 @@ int Run(const std::vector<std::string>& args) {
                                 {"options", d->options},
                                 {"subsets", subsets}});
   }
+  md += neighbours_md;
   if (absl::Status s = PrintMarkdownAndJson(md, json.dump(2)); !s.ok())
     return CommandFailure(kName, s.message());
   return 0;
@@ -133,7 +143,8 @@ Command DatasetStatsCommand() {
           "usage: trajpred dataset-stats --datasets=A.tpds[,B.tpds...] [--json=FILE]\n"
           "Per file, for all its pieces and for its train and test sides: the pieces, the egos "
           "(vehicles with at least one piece), the ego's speed at the current frame (from its "
-          "last two history points) and its lateral motion over the 3 s history, as Markdown "
+          "last two history points), its lateral motion over the 3 s history and the pieces by "
+          "number of present neighbours, as Markdown "
           "and JSON (with the file's identity, sources and options).",
           {"datasets", "json"},
           Run};

@@ -241,8 +241,10 @@ int Run(const std::vector<std::string>& args) {
     std::vector<std::vector<float>> predictions;
     for (const Model& m : models) {
       std::vector<float> f(kFutureFloats);
-      if (absl::Status s = m.predictor->Predict(
-              absl::MakeConstSpan(data->scene(best), kSceneFloats), absl::MakeSpan(f));
+      const SlotMask mask = data->pieces[best].slots;
+      if (absl::Status s =
+              m.predictor->Predict(absl::MakeConstSpan(data->scene(best), kSceneFloats),
+                                   absl::MakeConstSpan(&mask, 1), absl::MakeSpan(f));
           !s.ok()) {
         return fail(s);
       }

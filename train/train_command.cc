@@ -133,7 +133,8 @@ int Run(const std::vector<std::string>& args) {
       std::fflush(csv);
     }
   };
-  absl::StatusOr<TrainResult> result = Train(*data, options, callbacks);
+  const std::vector<SlotMask> masks = SlotMasksOf(*data);
+  absl::StatusOr<TrainResult> result = Train(*data, masks, options, callbacks);
   if (csv != nullptr) std::fclose(csv);
   if (!result.ok()) return Fail(result.status());
 
@@ -154,6 +155,8 @@ int Run(const std::vector<std::string>& args) {
       {kTrainingEgosKey, TrainingEgosRecord(*data, PiecesOf(*data, Split::kTrain))},
   };
   metadata.merge(RecipeMetadata(options));
+  // What the server reads to know that the model has learnt empty slots.
+  if (result->trained_with_empty_slots) metadata[kEmptySlotsKey] = kEmptySlotsTrained;
   if (!result->validation_pieces.empty()) {
     metadata["validation_pieces"] = absl::StrCat(result->validation_pieces.size());
     const EpochRecord& chosen = result->history[result->best_epoch - 1];
@@ -175,7 +178,8 @@ int Run(const std::vector<std::string>& args) {
   for (const EpochRecord& r : result->history) seconds += r.seconds;
   metadata["training_seconds"] = absl::StrFormat("%.1f", seconds);
   if (test_pieces > 0) {
-    absl::StatusOr<Evaluation> e = Evaluate(*MakePredictor(result->params), *data, Split::kTest);
+    absl::StatusOr<Evaluation> e =
+        Evaluate(*MakePredictor(result->params), *data, Split::kTest, masks);
     if (!e.ok()) return Fail(e.status());
     nlohmann::json rmse = nlohmann::json::array();
     for (double v : e->all.metres) rmse.push_back(std::round(v * 1e4) / 1e4);

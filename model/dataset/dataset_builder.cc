@@ -28,6 +28,7 @@ std::map<std::string, std::string> DescribeOptions(const DatasetBuildOptions& o,
   d["egos"] = o.pieces.egos == EgoMode::kLaneChange ? "lane-change" : "all";
   d["stride"] = absl::StrCat(o.pieces.stride);
   d["half_window_frames"] = absl::StrCat(o.pieces.half_window_frames);
+  d["min_neighbours"] = absl::StrCat(o.pieces.min_neighbours);
   d["neighbours"] = o.pieces.neighbours == NeighbourMode::kGeometric ? "geometric" : "columns";
   d["split"] = o.split == SplitMode::kRandom ? "random" : "vehicle";
   d["seed"] = absl::StrCat(o.seed);
@@ -87,6 +88,10 @@ absl::StatusOr<DatasetBuild> BuildDataset(const std::vector<TrackInput>& inputs,
     return absl::InvalidArgumentError(
         "the columns neighbour mode needs NGSIM's Preceding/Following columns, which SUMO FCD "
         "input has not: use the geometric mode");
+  }
+  if (options.pieces.min_neighbours < 0 || options.pieces.min_neighbours > kSlots - 1) {
+    return absl::InvalidArgumentError(absl::StrCat("min_neighbours must be between 0 and 8, got ",
+                                                   options.pieces.min_neighbours));
   }
   auto say = [&](absl::string_view message) {
     if (progress) progress(message);

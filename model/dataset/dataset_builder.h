@@ -63,7 +63,7 @@ struct DatasetBuild {
 
 // `options` is recorded in dataset.options. `progress` (may be empty) receives one-line
 // messages as files are read and pieces extracted. SUMO input has no Preceding/Following
-// columns, so it refuses NeighbourMode::kColumns.
+// columns, so it refuses NeighbourMode::kColumns; min_neighbours outside 0–8 is InvalidArgument.
 absl::StatusOr<DatasetBuild> BuildDataset(const std::vector<TrackInput>& inputs,
                                           const DatasetBuildOptions& options,
                                           const std::function<void(absl::string_view)>& progress);

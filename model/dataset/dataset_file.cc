@@ -18,8 +18,10 @@ static_assert(std::endian::native == std::endian::little,
 
 constexpr char kMagic[8] = {'T', 'R', 'A', 'J', 'P', 'D', 'S', '\n'};
 constexpr size_t kPrefixBytes = 8 + 4 + 4 + 8;
-constexpr int kPieceInts = 6 + kSlots;
-constexpr size_t kPieceBytes = kPieceInts * sizeof(int32_t);
+// A piece record: 6 ints, the 9 slot ids, and from version 2 the slot mask and the ego's lane.
+constexpr int kPieceIntsV1 = 6 + kSlots;
+constexpr int kPieceInts = kPieceIntsV1 + 2;
+constexpr uint32_t kOldestVersion = 1;
 constexpr size_t kMaxHeaderBytes = 64 << 20;
 constexpr size_t kChecksumBytes = 64;
 
@@ -37,6 +39,22 @@ T Load(const char* p) {
   T value;
   std::memcpy(&value, p, sizeof(T));
   return value;
+}
+
+// Empty when `p`'s slot mask fits its record: the ego's bit set, no bit beyond the nine slots,
+// and every slot where no vehicle was found empty.
+std::string SlotMaskProblem(const PieceInfo& p) {
+  if ((p.slots & ~kAllSlots) != 0 || !SlotPresent(p.slots, kEgoSlot)) {
+    return absl::StrCat("slot mask 0x", absl::Hex(p.slots),
+                        " lacks the ego's slot or has a bit beyond the nine slots");
+  }
+  for (int s = 0; s < kSlots; ++s) {
+    if (p.neighbour_ids[s] == kNoNeighbourId && SlotPresent(p.slots, s)) {
+      return absl::StrCat("slot ", s + 1, " has no vehicle but is present in slot mask 0x",
+                          absl::Hex(p.slots));
+    }
+  }
+  return "";
 }
 
 // The index of the first non-finite float, or -1.
@@ -62,6 +80,9 @@ absl::Status CheckConsistent(const Dataset& d) {
       return absl::InvalidArgumentError(absl::StrCat("piece ", i, " names source ",
                                                      d.pieces[i].source, " of ", d.sources.size()));
     }
+    if (const std::string problem = SlotMaskProblem(d.pieces[i]); !problem.empty()) {
+      return absl::InvalidArgumentError(absl::StrCat("piece ", i, ": ", problem));
+    }
   }
   if (int64_t bad = FirstNonFinite(d.scenes); bad >= 0) {
     return absl::InvalidArgumentError(
@@ -76,19 +97,38 @@ absl::Status CheckConsistent(const Dataset& d) {
 
 }  // namespace
 
-std::string SerializePieces(const Dataset& d) {
+namespace {
+
+// The body: piece records of `piece_ints` ints (kPieceIntsV1 or kPieceInts), scenes, futures.
+std::string SerializeBody(const Dataset& d, int piece_ints) {
   std::string body;
-  body.reserve(d.size() * (kPieceBytes + (kSceneFloats + kFutureFloats) * sizeof(float)));
+  body.reserve(d.size() *
+               (piece_ints * sizeof(int32_t) + (kSceneFloats + kFutureFloats) * sizeof(float)));
   for (const PieceInfo& p : d.pieces) {
     const int32_t ints[6] = {
         static_cast<int32_t>(p.source), p.period, p.vehicle_id, p.frame, p.lane_change_frame,
         static_cast<int32_t>(p.split)};
     for (int32_t v : ints) Append(body, v);
     for (int32_t id : p.neighbour_ids) Append(body, id);
+    if (piece_ints == kPieceInts) {
+      Append(body, static_cast<int32_t>(p.slots));
+      Append(body, p.lane);
+    }
   }
   body.append(reinterpret_cast<const char*>(d.scenes.data()), d.scenes.size() * sizeof(float));
   body.append(reinterpret_cast<const char*>(d.futures.data()), d.futures.size() * sizeof(float));
   return body;
+}
+
+}  // namespace
+
+std::string SerializePieces(const Dataset& d) {
+  std::string bytes = SerializeBody(d, kPieceIntsV1);
+  const std::vector<SlotMask> masks = SlotMasksOf(d);
+  if (!masks.empty()) {
+    bytes.append(reinterpret_cast<const char*>(masks.data()), masks.size() * sizeof(SlotMask));
+  }
+  return bytes;
 }
 
 absl::StatusOr<std::string> SerializeDataset(const Dataset& d) {
@@ -96,7 +136,7 @@ absl::StatusOr<std::string> SerializeDataset(const Dataset& d) {
   const size_t n = d.pieces.size();
   size_t train = 0;
   for (const PieceInfo& p : d.pieces) train += p.split == Split::kTrain;
-  const std::string body = SerializePieces(d);
+  const std::string body = SerializeBody(d, kPieceInts);
 
   nlohmann::json header;
   header["format"] = "trajpred-dataset";
@@ -112,7 +152,7 @@ absl::StatusOr<std::string> SerializeDataset(const Dataset& d) {
     header["sources"].push_back({{"path", s.path}, {"sha256", s.sha256}});
   }
   header["options"] = d.options;
-  header["pieces_sha256"] = Sha256Hex(body);
+  header["pieces_sha256"] = Sha256Hex(SerializePieces(d));
   const std::string header_text = header.dump();
 
   std::string out;
@@ -137,10 +177,12 @@ absl::StatusOr<Dataset> ParseDataset(absl::string_view file) {
   // Everything but the trailing checksum.
   const absl::string_view bytes = file.substr(0, file.size() - kChecksumBytes);
   const uint32_t version = Load<uint32_t>(bytes.data() + 8);
-  if (version != kDatasetFileVersion) {
-    return Invalid(
-        absl::StrCat("version ", version, ", this build reads version ", kDatasetFileVersion));
+  if (version < kOldestVersion || version > kDatasetFileVersion) {
+    return Invalid(absl::StrCat("version ", version, ", this build reads versions ", kOldestVersion,
+                                " to ", kDatasetFileVersion));
   }
+  const int piece_ints = version == 1 ? kPieceIntsV1 : kPieceInts;
+  const size_t piece_bytes = piece_ints * sizeof(int32_t);
   const uint64_t header_len = Load<uint64_t>(bytes.data() + 16);
   if (header_len > kMaxHeaderBytes || header_len > bytes.size() - kPrefixBytes) {
     return Invalid(
@@ -172,7 +214,7 @@ absl::StatusOr<Dataset> ParseDataset(absl::string_view file) {
   if (*train + *test != *n) {
     return Invalid(absl::StrCat("train ", *train, " + test ", *test, " != pieces ", *n));
   }
-  const size_t per_piece = kPieceBytes + (kSceneFloats + kFutureFloats) * sizeof(float);
+  const size_t per_piece = piece_bytes + (kSceneFloats + kFutureFloats) * sizeof(float);
   const absl::string_view body = bytes.substr(kPrefixBytes + header_len);
   if (*n > body.size() / per_piece || body.size() != *n * per_piece) {
     return Invalid(absl::StrCat("body is ", body.size(), " bytes, ", *n, " pieces need ",
@@ -180,12 +222,6 @@ absl::StatusOr<Dataset> ParseDataset(absl::string_view file) {
   }
   if (file.substr(bytes.size()) != Sha256Hex(bytes)) {
     return Invalid("checksum mismatch (corrupt file)");
-  }
-  // Files written before the pieces' SHA-256 was recorded lack it; the checksum covers them.
-  if (auto recorded = header.find("pieces_sha256"); recorded != header.end()) {
-    if (!recorded->is_string() || recorded->get<std::string>() != Sha256Hex(body)) {
-      return Invalid("header field 'pieces_sha256' does not match the pieces");
-    }
   }
 
   Dataset d;
@@ -208,9 +244,9 @@ absl::StatusOr<Dataset> ParseDataset(absl::string_view file) {
   d.pieces.resize(*n);
   const char* p = body.data();
   uint64_t train_seen = 0;
-  for (uint64_t i = 0; i < *n; ++i, p += kPieceBytes) {
+  for (uint64_t i = 0; i < *n; ++i, p += piece_bytes) {
     int32_t ints[kPieceInts];
-    std::memcpy(ints, p, kPieceBytes);
+    std::memcpy(ints, p, piece_bytes);
     PieceInfo& info = d.pieces[i];
     if (ints[0] < 0 || static_cast<size_t>(ints[0]) >= d.sources.size()) {
       return Invalid(
@@ -227,6 +263,17 @@ absl::StatusOr<Dataset> ParseDataset(absl::string_view file) {
     info.split = ints[5] == 0 ? Split::kTrain : Split::kTest;
     train_seen += ints[5] == 0;
     std::memcpy(info.neighbour_ids, ints + 6, sizeof(info.neighbour_ids));
+    if (piece_ints == kPieceInts) {  // version 1 knew complete scenes alone, and no lanes
+      const int32_t mask = ints[kPieceIntsV1];
+      if (mask < 0 || mask > kAllSlots) {
+        return Invalid(absl::StrCat("piece ", i, " has slot mask ", mask));
+      }
+      info.slots = static_cast<SlotMask>(mask);
+      info.lane = ints[kPieceIntsV1 + 1];
+      if (const std::string problem = SlotMaskProblem(info); !problem.empty()) {
+        return Invalid(absl::StrCat("piece ", i, ": ", problem));
+      }
+    }
   }
   if (train_seen != *train) {
     return Invalid(
@@ -244,6 +291,12 @@ absl::StatusOr<Dataset> ParseDataset(absl::string_view file) {
   }
   if (int64_t bad = FirstNonFinite(d.futures); bad >= 0) {
     return Invalid(absl::StrCat("piece ", bad / kFutureFloats, " has a non-finite future value"));
+  }
+  // Files written before the pieces' SHA-256 was recorded lack it; the checksum covers them.
+  if (auto recorded = header.find("pieces_sha256"); recorded != header.end()) {
+    if (!recorded->is_string() || recorded->get<std::string>() != Sha256Hex(SerializePieces(d))) {
+      return Invalid("header field 'pieces_sha256' does not match the pieces");
+    }
   }
   return d;
 }

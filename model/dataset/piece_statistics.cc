@@ -99,6 +99,7 @@ PieceStatistics ComputePieceStatistics(const Dataset& dataset, std::optional<Spl
     speeds.push_back(EgoSpeedMs(dataset.scene(i)));
     lateral.push_back(EgoLateralMotionFt(dataset.scene(i)));
     for (SpeedBandCount& b : s.speed_bands) b.pieces += b.band.Contains(speeds.back());
+    ++s.by_present_neighbours[PresentNeighbours(p.slots)];
   }
   s.pieces = static_cast<int64_t>(speeds.size());
   s.egos = static_cast<int64_t>(egos.size());

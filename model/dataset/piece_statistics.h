@@ -5,6 +5,7 @@
 #ifndef TRAJPRED_MODEL_DATASET_PIECE_STATISTICS_H_
 #define TRAJPRED_MODEL_DATASET_PIECE_STATISTICS_H_
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -53,6 +54,8 @@ struct PieceStatistics {
   int64_t pieces = 0;
   int64_t egos = 0;                         // distinct (source, period, vehicle id)
   std::vector<SpeedBandCount> speed_bands;  // the bands given, in order
+  // The pieces by number of present neighbours (0 to 8, PresentNeighbours of their slot mask).
+  std::array<int64_t, kSlots> by_present_neighbours = {};
   // Empty when there are no pieces.
   std::optional<Distribution> speed_ms;           // EgoSpeedMs
   std::optional<Distribution> lateral_motion_ft;  // EgoLateralMotionFt

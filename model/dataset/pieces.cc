@@ -13,6 +13,8 @@ PieceStats& PieceStats::operator+=(const PieceStats& o) {
   neighbour_missing += o.neighbour_missing;
   neighbour_history_short += o.neighbour_history_short;
   kept += o.kept;
+  for (int k = 0; k < kSlots; ++k) kept_by_present[k] += o.kept_by_present[k];
+  short_history_slots += o.short_history_slots;
   compared += o.compared;
   any_slot_differs += o.any_slot_differs;
   for (int s = 0; s < kSlots; ++s) slot_differs[s] += o.slot_differs[s];
@@ -20,6 +22,8 @@ PieceStats& PieceStats::operator+=(const PieceStats& o) {
 }
 
 namespace {
+
+static_assert(kNoNeighbourId == kNoVehicle, "the dataset records the search's empty slots as is");
 
 // Checks one candidate; on success appends its piece to `out`.
 void TryPiece(const Recording& rec, const FrameIndex& frames, const Ego& ego, int32_t t,
@@ -58,19 +62,31 @@ void TryPiece(const Recording& rec, const FrameIndex& frames, const Ego& ego, in
   }
   stats->any_slot_differs += differs;
   const Neighbours& n = options.neighbours == NeighbourMode::kGeometric ? geometric : columns;
-  if (!n.complete()) {
+  if (kSlots - 1 - n.missing() < options.min_neighbours) {
     ++stats->neighbour_missing;
     return;
   }
-  const Track* slot_tracks[kSlots];
+  const Track* slot_tracks[kSlots] = {};
+  SlotMask slots = 0;
+  int64_t short_history = 0;
   for (int s = 0; s < kSlots; ++s) {
-    slot_tracks[s] = &frames.track(t, n.index[s]);
-    if (t - kHistoryFrames < slot_tracks[s]->first_frame) {
-      ++stats->neighbour_history_short;
-      return;
+    if (n.index[s] == kNoVehicle) continue;
+    const Track* slot_track = &frames.track(t, n.index[s]);
+    if (t - kHistoryFrames < slot_track->first_frame) {
+      ++short_history;
+      continue;
     }
+    slot_tracks[s] = slot_track;
+    slots |= SlotBit(s);
+  }
+  const int present = PresentNeighbours(slots);
+  if (present < options.min_neighbours) {
+    ++stats->neighbour_history_short;
+    return;
   }
   ++stats->kept;
+  ++stats->kept_by_present[present];
+  stats->short_history_slots += short_history;
   ++*kept;
   PieceInfo info;
   info.source = source;
@@ -79,11 +95,14 @@ void TryPiece(const Recording& rec, const FrameIndex& frames, const Ego& ego, in
   info.frame = t;
   info.lane_change_frame = ego.lane_change_frame;
   for (int s = 0; s < kSlots; ++s) info.neighbour_ids[s] = n.ids[s];
+  info.slots = slots;
+  info.lane = now.lane;
   out->pieces.push_back(info);
   const size_t scene_at = out->scenes.size();
-  out->scenes.resize(scene_at + kSceneFloats);
+  out->scenes.resize(scene_at + kSceneFloats, 0.0f);
   float* scene = out->scenes.data() + scene_at;
   for (int s = 0; s < kSlots; ++s) {
+    if (slot_tracks[s] == nullptr) continue;
     for (int k = 0; k < kHistoryPoints; ++k) {
       const TrackRow& r = rec.row(*slot_tracks[s], t - kHistoryFrames + kHistoryStepFrames * k);
       scene[SceneIndex(s, k, 0)] = static_cast<float>(r.x - now.x);

@@ -16,8 +16,9 @@ namespace trajpred {
 std::string RecordedPath(const std::string& path);
 
 // SHA-256 (lowercase hex) of the pieces: their records (source index, period, vehicle, frames,
-// split, neighbour ids), scenes and futures, in the byte layout of the dataset file's body.
-// Paths, options and the file's header do not enter it.
+// split, neighbour ids), scenes, futures and, when some piece has an empty slot, the slot
+// masks (SerializePieces, dataset_file.h). Paths, options, the egos' lanes and the file's header
+// do not enter it.
 std::string DatasetSha256(const Dataset& dataset);
 
 }  // namespace trajpred

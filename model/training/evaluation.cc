@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <set>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
@@ -104,19 +105,39 @@ absl::StatusOr<Evaluation> Evaluate(const Predictor& predictor, const Dataset& d
   absl::StatusOr<std::vector<float>> prediction = PredictPieces(predictor, data, indices, masks);
   if (!prediction.ok()) return prediction.status();
   const std::vector<float>& predicted = *prediction;
-  Evaluation e;
-  e.all = RmseOf(data, indices, predicted.data());
-  for (int ph = 0; ph < kPhases; ++ph) {
+  // The RMSE of the pieces for which group(piece) == g.
+  auto rmse_where = [&](auto group, auto g) {
     std::vector<size_t> subset;
     std::vector<float> subset_pred;
     for (size_t k = 0; k < indices.size(); ++k) {
-      const std::optional<Phase> phase = PhaseOf(data.pieces[indices[k]]);
-      if (!phase || static_cast<int>(*phase) != ph) continue;
+      if (group(data.pieces[indices[k]], k) != g) continue;
       subset.push_back(indices[k]);
       subset_pred.insert(subset_pred.end(), predicted.begin() + k * kFutureFloats,
                          predicted.begin() + (k + 1) * kFutureFloats);
     }
-    e.by_phase[ph] = RmseOf(data, subset, subset_pred.data());
+    return RmseOf(data, subset, subset_pred.data());
+  };
+  Evaluation e;
+  e.all = RmseOf(data, indices, predicted.data());
+  for (int ph = 0; ph < kPhases; ++ph) {
+    e.by_phase[ph] = rmse_where(
+        [](const PieceInfo& p, size_t) {
+          const std::optional<Phase> phase = PhaseOf(p);
+          return phase ? static_cast<int>(*phase) : -1;
+        },
+        ph);
+  }
+  // The masks the predictor was given, not the pieces' own: they are what it saw.
+  auto present = [&](const PieceInfo&, size_t k) {
+    return masks.empty() ? kSlots - 1 : PresentNeighbours(masks[indices[k]]);
+  };
+  for (int n = 0; n < kSlots; ++n) e.by_neighbours[n] = rmse_where(present, n);
+  std::set<int32_t> lanes;
+  for (size_t i : indices) {
+    if (data.pieces[i].lane != 0) lanes.insert(data.pieces[i].lane);
+  }
+  for (int32_t lane : lanes) {
+    e.by_lane[lane] = rmse_where([](const PieceInfo& p, size_t) { return p.lane; }, lane);
   }
   return e;
 }

@@ -12,6 +12,7 @@
 #define TRAJPRED_MODEL_TRAINING_EVALUATION_H_
 
 #include <array>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -42,6 +43,11 @@ Rmse RmseOf(const Dataset& data, const std::vector<size_t>& indices, const float
 struct Evaluation {
   Rmse all;
   std::array<Rmse, kPhases> by_phase;
+  // By the pieces' number of present neighbours (0 to 8, PresentNeighbours of their slot mask,
+  // all 8 without masks) and by the ego's lane (PieceInfo::lane; pieces whose lane is unknown,
+  // 0, are in no lane).
+  std::array<Rmse, kSlots> by_neighbours;
+  std::map<int32_t, Rmse> by_lane;
 };
 
 // Indices of the pieces on one side of the split.
@@ -56,8 +62,8 @@ absl::StatusOr<Rmse> EvaluatePieces(const Predictor& predictor, const Dataset& d
                                     const std::vector<size_t>& indices,
                                     absl::Span<const SlotMask> masks = {});
 
-// Predicts every piece of `split` with `predictor` and evaluates it. InvalidArgument when that
-// side of the split is empty.
+// Predicts every piece of `split` with `predictor` and evaluates it, overall and by phase,
+// present neighbours and lane. InvalidArgument when that side of the split is empty.
 absl::StatusOr<Evaluation> Evaluate(const Predictor& predictor, const Dataset& data, Split split,
                                     absl::Span<const SlotMask> masks = {});
 

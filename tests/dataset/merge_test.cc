@@ -35,6 +35,26 @@ Dataset Pieces(int n, int32_t first_vehicle, double speed_ms, std::vector<Datase
   return d;
 }
 
+// Slot masks and lanes go with their pieces: a complete input and one with empty slots merge
+// into a dataset with masks, the complete pieces' all present.
+TEST(MergeDatasetsTest, KeepsSlotMasksAndLanes) {
+  Dataset complete = Pieces(3, 10, 5, {{"x.csv", "sha-x"}});
+  Dataset masked = Pieces(4, 20, 5, {{"y.csv", "sha-y"}});
+  for (int i = 0; i < 4; ++i) {
+    masked.pieces[i].slots = static_cast<SlotMask>(kAllSlots & ~SlotBit(i));
+    masked.pieces[i].lane = 1 + i;
+  }
+  const Dataset merged = MergeDatasets({{"c.tpds", &complete}, {"m.tpds", &masked}}, {});
+  const std::vector<SlotMask> masks = SlotMasksOf(merged);
+  ASSERT_EQ(masks.size(), 7u);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(masks[i], kAllSlots) << i;
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(masks[3 + i], masked.pieces[i].slots) << i;
+    EXPECT_EQ(merged.pieces[3 + i].lane, 1 + i) << i;
+  }
+  EXPECT_TRUE(SlotMasksOf(MergeDatasets({{"c.tpds", &complete}}, {})).empty());
+}
+
 TEST(MergeDatasetsTest, ConcatenatesRenumbersSourcesAndRecordsTheInputs) {
   Dataset a = Pieces(3, 10, 5, {{"x.csv", "sha-x"}, {"y.csv", "sha-y"}});
   a.options = {{"egos", "all"}, {"seed", "1"}};

@@ -92,6 +92,8 @@ TEST(PiecesTest, AllCandidatesOfAGoodEgoAreKept) {
                                ConvoyId(lane, 2), 500, ConvoyId(lane, 3), ConvoyId(lane + 1, 1),
                                ConvoyId(lane + 1, 2), ConvoyId(lane + 1, 3)))
         << p.frame;
+    EXPECT_EQ(p.slots, kAllSlots);
+    EXPECT_EQ(p.lane, lane);
   }
 }
 
@@ -217,6 +219,86 @@ TEST(PiecesTest, NeighbourColumnsModeAndDisagreementCounts) {
   PieceOptions columns;
   columns.neighbours = NeighbourMode::kColumns;
   EXPECT_EQ(Extract(road, columns).stats.kept, 260);
+}
+
+// The same three lanes of three vehicles with every vehicle as ego: present neighbours are 8 for
+// the middle one, 5 for the others of the middle lane and row, 3 for the corners.
+TEST(PiecesTest, EveryVehicleModeKeepsEmptySlotsDownToMinNeighbours) {
+  std::vector<SyntheticVehicle> road = Convoy(1, 1, 3, 0, 3, 50, 0, 599);
+  PieceOptions o;
+  o.egos = EgoMode::kEveryVehicle;
+  o.stride = 10;
+  o.min_neighbours = 0;
+  Result r = Extract(road, o);
+  EXPECT_EQ(r.stats.kept, 9 * 52);
+  EXPECT_EQ(r.stats.neighbour_missing, 0);
+  EXPECT_THAT(r.stats.kept_by_present,
+              ::testing::ElementsAre(0, 0, 0, 4 * 52, 0, 4 * 52, 0, 0, 52));
+  EXPECT_EQ(r.stats.short_history_slots, 0);
+  for (size_t i = 0; i < r.dataset.size(); ++i) {
+    const PieceInfo& p = r.dataset.pieces[i];
+    EXPECT_EQ(p.lane, (p.vehicle_id - 1) / 3 + 1);
+    for (int s = 0; s < kSlots; ++s) {
+      // A slot is empty exactly where no vehicle was found, and its scene values are zero.
+      EXPECT_EQ(SlotPresent(p.slots, s), p.neighbour_ids[s] != kNoNeighbourId) << i << " " << s;
+      if (SlotPresent(p.slots, s)) continue;
+      for (int k = 0; k < kHistoryPoints; ++k) {
+        EXPECT_EQ(r.dataset.scene(i)[SceneIndex(s, k, 0)], 0);
+        EXPECT_EQ(r.dataset.scene(i)[SceneIndex(s, k, 1)], 0);
+      }
+    }
+  }
+  // Vehicle 1 (lane 1, the rearmost): its own leader (2) and the right lane's nearest (4) and
+  // preceding (5); no left lane, nothing behind.
+  const PieceInfo& first = r.dataset.pieces.front();
+  ASSERT_EQ(first.vehicle_id, 1);
+  EXPECT_EQ(first.slots, SlotBit(kEgoSlot) | SlotBit(5) | SlotBit(7) | SlotBit(8));
+  EXPECT_THAT(first.neighbour_ids, ::testing::ElementsAre(-1, -1, -1, -1, 1, 2, -1, 4, 5));
+  EXPECT_FLOAT_EQ(r.dataset.scene(0)[SceneIndex(7, 15, 0)], 12);  // one lane to the right
+
+  o.min_neighbours = 5;
+  Result five = Extract(road, o);
+  EXPECT_EQ(five.stats.kept, 5 * 52);
+  EXPECT_EQ(five.stats.neighbour_missing, 4 * 52);
+  EXPECT_THAT(five.stats.kept_by_present, ::testing::ElementsAre(0, 0, 0, 0, 0, 4 * 52, 0, 0, 52));
+  o.min_neighbours = 8;  // the paper's: the middle vehicle alone, as without the option
+  Result eight = Extract(road, o);
+  EXPECT_EQ(eight.stats.kept, 52);
+  EXPECT_EQ(eight.stats.neighbour_missing, 8 * 52);
+}
+
+// A neighbour whose history is shorter than 3 s is an empty slot: with min_neighbours below 8
+// the candidates it dropped are kept with its slot empty, and counted.
+TEST(PiecesTest, NeighbourWithShortHistoryIsAnEmptySlot) {
+  // Lane 4 (the right lane after the change) appears at frame 290: for t in 300–319 its three
+  // vehicles around the ego lack their 3 s history.
+  auto road = Road(290);
+  road.push_back(EgoVehicle());
+  PieceOptions o;
+  o.min_neighbours = 0;
+  Result r = Extract(road, o);
+  EXPECT_EQ(r.stats.neighbour_history_short, 0);
+  EXPECT_EQ(r.stats.kept, 260);
+  EXPECT_EQ(r.stats.kept_by_present[5], 20);
+  EXPECT_EQ(r.stats.kept_by_present[8], 240);
+  EXPECT_EQ(r.stats.short_history_slots, 60);
+  for (size_t i = 0; i < r.dataset.size(); ++i) {
+    const PieceInfo& p = r.dataset.pieces[i];
+    const bool short_right = p.frame >= 300 && p.frame < 320;
+    EXPECT_EQ(p.slots,
+              short_right ? kAllSlots & ~(SlotBit(6) | SlotBit(7) | SlotBit(8)) : kAllSlots)
+        << p.frame;
+    if (short_right) {
+      // The vehicles are named, though their slots are empty.
+      EXPECT_EQ(p.neighbour_ids[7], ConvoyId(4, 2)) << p.frame;
+      EXPECT_EQ(r.dataset.scene(i)[SceneIndex(7, 0, 1)], 0);
+    }
+  }
+  o.min_neighbours = 6;
+  Result six = Extract(road, o);
+  EXPECT_EQ(six.stats.neighbour_history_short, 20);
+  EXPECT_EQ(six.stats.kept, 240);
+  EXPECT_EQ(six.stats.short_history_slots, 0);
 }
 
 }  // namespace

@@ -21,6 +21,7 @@
 #include "model/core/scene_layout.h"
 #include "model/dataset/dataset_file.h"
 #include "model/dataset/provenance.h"
+#include "model/training/evaluation.h"
 #include "model/training/synthetic_dataset.h"
 #include "model/weights/model_file.h"
 #include "nlohmann/json.hpp"
@@ -83,6 +84,7 @@ TEST_F(CliTest, TrainEvaluatePlot) {
     EXPECT_TRUE(model->metadata.count(key)) << key;
   }
   EXPECT_EQ(model->metadata["epochs"], "2");
+  EXPECT_FALSE(TrainedWithEmptySlots(model->metadata));  // every piece complete
   // Provenance: the dataset by its pieces and a path that is not this machine's, the trainer by
   // its version and commit.
   absl::StatusOr<Dataset> dataset = ReadDatasetFile(dir_ + "/d.tpds");
@@ -144,6 +146,67 @@ TEST_F(CliTest, TrainEvaluatePlot) {
     EXPECT_NE(svg.find("cnn_lstm"), std::string::npos) << phase;
     EXPECT_NE(svg.find("</svg>"), std::string::npos) << phase;
   }
+}
+
+// A dataset with empty slots: train learns them and says so in the weights, evaluate gives the
+// models the masks and splits its table by present neighbours and by lane.
+TEST_F(CliTest, MaskedDatasetTrainsWithEmptySlotsAndEvaluatesByNeighbours) {
+  Dataset d = SyntheticDataset(120, 3, 0.3, 6);
+  for (size_t i = 0; i < d.size(); ++i) {
+    PieceInfo& p = d.pieces[i];
+    p.lane = 1 + static_cast<int32_t>(i % 4);
+    if (i % 3 == 1) p.slots &= ~(SlotBit(0) | SlotBit(1) | SlotBit(2));  // no left lane
+    if (i % 3 == 2) p.slots &= ~SlotBit(5);                              // no leader
+  }
+  ASSERT_TRUE(WriteDatasetFile(dir_ + "/masked.tpds", d).ok());
+  for (const char* arch : {"cnn_lstm", "vanilla_lstm"}) {
+    ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/masked.tpds --arch ", arch,
+                               " --epochs 1 --quiet --out ", dir_, "/", arch, ".safetensors")),
+              0)
+        << Slurp(dir_ + "/err");
+    absl::StatusOr<LoadedModel> model =
+        LoadModelFile(absl::StrCat(dir_, "/", arch, ".safetensors"));
+    ASSERT_TRUE(model.ok()) << model.status();
+    EXPECT_EQ(model->metadata[kEmptySlotsKey], kEmptySlotsTrained) << arch;
+  }
+  ASSERT_EQ(Run(absl::StrCat("evaluate --dataset ", dir_, "/masked.tpds --weights ", dir_,
+                             "/cnn_lstm.safetensors,", dir_, "/vanilla_lstm.safetensors --json ",
+                             dir_, "/t.json")),
+            0)
+      << Slurp(dir_ + "/err");
+  const std::string table = Slurp(dir_ + "/out");
+  // The 36 test pieces (the last 30 %) have 8, 5 and 7 present neighbours, 12 each.
+  EXPECT_THAT(table, HasSubstr("By number of present neighbours"));
+  EXPECT_THAT(table, HasSubstr("| 5 | 12 | constant_velocity |"));
+  EXPECT_THAT(table, HasSubstr(absl::StrCat("| 7 | 12 | cnn_lstm (", dir_, "/cnn_lstm")));
+  EXPECT_THAT(table, HasSubstr("| 4 | 9 | constant_velocity |"));
+  const nlohmann::json json = nlohmann::json::parse(Slurp(dir_ + "/t.json"));
+  const nlohmann::json& cnn = json["models"][0];
+  EXPECT_EQ(cnn["by_present_neighbours"].size(), 3u);
+  EXPECT_EQ(cnn["by_lane"].size(), 4u);
+  // The table's figures are those of the model given the masks.
+  const LoadedModel model = *LoadModelFile(dir_ + "/cnn_lstm.safetensors");
+  std::vector<size_t> five;
+  for (size_t i = 0; i < d.size(); ++i) {
+    if (d.pieces[i].split == Split::kTest && PresentNeighbours(d.pieces[i].slots) == 5) {
+      five.push_back(i);
+    }
+  }
+  const Rmse masked = *EvaluatePieces(*model.predictor, d, five, SlotMasksOf(d));
+  const Rmse unmasked = *EvaluatePieces(*model.predictor, d, five);
+  for (int h = 0; h < kHorizons; ++h) {
+    EXPECT_NEAR(cnn["by_present_neighbours"]["5"]["rmse_m"][h].get<double>(), masked.metres[h],
+                1e-12);
+    EXPECT_NE(masked.metres[h], unmasked.metres[h]);
+  }
+}
+
+// Pieces whose lane is unknown (synthetic ones here, as in a file of version 1): evaluate says so
+// instead of a lane table, and a complete dataset has no table by neighbours.
+TEST_F(CliTest, EvaluateSaysWhenThePiecesRecordNoLane) {
+  ASSERT_EQ(Run(absl::StrCat("evaluate --dataset ", dir_, "/d.tpds")), 0) << Slurp(dir_ + "/err");
+  EXPECT_THAT(Slurp(dir_ + "/out"), HasSubstr("By lane: none, the pieces do not record"));
+  EXPECT_THAT(Slurp(dir_ + "/out"), Not(HasSubstr("present neighbours")));
 }
 
 TEST_F(CliTest, BadFlagsAreNamed) {

@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
@@ -116,6 +117,51 @@ TEST_F(DatasetCommandTest, SameInputSameRecordWhateverItsSpelling) {
   EXPECT_EQ(DatasetSha256(*d), DatasetSha256(datasets[0]));
 }
 
+// Every vehicle of four lanes as ego: the paper's eight neighbours keep the inner vehicles of
+// lanes 2 and 3 alone; --min_neighbours=0 keeps every vehicle, its empty slots in the file's masks
+// and the report counting the pieces by present neighbours.
+TEST_F(DatasetCommandTest, MinNeighboursKeepsPiecesWithEmptySlots) {
+  std::map<int, nlohmann::json> reports;
+  std::map<int, Dataset> datasets;
+  for (int k : {8, 5, 0}) {
+    const std::string out = (kDir / absl::StrCat("o", k)).string();
+    const std::string report = (kDir / absl::StrCat("r", k)).string();
+    ASSERT_EQ(RunCli(absl::StrCat("--ngsim ", input_, " --out ", out, " --report ", report,
+                                  " --egos all --stride 50 --frames=-399 --min_neighbours ", k)),
+              0)
+        << Slurp(kDir / "err");
+    reports[k] = nlohmann::json::parse(Slurp(report));
+    absl::StatusOr<Dataset> d = ReadDatasetFile(out);
+    ASSERT_TRUE(d.ok()) << d.status();
+    EXPECT_EQ(d->options.at("min_neighbours"), absl::StrCat(k));
+    datasets[k] = *std::move(d);
+  }
+  for (int k : {8, 5, 0}) {
+    const nlohmann::json& c = reports[k]["candidates"];
+    int64_t sum = 0;
+    for (int present = 0; present <= 8; ++present) {
+      const int64_t n = c["kept_by_present_neighbours"][absl::StrCat(present)].get<int64_t>();
+      if (present < k) {
+        EXPECT_EQ(n, 0) << k << " " << present;
+      }
+      sum += n;
+    }
+    EXPECT_EQ(sum, c["kept"].get<int64_t>()) << k;
+    EXPECT_EQ(reports[k]["pieces"], c["kept"]) << k;
+    for (const PieceInfo& p : datasets[k].pieces) EXPECT_GE(PresentNeighbours(p.slots), k);
+  }
+  // The complete pieces are the same whatever the option.
+  EXPECT_EQ(reports[0]["candidates"]["kept_by_present_neighbours"]["8"],
+            reports[8]["candidates"]["kept"]);
+  EXPECT_TRUE(SlotMasksOf(datasets[8]).empty());
+  EXPECT_FALSE(SlotMasksOf(datasets[0]).empty());
+  EXPECT_GT(datasets[0].size(), datasets[5].size());
+  EXPECT_GT(datasets[5].size(), datasets[8].size());
+  // With no minimum, no candidate is dropped for its neighbours.
+  EXPECT_EQ(reports[0]["candidates"]["neighbour_missing"], 0);
+  EXPECT_EQ(reports[0]["candidates"]["neighbour_history_short"], 0);
+}
+
 TEST_F(DatasetCommandTest, ZeroPiecesIsAnError) {
   const std::filesystem::path not_ngsim = kDir / "notes.csv";
   std::ofstream(not_ngsim) << "name,value\nalpha,1\nbeta,2\n";
@@ -161,24 +207,26 @@ TEST_F(DatasetCommandTest, StrictModeFailsWithTheLine) {
 TEST_F(DatasetCommandTest, BadFlagsAreUsageErrors) {
   const std::string io =
       absl::StrCat(" --out ", (kDir / "o").string(), " --report ", (kDir / "r").string());
-  for (const std::string& flags :
-       {std::string("--out x --report y"), absl::StrCat("--ngsim ", input_, " --report y"),
-        absl::StrCat("--ngsim ", input_, io, " --lanes 0-3"),
-        absl::StrCat("--ngsim ", input_, io, " --frames 9-1"),
-        absl::StrCat("--ngsim ", input_, io, " --egos some"),
-        absl::StrCat("--ngsim ", input_, io, " --split halves"),
-        absl::StrCat("--ngsim ", input_, io, " --neighbours nearest"),
-        absl::StrCat("--ngsim ", input_, io, " --stride 0"),
-        absl::StrCat("--ngsim ", input_, io, " --seed -1"),
-        absl::StrCat("--ngsim ", input_, io, " --stride 2147483648"),
-        absl::StrCat("--ngsim ", input_, io, " --test_fraction nan"),
-        absl::StrCat("--ngsim ", input_, io, " --test_fraction 1.5"),
-        absl::StrCat("--ngsim ", input_, io, " --epochs 3"),
-        absl::StrCat("--ngsim ", input_, io, " ", input_),
-        absl::StrCat("--ngsim ", input_, io, " --bogus 1"),
-        absl::StrCat("--sumo_fcd ", input_, io, " --sumo_lane_width 0"),
-        absl::StrCat("--sumo_fcd ", input_, io, " --sumo_median_y inf"),
-        absl::StrCat("--sumo_fcd=", io)}) {
+  for (const std::string& flags : {std::string("--out x --report y"),
+                                   absl::StrCat("--ngsim ", input_, " --report y"),
+                                   absl::StrCat("--ngsim ", input_, io, " --lanes 0-3"),
+                                   absl::StrCat("--ngsim ", input_, io, " --frames 9-1"),
+                                   absl::StrCat("--ngsim ", input_, io, " --egos some"),
+                                   absl::StrCat("--ngsim ", input_, io, " --split halves"),
+                                   absl::StrCat("--ngsim ", input_, io, " --neighbours nearest"),
+                                   absl::StrCat("--ngsim ", input_, io, " --stride 0"),
+                                   absl::StrCat("--ngsim ", input_, io, " --min_neighbours 9"),
+                                   absl::StrCat("--ngsim ", input_, io, " --min_neighbours -1"),
+                                   absl::StrCat("--ngsim ", input_, io, " --seed -1"),
+                                   absl::StrCat("--ngsim ", input_, io, " --stride 2147483648"),
+                                   absl::StrCat("--ngsim ", input_, io, " --test_fraction nan"),
+                                   absl::StrCat("--ngsim ", input_, io, " --test_fraction 1.5"),
+                                   absl::StrCat("--ngsim ", input_, io, " --epochs 3"),
+                                   absl::StrCat("--ngsim ", input_, io, " ", input_),
+                                   absl::StrCat("--ngsim ", input_, io, " --bogus 1"),
+                                   absl::StrCat("--sumo_fcd ", input_, io, " --sumo_lane_width 0"),
+                                   absl::StrCat("--sumo_fcd ", input_, io, " --sumo_median_y inf"),
+                                   absl::StrCat("--sumo_fcd=", io)}) {
     EXPECT_EQ(RunCli(flags), 2) << flags;
   }
   EXPECT_EQ(RunCli("--out x --report y"), 2);

@@ -117,6 +117,42 @@ TEST_F(DatasetStatsCommandTest, FilesInOrderAnEmptySideAndTheJsonOnStdout) {
   EXPECT_EQ(json["datasets"][1]["subsets"]["train"]["pieces"], 12);
 }
 
+// Pieces with empty slots are counted by their number of present neighbours, per side.
+TEST_F(DatasetStatsCommandTest, CountsPiecesByPresentNeighbours) {
+  Dataset masked = SyntheticDataset(30, 6, 0.5, 5);
+  for (size_t i = 0; i < masked.size(); ++i) {
+    // Piece i lacks its first i % 9 neighbour slots (the ego's is skipped).
+    int removed = 0;
+    for (int s = 0; s < kSlots && removed < static_cast<int>(i % 9); ++s) {
+      if (s == kEgoSlot) continue;
+      masked.pieces[i].slots &= static_cast<SlotMask>(~SlotBit(s));
+      ++removed;
+    }
+  }
+  ASSERT_TRUE(WriteDatasetFile(Path("m.tpds"), masked).ok());
+  ASSERT_EQ(Run(absl::StrCat("--datasets=", Path("m.tpds"), " --json=", Path("m.json"))), 0)
+      << Slurp(dir_ / "err");
+  const nlohmann::json json = nlohmann::json::parse(Slurp(dir_ / "m.json"));
+  const nlohmann::json& subsets = json["datasets"][0]["subsets"];
+  for (const auto& [name, split] : std::vector<std::pair<std::string, std::optional<Split>>>{
+           {"all", std::nullopt}, {"train", Split::kTrain}, {"test", Split::kTest}}) {
+    std::array<int64_t, kSlots> want = {};
+    for (const PieceInfo& p : masked.pieces) {
+      if (!split || p.split == *split) ++want[PresentNeighbours(p.slots)];
+    }
+    EXPECT_EQ(ComputePieceStatistics(masked, split, {}).by_present_neighbours, want) << name;
+    for (int k = 0; k < kSlots; ++k) {
+      EXPECT_EQ(subsets[name]["by_present_neighbours"][absl::StrCat(k)], want[k]) << name << k;
+    }
+  }
+  // 30 pieces cycle over 8, 7, …, 0 present neighbours: 4 of 8 to 6, 3 of 5 to 0.
+  EXPECT_EQ(subsets["all"]["by_present_neighbours"]["8"], 4);
+  EXPECT_EQ(subsets["all"]["by_present_neighbours"]["0"], 3);
+  EXPECT_THAT(Slurp(dir_ / "out"), HasSubstr(absl::StrCat("| ", Path("m.tpds"),
+                                                          " | all | 3 | 3 | 3 | 3 | 3 | 3 | 4 | "
+                                                          "4 | 4 |")));
+}
+
 TEST_F(DatasetStatsCommandTest, ErrorsNameTheirCause) {
   EXPECT_EQ(Run(""), 2);
   EXPECT_THAT(Slurp(dir_ / "err"), HasSubstr("--datasets"));
@@ -128,10 +164,10 @@ TEST_F(DatasetStatsCommandTest, ErrorsNameTheirCause) {
   EXPECT_THAT(Slurp(dir_ / "err"), HasSubstr("none.tpds"));
   // A file whose version this build does not read.
   std::string bytes = *ReadFileBytes(Path("d.tpds"));
-  bytes[8] = 2;
-  ASSERT_TRUE(WriteFileAtomically(Path("v2.tpds"), bytes).ok());
-  EXPECT_EQ(Run(absl::StrCat("--datasets=", Path("v2.tpds"))), 1);
-  EXPECT_THAT(Slurp(dir_ / "err"), HasSubstr("v2.tpds: dataset file: version 2"));
+  bytes[8] = 9;
+  ASSERT_TRUE(WriteFileAtomically(Path("v9.tpds"), bytes).ok());
+  EXPECT_EQ(Run(absl::StrCat("--datasets=", Path("v9.tpds"))), 1);
+  EXPECT_THAT(Slurp(dir_ / "err"), HasSubstr("v9.tpds: dataset file: version 9"));
 }
 
 }  // namespace
