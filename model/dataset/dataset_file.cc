@@ -95,10 +95,6 @@ absl::Status CheckConsistent(const Dataset& d) {
   return absl::OkStatus();
 }
 
-}  // namespace
-
-namespace {
-
 // The body: piece records of `piece_ints` ints (kPieceIntsV1 or kPieceInts), scenes, futures.
 std::string SerializeBody(const Dataset& d, int piece_ints) {
   std::string body;
