@@ -6,6 +6,7 @@
 // the predictor directly, without gRPC or threads.
 //   stream_bench [--ngsim=FILE] [--frames=A-B] [--model=PATH] [--workers=N] [--repeat=N]
 //                [--write_model=PATH]   (keeps the InitParams weights file used when no --model)
+//                [--empty_slots]        (those weights say they were trained with empty slots)
 // With --scale=N,N,...: instead, synthetic frames of N vehicles (8 lanes, every vehicle complete
 // once its 3 s history exists) in lockstep through a server with 1 and with --workers inference
 // workers: frame latency p50/p99 against vehicles per frame, the speedup, and which sizes keep up
@@ -16,6 +17,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <string>
 #include <thread>
@@ -46,6 +48,9 @@ ABSL_FLAG(std::string, model, "",
           "cnn_lstm weights to serve (default: InitParams weights, written to --write_model)");
 ABSL_FLAG(std::string, write_model, "",
           "where the InitParams weights go when no --model (default: a temporary file)");
+ABSL_FLAG(bool, empty_slots, false,
+          "the InitParams weights (no --model) say they were trained with empty slots, so that "
+          "every vehicle with its own 3 s history is predicted");
 ABSL_FLAG(int32_t, workers, 2, "the server's inference threads, 1-256");
 ABSL_FLAG(int32_t, repeat, 3, "runs of each measurement, 1-1000");
 ABSL_FLAG(std::vector<std::string>, scale, {},
@@ -124,7 +129,14 @@ absl::StatusOr<Latency> StreamLatency(v1::SceneStream::Stub& stub, int vehicles,
   return Latency{Pct(lat, .5), Pct(lat, .99), static_cast<double>(predicted) / frames};
 }
 
-Latency AnchorLatency(const Predictor& predictor, int vehicles, int frames) {
+// The metadata of the InitParams weights file (--empty_slots).
+std::map<std::string, std::string> InitMetadata() {
+  std::map<std::string, std::string> metadata = {{"seed", "1"}, {"note", "InitParams, untrained"}};
+  if (absl::GetFlag(FLAGS_empty_slots)) metadata[kEmptySlotsKey] = kEmptySlotsTrained;
+  return metadata;
+}
+
+Latency AnchorLatency(const LoadedModel& model, int vehicles, int frames) {
   server::StreamTracksOptions options;
   options.max_vehicles = vehicles;
   options.max_tracked = vehicles;
@@ -142,10 +154,10 @@ Latency AnchorLatency(const Predictor& predictor, int vehicles, int frames) {
     }
     if (!tracks.Ingest(in).ok()) std::abort();
     if (f < kHistoryFrames) continue;
-    const server::StreamBatch b = tracks.Build();
+    const server::StreamBatch b = tracks.Build(SlotUseOf(model));
     futures.resize(b.scene_of.size() * kFutureFloats);
     const Clock::time_point t0 = Clock::now();
-    if (!predictor.Predict(b.scenes, absl::MakeSpan(futures)).ok()) std::abort();
+    if (!model.predictor->Predict(b.scenes, b.masks, absl::MakeSpan(futures)).ok()) std::abort();
     lat.push_back(Ms(Clock::now() - t0));
     predicted += static_cast<int64_t>(b.scene_of.size());
   }
@@ -184,7 +196,7 @@ int RunScale(const std::string& model_path, const std::vector<int>& sizes, int w
       workers, workers);
   for (int rep = 0; rep < repeat; ++rep) {
     for (int n : sizes) {
-      const Latency anchor = AnchorLatency(*model->predictor, n, frames);
+      const Latency anchor = AnchorLatency(*model, n, frames);
       absl::StatusOr<Latency> one = StreamLatency(*stubs[0], n, frames);
       if (!one.ok()) return Fail(std::string(one.status().message()));
       absl::StatusOr<Latency> many = StreamLatency(*stubs[1], n, frames);
@@ -242,8 +254,8 @@ int Run(int argc, char** argv) {
           write_model.empty()
               ? (std::filesystem::temp_directory_path() / "stream_bench_init.safetensors").string()
               : write_model;
-      if (absl::Status s = SaveModelFile(model_path, InitParams(Architecture::kCnnLstm, 1),
-                                         {{"seed", "1"}, {"note", "InitParams, untrained"}});
+      if (absl::Status s =
+              SaveModelFile(model_path, InitParams(Architecture::kCnnLstm, 1), InitMetadata());
           !s.ok()) {
         return Fail(std::string(s.message()));
       }
@@ -269,8 +281,8 @@ int Run(int argc, char** argv) {
         write_model.empty()
             ? (std::filesystem::temp_directory_path() / "stream_bench_init.safetensors").string()
             : write_model;
-    if (absl::Status s = SaveModelFile(model_path, InitParams(Architecture::kCnnLstm, 1),
-                                       {{"seed", "1"}, {"note", "InitParams, untrained"}});
+    if (absl::Status s =
+            SaveModelFile(model_path, InitParams(Architecture::kCnnLstm, 1), InitMetadata());
         !s.ok()) {
       return Fail(std::string(s.message()));
     }
@@ -321,9 +333,9 @@ int Run(int argc, char** argv) {
         for (const v1::VehicleObservation& v : r.frame().vehicles())
           in.vehicles.push_back({v.id(), v.lane(), v.x(), v.y()});
         if (!tracks.Ingest(in).ok()) return Fail("anchor: a frame was refused");
-        server::StreamBatch b = tracks.Build();
+        server::StreamBatch b = tracks.Build(SlotUseOf(*served));
         futures.resize(b.scene_of.size() * kFutureFloats);
-        if (!served->predictor->Predict(b.scenes, absl::MakeSpan(futures)).ok())
+        if (!served->predictor->Predict(b.scenes, b.masks, absl::MakeSpan(futures)).ok())
           return Fail("anchor: predict failed");
         predicted += static_cast<int64_t>(b.scene_of.size());
         lat.push_back(Ms(Clock::now() - t0));

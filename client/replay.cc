@@ -50,7 +50,7 @@ ABSL_FLAG(std::string, offline_model, "",
 ABSL_FLAG(std::string, out, "",
           "write every prediction to this file, CSV (.csv) or JSON Lines (.jsonl): frame, time_us, "
           "vehicle, model, version, fallback, x1,y1 … x10,y10 (metres, point k at t + 0.5·k s), "
-          "neighbour0 … neighbour8 (slot order, -1 empty)");
+          "neighbour0 … neighbour8 (slot order, -1 empty), slot_mask (the slots the answer read)");
 ABSL_FLAG(std::string, out_format, "", "csv or jsonl (default: from the extension of --out)");
 ABSL_FLAG(std::string, progress, "auto",
           "on: a progress line on stderr (rewritten every second on a terminal, a new line every "

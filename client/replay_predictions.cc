@@ -34,6 +34,7 @@ std::vector<std::string> CsvColumns() {
     columns.push_back(absl::StrCat("y", k));
   }
   for (int s = 0; s < kSlots; ++s) columns.push_back(absl::StrCat("neighbour", s));
+  columns.push_back("slot_mask");
   return columns;
 }
 
@@ -73,6 +74,7 @@ absl::StatusOr<PredictionRow> RowOf(const v1::FrameResult& result, const v1::Veh
     row.future[2 * k + 1] = p.future().points(k).y();
   }
   for (int s = 0; s < kSlots; ++s) row.neighbours[s] = p.neighbour_ids(s);
+  row.slot_mask = p.slot_mask();
   return row;
 }
 
@@ -82,16 +84,17 @@ std::string CsvLine(const PredictionRow& row) {
                    CsvField(row.version), ",", row.fallback ? "true" : "false");
   for (double v : row.future) absl::StrAppend(&line, ",", Shortest(v));
   for (int64_t id : row.neighbours) absl::StrAppend(&line, ",", id);
+  absl::StrAppend(&line, ",", row.slot_mask);
   return line + "\n";
 }
 
 std::string JsonLine(const PredictionRow& row) {
   nlohmann::ordered_json future = nlohmann::ordered_json::array();
   for (int k = 0; k < kPoints; ++k) future.push_back({row.future[2 * k], row.future[2 * k + 1]});
-  nlohmann::ordered_json j = {{"frame", row.frame},     {"time_us", row.time_us},
-                              {"vehicle", row.vehicle}, {"model", row.model},
-                              {"version", row.version}, {"fallback", row.fallback},
-                              {"future", future},       {"neighbours", row.neighbours}};
+  nlohmann::ordered_json j = {
+      {"frame", row.frame}, {"time_us", row.time_us},       {"vehicle", row.vehicle},
+      {"model", row.model}, {"version", row.version},       {"fallback", row.fallback},
+      {"future", future},   {"neighbours", row.neighbours}, {"slot_mask", row.slot_mask}};
   return j.dump() + "\n";
 }
 
@@ -210,6 +213,9 @@ absl::StatusOr<std::vector<PredictionRow>> ReadCsv(absl::string_view text,
     for (int64_t& id : row.neighbours) {
       if (absl::Status s = integer(&id); !s.ok()) return s;
     }
+    if (!absl::SimpleAtoi(fields[c], &row.slot_mask)) {
+      return ColumnError(path, line, columns[c], fields[c], "an unsigned integer");
+    }
     rows.push_back(std::move(row));
   }
   return rows;
@@ -269,6 +275,10 @@ absl::StatusOr<std::vector<PredictionRow>> ReadJsonLines(absl::string_view text,
       }
       row.neighbours[s] = (*neighbours)[s].get<int64_t>();
     }
+    if (!j.contains("slot_mask") || !j.at("slot_mask").is_number_unsigned()) {
+      return error("\"slot_mask\" is missing or not an unsigned integer");
+    }
+    row.slot_mask = j.at("slot_mask").get<uint32_t>();
     rows.push_back(std::move(row));
   }
   return rows;

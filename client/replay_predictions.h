@@ -7,6 +7,8 @@
 //   x1, y1, …, x10, y10       the future in metres in the replayed road frame, point k at
 //                             t + 0.5·k s
 //   neighbour0 … neighbour8   the neighbours in slot order (neighbour4 is the vehicle, -1 empty)
+//   slot_mask                 the slots the answer read (VehiclePrediction.slot_mask, decimal:
+//                             511 every slot, 16 the vehicle alone)
 // CSV (RFC 4180, a header line) or JSON Lines (one object per line, "future": [[x, y] × 10] and
 // "neighbours": [9 ids] instead of the numbered columns). Numbers are written in the shortest
 // form that reads back to the same double, so a score from the file equals the replay's own.
@@ -42,6 +44,7 @@ struct PredictionRow {
   bool fallback = false;
   std::array<double, 20> future = {};  // x1, y1, …, x10, y10
   std::array<int64_t, 9> neighbours = {};
+  uint32_t slot_mask = 0;
 };
 
 class PredictionsWriter {

@@ -37,7 +37,8 @@ absl::Status InferenceQueue::Submit(InferenceJob job) {
     std::vector<Queued> batch;
     batch.push_back(Queued{std::move(job), absl::Now()});
     thread_local std::vector<float> scenes, futures;
-    RunBatch(batch, scenes, futures);
+    thread_local std::vector<SlotMask> masks;
+    RunBatch(batch, scenes, masks, futures);
     lock.lock();
     --running_;
     return absl::OkStatus();
@@ -110,6 +111,7 @@ void InferenceQueue::Work() {
   std::vector<Queued> batch;
   std::vector<float> scenes;
   std::vector<float> futures;
+  std::vector<SlotMask> masks;
   for (;;) {
     batch.clear();
     {
@@ -117,19 +119,20 @@ void InferenceQueue::Work() {
       if (!TakeBatch(lock, &batch)) return;
       ++running_;
     }
-    RunBatch(batch, scenes, futures);
+    RunBatch(batch, scenes, masks, futures);
     std::lock_guard<std::mutex> lock(mu_);
     --running_;
   }
 }
 
 void InferenceQueue::RunBatch(std::vector<Queued>& batch, std::vector<float>& scenes,
-                              std::vector<float>& futures) {
+                              std::vector<SlotMask>& masks, std::vector<float>& futures) {
   const absl::Time start = absl::Now();
   // Expired and cancelled jobs are answered without work.
   std::vector<Queued*> live;
   live.reserve(batch.size());
   int n = 0;
+  bool masked = false;
   for (Queued& q : batch) {
     JobTiming timing{start - q.enqueued, absl::ZeroDuration(), 0};
     if (q.job.deadline <= start) {
@@ -140,6 +143,7 @@ void InferenceQueue::RunBatch(std::vector<Queued>& batch, std::vector<float>& sc
     } else {
       live.push_back(&q);
       n += q.job.n;
+      masked = masked || q.job.masks != nullptr;
     }
   }
   if (live.empty()) return;
@@ -148,17 +152,25 @@ void InferenceQueue::RunBatch(std::vector<Queued>& batch, std::vector<float>& sc
   if (live.size() == 1) {
     const InferenceJob& job = live.front()->job;
     status = predictor.Predict(absl::MakeConstSpan(job.scenes, job.n * kSceneFloats),
+                               absl::MakeConstSpan(job.masks, job.masks != nullptr ? job.n : 0),
                                absl::MakeSpan(job.futures, job.n * kFutureFloats));
   } else {
     scenes.resize(static_cast<size_t>(n) * kSceneFloats);
     futures.resize(static_cast<size_t>(n) * kFutureFloats);
+    // Masks only when a job has them; a job without takes every slot as present.
+    masks.clear();
     size_t at = 0;
     for (Queued* q : live) {
       std::memcpy(scenes.data() + at * kSceneFloats, q->job.scenes,
                   q->job.n * kSceneFloats * sizeof(float));
+      if (masked && q->job.masks != nullptr) {
+        masks.insert(masks.end(), q->job.masks, q->job.masks + q->job.n);
+      } else if (masked) {
+        masks.insert(masks.end(), q->job.n, kAllSlots);
+      }
       at += q->job.n;
     }
-    status = predictor.Predict(scenes, absl::MakeSpan(futures));
+    status = predictor.Predict(scenes, masks, absl::MakeSpan(futures));
     at = 0;
     for (Queued* q : live) {
       std::memcpy(q->job.futures, futures.data() + at * kFutureFloats,

@@ -20,6 +20,7 @@
 
 #include "absl/status/status.h"
 #include "absl/time/time.h"
+#include "model/core/scene_layout.h"
 #include "server/model_registry.h"
 
 namespace trajpred::server {
@@ -35,6 +36,8 @@ struct InferenceJob {
   std::shared_ptr<const ServedModel> model;  // the weights this job finishes on
   const float* scenes = nullptr;             // n · kSceneFloats, owned by the caller
   float* futures = nullptr;                  // n · kFutureFloats, owned by the caller
+  // n slot masks (model/core/scene_layout.h), owned by the caller; null: every slot present.
+  const SlotMask* masks = nullptr;
   int n = 0;
   absl::Time deadline = absl::InfiniteFuture();
   std::function<bool()> cancelled;  // may be empty
@@ -89,7 +92,7 @@ class InferenceQueue {
   // Takes the next batch off the queue; false when stopping and empty.
   bool TakeBatch(std::unique_lock<std::mutex>& lock, std::vector<Queued>* batch);
   void RunBatch(std::vector<Queued>& batch, std::vector<float>& scenes,
-                std::vector<float>& futures);
+                std::vector<SlotMask>& masks, std::vector<float>& futures);
 
   const Options options_;
   const BatchObserver observer_;

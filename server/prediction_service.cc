@@ -10,6 +10,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "model/core/scene_layout.h"
+#include "model/weights/model_file.h"
 #include "proto/codec/scene_codec.h"
 #include "server/rpc_common.h"
 
@@ -34,6 +35,23 @@ absl::Status PackedInput(bool has_typed, absl::string_view typed_field,
   return api::CheckPackedScenes(packed, packed_field, expected_count);
 }
 
+// Why `model` does not answer a scene with `mask`'s empty slots (FAILED_PRECONDITION naming the
+// first of them), or nothing when it does.
+std::optional<SceneProblem> UnansweredEmptySlots(const ServedModel& model, SlotMask mask,
+                                                 absl::string_view label) {
+  if (mask == kAllSlots || SlotUseOf(model.model) != SlotUse::kCompleteScenes) return std::nullopt;
+  int slot = 0;
+  while (SlotPresent(mask, slot)) ++slot;
+  return SceneProblem{
+      slot + 1, -1,
+      absl::StrCat(label, " slot ", slot + 1, " (", SlotName(slot), ") is empty, and model '",
+                   model.name, "' (", ArchitectureName(model.model.architecture),
+                   ") was trained on complete scenes only (its metadata has no ", kEmptySlotsKey,
+                   "=", kEmptySlotsTrained,
+                   "); send all nine tracks, or ask a model that reads the ego alone or was "
+                   "trained with empty slots")};
+}
+
 absl::Time DeadlineOf(const grpc::CallbackServerContext& ctx) {
   const auto deadline = ctx.deadline();
   if (deadline == std::chrono::system_clock::time_point::max()) return absl::InfiniteFuture();
@@ -45,6 +63,7 @@ struct PredictCall {
   std::shared_ptr<const ServedModel> model;
   EgoOrigin origin;
   bool packed_response = false;
+  SlotMask mask = kAllSlots;
   float scene[kSceneFloats];
   float future[kFutureFloats];
 };
@@ -52,6 +71,7 @@ struct PredictCall {
 struct BatchCall {
   std::shared_ptr<const ServedModel> model;
   std::vector<float> scenes;
+  std::vector<SlotMask> masks;
   std::vector<float> futures;
   std::vector<EgoOrigin> origins;
   std::vector<int> index;  // request index of each scene given to the model
@@ -138,18 +158,25 @@ grpc::ServerUnaryReactor* PredictionService::Predict(grpc::CallbackServerContext
       Finish(*call, ToGrpcStatus(s));
       return call.get();
     }
+    const uint32_t mask = api::PackedSlotMask(request->packed_scene(), 0);
     problem = EncodePackedScene(request->packed_scene().xy().data(), "scene", state->scene,
-                                &state->origin);
+                                &state->origin, mask);
+    state->mask = static_cast<SlotMask>(mask);
   } else {
-    problem = EncodeScene(request->scene(), "scene", state->scene, &state->origin);
+    problem = EncodeScene(request->scene(), "scene", state->scene, &state->origin, &state->mask);
   }
   if (problem) {
     Finish(*call, grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, problem->message));
     return call.get();
   }
+  if (std::optional<SceneProblem> p = UnansweredEmptySlots(*state->model, state->mask, "scene")) {
+    Finish(*call, grpc::Status(grpc::StatusCode::FAILED_PRECONDITION, p->message));
+    return call.get();
+  }
   InferenceJob job;
   job.model = state->model;
   job.scenes = state->scene;
+  job.masks = &state->mask;
   job.futures = state->future;
   job.n = 1;
   job.may_run_inline = true;
@@ -228,6 +255,7 @@ grpc::ServerUnaryReactor* PredictionService::BatchPredict(grpc::CallbackServerCo
   FillModelRef(*state->model, response->mutable_model());
   state->scenes.resize(static_cast<size_t>(n) * kSceneFloats);
   state->origins.reserve(n);
+  state->masks.reserve(n);
   state->index.reserve(n);
   if (state->packed_response) {
     v1::PackedTrajectories* packed = response->mutable_packed_trajectories();
@@ -247,15 +275,25 @@ grpc::ServerUnaryReactor* PredictionService::BatchPredict(grpc::CallbackServerCo
     EgoOrigin origin;
     float* out = state->scenes.data() + state->index.size() * kSceneFloats;
     const std::string label = absl::StrCat("scenes[", i, "]");
-    std::optional<SceneProblem> problem =
-        packed_input
-            ? EncodePackedScene(request->packed_scenes().xy().data() + i * api::kPackedSceneBytes,
-                                label, out, &origin)
-            : EncodeScene(request->scenes(i), label, out, &origin);
+    SlotMask mask = kAllSlots;
+    std::optional<SceneProblem> problem;
+    if (packed_input) {
+      const uint32_t wire_mask = api::PackedSlotMask(request->packed_scenes(), i);
+      problem = EncodePackedScene(request->packed_scenes().xy().data() + i * api::kPackedSceneBytes,
+                                  label, out, &origin, wire_mask);
+      mask = static_cast<SlotMask>(wire_mask);
+    } else {
+      problem = EncodeScene(request->scenes(i), label, out, &origin, &mask);
+    }
+    grpc::StatusCode code = grpc::StatusCode::INVALID_ARGUMENT;
+    if (!problem) {
+      problem = UnansweredEmptySlots(*state->model, mask, label);
+      code = grpc::StatusCode::FAILED_PRECONDITION;
+    }
     if (problem) {
       v1::SceneError* error =
           state->packed_response ? response->add_packed_errors() : result->mutable_error();
-      error->set_code(static_cast<int>(grpc::StatusCode::INVALID_ARGUMENT));
+      error->set_code(static_cast<int>(code));
       error->set_message(problem->message);
       error->set_slot(problem->slot);
       error->set_point(problem->point);
@@ -263,6 +301,7 @@ grpc::ServerUnaryReactor* PredictionService::BatchPredict(grpc::CallbackServerCo
       continue;
     }
     state->origins.push_back(origin);
+    state->masks.push_back(mask);
     state->index.push_back(i);
   }
   const int valid = static_cast<int>(state->index.size());
@@ -317,6 +356,7 @@ grpc::ServerUnaryReactor* PredictionService::BatchPredict(grpc::CallbackServerCo
     InferenceJob job;
     job.model = state->model;
     job.scenes = state->scenes.data() + static_cast<size_t>(first) * kSceneFloats;
+    job.masks = state->masks.data() + first;
     job.futures = state->futures.data() + static_cast<size_t>(first) * kFutureFloats;
     job.n = count;
     job.deadline = deadline;

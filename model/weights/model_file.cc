@@ -30,6 +30,11 @@ bool TrainedWithEmptySlots(const std::map<std::string, std::string>& metadata) {
   return it != metadata.end() && it->second == kEmptySlotsTrained;
 }
 
+SlotUse SlotUseOf(Architecture architecture, const std::map<std::string, std::string>& metadata) {
+  if (!TraitsOf(architecture).encodes_all_slots) return SlotUse::kEgoOnly;
+  return TrainedWithEmptySlots(metadata) ? SlotUse::kEmptySlots : SlotUse::kCompleteScenes;
+}
+
 namespace {
 
 absl::StatusOr<LoadedModel> LoadParsed(SafetensorsContents contents, std::string version) {

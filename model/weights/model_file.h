@@ -38,6 +38,23 @@ inline constexpr char kEmptySlotsTrained[] = "trained";
 // Whether a loaded model's metadata says it was trained with empty slots.
 bool TrainedWithEmptySlots(const std::map<std::string, std::string>& metadata);
 
+// Which scenes a model answers, by the slots it reads (docs/MODEL.md, "Empty slots").
+enum class SlotUse {
+  // It reads the ego's history alone (vanilla_lstm, constant_velocity): its answer is the same
+  // whatever the neighbour slots hold, so it needs none of them.
+  kEgoOnly,
+  // It reads the neighbours and was trained with empty slots: it answers any slot mask.
+  kEmptySlots,
+  // It reads the neighbours and was trained on complete scenes only: it answers those alone.
+  kCompleteScenes,
+};
+
+// The architecture says whether the neighbours are read, the metadata how it was trained.
+SlotUse SlotUseOf(Architecture architecture, const std::map<std::string, std::string>& metadata);
+inline SlotUse SlotUseOf(const LoadedModel& model) {
+  return SlotUseOf(model.architecture, model.metadata);
+}
+
 // Parses and checks a model file's bytes. Errors: InvalidArgument naming the problem. The
 // metadata must hold `architecture`, `units` if present must be "ft", and `empty_slots` if
 // present must be "trained".

@@ -1,5 +1,6 @@
 #include "proto/codec/scene_codec.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -41,11 +42,12 @@ struct XY {
   double y;
 };
 
-// Checks and converts a scene of the right shape whose point (slot, t) is `point(slot, t)`: the
+// Checks and converts a scene of the right shape whose point (slot, t) is `point(slot, t)` for
+// each slot of `present` (which holds the ego), the others written as zero and never read: the
 // one implementation behind both wire forms, so they refuse and round alike.
 template <typename PointFn>
-std::optional<SceneProblem> EncodePoints(PointFn point, absl::string_view label, float* out,
-                                         EgoOrigin* origin) {
+std::optional<SceneProblem> EncodePoints(PointFn point, SlotMask present, absl::string_view label,
+                                         float* out, EgoOrigin* origin) {
   const XY now = point(kEgoSlot, kHistoryPoints - 1);
   // The ego's own current point must be sane before anything is measured from it.
   if (!std::isfinite(now.x) || !std::isfinite(now.y) ||
@@ -66,6 +68,7 @@ std::optional<SceneProblem> EncodePoints(PointFn point, absl::string_view label,
            std::fabs(v - ego) <= kMaxDistanceFromEgoMetres;
   };
   for (int slot = 0; slot < kSlots; ++slot) {
+    if (!SlotPresent(present, slot)) continue;
     for (int t = 0; t < kHistoryPoints; ++t) {
       const XY p = point(slot, t);
       if (ok(p.x, ego.x) && ok(p.y, ego.y)) continue;
@@ -74,6 +77,10 @@ std::optional<SceneProblem> EncodePoints(PointFn point, absl::string_view label,
     }
   }
   for (int slot = 0; slot < kSlots; ++slot) {
+    if (!SlotPresent(present, slot)) {
+      std::fill(out + SceneIndex(slot, 0, 0), out + SceneIndex(slot + 1, 0, 0), 0.0f);
+      continue;
+    }
     for (int t = 0; t < kHistoryPoints; ++t) {
       const XY p = point(slot, t);
       out[SceneIndex(slot, t, 0)] = static_cast<float>((p.x - ego.x) * kFeetPerMetre);
@@ -84,21 +91,50 @@ std::optional<SceneProblem> EncodePoints(PointFn point, absl::string_view label,
   return std::nullopt;
 }
 
-// The wrong track or point count of a typed scene, which the packed form cannot have.
-std::optional<SceneProblem> CheckShape(const trajpred::v1::Scene& scene, absl::string_view label) {
+// The wrong track or point count of a typed scene, which the packed form cannot have. With
+// `present`, a track without points is an empty slot (not the ego's) and *present says which
+// slots hold one; without, every track must have its 16 points.
+std::optional<SceneProblem> CheckShape(const trajpred::v1::Scene& scene, absl::string_view label,
+                                       SlotMask* present) {
   if (scene.tracks_size() != kSlots) {
     return SceneProblem{
         0, -1,
         absl::StrCat(label, " has ", scene.tracks_size(),
                      " tracks, expected 9 (slots 1-9 in the order of docs/MODEL.md)")};
   }
+  SlotMask mask = 0;
   for (int slot = 0; slot < kSlots; ++slot) {
     const int n = scene.tracks(slot).points_size();
+    if (n == 0 && present != nullptr && slot == kEgoSlot) {
+      return SceneProblem{
+          slot + 1, -1,
+          absl::StrCat(label, " ", SlotLabel(slot), " has no points: the ego slot is never empty")};
+    }
+    if (n == 0 && present != nullptr) continue;
     if (n != kHistoryPoints) {
       return SceneProblem{slot + 1, -1,
                           absl::StrCat(label, " ", SlotLabel(slot), " has ", n,
-                                       " points, expected 16 (3 s at 0.2 s, oldest first)")};
+                                       " points, expected 16 (3 s at 0.2 s, oldest first)",
+                                       present != nullptr ? ", or none for an empty slot" : "")};
     }
+    mask |= SlotBit(slot);
+  }
+  if (present != nullptr) *present = mask;
+  return std::nullopt;
+}
+
+// A wire slot mask that Predictor::Predict would refuse, named as EncodeScene names slots.
+std::optional<SceneProblem> CheckWireSlotMask(uint32_t mask, absl::string_view label) {
+  if ((mask & ~static_cast<uint32_t>(kAllSlots)) != 0) {
+    return SceneProblem{0, -1,
+                        absl::StrCat(label, " slot mask 0x", absl::Hex(mask),
+                                     " has bits beyond slot 9 (bit s is 0-based slot s, 0x1ff "
+                                     "every slot)")};
+  }
+  if (!SlotPresent(static_cast<SlotMask>(mask), kEgoSlot)) {
+    return SceneProblem{kEgoSlot + 1, -1,
+                        absl::StrCat(label, " ", SlotLabel(kEgoSlot), " is empty in slot mask 0x",
+                                     absl::Hex(mask), ": the ego slot is never empty")};
   }
   return std::nullopt;
 }
@@ -106,14 +142,17 @@ std::optional<SceneProblem> CheckShape(const trajpred::v1::Scene& scene, absl::s
 }  // namespace
 
 std::optional<SceneProblem> EncodeScene(const trajpred::v1::Scene& scene, absl::string_view label,
-                                        float* out, EgoOrigin* origin) {
-  if (auto bad = CheckShape(scene, label)) return bad;
-  return EncodePoints(
+                                        float* out, EgoOrigin* origin, SlotMask* mask) {
+  SlotMask present = kAllSlots;
+  if (auto bad = CheckShape(scene, label, mask != nullptr ? &present : nullptr)) return bad;
+  std::optional<SceneProblem> problem = EncodePoints(
       [&scene](int slot, int t) {
         const trajpred::v1::Point& p = scene.tracks(slot).points(t);
         return XY{p.x(), p.y()};
       },
-      label, out, origin);
+      present, label, out, origin);
+  if (!problem && mask != nullptr) *mask = present;
+  return problem;
 }
 
 absl::Status CheckPackedScenes(const trajpred::v1::PackedScenes& packed, absl::string_view field,
@@ -132,30 +171,54 @@ absl::Status CheckPackedScenes(const trajpred::v1::PackedScenes& packed, absl::s
         field, ": xy has ", packed.xy().size(), " bytes, but count ", count, " needs ", want, " ([",
         count, ", 9, 16, 2] little-endian float64, ", kPackedSceneBytes, " bytes a scene)"));
   }
+  const uint64_t masks = static_cast<uint64_t>(count) * kPackedSlotMaskBytes;
+  if (!packed.slot_masks().empty() && packed.slot_masks().size() != masks) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ": slot_masks has ", packed.slot_masks().size(), " bytes, but count ",
+                     count, " needs ", masks, " ([", count,
+                     "] little-endian uint32), or none when every slot is present"));
+  }
   return absl::OkStatus();
 }
 
+uint32_t PackedSlotMask(const trajpred::v1::PackedScenes& packed, int i) {
+  if (packed.slot_masks().empty()) return kAllSlots;
+  return static_cast<uint32_t>(
+      LoadInt32(packed.slot_masks().data() + static_cast<size_t>(i) * kPackedSlotMaskBytes));
+}
+
 std::optional<SceneProblem> EncodePackedScene(const char* xy, absl::string_view label, float* out,
-                                              EgoOrigin* origin) {
+                                              EgoOrigin* origin, uint32_t slot_mask) {
+  if (auto bad = CheckWireSlotMask(slot_mask, label)) return bad;
   return EncodePoints(
       [xy](int slot, int t) {
         const char* p = xy + ((slot * kHistoryPoints + t) * 2) * sizeof(double);
         return XY{LoadDouble(p), LoadDouble(p + sizeof(double))};
       },
-      label, out, origin);
+      static_cast<SlotMask>(slot_mask), label, out, origin);
 }
 
-absl::Status AppendPackedScene(const trajpred::v1::Scene& scene, std::string* xy) {
-  if (auto bad = CheckShape(scene, "scene")) return absl::InvalidArgumentError(bad->message);
+absl::Status AppendPackedScene(const trajpred::v1::Scene& scene, std::string* xy,
+                               std::string* slot_masks) {
+  SlotMask present = kAllSlots;
+  if (auto bad = CheckShape(scene, "scene", slot_masks != nullptr ? &present : nullptr)) {
+    return absl::InvalidArgumentError(bad->message);
+  }
   const size_t at = xy->size();
-  xy->resize(at + kPackedSceneBytes);
-  char* p = xy->data() + at;
-  for (const trajpred::v1::Track& track : scene.tracks()) {
-    for (const trajpred::v1::Point& point : track.points()) {
+  xy->resize(at + kPackedSceneBytes, '\0');  // an empty slot's values: zero, never read
+  for (int slot = 0; slot < kSlots; ++slot) {
+    if (!SlotPresent(present, slot)) continue;
+    char* p = xy->data() + at + SceneIndex(slot, 0, 0) * sizeof(double);
+    for (const trajpred::v1::Point& point : scene.tracks(slot).points()) {
       StoreDouble(point.x(), p);
       StoreDouble(point.y(), p + sizeof(double));
       p += 2 * sizeof(double);
     }
+  }
+  if (slot_masks != nullptr) {
+    const size_t m = slot_masks->size();
+    slot_masks->resize(m + kPackedSlotMaskBytes);
+    StoreInt32(present, slot_masks->data() + m);
   }
   return absl::OkStatus();
 }

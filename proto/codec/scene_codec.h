@@ -12,6 +12,7 @@
 #ifndef TRAJPRED_PROTO_CODEC_SCENE_CODEC_H_
 #define TRAJPRED_PROTO_CODEC_SCENE_CODEC_H_
 
+#include <cstdint>
 #include <optional>
 #include <string>
 
@@ -42,26 +43,41 @@ struct SceneProblem {
 };
 
 // Checks `scene` and writes its kSceneFloats model floats to `out`. `label` prefixes messages,
-// e.g. "scene" or "scenes[3]".
+// e.g. "scene" or "scenes[3]". With `mask`, a track without points is an empty slot: *mask gets
+// the slots that hold a track (scene_layout.h), an empty slot's floats are zero (never read),
+// and an ego track without points is a problem naming slot 5. Without `mask` (a caller that
+// serves complete scenes only), every track must have its 16 points.
 std::optional<SceneProblem> EncodeScene(const trajpred::v1::Scene& scene, absl::string_view label,
-                                        float* out, EgoOrigin* origin);
+                                        float* out, EgoOrigin* origin, SlotMask* mask = nullptr);
 
-// Bytes of one scene and one future in the packed form: float64 x, y of every point.
+// Bytes of one scene, one future and one slot mask in the packed form: float64 x, y of every
+// point; a little-endian uint32 mask.
 inline constexpr size_t kPackedSceneBytes = kSceneFloats * sizeof(double);
 inline constexpr size_t kPackedFutureBytes = kFutureFloats * sizeof(double);
+inline constexpr size_t kPackedSlotMaskBytes = sizeof(uint32_t);
 
-// Checks that `packed` holds `count` whole scenes; `field` names it in the message, e.g.
-// "packed_scenes". When `expected_count` is set, count must equal it. INVALID_ARGUMENT if not.
+// Checks that `packed` holds `count` whole scenes, and `count` slot masks or none; `field` names
+// it in the message, e.g. "packed_scenes". When `expected_count` is set, count must equal it.
+// INVALID_ARGUMENT if not.
 absl::Status CheckPackedScenes(const trajpred::v1::PackedScenes& packed, absl::string_view field,
                                std::optional<int> expected_count);
 
-// EncodeScene for the kPackedSceneBytes at `xy` (one scene of a checked PackedScenes).
+// Scene `i`'s slot mask in a checked `packed`, as sent (kAllSlots when it has no slot_masks).
+uint32_t PackedSlotMask(const trajpred::v1::PackedScenes& packed, int i);
+
+// EncodeScene for the kPackedSceneBytes at `xy` (one scene of a checked PackedScenes) whose
+// slots are `slot_mask` (PackedSlotMask): a clear bit's slot is not read and its floats are zero.
+// A mask without the ego's bit is a problem naming slot 5, bits beyond slot 9 one naming no
+// slot; a mask that passes is a valid SlotMask.
 std::optional<SceneProblem> EncodePackedScene(const char* xy, absl::string_view label, float* out,
-                                              EgoOrigin* origin);
+                                              EgoOrigin* origin, uint32_t slot_mask = kAllSlots);
 
 // Appends `scene` to `xy` in the packed form. INVALID_ARGUMENT, naming the slot, when its shape
-// is not 9 tracks of 16 points (the packed form has no way to say it).
-absl::Status AppendPackedScene(const trajpred::v1::Scene& scene, std::string* xy);
+// is not 9 tracks of 16 points (the packed form has no way to say it). With `slot_masks`, a
+// track without points is an empty slot as for EncodeScene: its values are written as zero and
+// the scene's mask is appended to `slot_masks` (PackedScenes.slot_masks).
+absl::Status AppendPackedScene(const trajpred::v1::Scene& scene, std::string* xy,
+                               std::string* slot_masks = nullptr);
 
 // Writes the kFutureFloats model floats of `future` into `out` in the caller's frame, metres.
 void DecodeFuture(const float* future, const EgoOrigin& origin, trajpred::v1::Trajectory* out);

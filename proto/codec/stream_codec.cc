@@ -64,7 +64,8 @@ absl::Status UnpackPredictions(v1::FrameResult* result) {
           {{"vehicle_ids", packed.vehicle_ids().size(), sizeof(int32_t)},
            {"futures", packed.futures().size(), kPackedFutureBytes},
            {"neighbour_ids", packed.neighbour_ids().size(), kSlots * sizeof(int32_t)},
-           {"fallback", packed.fallback().size(), 1}});
+           {"fallback", packed.fallback().size(), 1},
+           {"slot_masks", packed.slot_masks().size(), sizeof(uint32_t)}});
       !s.ok()) {
     return s;
   }
@@ -75,6 +76,8 @@ absl::Status UnpackPredictions(v1::FrameResult* result) {
     UnpackFuture(packed.futures().data() + r * kPackedFutureBytes, p->mutable_future());
     AddNeighbourRow(packed.neighbour_ids(), r, p->mutable_neighbour_ids());
     p->set_fallback(packed.fallback()[r] != 0);
+    p->set_slot_mask(
+        static_cast<uint32_t>(LoadInt32(packed.slot_masks().data() + r * sizeof(uint32_t))));
     *p->mutable_model() = p->fallback() ? packed.fallback_model() : result->model();
   }
   result->clear_packed_predictions();
@@ -150,7 +153,7 @@ void AppendPackedVehicle(const PackedVehicle& vehicle, v1::PackedVehicles* packe
 }
 
 void AppendPackedPrediction(int32_t vehicle_id, const float* future, const EgoOrigin& origin,
-                            const int32_t* neighbour_ids, bool fallback,
+                            const int32_t* neighbour_ids, bool fallback, SlotMask slot_mask,
                             trajpred::v1::PackedPredictions* packed) {
   std::string* futures = packed->mutable_futures();
   const size_t j = futures->size();
@@ -159,6 +162,8 @@ void AppendPackedPrediction(int32_t vehicle_id, const float* future, const EgoOr
   AppendInt32s(&vehicle_id, 1, packed->mutable_vehicle_ids());
   AppendInt32s(neighbour_ids, kSlots, packed->mutable_neighbour_ids());
   packed->mutable_fallback()->push_back(fallback ? 1 : 0);
+  const int32_t mask = slot_mask;
+  AppendInt32s(&mask, 1, packed->mutable_slot_masks());
   packed->set_count(packed->count() + 1);
 }
 
@@ -214,14 +219,15 @@ void AddFrameAnswers(const FrameAnswers& answers, ResultForm form, v1::FrameResu
     packed->mutable_futures()->reserve(vehicles.size() * kPackedFutureBytes);
     packed->mutable_neighbour_ids()->reserve(vehicles.size() * kSlots * sizeof(int32_t));
     packed->mutable_fallback()->reserve(vehicles.size());
+    packed->mutable_slot_masks()->reserve(vehicles.size() * sizeof(uint32_t));
   }
   std::optional<PackedIncompleteWriter> packed_incomplete;
   if (form.packed_incomplete) packed_incomplete.emplace(result->mutable_packed_incomplete());
   for (size_t i = 0; i < vehicles.size(); ++i) {
     const server::StreamVehicleScene& v = vehicles[i];
-    if (!v.complete && packed_incomplete) {
+    if (!v.model_scene && packed_incomplete) {
       packed_incomplete->Append(v.vehicle_id, v.neighbour_ids.data(), v.reason);
-    } else if (!v.complete) {
+    } else if (!v.model_scene) {
       v1::IncompleteVehicle* inc = result->add_incomplete();
       inc->set_vehicle_id(v.vehicle_id);
       inc->set_reason(v.reason);
@@ -240,10 +246,13 @@ void AddFrameAnswers(const FrameAnswers& answers, ResultForm form, v1::FrameResu
       continue;
     }
     const EgoOrigin origin{v.origin_x, v.origin_y};
+    const bool fallback = !v.model_scene;
+    // A fallback reads the ego alone.
+    const SlotMask slot_mask = fallback ? SlotBit(kEgoSlot) : v.slot_mask;
     if (packed) {
-      AppendPackedPrediction(v.vehicle_id, future, origin, v.neighbour_ids.data(), !v.complete,
-                             packed);
-      if (!v.complete && !packed->has_fallback_model()) *packed->mutable_fallback_model() = *model;
+      AppendPackedPrediction(v.vehicle_id, future, origin, v.neighbour_ids.data(), fallback,
+                             slot_mask, packed);
+      if (fallback && !packed->has_fallback_model()) *packed->mutable_fallback_model() = *model;
       continue;
     }
     v1::VehiclePrediction* p = result->add_predictions();
@@ -251,7 +260,8 @@ void AddFrameAnswers(const FrameAnswers& answers, ResultForm form, v1::FrameResu
     DecodeFuture(future, origin, p->mutable_future());
     for (int32_t id : v.neighbour_ids) p->add_neighbour_ids(id);
     *p->mutable_model() = *model;
-    p->set_fallback(!v.complete);
+    p->set_fallback(fallback);
+    p->set_slot_mask(slot_mask);
   }
 }
 

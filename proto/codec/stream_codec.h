@@ -36,10 +36,10 @@ struct ResultForm {
   bool packed_incomplete = false;
 };
 
-// What a frame's prediction gave: its batch; the model's futures of the batch's complete
-// vehicles (kFutureFloats each, in scene_of order) and the ModelRef that answered them; and,
-// when a fallback answered, its futures of the incomplete vehicles with an ego history (in
-// ego_scene_of order) and its ModelRef. All must outlive the call they are passed to.
+// What a frame's prediction gave: its batch; the model's futures of the batch's model scenes
+// (kFutureFloats each, in scene_of order) and the ModelRef that answered them; and, when a
+// fallback answered, its futures of the other vehicles with an ego history (in ego_scene_of
+// order) and its ModelRef. All must outlive the call they are passed to.
 struct FrameAnswers {
   const server::StreamBatch* batch = nullptr;
   absl::Span<const float> futures;
@@ -49,9 +49,10 @@ struct FrameAnswers {
 };
 
 // Adds every vehicle of `answers.batch` to `result`, in the batch's (id) order and in `form`: a
-// prediction (in the caller's frame, metres) for each complete vehicle and each incomplete one
-// the fallback answered (marked fallback), and an incomplete entry with its reason for each
-// incomplete one. The rest of `result` (ids, skipped frames, model) is the caller's.
+// prediction (in the caller's frame, metres, with its model scene's slot mask) for each vehicle
+// with a model scene and each other one the fallback answered (marked fallback, slot mask the
+// ego alone), and an incomplete entry with its reason for each vehicle without a model scene.
+// The rest of `result` (ids, skipped frames, model) is the caller's.
 void AddFrameAnswers(const FrameAnswers& answers, ResultForm form,
                      trajpred::v1::FrameResult* result);
 
@@ -87,9 +88,10 @@ PackedVehicle PackedVehicleAt(const trajpred::v1::PackedVehicles& packed, int i)
 void AppendPackedVehicle(const PackedVehicle& vehicle, trajpred::v1::PackedVehicles* packed);
 
 // Appends one prediction to `packed` (the model's future decoded as DecodePackedFuture does, the
-// kSlots neighbour ids, the fallback flag), counting it: AddFrameAnswers's packed row.
+// kSlots neighbour ids, the fallback flag, the slot mask), counting it: AddFrameAnswers's
+// packed row.
 void AppendPackedPrediction(int32_t vehicle_id, const float* future, const EgoOrigin& origin,
-                            const int32_t* neighbour_ids, bool fallback,
+                            const int32_t* neighbour_ids, bool fallback, SlotMask slot_mask,
                             trajpred::v1::PackedPredictions* packed);
 
 // Fills a PackedIncomplete row by row, storing each distinct reason text once. Not thread-safe;

@@ -46,7 +46,7 @@ void FramePipeline::Predict(StreamFrame frame) {
 // On a StreamWorkers thread: the neighbour search and the scenes, then the jobs.
 void FramePipeline::Build(const std::shared_ptr<Call>& call) {
   try {
-    call->batch = BuildStreamBatch(call->frame.snapshot);
+    call->batch = BuildStreamBatch(call->frame.snapshot, SlotUseOf(call->frame.model->model));
   } catch (const std::exception& e) {
     call->error = absl::InternalError(absl::StrCat("the server failed on this frame: ", e.what()));
     Finish(call);
@@ -69,23 +69,24 @@ void FramePipeline::Build(const std::shared_ptr<Call>& call) {
       const int size =
           static_cast<int>(std::min<size_t>(chunk_scenes_, call->batch.scene_of.size() - first));
       Submit(call, /*is_fallback=*/false, call->batch.scenes.data() + first * kSceneFloats,
-             call->futures.data() + first * kFutureFloats, size);
+             call->batch.masks.data() + first, call->futures.data() + first * kFutureFloats, size);
     });
   }
   // The fallback's job (one per frame, ego-only scenes) goes to the queue without a slot.
   if (has_fallback) {
     const int m = static_cast<int>(call->batch.ego_scene_of.size());
     call->fallback_futures.resize(static_cast<size_t>(m) * kFutureFloats);
-    Submit(call, /*is_fallback=*/true, call->batch.ego_scenes.data(), call->fallback_futures.data(),
-           m);
+    Submit(call, /*is_fallback=*/true, call->batch.ego_scenes.data(), /*masks=*/nullptr,
+           call->fallback_futures.data(), m);
   }
 }
 
 void FramePipeline::Submit(const std::shared_ptr<Call>& call, bool is_fallback, const float* scenes,
-                           float* futures, int n) {
+                           const SlotMask* masks, float* futures, int n) {
   InferenceJob job;
   job.model = is_fallback ? call->frame.fallback : call->frame.model;
   job.scenes = scenes;
+  job.masks = masks;
   job.futures = futures;
   job.n = n;
   job.cancelled = call->frame.cancelled;

@@ -1,12 +1,13 @@
 // A streamed frame's way from the tracks' snapshot to its FrameResult, off the gRPC threads.
 //
 // A StreamWorkers thread builds the frame's batch (BuildStreamBatch: the neighbour search and
-// the scenes); its scenes go to the InferenceQueue in jobs of `chunk_scenes`, each through the
-// ChunkGate, and the ego-only scenes of its incomplete vehicles in one job to the fallback
-// model. When the last job is done, the answers become the result (AddFrameAnswers, in the
-// stream's form), the frame is counted in the Metrics as predicted or refused, and the result
-// goes to the frame's `done`. A failed model job makes the frame a refused one; a failed
-// fallback job only leaves the incomplete vehicles unanswered. Thread-safe.
+// the scenes with the slots the frame's model reads, by its SlotUse); its scenes and slot masks
+// go to the InferenceQueue in jobs of `chunk_scenes`, each through the ChunkGate, and the
+// ego-only scenes of the vehicles the model does not answer in one job to the fallback model. When
+// the last job is done, the answers become the result (AddFrameAnswers, in the stream's form), the
+// frame is counted in the Metrics as predicted or refused, and the result goes to the frame's
+// `done`. A failed model job makes the frame a refused one; a failed fallback job only leaves the
+// incomplete vehicles unanswered. Thread-safe.
 #ifndef TRAJPRED_SERVER_STREAM_FRAME_PIPELINE_H_
 #define TRAJPRED_SERVER_STREAM_FRAME_PIPELINE_H_
 
@@ -65,7 +66,7 @@ class FramePipeline {
   struct Call;
   void Build(const std::shared_ptr<Call>& call);
   void Submit(const std::shared_ptr<Call>& call, bool is_fallback, const float* scenes,
-              float* futures, int n);
+              const SlotMask* masks, float* futures, int n);
   void JobDone(const std::shared_ptr<Call>& call, bool is_fallback, const absl::Status& s);
   void Finish(const std::shared_ptr<Call>& call);
 

@@ -175,7 +175,7 @@ StreamSnapshot StreamTracks::Snapshot() const {
   return snap;
 }
 
-StreamBatch BuildStreamBatch(const StreamSnapshot& snap) {
+StreamBatch BuildStreamBatch(const StreamSnapshot& snap, SlotUse use) {
   StreamBatch batch;
   batch.frame_id = snap.frame_id;
   batch.time_us = snap.time_us;
@@ -184,12 +184,18 @@ StreamBatch BuildStreamBatch(const StreamSnapshot& snap) {
   const std::vector<std::string>& problems = snap.problems;
   const int n = static_cast<int>(frame.size());
   constexpr double kFeetPerMetre = 1.0 / kMetresPerFoot;
+  auto history = [&](int vehicle) {
+    return histories.data() + static_cast<size_t>(vehicle) * kHistoryPoints * kCoords;
+  };
   auto write = [&](int slot, int vehicle, const VehicleState& ego, float* scene) {
-    const double* h = histories.data() + static_cast<size_t>(vehicle) * kHistoryPoints * kCoords;
+    const double* h = history(vehicle);
     for (int k = 0; k < kHistoryPoints; ++k) {
       scene[SceneIndex(slot, k, 0)] = static_cast<float>((h[2 * k] - ego.x) * kFeetPerMetre);
       scene[SceneIndex(slot, k, 1)] = static_cast<float>((h[2 * k + 1] - ego.y) * kFeetPerMetre);
     }
+  };
+  auto slot_problem = [](int s, int32_t id, absl::string_view p) {
+    return absl::StrCat("slot ", s + 1, " (", SlotName(s), ") vehicle ", id, ": ", p);
   };
   const FrameNeighbours search(frame);
   batch.vehicles.reserve(n);
@@ -202,36 +208,51 @@ StreamBatch BuildStreamBatch(const StreamSnapshot& snap) {
     v.origin_x = ego.x;
     v.origin_y = ego.y;
     v.ego_history = problems[i].empty();
-    std::vector<std::string> empty;
-    for (int s = 0; s < kSlots; ++s) {
-      if (nb.index[s] == kNoVehicle) empty.push_back(absl::StrCat(s + 1, " (", SlotName(s), ")"));
-    }
-    if (!empty.empty()) {
-      v.reason = absl::StrCat(empty.size() == 1 ? "slot " : "slots ", absl::StrJoin(empty, ", "),
-                              empty.size() == 1 ? " is" : " are", " empty");
+    if (use == SlotUse::kCompleteScenes) {
+      std::vector<std::string> empty;
+      for (int s = 0; s < kSlots; ++s) {
+        if (nb.index[s] == kNoVehicle) empty.push_back(absl::StrCat(s + 1, " (", SlotName(s), ")"));
+      }
+      if (!empty.empty()) {
+        v.reason = absl::StrCat(empty.size() == 1 ? "slot " : "slots ", absl::StrJoin(empty, ", "),
+                                empty.size() == 1 ? " is" : " are", " empty");
+      } else {
+        for (int s = 0; s < kSlots && v.reason.empty(); ++s) {
+          if (const std::string& p = problems[nb.index[s]]; !p.empty()) {
+            v.reason = slot_problem(s, nb.ids[s], p);
+          }
+        }
+        for (int s = 0; s < kSlots && v.reason.empty(); ++s) {
+          if (std::string p = FarPoint(history(nb.index[s]), ego, "the ego's position now");
+              !p.empty()) {
+            v.reason = slot_problem(s, nb.ids[s], p);
+          }
+        }
+      }
+      if (v.reason.empty()) v.slot_mask = kAllSlots;
+    } else if (!v.ego_history) {
+      v.reason = slot_problem(kEgoSlot, ego.id, problems[i]);
+    } else if (use == SlotUse::kEgoOnly) {
+      v.slot_mask = SlotBit(kEgoSlot);
     } else {
-      for (int s = 0; s < kSlots && v.reason.empty(); ++s) {
-        const std::string& p = problems[nb.index[s]];
-        if (!p.empty()) {
-          v.reason =
-              absl::StrCat("slot ", s + 1, " (", SlotName(s), ") vehicle ", nb.ids[s], ": ", p);
-        }
-      }
-      for (int s = 0; s < kSlots && v.reason.empty(); ++s) {
-        const double* h =
-            histories.data() + static_cast<size_t>(nb.index[s]) * kHistoryPoints * kCoords;
-        if (std::string p = FarPoint(h, ego, "the ego's position now"); !p.empty()) {
-          v.reason =
-              absl::StrCat("slot ", s + 1, " (", SlotName(s), ") vehicle ", nb.ids[s], ": ", p);
-        }
+      // A neighbour is present when its history is usable; the ego's was checked above.
+      v.slot_mask = SlotBit(kEgoSlot);
+      for (int s = 0; s < kSlots; ++s) {
+        const int k = nb.index[s];
+        if (s == kEgoSlot || k == kNoVehicle || !problems[k].empty()) continue;
+        if (FarPoint(history(k), ego, "the ego's position now").empty()) v.slot_mask |= SlotBit(s);
       }
     }
-    v.complete = v.reason.empty();
+    v.model_scene = v.reason.empty();
     const int at = static_cast<int>(batch.vehicles.size());
-    if (v.complete) {
+    if (v.model_scene) {
+      // Empty slots stay zero: their values are never read, and zeros keep the batch defined.
       const size_t base = batch.scenes.size();
-      batch.scenes.resize(base + kSceneFloats);
-      for (int s = 0; s < kSlots; ++s) write(s, nb.index[s], ego, batch.scenes.data() + base);
+      batch.scenes.resize(base + kSceneFloats, 0.0f);
+      for (int s = 0; s < kSlots; ++s) {
+        if (SlotPresent(v.slot_mask, s)) write(s, nb.index[s], ego, batch.scenes.data() + base);
+      }
+      batch.masks.push_back(v.slot_mask);
       batch.scene_of.push_back(at);
     } else if (v.ego_history) {
       const size_t base = batch.ego_scenes.size();

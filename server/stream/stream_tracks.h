@@ -14,9 +14,14 @@
 // `jitter` before the first sample takes the first sample), O(n) in the frame's vehicles, and
 // copies it out so that the tracks can take more frames meanwhile. BuildStreamBatch then finds
 // each vehicle's eight neighbours (geometric mode, the dataset builder's slots, O(n log n) for
-// the frame) and, when all nine vehicles have a gap-free 3 s history with every point within
-// kStreamMaxDistanceFromEgoMetres of the ego now, writes the ego-centred scene in feet, as a
-// dataset piece holds it.
+// the frame) and writes the ego-centred scene in feet, as a dataset piece holds it, with the
+// slots the model reads (SlotUse, model/weights/model_file.h):
+//   kEgoOnly          every vehicle with its own gap-free 3 s history; the ego slot alone.
+//   kEmptySlots       the same vehicles; each neighbour slot holds its vehicle when that one
+//                     has a gap-free 3 s history with every point within
+//                     kStreamMaxDistanceFromEgoMetres of the ego now, and is empty otherwise.
+//   kCompleteScenes   the vehicles whose nine slots all hold such a vehicle.
+// Every other vehicle is listed with the reason.
 #ifndef TRAJPRED_SERVER_STREAM_STREAM_TRACKS_H_
 #define TRAJPRED_SERVER_STREAM_STREAM_TRACKS_H_
 
@@ -30,6 +35,7 @@
 #include "absl/status/status.h"
 #include "model/core/scene_layout.h"
 #include "model/scene/neighbours.h"
+#include "model/weights/model_file.h"
 
 namespace trajpred::server {
 
@@ -67,10 +73,12 @@ struct StreamTracksOptions {
 // One vehicle of the newest frame, ready for the model or not.
 struct StreamVehicleScene {
   int32_t vehicle_id = 0;
-  std::array<int32_t, kSlots> neighbour_ids;  // kNoVehicle (-1) where a slot is empty
-  bool complete = false;                      // all nine found with full histories: `scene` is set
-  bool ego_history = false;  // the ego alone has its full history: `ego_scene` is set
-  std::string reason;        // why not complete
+  std::array<int32_t, kSlots> neighbour_ids;  // kNoVehicle (-1) where the search found none
+  bool model_scene = false;                   // the model answers it: its scene is in `scenes`
+  // The slots its model scene holds (0 when it has none); an empty slot's values are zero.
+  SlotMask slot_mask = 0;
+  bool ego_history = false;  // it has its own full history
+  std::string reason;        // why the model does not answer it
   double origin_x = 0;       // the ego now, metres
   double origin_y = 0;
 };
@@ -79,10 +87,12 @@ struct StreamBatch {
   int64_t frame_id = 0;
   int64_t time_us = 0;
   std::vector<StreamVehicleScene> vehicles;  // sorted by id
-  // Scenes (kSceneFloats each, ego-centred feet) of the complete vehicles, in `vehicles` order.
+  // Scenes (kSceneFloats each, ego-centred feet) of the vehicles the model answers, in
+  // `vehicles` order, and their slot masks.
   std::vector<float> scenes;
+  std::vector<SlotMask> masks;
   std::vector<int> scene_of;  // index into `vehicles` of each scene
-  // The ego-only scenes of incomplete vehicles with a full ego history (other slots zero), for
+  // The ego-only scenes of the other vehicles with a full ego history (other slots zero), for
   // a fallback model that reads the ego alone.
   std::vector<float> ego_scenes;
   std::vector<int> ego_scene_of;
@@ -98,9 +108,9 @@ struct StreamSnapshot {
   std::vector<std::string> problems;  // per vehicle: why it has no usable history, or ""
 };
 
-// The scenes of every vehicle of the snapshot's frame. Needs no StreamTracks, so it runs on any
-// thread.
-StreamBatch BuildStreamBatch(const StreamSnapshot& snapshot);
+// The scenes of every vehicle of the snapshot's frame for a model of `use`. Needs no
+// StreamTracks, so it runs on any thread.
+StreamBatch BuildStreamBatch(const StreamSnapshot& snapshot, SlotUse use);
 
 // InvalidArgument naming the frame when it has more than `max_vehicles` vehicles: Ingest's check
 // of the count, for readers that check a frame before copying it (stream_codec.h).
@@ -115,8 +125,10 @@ class StreamTracks {
 
   // The last ingested frame and its histories, O(n). Empty before the first frame.
   StreamSnapshot Snapshot() const;
-  // The scenes of every vehicle of the last ingested frame: BuildStreamBatch(Snapshot()).
-  StreamBatch Build() const { return BuildStreamBatch(Snapshot()); }
+  // The scenes of every vehicle of the last ingested frame: BuildStreamBatch(Snapshot(), use).
+  StreamBatch Build(SlotUse use = SlotUse::kCompleteScenes) const {
+    return BuildStreamBatch(Snapshot(), use);
+  }
 
   int tracked() const { return static_cast<int>(tracks_.size()); }
 

@@ -60,10 +60,11 @@ if kind == "csv":
         assert next(reader) == columns, "header"
         for row in reader:
             assert len(row) == len(columns), row
-            [int(v) for v in row[0:3] + row[26:35]]
+            [int(v) for v in row[0:3] + row[26:36]]
             [float(v) for v in row[6:26]]
             assert row[5] in ("true", "false"), row[5]
             assert row[30] == row[2], "neighbour4 is the vehicle"
+            assert int(row[35]) & 16, "the slot mask holds the vehicle"
             rows += 1
             fallback += row[5] == "true"
 else:
@@ -71,10 +72,11 @@ else:
         for line in f:
             o = json.loads(line)
             assert list(o) == ["frame", "time_us", "vehicle", "model", "version", "fallback",
-                               "future", "neighbours"], list(o)
+                               "future", "neighbours", "slot_mask"], list(o)
             assert len(o["future"]) == 10 and all(len(p) == 2 for p in o["future"])
             assert len(o["neighbours"]) == 9 and o["neighbours"][4] == o["vehicle"]
             assert isinstance(o["fallback"], bool)
+            assert o["slot_mask"] & 16, "the slot mask holds the vehicle"
             rows += 1
             fallback += o["fallback"]
 try:

@@ -35,6 +35,7 @@ std::vector<v1::FrameResult> Results() {
       point->set_y(k == 3 ? std::numeric_limits<double>::denorm_min() : -1e300 / (k + 1));
     }
     for (int s = 0; s < 9; ++s) p->add_neighbour_ids(s == 4 ? vehicle : (s % 2 ? -1 : 100 + s));
+    p->set_slot_mask(vehicle == 9 ? 0x010 : 0x155);  // the ego alone; the even slots
   }
   results[1].set_frame_id(13);
   results[1].mutable_error()->set_message("frame 13: bad");
@@ -76,6 +77,7 @@ TEST_P(PredictionsFileTest, EveryPredictionReadsBackExactly) {
       EXPECT_EQ(row.future[2 * k + 1], p.future().points(k).y()) << k;
     }
     for (int s = 0; s < 9; ++s) EXPECT_EQ(row.neighbours[s], p.neighbour_ids(s)) << s;
+    EXPECT_EQ(row.slot_mask, p.slot_mask());
   }
 }
 
@@ -118,8 +120,10 @@ TEST(PredictionsFileFormatTest, TheCsvHasAHeaderAndQuotesWhatNeedsIt) {
   const absl::StatusOr<std::string> text = ReadFileBytes(path);
   ASSERT_TRUE(text.ok()) << text.status();
   EXPECT_THAT(*text, ::testing::StartsWith("frame,time_us,vehicle,model,version,fallback,x1,y1,"));
-  EXPECT_THAT(*text, HasSubstr(",neighbour7,neighbour8\n12,1200000,7,\"cnn, \"\"quoted\"\"\",ab12,"
-                               "false,0.1,-1e+300,"));
+  EXPECT_THAT(
+      *text,
+      HasSubstr(",neighbour7,neighbour8,slot_mask\n12,1200000,7,\"cnn, \"\"quoted\"\"\",ab12,"
+                "false,0.1,-1e+300,"));
   std::filesystem::remove_all(dir);
 }
 

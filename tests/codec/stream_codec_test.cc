@@ -168,7 +168,8 @@ StreamBatch Batch() {
     v.vehicle_id = id;
     for (int s = 0; s < kSlots; ++s) v.neighbour_ids[s] = s == kEgoSlot ? id : id * 100 + s;
     if (!complete) v.neighbour_ids[0] = kNoVehicle;
-    v.complete = complete;
+    v.model_scene = complete;
+    v.slot_mask = complete ? kAllSlots : 0;
     v.ego_history = ego_history;
     v.reason = reason;
     v.origin_x = x;

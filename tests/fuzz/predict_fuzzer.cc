@@ -4,8 +4,10 @@
 // velocity, a cnn_lstm or a vanilla_lstm with PyTorch's initialisation) and decoded back.
 // A refused scene must name a slot and point in range and leave the model input untouched; an
 // accepted one must give the model finite, ego-centred feet within the codec's bounds, and the
-// model finite futures. A request's packed scenes go the same way once their length checks;
-// and every well-shaped typed scene, packed, must be refused or encoded exactly as it was.
+// model finite futures. A typed track without points is an empty slot, whose floats must be
+// zero and whose bit is clear in the mask given to the model. A request's packed scenes go the
+// same way once their length checks, with their slot_masks; and every well-shaped typed scene,
+// packed with its mask, must be refused or encoded exactly as it was.
 #include <cmath>
 #include <cstring>
 #include <memory>
@@ -36,17 +38,25 @@ const Predictor& ModelFor(uint8_t choice) {
 // The packed form of `scene`, when it has one, must give the same verdict and floats.
 void CheckPackedTwin(const v1::Scene& scene, absl::string_view label,
                      const std::optional<api::SceneProblem>& problem,
-                     const std::vector<float>& encoded, const api::EgoOrigin& origin) {
-  std::string xy;
-  if (!api::AppendPackedScene(scene, &xy).ok()) {
+                     const std::vector<float>& encoded, const api::EgoOrigin& origin,
+                     SlotMask mask) {
+  std::string xy, masks;
+  if (!api::AppendPackedScene(scene, &xy, &masks).ok()) {
     FUZZ_CHECK(problem.has_value(), "a scene the codec accepts does not pack");
     return;
   }
   FUZZ_CHECK(xy.size() == api::kPackedSceneBytes, xy.size(), " packed bytes");
+  FUZZ_CHECK(masks.size() == api::kPackedSlotMaskBytes, masks.size(), " mask bytes");
+  v1::PackedScenes one;
+  one.set_count(1);
+  *one.mutable_slot_masks() = masks;
+  const uint32_t packed_mask = api::PackedSlotMask(one, 0);
+  FUZZ_CHECK(problem.has_value() || packed_mask == mask, "packed mask ", packed_mask, " typed ",
+             mask);
   std::vector<float> packed(kSceneFloats, kUntouched);
   api::EgoOrigin packed_origin;
   const std::optional<api::SceneProblem> packed_problem =
-      api::EncodePackedScene(xy.data(), label, packed.data(), &packed_origin);
+      api::EncodePackedScene(xy.data(), label, packed.data(), &packed_origin, packed_mask);
   FUZZ_CHECK(packed_problem.has_value() == problem.has_value(), "the two forms disagree");
   if (problem) {
     FUZZ_CHECK(packed_problem->slot == problem->slot && packed_problem->point == problem->point &&
@@ -59,24 +69,32 @@ void CheckPackedTwin(const v1::Scene& scene, absl::string_view label,
   FUZZ_CHECK(std::memcmp(&packed_origin, &origin, sizeof(origin)) == 0, "another origin");
 }
 
-// The typed `scenes`, or when `packed_xy` is set the `packed_count` packed scenes there.
+// The typed `scenes`, or when `packed` is set its scenes.
 void PredictScenes(const google::protobuf::RepeatedPtrField<v1::Scene>& scenes,
-                   const Predictor& model, const char* packed_xy = nullptr, int packed_count = 0) {
+                   const Predictor& model, const v1::PackedScenes* packed = nullptr) {
+  const char* packed_xy = packed != nullptr ? packed->xy().data() : nullptr;
   std::vector<float> encoded;
+  std::vector<SlotMask> masks;
   std::vector<api::EgoOrigin> origins;
   std::vector<float> one(kSceneFloats);
   // Beyond this the ego's own position is nonsense; the codec refuses it first.
   const double max_ft = api::kMaxDistanceFromEgoMetres / kMetresPerFoot * (1 + 1e-6);
-  const int n = packed_xy != nullptr ? packed_count : scenes.size();
+  const int n = packed != nullptr ? packed->count() : scenes.size();
   for (int i = 0; i < n; ++i) {
     std::fill(one.begin(), one.end(), kUntouched);
     api::EgoOrigin origin;
     const std::string label = absl::StrCat("scenes[", i, "]");
-    const std::optional<api::SceneProblem> problem =
-        packed_xy != nullptr ? api::EncodePackedScene(packed_xy + i * api::kPackedSceneBytes, label,
-                                                      one.data(), &origin)
-                             : api::EncodeScene(scenes[i], label, one.data(), &origin);
-    if (packed_xy == nullptr) CheckPackedTwin(scenes[i], label, problem, one, origin);
+    SlotMask mask = kAllSlots;
+    std::optional<api::SceneProblem> problem;
+    if (packed != nullptr) {
+      const uint32_t wire_mask = api::PackedSlotMask(*packed, i);
+      problem = api::EncodePackedScene(packed_xy + i * api::kPackedSceneBytes, label, one.data(),
+                                       &origin, wire_mask);
+      mask = static_cast<SlotMask>(wire_mask);
+    } else {
+      problem = api::EncodeScene(scenes[i], label, one.data(), &origin, &mask);
+      CheckPackedTwin(scenes[i], label, problem, one, origin, mask);
+    }
     if (problem) {
       FUZZ_CHECK(problem->slot >= 0 && problem->slot <= kSlots, "slot ", problem->slot);
       FUZZ_CHECK(problem->point >= -1 && problem->point < kHistoryPoints, "point ", problem->point);
@@ -84,15 +102,20 @@ void PredictScenes(const google::protobuf::RepeatedPtrField<v1::Scene>& scenes,
       for (float v : one) FUZZ_CHECK(v == kUntouched, "a refused scene wrote the model input");
       continue;
     }
-    for (float v : one) {
+    FUZZ_CHECK(CheckSlotMasks({mask}).ok(), "an accepted scene has mask ", mask);
+    for (size_t j = 0; j < kSceneFloats; ++j) {
+      const float v = one[j];
       FUZZ_CHECK(std::isfinite(v) && std::fabs(v) <= max_ft, "an accepted scene encodes ", v);
+      const int slot = static_cast<int>(j / (kHistoryPoints * kCoords));
+      FUZZ_CHECK(SlotPresent(mask, slot) || v == 0.0f, "empty slot ", slot + 1, " holds ", v);
     }
     FUZZ_CHECK(std::isfinite(origin.x) && std::isfinite(origin.y), "a non-finite origin");
     encoded.insert(encoded.end(), one.begin(), one.end());
+    masks.push_back(mask);
     origins.push_back(origin);
   }
   std::vector<float> futures(origins.size() * kFutureFloats);
-  const absl::Status s = model.Predict(encoded, absl::MakeSpan(futures));
+  const absl::Status s = model.Predict(encoded, masks, absl::MakeSpan(futures));
   FUZZ_CHECK(s.ok(), s.ToString());
   for (size_t k = 0; k < origins.size(); ++k) {
     const float* future = futures.data() + k * kFutureFloats;
@@ -122,7 +145,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     PredictScenes(one, model);
     if (request.has_packed_scene() &&
         api::CheckPackedScenes(request.packed_scene(), "packed_scene", 1).ok()) {
-      PredictScenes(one, model, request.packed_scene().xy().data(), 1);
+      PredictScenes(one, model, &request.packed_scene());
     }
   } else {
     v1::BatchPredictRequest request;
@@ -132,7 +155,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const v1::PackedScenes& packed_scenes = request.packed_scenes();
     if (packed_scenes.count() <= kMaxBatchScenes &&
         api::CheckPackedScenes(packed_scenes, "packed_scenes", std::nullopt).ok()) {
-      PredictScenes(request.scenes(), model, packed_scenes.xy().data(), packed_scenes.count());
+      PredictScenes(request.scenes(), model, &packed_scenes);
     }
   }
   return 0;

@@ -1,14 +1,20 @@
 // A SceneStream call's frames into the stream tracks and the neighbour search. The first byte
 // chooses the StreamTracksOptions (small limits, so that they are reached); the rest is a
 // sequence of StreamRequest messages, each a 2-byte little-endian length and that many bytes.
-// Frames go through the service's steps (DecodeFrame, Ingest, Build). A refused frame
-// must leave the tracks unchanged; a built batch must list the frame's vehicles in id order, and
-// its scenes must be finite ego-centred feet within the neighbourhood's bounds. Each frame is
-// also searched in the columns mode, with made-up Preceding/Following ids.
+// Frames go through the service's steps (DecodeFrame, Ingest, Build for each SlotUse). A
+// refused frame must leave the tracks unchanged; a built batch must list the frame's vehicles in
+// id order, its scenes must be finite ego-centred feet within the neighbourhood's bounds, zero
+// in their empty slots, and their slot masks must hold the ego and only slots the search filled
+// (every slot for a model of complete scenes, the ego alone for one that reads the ego alone);
+// a model that reads the ego alone or was trained with empty slots must answer every vehicle
+// with its own history. The batch's answers, typed and packed (then unpacked), must be the same
+// result. Each frame is also searched in the columns mode, with made-up Preceding/Following ids.
 #include <algorithm>
 #include <cmath>
 
+#include "model/core/predictor.h"
 #include "model/scene/neighbours.h"
+#include "model/weights/model_file.h"
 #include "proto/codec/stream_codec.h"
 #include "server/stream/stream_tracks.h"
 #include "tests/fuzz/fuzz_util.h"
@@ -62,24 +68,72 @@ void CheckNeighbours(absl::Span<const VehicleState> frame, int ego, const Neighb
   }
 }
 
-void CheckBatch(const StreamBatch& batch, const StreamFrameIn& frame) {
+void CheckBatch(const StreamBatch& batch, const StreamFrameIn& frame, SlotUse use) {
   FUZZ_CHECK(batch.frame_id == frame.frame_id && batch.time_us == frame.time_us, "batch label");
   FUZZ_CHECK(batch.vehicles.size() == frame.vehicles.size(), batch.vehicles.size(),
              " vehicles built of ", frame.vehicles.size());
   FUZZ_CHECK(batch.scenes.size() == batch.scene_of.size() * kSceneFloats, "scene count");
+  FUZZ_CHECK(batch.masks.size() == batch.scene_of.size(), "mask count");
+  FUZZ_CHECK(CheckSlotMasks(batch.masks).ok(), "a mask the model refuses");
+  for (size_t k = 0; k < batch.scene_of.size(); ++k) {
+    const server::StreamVehicleScene& v = batch.vehicles[batch.scene_of[k]];
+    const SlotMask mask = batch.masks[k];
+    FUZZ_CHECK(v.model_scene && v.slot_mask == mask, "scene ", k, " is not its vehicle's");
+    FUZZ_CHECK(use != SlotUse::kCompleteScenes || mask == kAllSlots, "an incomplete scene");
+    FUZZ_CHECK(use != SlotUse::kEgoOnly || mask == SlotBit(kEgoSlot), "ego-only mask ", mask);
+    for (int s = 0; s < kSlots; ++s) {
+      FUZZ_CHECK(!SlotPresent(mask, s) || v.neighbour_ids[s] != kNoVehicle, "slot ", s + 1,
+                 " is present without a vehicle");
+      if (SlotPresent(mask, s)) continue;
+      for (int t = 0; t < kHistoryPoints; ++t) {
+        FUZZ_CHECK(batch.scenes[k * kSceneFloats + SceneIndex(s, t, 0)] == 0.0f &&
+                       batch.scenes[k * kSceneFloats + SceneIndex(s, t, 1)] == 0.0f,
+                   "empty slot ", s + 1, " holds values");
+      }
+    }
+  }
+  for (const server::StreamVehicleScene& v : batch.vehicles) {
+    FUZZ_CHECK(use == SlotUse::kCompleteScenes || v.model_scene == v.ego_history, "vehicle ",
+               v.vehicle_id, " has its history but no model scene");
+  }
   FUZZ_CHECK(batch.ego_scenes.size() == batch.ego_scene_of.size() * kSceneFloats,
              "ego scene count");
   for (size_t i = 0; i < batch.vehicles.size(); ++i) {
     FUZZ_CHECK(i == 0 || batch.vehicles[i - 1].vehicle_id < batch.vehicles[i].vehicle_id,
                "vehicles not sorted by id");
-    FUZZ_CHECK(batch.vehicles[i].complete == batch.vehicles[i].reason.empty(),
-               "complete disagrees with the reason");
+    FUZZ_CHECK(batch.vehicles[i].model_scene == batch.vehicles[i].reason.empty(),
+               "model_scene disagrees with the reason");
   }
   const double max_ft = server::kStreamMaxDistanceFromEgoMetres / kMetresPerFoot * (1 + 1e-6);
   for (const std::vector<float>* scenes : {&batch.scenes, &batch.ego_scenes}) {
     for (float v : *scenes) {
       FUZZ_CHECK(std::isfinite(v) && std::fabs(v) <= max_ft, "a stream scene holds ", v);
     }
+  }
+}
+
+// The batch answered (futures made up, half of the rest by a fallback) typed and packed: the
+// packed result, unpacked, must be the typed one.
+void CheckAnswers(const StreamBatch& batch) {
+  std::vector<float> futures(batch.scene_of.size() * kFutureFloats);
+  for (size_t j = 0; j < futures.size(); ++j) futures[j] = 0.25f * static_cast<float>(j % 97);
+  std::vector<float> fallback(batch.ego_scene_of.size() * kFutureFloats, -1.5f);
+  v1::ModelRef model, fallback_model;
+  model.set_name("model");
+  fallback_model.set_name("fallback");
+  api::FrameAnswers answers{&batch, futures, &model, fallback, &fallback_model};
+  v1::FrameResult typed, packed;
+  *typed.mutable_model() = model;
+  *packed.mutable_model() = model;
+  api::AddFrameAnswers(answers, {}, &typed);
+  api::AddFrameAnswers(answers, {true, true}, &packed);
+  const absl::Status s = api::UnpackFrameResult(&packed);
+  FUZZ_CHECK(s.ok(), s.ToString());
+  FUZZ_CHECK(packed.SerializeAsString() == typed.SerializeAsString(),
+             "the packed answers unpack to another result");
+  for (const v1::VehiclePrediction& p : typed.predictions()) {
+    FUZZ_CHECK((p.slot_mask() & SlotBit(kEgoSlot)) != 0, "vehicle ", p.vehicle_id(),
+               "'s slot mask lacks the ego");
   }
 }
 
@@ -93,7 +147,11 @@ void Frame(StreamTracks& tracks, int max_vehicles, const v1::SceneFrame& f) {
     FUZZ_CHECK(tracks.tracked() == tracked, "a refused frame changed the tracks");
     return;
   }
-  CheckBatch(tracks.Build(), in);
+  for (SlotUse use : {SlotUse::kCompleteScenes, SlotUse::kEmptySlots, SlotUse::kEgoOnly}) {
+    const StreamBatch batch = tracks.Build(use);
+    CheckBatch(batch, in, use);
+    CheckAnswers(batch);
+  }
 
   const int n = static_cast<int>(in.vehicles.size());
   std::vector<VehicleState> frame;

@@ -282,6 +282,129 @@ TEST_F(E2eTest, PackedAndTypedFormsGiveTheSameAnswersToTheLastBit) {
   }
 }
 
+// A track without points is an empty slot. A model that reads the ego alone answers as if the
+// neighbours were there, one trained with empty slots answers the masked scene (exactly as the
+// in-process model does, typed and packed), one trained on complete scenes refuses it
+// FAILED_PRECONDITION naming the slot; an empty ego, or a packed mask without it, is
+// INVALID_ARGUMENT naming slot 5 whatever the model.
+TEST_F(E2eTest, EmptySlotsAreAnsweredByTheModelsThatReadThemAndRefusedByTheOthers) {
+  const std::string vanilla_bytes = ModelBytes(Architecture::kVanillaLstm, 13);
+  const std::string trained_bytes = SerializeModel(InitParams(Architecture::kCnnLstm, 14),
+                                                   {{kEmptySlotsKey, kEmptySlotsTrained}});
+  WriteFile(dir_ + "/vanilla.safetensors", vanilla_bytes);
+  WriteFile(dir_ + "/trained.safetensors", trained_bytes);
+  const LoadedModel vanilla = *LoadModelFromBytes(vanilla_bytes);
+  const LoadedModel trained = *LoadModelFromBytes(trained_bytes);
+  ServerProcess server({"--model=cnn=" + dir_ + "/cnn.safetensors,vanilla=" + dir_ +
+                        "/vanilla.safetensors,trained=" + dir_ + "/trained.safetensors"});
+  auto stub = server.Stub();
+  std::mt19937_64 rng(9);
+  const v1::Scene full = client::GenerateScene(rng, 250.0, 1800.0);
+  v1::Scene alone_left = full;  // the ego by the median: no left lane
+  for (int s = 0; s < 3; ++s) alone_left.mutable_tracks(s)->clear_points();
+  v1::Scene no_ego = full;
+  no_ego.mutable_tracks(kEgoSlot)->clear_points();
+
+  auto predict = [&](const char* model, const v1::Scene& scene, v1::PredictResponse* response) {
+    v1::PredictRequest request;
+    request.set_model(model);
+    *request.mutable_scene() = scene;
+    grpc::ClientContext ctx;
+    return stub->Predict(&ctx, request, response);
+  };
+  v1::PredictResponse response;
+  ASSERT_TRUE(predict("vanilla", alone_left, &response).ok());
+  ExpectSameTrajectory(response.trajectory(), Expected(vanilla, full));
+
+  ASSERT_TRUE(predict("trained", alone_left, &response).ok());
+  std::vector<float> in(kSceneFloats), out(kFutureFloats);
+  api::EgoOrigin origin;
+  SlotMask mask = 0;
+  ASSERT_FALSE(api::EncodeScene(alone_left, "scene", in.data(), &origin, &mask).has_value());
+  EXPECT_EQ(mask, 0x1F8);
+  const std::vector<SlotMask> masks = {mask};
+  ASSERT_TRUE(trained.predictor->Predict(in, masks, absl::MakeSpan(out)).ok());
+  v1::Trajectory want;
+  api::DecodeFuture(out.data(), origin, &want);
+  ExpectSameTrajectory(response.trajectory(), want);
+  EXPECT_NE(Bits(response.trajectory()), Bits(Expected(trained, full)));
+
+  grpc::Status s = predict("cnn", alone_left, &response);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_THAT(s.error_message(),
+              HasSubstr("scene slot 1 (left-lane following) is empty, and model 'cnn' (cnn_lstm) "
+                        "was trained on complete scenes only"));
+  for (const char* model : {"cnn", "vanilla", "trained"}) {
+    s = predict(model, no_ego, &response);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << model;
+    EXPECT_THAT(s.error_message(),
+                HasSubstr("scene slot 5 (ego) has no points: the ego slot is never empty"));
+  }
+
+  // A batch names each scene's problem; the packed form with slot_masks answers alike.
+  v1::BatchPredictRequest batch;
+  batch.set_model("cnn");
+  for (const v1::Scene* scene : {&full, &alone_left, &no_ego}) *batch.add_scenes() = *scene;
+  v1::BatchPredictResponse got;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->BatchPredict(&ctx, batch, &got).ok());
+  }
+  ASSERT_EQ(got.results_size(), 3);
+  EXPECT_TRUE(got.results(0).has_trajectory());
+  EXPECT_EQ(got.results(1).error().code(), static_cast<int>(grpc::StatusCode::FAILED_PRECONDITION));
+  EXPECT_EQ(got.results(1).error().slot(), 1);
+  EXPECT_EQ(got.results(2).error().code(), static_cast<int>(grpc::StatusCode::INVALID_ARGUMENT));
+  EXPECT_EQ(got.results(2).error().slot(), 5);
+
+  batch.set_model("trained");
+  batch.mutable_scenes()->RemoveLast();
+  v1::BatchPredictResponse typed;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->BatchPredict(&ctx, batch, &typed).ok());
+  }
+  v1::BatchPredictRequest packed;
+  packed.set_model("trained");
+  packed.mutable_packed_scenes()->set_count(2);
+  for (const v1::Scene* scene : {&full, &alone_left}) {
+    ASSERT_TRUE(api::AppendPackedScene(*scene, packed.mutable_packed_scenes()->mutable_xy(),
+                                       packed.mutable_packed_scenes()->mutable_slot_masks())
+                    .ok());
+  }
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->BatchPredict(&ctx, packed, &got).ok());
+  }
+  ASSERT_EQ(got.results_size(), 2);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(Bits(got.results(i).trajectory()), Bits(typed.results(i).trajectory())) << i;
+  }
+  // The mask without the ego, bits beyond slot 9, and a mask array of the wrong length.
+  std::string* masks_bytes = packed.mutable_packed_scenes()->mutable_slot_masks();
+  (*masks_bytes)[4] = static_cast<char>(0xEF);  // scene 1: 0x1EF, every slot but the ego's
+  (*masks_bytes)[5] = 0x01;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->BatchPredict(&ctx, packed, &got).ok());
+  }
+  EXPECT_EQ(got.results(1).error().slot(), 5);
+  EXPECT_THAT(got.results(1).error().message(),
+              HasSubstr("scenes[1] slot 5 (ego) is empty in slot mask 0x1ef"));
+  (*masks_bytes)[5] = 0x05;  // 0x5EF
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->BatchPredict(&ctx, packed, &got).ok());
+  }
+  EXPECT_THAT(got.results(1).error().message(),
+              HasSubstr("scenes[1] slot mask 0x5ef has bits beyond slot 9"));
+  masks_bytes->resize(5);
+  grpc::ClientContext ctx;
+  s = stub->BatchPredict(&ctx, packed, &got);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), HasSubstr("packed_scenes: slot_masks has 5 bytes, but count 2"));
+}
+
 // The packed twin of every bad input of the typed form: the same code, the same message naming
 // the scene, slot and point; and the packed form's own mistakes named.
 TEST_F(E2eTest, EveryBadPackedInputIsInvalidArgumentNamingTheField) {

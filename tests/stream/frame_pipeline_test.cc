@@ -112,7 +112,7 @@ class FramePipelineTest : public ::testing::Test {
     StreamTracks tracks;
     for (int64_t f = 0; f <= 17; ++f) EXPECT_TRUE(tracks.Ingest(Traffic(f)).ok());
     snapshot_ = tracks.Snapshot();
-    batch_ = BuildStreamBatch(snapshot_);
+    batch_ = BuildStreamBatch(snapshot_, SlotUse::kCompleteScenes);
     absl::StatusOr<LoadedModel> cnn =
         LoadModelFromBytes(testing::ModelBytes(Architecture::kCnnLstm, 7));
     EXPECT_TRUE(cnn.ok()) << cnn.status();

@@ -390,6 +390,99 @@ TEST_F(StreamE2e, FullHistoryPredictsTheMiddleVehicleAndFallbackAnswersTheRest) 
   EXPECT_THAT(s.error_message(), HasSubstr("needs the neighbours"));
 }
 
+// The last result of a stream of `model` (packed answers when `packed`, unpacked here) fed 3 s
+// of `frame_at` at 10 Hz.
+v1::FrameResult LastResult(v1::SceneStream::Stub& stub, const std::string& model, bool packed,
+                           v1::SceneFrame (*frame_at)(int64_t, int64_t)) {
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+  std::unique_ptr<Stream> stream = stub.StreamScene(&ctx);
+  v1::StreamRequest config;
+  config.mutable_config()->set_model(model);
+  config.mutable_config()->set_packed_results(packed);
+  config.mutable_config()->set_packed_incomplete(packed);
+  EXPECT_TRUE(stream->Write(config));
+  v1::FrameResult r;
+  for (int i = 0; i <= 30; ++i) {
+    v1::StreamRequest request;
+    *request.mutable_frame() = frame_at(i, 5'000'000 + i * 100'000);
+    EXPECT_TRUE(stream->Write(request));
+    EXPECT_TRUE(stream->Read(&r));
+    EXPECT_FALSE(r.has_error()) << r.error().message();
+  }
+  stream->WritesDone();
+  EXPECT_TRUE(stream->Finish().ok());
+  EXPECT_TRUE(api::UnpackFrameResult(&r).ok());
+  return r;
+}
+
+// One vehicle alone on the road, at 25 m/s in lane 2.
+v1::SceneFrame Alone(int64_t frame_id, int64_t time_us) {
+  v1::SceneFrame f;
+  f.set_frame_id(frame_id);
+  f.set_time_us(time_us);
+  v1::VehicleObservation* v = f.add_vehicles();
+  v->set_id(7);
+  v->set_lane(2);
+  v->set_x(5.5);
+  v->set_y(25.0 * static_cast<double>(time_us) / 1e6);
+  return f;
+}
+
+// Each model is asked only for the slots it reads: a vehicle alone gets vanilla_lstm's answer
+// and that of a cnn_lstm trained with empty slots, and is incomplete to one trained on complete
+// scenes; in the 3×3 traffic the trained model answers all nine, naming the empty slots. Typed
+// and packed results agree.
+TEST_F(StreamE2e, EveryVehicleWithItsHistoryGetsTheAnswerOfAModelThatNeedsNoMoreSlots) {
+  dir_ = MakeTempDir("stream_slots");
+  const std::string cnn = dir_ + "/cnn.safetensors", vanilla = dir_ + "/vanilla.safetensors",
+                    trained = dir_ + "/trained.safetensors";
+  WriteFile(cnn, ModelBytes(Architecture::kCnnLstm, 7));
+  WriteFile(vanilla, ModelBytes(Architecture::kVanillaLstm, 7));
+  WriteFile(trained, SerializeModel(InitParams(Architecture::kCnnLstm, 7),
+                                    {{kEmptySlotsKey, kEmptySlotsTrained}}));
+  server_ = std::make_unique<ServerProcess>(std::vector<std::string>{
+      "--model", "cnn_lstm=" + cnn + ",vanilla_lstm=" + vanilla + ",trained=" + trained,
+      "--workers", "2"});
+  stub_ = v1::SceneStream::NewStub(server_->Channel());
+  for (const bool packed : {false, true}) {
+    SCOPED_TRACE(packed ? "packed" : "typed");
+    const v1::FrameResult cnn_alone = LastResult(*stub_, "cnn_lstm", packed, Alone);
+    EXPECT_EQ(cnn_alone.predictions_size(), 0);
+    ASSERT_EQ(cnn_alone.incomplete_size(), 1);
+    EXPECT_THAT(cnn_alone.incomplete(0).reason(), HasSubstr("slots 1 (left-lane following)"));
+    for (const char* model : {"vanilla_lstm", "trained"}) {
+      const v1::FrameResult r = LastResult(*stub_, model, packed, Alone);
+      EXPECT_EQ(r.incomplete_size(), 0) << model;
+      ASSERT_EQ(r.predictions_size(), 1) << model;
+      const v1::VehiclePrediction& p = r.predictions(0);
+      EXPECT_EQ(p.vehicle_id(), 7);
+      EXPECT_FALSE(p.fallback());
+      EXPECT_EQ(p.model().name(), model);
+      EXPECT_EQ(p.slot_mask(), 0x010u) << model;
+      EXPECT_THAT(p.neighbour_ids(), ::testing::ElementsAre(-1, -1, -1, -1, 7, -1, -1, -1, -1));
+      ASSERT_EQ(p.future().points_size(), kFuturePoints);
+    }
+    const v1::FrameResult traffic = LastResult(*stub_, "trained", packed, Traffic);
+    EXPECT_EQ(traffic.incomplete_size(), 0);
+    ASSERT_EQ(traffic.predictions_size(), 9);
+    for (const v1::VehiclePrediction& p : traffic.predictions()) {
+      // Every neighbour found has its history, so the empty slots are those the search left.
+      uint32_t found = 0;
+      for (int s = 0; s < kSlots; ++s) found |= p.neighbour_ids(s) != -1 ? 1u << s : 0u;
+      EXPECT_EQ(p.slot_mask(), found) << p.vehicle_id();
+      // The middle of lane 1 lacks slots 1-3 (no left lane), that of lane 3 slots 7-9.
+      if (p.vehicle_id() == 11) EXPECT_EQ(p.slot_mask(), 0x1F8u);
+      if (p.vehicle_id() == 21) EXPECT_EQ(p.slot_mask(), 0x1FFu);
+      if (p.vehicle_id() == 31) EXPECT_EQ(p.slot_mask(), 0x03Fu);
+    }
+    const v1::FrameResult complete = LastResult(*stub_, "cnn_lstm", packed, Traffic);
+    ASSERT_EQ(complete.predictions_size(), 1);
+    EXPECT_EQ(complete.predictions(0).slot_mask(), 0x1FFu);
+    EXPECT_EQ(complete.incomplete_size(), 8);
+  }
+}
+
 TEST_F(StreamE2e, DisconnectingClientsFreeTheirStreamSlots) {
   StartServer({"--stream_max_streams", "2"});
   struct Open {

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "gmock/gmock.h"
@@ -84,22 +85,78 @@ TEST(StreamTracks, TenHertzFeedGivesTheExactGridScene) {
   StreamBatch b = tracks.Build();
   EXPECT_EQ(b.frame_id, 30);
   const StreamVehicleScene& ego = Vehicle(b, 21);
-  EXPECT_TRUE(ego.complete) << ego.reason;
+  EXPECT_TRUE(ego.model_scene) << ego.reason;
   EXPECT_THAT(ego.neighbour_ids, ::testing::ElementsAre(10, 11, 12, 20, 21, 22, 30, 31, 32));
   ExpectTrafficScene(SceneOf(b, 21), 1e-3);
   // The outer vehicles lack a lane on one side.
-  EXPECT_FALSE(Vehicle(b, 11).complete);
+  EXPECT_FALSE(Vehicle(b, 11).model_scene);
   EXPECT_THAT(Vehicle(b, 11).reason, HasSubstr("slots 1 (left-lane following), 2"));
   EXPECT_TRUE(Vehicle(b, 11).ego_history);
   EXPECT_EQ(b.scene_of.size(), 1u);
   EXPECT_EQ(b.ego_scene_of.size(), 8u);
 }
 
+// A model is asked only for the slots it reads: one that reads the ego alone gets every vehicle
+// with the ego slot alone, one trained with empty slots every vehicle with the outer lanes'
+// missing slots empty, one of complete scenes the middle vehicle only.
+TEST(StreamTracks, EachModelIsAskedForTheSlotsItReads) {
+  StreamTracks tracks = Feed(10, 3.0);
+  const StreamBatch ego_only = tracks.Build(SlotUse::kEgoOnly);
+  ASSERT_EQ(ego_only.scene_of.size(), 9u);
+  EXPECT_TRUE(ego_only.ego_scene_of.empty());
+  for (SlotMask m : ego_only.masks) EXPECT_EQ(m, SlotBit(kEgoSlot));
+  const float* alone = SceneOf(ego_only, 21);
+  ASSERT_NE(alone, nullptr);
+  const float* full = SceneOf(tracks.Build(SlotUse::kCompleteScenes), 21);
+  ASSERT_NE(full, nullptr);
+  for (int s = 0; s < kSlots; ++s) {
+    for (int p = 0; p < kHistoryPoints; ++p) {
+      for (int c = 0; c < kCoords; ++c) {
+        EXPECT_EQ(alone[SceneIndex(s, p, c)], s == kEgoSlot ? full[SceneIndex(s, p, c)] : 0.0f);
+      }
+    }
+  }
+
+  const StreamBatch masked = tracks.Build(SlotUse::kEmptySlots);
+  ASSERT_EQ(masked.scene_of.size(), 9u);
+  EXPECT_EQ(Vehicle(masked, 21).slot_mask, kAllSlots);
+  ExpectTrafficScene(SceneOf(masked, 21), 1e-3);
+  // 11 drives in lane 1: slots 1-3, the left lane, are empty.
+  EXPECT_EQ(Vehicle(masked, 11).slot_mask, 0x1F8);
+  EXPECT_TRUE(Vehicle(masked, 11).reason.empty());
+  const float* edge = SceneOf(masked, 11);
+  ASSERT_NE(edge, nullptr);
+  for (int p = 0; p < kHistoryPoints; ++p) EXPECT_EQ(edge[SceneIndex(0, p, 1)], 0.0f) << p;
+}
+
+// A neighbour without its 3 s history is an empty slot to a model trained with empty slots, and
+// a vehicle without its own is listed for every model, naming its own slot.
+TEST(StreamTracks, AShortHistoryIsAnEmptySlotOrAnIncompleteEgo) {
+  StreamTracks tracks;
+  for (int i = 0; i <= 30; ++i) {
+    StreamFrameIn f = Traffic(i, 1'000'000 + i * 100'000);
+    if (i < 20) {  // 22, the ego's leader, appears 1 s before the end
+      std::erase_if(f.vehicles, [](const StreamObservation& v) { return v.id == 22; });
+    }
+    ASSERT_TRUE(tracks.Ingest(f).ok()) << i;
+  }
+  const StreamBatch masked = tracks.Build(SlotUse::kEmptySlots);
+  EXPECT_EQ(Vehicle(masked, 21).slot_mask, kAllSlots & ~SlotBit(5));
+  EXPECT_TRUE(Vehicle(masked, 21).model_scene);
+  EXPECT_FALSE(Vehicle(masked, 22).model_scene);
+  EXPECT_THAT(Vehicle(masked, 22).reason,
+              HasSubstr("slot 5 (ego) vehicle 22: seen for 1 s of the 3 s history"));
+  EXPECT_FALSE(Vehicle(tracks.Build(SlotUse::kEgoOnly), 22).model_scene);
+  const StreamBatch complete = tracks.Build(SlotUse::kCompleteScenes);
+  EXPECT_FALSE(Vehicle(complete, 21).model_scene);
+  EXPECT_THAT(Vehicle(complete, 21).reason, HasSubstr("slot 6 (own-lane preceding) vehicle 22"));
+}
+
 TEST(StreamTracks, OneFrameShortOfThreeSecondsIsIncomplete) {
   StreamTracks tracks = Feed(10, 2.9);
   StreamBatch b = tracks.Build();
   const StreamVehicleScene& ego = Vehicle(b, 21);
-  EXPECT_FALSE(ego.complete);
+  EXPECT_FALSE(ego.model_scene);
   EXPECT_FALSE(ego.ego_history);
   EXPECT_THAT(ego.reason, HasSubstr("seen for 2.9 s of the 3 s history"));
 }
@@ -107,7 +164,7 @@ TEST(StreamTracks, OneFrameShortOfThreeSecondsIsIncomplete) {
 TEST(StreamTracks, FiveHertzFeedGivesTheSameScene) {
   StreamTracks tracks = Feed(5, 3.0);
   StreamBatch b = tracks.Build();
-  EXPECT_TRUE(Vehicle(b, 21).complete) << Vehicle(b, 21).reason;
+  EXPECT_TRUE(Vehicle(b, 21).model_scene) << Vehicle(b, 21).reason;
   ExpectTrafficScene(SceneOf(b, 21), 1e-3);
 }
 
@@ -115,7 +172,7 @@ TEST(StreamTracks, JitteredTimestampsAreInterpolated) {
   // ±8 ms on a 10 Hz feed: linear motion, so interpolation recovers the grid positions.
   StreamTracks tracks = Feed(10, 3.0, [](int i) -> int64_t { return (i % 3 - 1) * 8000; });
   StreamBatch b = tracks.Build();
-  EXPECT_TRUE(Vehicle(b, 21).complete) << Vehicle(b, 21).reason;
+  EXPECT_TRUE(Vehicle(b, 21).model_scene) << Vehicle(b, 21).reason;
   ExpectTrafficScene(SceneOf(b, 21), 1e-3);
 }
 
@@ -183,7 +240,7 @@ TEST(StreamTracks, FramesFarApartBreakTheHistory) {
   ASSERT_TRUE(tracks.Ingest(TrafficAt(1, -kStreamMaxAbsTimeUs)).ok());
   ASSERT_TRUE(tracks.Ingest(TrafficAt(2, kStreamMaxAbsTimeUs)).ok());
   StreamBatch b = tracks.Build();
-  EXPECT_FALSE(Vehicle(b, 21).complete);
+  EXPECT_FALSE(Vehicle(b, 21).model_scene);
   EXPECT_FALSE(Vehicle(b, 21).ego_history);
   EXPECT_THAT(Vehicle(b, 21).reason, HasSubstr("its history has a gap of 2e+12 s"));
 
@@ -208,7 +265,7 @@ TEST(StreamTracks, ANeighbourFarFromTheEgoIsRefusedAsForUnaryScenes) {
   StreamBatch b = tracks.Build();
   const StreamVehicleScene& ego = Vehicle(b, 21);
   EXPECT_EQ(ego.neighbour_ids[5], 22);
-  EXPECT_FALSE(ego.complete);
+  EXPECT_FALSE(ego.model_scene);
   EXPECT_THAT(ego.reason,
               HasSubstr("slot 6 (own-lane preceding) vehicle 22: history point 0 y is"));
   EXPECT_THAT(ego.reason, HasSubstr("m from the ego's position now (at most 1000 m"));
@@ -223,7 +280,7 @@ TEST(StreamTracks, ANeighbourFarFromTheEgoIsRefusedAsForUnaryScenes) {
   }
   const StreamBatch jumped_batch = jump.Build();
   const StreamVehicleScene& jumped = Vehicle(jumped_batch, 21);
-  EXPECT_FALSE(jumped.complete);
+  EXPECT_FALSE(jumped.model_scene);
   EXPECT_FALSE(jumped.ego_history);
   EXPECT_THAT(jumped.reason, HasSubstr("vehicle 21: history point 0 x is"));
   EXPECT_THAT(jumped.reason, HasSubstr("m from its own position now"));
