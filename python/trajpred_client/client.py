@@ -99,6 +99,7 @@ class VehiclePrediction:
     neighbour_ids: Tuple[int, ...]  # slot order, index 4 the vehicle itself, -1 empty
     model: ModelRef
     fallback: bool  # answered by the stream's fallback model
+    slot_mask: int  # the slots the answer read: bit s = neighbour_ids[s] (0x1ff all, 0x010 alone)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -397,14 +398,16 @@ def _packed_predictions(r):
     n = packed.count
     _check_packed(r, "packed_predictions", n, {
         "vehicle_ids": (packed.vehicle_ids, 4), "futures": (packed.futures, 10 * 2 * 8),
-        "neighbour_ids": (packed.neighbour_ids, 9 * 4), "fallback": (packed.fallback, 1)})
+        "neighbour_ids": (packed.neighbour_ids, 9 * 4), "fallback": (packed.fallback, 1),
+        "slot_masks": (packed.slot_masks, 4)})
     ids = np.frombuffer(packed.vehicle_ids, dtype="<i4")
+    masks = np.frombuffer(packed.slot_masks, dtype="<u4")
     futures = np.frombuffer(packed.futures, dtype=_LE_F64).reshape((n,) + FUTURE_SHAPE).copy()
     neighbours = np.frombuffer(packed.neighbour_ids, dtype="<i4").reshape(n, 9)
     main, fallback = _model_ref(r.model), _model_ref(packed.fallback_model)
     return {int(ids[i]): VehiclePrediction(futures[i], tuple(int(v) for v in neighbours[i]),
                                            fallback if packed.fallback[i] else main,
-                                           bool(packed.fallback[i]))
+                                           bool(packed.fallback[i]), int(masks[i]))
             for i in range(n)}
 
 
@@ -431,7 +434,8 @@ def _frame_result(r):
     else:
         predictions = {p.vehicle_id: VehiclePrediction(_points(p.future.points),
                                                        tuple(p.neighbour_ids),
-                                                       _model_ref(p.model), p.fallback)
+                                                       _model_ref(p.model), p.fallback,
+                                                       p.slot_mask)
                        for p in r.predictions}
     return FrameResult(
         frame_id=r.frame_id, time_us=r.time_us,

@@ -175,5 +175,86 @@ TEST(SceneCodecTest, OnlyWellShapedScenesPack) {
   EXPECT_TRUE(xy.empty());
 }
 
+// A track without points is an empty slot: its bit is clear, its floats are zero, and the
+// packed form with its slot mask gives the same floats without reading that slot's values.
+TEST(SceneCodecTest, ATrackWithoutPointsIsAnEmptySlotInBothForms) {
+  v1::Scene scene = Highway();
+  scene.mutable_tracks(0)->clear_points();
+  scene.mutable_tracks(8)->clear_points();
+  std::vector<float> typed(kSceneFloats, 12345.0f);
+  EgoOrigin origin;
+  SlotMask mask = 0;
+  ASSERT_FALSE(EncodeScene(scene, "scene", typed.data(), &origin, &mask).has_value());
+  EXPECT_EQ(mask, 0x0FE);
+  for (int t = 0; t < kHistoryPoints; ++t) {
+    EXPECT_EQ(typed[SceneIndex(0, t, 0)], 0.0f);
+    EXPECT_EQ(typed[SceneIndex(8, t, 1)], 0.0f);
+  }
+  // Without a mask the caller takes complete scenes only, as before.
+  const std::optional<SceneProblem> strict = EncodeScene(scene, "scene", typed.data(), &origin);
+  ASSERT_TRUE(strict.has_value());
+  EXPECT_EQ(strict->slot, 1);
+  EXPECT_THAT(strict->message, HasSubstr("slot 1 (left-lane following) has 0 points"));
+
+  std::string xy, masks;
+  ASSERT_TRUE(AppendPackedScene(scene, &xy, &masks).ok());
+  EXPECT_EQ(masks, std::string("\xfe\0\0\0", 4));
+  v1::PackedScenes packed;
+  packed.set_count(1);
+  packed.set_xy(xy);
+  packed.set_slot_masks(masks);
+  ASSERT_TRUE(CheckPackedScenes(packed, "packed_scenes", 1).ok());
+  EXPECT_EQ(PackedSlotMask(packed, 0), 0x0FEu);
+  // An empty slot's values are not read: NaN there changes nothing.
+  const double nan = std::nan("");
+  std::memcpy(packed.mutable_xy()->data() + SceneIndex(8, 3, 0) * sizeof(double), &nan,
+              sizeof(nan));
+  std::vector<float> from_packed(kSceneFloats, 12345.0f);
+  EgoOrigin packed_origin;
+  ASSERT_FALSE(EncodePackedScene(packed.xy().data(), "scene", from_packed.data(), &packed_origin,
+                                 PackedSlotMask(packed, 0))
+                   .has_value());
+  EXPECT_EQ(std::memcmp(from_packed.data(), typed.data(), kSceneFloats * sizeof(float)), 0);
+  EXPECT_EQ(packed_origin.x, origin.x);
+  EXPECT_EQ(packed_origin.y, origin.y);
+  // Without slot_masks every slot is present.
+  packed.clear_slot_masks();
+  EXPECT_EQ(PackedSlotMask(packed, 0), kAllSlots);
+}
+
+TEST(SceneCodecTest, AnEmptyEgoOrAMaskTheModelRefusesIsNamed) {
+  v1::Scene scene = Highway();
+  scene.mutable_tracks(kEgoSlot)->clear_points();
+  std::vector<float> out(kSceneFloats, 12345.0f);
+  EgoOrigin origin;
+  SlotMask mask = 0;
+  std::optional<SceneProblem> p = EncodeScene(scene, "scenes[2]", out.data(), &origin, &mask);
+  ASSERT_TRUE(p.has_value());
+  EXPECT_EQ(p->slot, 5);
+  EXPECT_EQ(p->point, -1);
+  EXPECT_EQ(p->message, "scenes[2] slot 5 (ego) has no points: the ego slot is never empty");
+  std::string xy, masks;
+  EXPECT_THAT(AppendPackedScene(scene, &xy, &masks).message(), HasSubstr("slot 5 (ego)"));
+
+  const std::string good = Packed(Highway());
+  p = EncodePackedScene(good.data(), "scenes[2]", out.data(), &origin, 0x1EF);
+  ASSERT_TRUE(p.has_value());
+  EXPECT_EQ(p->slot, 5);
+  EXPECT_EQ(p->message,
+            "scenes[2] slot 5 (ego) is empty in slot mask 0x1ef: the ego slot is never empty");
+  p = EncodePackedScene(good.data(), "scenes[2]", out.data(), &origin, 0x3FF);
+  ASSERT_TRUE(p.has_value());
+  EXPECT_EQ(p->slot, 0);
+  EXPECT_THAT(p->message, HasSubstr("scenes[2] slot mask 0x3ff has bits beyond slot 9"));
+  EXPECT_THAT(out, Each(Eq(12345.0f)));
+
+  v1::PackedScenes packed;
+  packed.set_count(2);
+  packed.set_xy(good + good);
+  packed.set_slot_masks(std::string(7, '\0'));
+  EXPECT_THAT(CheckPackedScenes(packed, "packed_scenes", std::nullopt).message(),
+              HasSubstr("packed_scenes: slot_masks has 7 bytes, but count 2 needs 8"));
+}
+
 }  // namespace
 }  // namespace trajpred::api

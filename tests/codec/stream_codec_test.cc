@@ -180,7 +180,11 @@ StreamBatch Batch() {
                 vehicle(7, false, true, "slot 1 (left-lane preceding) is empty", -40.0, 3e5),
                 vehicle(9, false, false, "the ego has 1.2 s of the 3 s history", 0.5, 0.25),
                 vehicle(11, true, true, "", 17.0, -8.0)};
+  // 11 answered with its left lane empty, as a model trained with empty slots answers.
+  for (int s = 0; s < 3; ++s) b.vehicles[3].neighbour_ids[s] = kNoVehicle;
+  b.vehicles[3].slot_mask = 0x1F8;
   b.scene_of = {0, 3};
+  b.masks = {kAllSlots, 0x1F8};
   b.ego_scene_of = {1};
   return b;
 }
@@ -243,6 +247,11 @@ TEST(StreamCodecTest, TypedAnswersListEveryVehicleInIdOrder) {
   EXPECT_EQ(p11.model().name(), "cnn");
   EXPECT_THAT(p5.neighbour_ids(), ElementsAre(500, 501, 502, 503, 5, 505, 506, 507, 508));
   EXPECT_THAT(p7.neighbour_ids(), ElementsAre(-1, 701, 702, 703, 7, 705, 706, 707, 708));
+  EXPECT_THAT(p11.neighbour_ids(), ElementsAre(-1, -1, -1, 1103, 11, 1105, 1106, 1107, 1108));
+  // The slots each answer read: all, the ego alone (a fallback), all but the left lane.
+  EXPECT_EQ(p5.slot_mask(), 0x1FFu);
+  EXPECT_EQ(p7.slot_mask(), 0x010u);
+  EXPECT_EQ(p11.slot_mask(), 0x1F8u);
   // Each future is its own row, decoded from its vehicle's origin.
   v1::Trajectory want;
   DecodeFuture(futures.data(), {1e6, 2.5}, &want);
@@ -284,6 +293,10 @@ TEST(StreamCodecTest, PackedAnswersUnpackToTheTypedResultInEveryForm) {
         EXPECT_EQ(r.packed_predictions().has_fallback_model(), with_fallback);
         EXPECT_EQ(r.packed_predictions().futures().size(),
                   static_cast<size_t>(r.packed_predictions().count()) * kPackedFutureBytes);
+        // Little-endian uint32 rows.
+        EXPECT_EQ(r.packed_predictions().slot_masks(),
+                  with_fallback ? std::string("\xff\1\0\0\x10\0\0\0\xf8\1\0\0", 12)
+                                : std::string("\xff\1\0\0\xf8\1\0\0", 8));
       }
       if (form.packed_incomplete) {
         EXPECT_EQ(r.incomplete_size(), 0);
@@ -326,6 +339,8 @@ TEST(StreamCodecTest, MalformedPackedPredictionsAreNamed) {
        "packed_predictions.neighbour_ids holds 0 bytes; count 3 needs 108"},
       {[](v1::PackedPredictions* p) { p->mutable_fallback()->push_back(0); },
        "packed_predictions.fallback holds 4 bytes; count 3 needs 3"},
+      {[](v1::PackedPredictions* p) { p->mutable_slot_masks()->resize(8); },
+       "packed_predictions.slot_masks holds 8 bytes; count 3 needs 12"},
       {[](v1::PackedPredictions* p) { p->set_count(-2); }, "packed_predictions.count is -2"},
   };
   for (const Damage& damage : damages) {

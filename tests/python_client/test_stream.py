@@ -99,7 +99,9 @@ def test_packed_frames_and_results_carry_the_typed_forms_values(server, ngsim_cs
         for v, p in w.predictions.items():
             np.testing.assert_array_equal(g.predictions[v].future, p.future)
             assert (g.predictions[v].neighbour_ids, g.predictions[v].model,
-                    g.predictions[v].fallback) == (p.neighbour_ids, p.model, p.fallback)
+                    g.predictions[v].fallback, g.predictions[v].slot_mask) == \
+                (p.neighbour_ids, p.model, p.fallback, p.slot_mask)
+            assert p.slot_mask == (0x010 if p.fallback else 0x1ff)
     kinds = {p.fallback for r in got for p in r.predictions.values()}
     assert kinds == {False, True}, "both model and fallback answers compared"
     assert isinstance(got[-1].error, tc.InvalidArgument)
