@@ -43,7 +43,7 @@ ABSL_FLAG(double, sumo_median_y, 0,
 ABSL_FLAG(double, sumo_lane_width, 3.2,
           "with --sumo_fcd: the lane width (m) lanes are numbered by");
 ABSL_FLAG(std::string, fallback_model, "",
-          "answer incomplete neighbourhoods with this model (e.g. constant_velocity)");
+          "answer the vehicles the model does not (e.g. constant_velocity)");
 ABSL_FLAG(std::string, offline_model, "",
           "also run the offline pipeline (every-vehicle pieces of the same frames, all lanes) "
           "through this weights file and print its RMSE next to the stream's");

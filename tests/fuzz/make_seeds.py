@@ -258,6 +258,20 @@ def predict_seeds(pb):
     write("predict", "packed_batch_cnn_lstm",
           b"\x03" + pb.BatchPredictRequest(packed_scenes=packed([tracks, bad_tracks, tracks]),
                                            packed_response=True).SerializeToString())
+    # Empty slots: tracks without points (the left lane; then the ego too), and packed masks
+    # (little-endian uint32, bit s = track s) with the left lane's bits clear, then the ego's.
+    left_empty = scene_message(pb, [[] if s < 3 else t for s, t in enumerate(tracks)])
+    no_ego = scene_message(pb, [[] if s == 4 else t for s, t in enumerate(tracks)])
+    batch = pb.BatchPredictRequest(model="cnn_lstm")
+    for s in (left_empty, scene, no_ego):
+        batch.scenes.add().CopyFrom(s)
+    write("predict", "empty_slots_batch_cnn_lstm", b"\x03" + batch.SerializeToString())
+    write("predict", "empty_slots_vanilla",
+          b"\x04" + pb.PredictRequest(scene=left_empty).SerializeToString())
+    masked = packed([tracks, tracks, tracks])
+    masked.slot_masks = struct.pack("<III", 0x1F8, 0x1FF, 0x1EF)
+    write("predict", "packed_slot_masks_cnn_lstm",
+          b"\x03" + pb.BatchPredictRequest(packed_scenes=masked).SerializeToString())
 
 
 def stream_frames(spb, frames, step_us, lanes=3, per_lane=3, start_us=1_700_000_000_000_000):
@@ -303,6 +317,14 @@ def stream_seeds(spb):
         r.frame.packed_vehicles.id_lane = b"".join(struct.pack("<ii", v.id, v.lane) for v in vs)
         r.frame.packed_vehicles.xy = b"".join(struct.pack("<dd", v.x, v.y) for v in vs)
     write("stream", "packed_ten_hz", b"\x00" + length_prefixed(packed))
+    # A vehicle that joins 1 s before the end: a neighbour with a short history, and an ego
+    # without its own.
+    late = stream_frames(spb, 32, 100_000)
+    for r in late[:22]:
+        kept = [v for v in r.frame.vehicles if v.id != 22]
+        del r.frame.vehicles[:]
+        r.frame.vehicles.extend(kept)
+    write("stream", "late_vehicle", b"\x00" + length_prefixed(late))
 
 
 def scene_json_seeds():

@@ -299,7 +299,7 @@ TEST_F(E2eTest, EmptySlotsAreAnsweredByTheModelsThatReadThemAndRefusedByTheOther
                         "/vanilla.safetensors,trained=" + dir_ + "/trained.safetensors"});
   auto stub = server.Stub();
   std::mt19937_64 rng(9);
-  const v1::Scene full = client::GenerateScene(rng, 250.0, 1800.0);
+  v1::Scene full = client::GenerateScene(rng, 250.0, 1800.0);
   v1::Scene alone_left = full;  // the ego by the median: no left lane
   for (int s = 0; s < 3; ++s) alone_left.mutable_tracks(s)->clear_points();
   v1::Scene no_ego = full;
