@@ -52,7 +52,7 @@ import csv, json, sys
 path, kind = sys.argv[1], sys.argv[2]
 columns = (["frame", "time_us", "vehicle", "model", "version", "fallback"] +
            [c + str(k) for k in range(1, 11) for c in "xy"] +
-           ["neighbour" + str(s) for s in range(9)])
+           ["neighbour" + str(s) for s in range(9)] + ["slot_mask"])
 rows = fallback = 0
 if kind == "csv":
     with open(path, newline="") as f:
@@ -149,8 +149,8 @@ std::vector<Row> ReadCsvRows(const std::string& path) {
   std::vector<std::string> lines = absl::StrSplit(*text, '\n', absl::SkipEmpty());
   for (size_t i = 1; i < lines.size(); ++i) {
     std::vector<std::string> f = absl::StrSplit(lines[i], ',');
-    EXPECT_EQ(f.size(), 35u) << lines[i];
-    if (f.size() != 35u) continue;
+    EXPECT_EQ(f.size(), 36u) << lines[i];
+    if (f.size() != 36u) continue;
     Row row;
     EXPECT_TRUE(absl::SimpleAtoi(f[0], &row.frame) && absl::SimpleAtoi(f[2], &row.vehicle));
     row.fallback = f[5] == "true";
@@ -372,16 +372,18 @@ TEST(ReplayCli, ScoreOfABadPredictionsFileNamesTheLineAndColumn) {
   std::string header = "frame,time_us,vehicle,model,version,fallback";
   for (int k = 1; k <= 10; ++k) header += ",x" + std::to_string(k) + ",y" + std::to_string(k);
   for (int s = 0; s < 9; ++s) header += ",neighbour" + std::to_string(s);
+  header += ",slot_mask";
   std::string good = "8,800000,5,\"m,1\",abc,false";
   for (int c = 0; c < 20; ++c) good += ",1.5";
   for (int s = 0; s < 9; ++s) good += ",5";
+  good += ",511";
   std::string bad_number = good;
   bad_number.replace(bad_number.find(",1.5,"), 5, ",1.5x,");
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"frame,vehicle\n1,2\n", "p line 1: the header is not frame,time_us,vehicle,"},
       {header + "\n" + good + "\n" + bad_number + "\n",
        "p line 3: column x1 '1.5x' is not a finite number"},
-      {header + "\n" + good + "\n8,800000,5,m,abc,maybe\n", "p line 3: 6 fields, expected 35"},
+      {header + "\n" + good + "\n8,800000,5,m,abc,maybe\n", "p line 3: 6 fields, expected 36"},
       {header + "\n" + good + "\n" + good.substr(0, good.find(",false")) + ",no" +
            good.substr(good.find(",false") + 6) + "\n",
        "p line 3: column fallback 'no' is not true or false"},

@@ -472,9 +472,10 @@ TEST_F(StreamE2e, EveryVehicleWithItsHistoryGetsTheAnswerOfAModelThatNeedsNoMore
       for (int s = 0; s < kSlots; ++s) found |= p.neighbour_ids(s) != -1 ? 1u << s : 0u;
       EXPECT_EQ(p.slot_mask(), found) << p.vehicle_id();
       // The middle of lane 1 lacks slots 1-3 (no left lane), that of lane 3 slots 7-9.
-      if (p.vehicle_id() == 11) EXPECT_EQ(p.slot_mask(), 0x1F8u);
-      if (p.vehicle_id() == 21) EXPECT_EQ(p.slot_mask(), 0x1FFu);
-      if (p.vehicle_id() == 31) EXPECT_EQ(p.slot_mask(), 0x03Fu);
+      const uint32_t middle[] = {0x1F8u, 0x1FFu, 0x03Fu};  // vehicles 11, 21, 31
+      if (p.vehicle_id() % 10 == 1) {
+        EXPECT_EQ(p.slot_mask(), middle[p.vehicle_id() / 10 - 1]) << p.vehicle_id();
+      }
     }
     const v1::FrameResult complete = LastResult(*stub_, "cnn_lstm", packed, Traffic);
     ASSERT_EQ(complete.predictions_size(), 1);
