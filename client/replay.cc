@@ -43,14 +43,14 @@ ABSL_FLAG(double, sumo_median_y, 0,
 ABSL_FLAG(double, sumo_lane_width, 3.2,
           "with --sumo_fcd: the lane width (m) lanes are numbered by");
 ABSL_FLAG(std::string, fallback_model, "",
-          "answer incomplete neighbourhoods with this model (e.g. constant_velocity)");
+          "answer the vehicles the model does not (e.g. constant_velocity)");
 ABSL_FLAG(std::string, offline_model, "",
           "also run the offline pipeline (every-vehicle pieces of the same frames, all lanes) "
           "through this weights file and print its RMSE next to the stream's");
 ABSL_FLAG(std::string, out, "",
           "write every prediction to this file, CSV (.csv) or JSON Lines (.jsonl): frame, time_us, "
           "vehicle, model, version, fallback, x1,y1 … x10,y10 (metres, point k at t + 0.5·k s), "
-          "neighbour0 … neighbour8 (slot order, -1 empty)");
+          "neighbour0 … neighbour8 (slot order, -1 empty), slot_mask (the slots the answer read)");
 ABSL_FLAG(std::string, out_format, "", "csv or jsonl (default: from the extension of --out)");
 ABSL_FLAG(std::string, progress, "auto",
           "on: a progress line on stderr (rewritten every second on a terminal, a new line every "
