@@ -2,6 +2,7 @@
 
 #include <expat.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -23,6 +24,17 @@ constexpr double kFeetPerMetre = 1.0 / 0.3048;
 constexpr int64_t kFrameMs = 100;
 constexpr int32_t kMaxLane = 99;
 constexpr size_t kChunkBytes = 1 << 20;
+// FCD nests three levels (<fcd-export><timestep><vehicle|person|container/>); eight leave room
+// for what later SUMO versions may add. Each open level costs expat ~140 bytes, so without a
+// bound a few kilobytes of gzip of nested tags take gigabytes.
+constexpr int kMaxDepth = 8;
+// Expat 2.5.0 (Debian 12; reparse deferral came in 2.6) rescans an unfinished token from its
+// start at every XML_Parse call, so a token of n bytes fed in pieces of p costs n²/p. The XML is
+// therefore given to expat in whole pieces of kPieceBytes and no token may stay unfinished past
+// kMaxTokenBytes: each byte is then scanned a few times at most. SUMO's tokens, <vehicle> tags
+// the longest, are a few hundred bytes.
+constexpr size_t kPieceBytes = 1 << 20;
+constexpr int64_t kMaxTokenBytes = 1 << 20;
 
 absl::string_view Shown(absl::string_view value) {
   return value.size() > 40 ? value.substr(0, 40) : value;
@@ -39,25 +51,29 @@ class FcdParse {
         problems_(name, options.strict, &report_) {
     XML_SetUserData(parser_, this);
     XML_SetElementHandler(parser_, &FcdParse::OnStart, &FcdParse::OnEnd);
+    piece_.reserve(kPieceBytes);
     report_.shape = TrackFileShape::kSumoFcd;
   }
   ~FcdParse() { XML_ParserFree(parser_); }
   FcdParse(const FcdParse&) = delete;
   FcdParse& operator=(const FcdParse&) = delete;
 
-  absl::Status Feed(absl::string_view xml, bool last) {
-    if (xml.size() > static_cast<size_t>(std::numeric_limits<int>::max())) {
-      return absl::InternalError("XML piece too large");
+  // Parses `xml`, the next bytes of the file, as it fills pieces of kPieceBytes.
+  absl::Status Feed(absl::string_view xml) {
+    while (status_.ok() && !xml.empty()) {
+      const size_t n = std::min(xml.size(), kPieceBytes - piece_.size());
+      piece_.append(xml.data(), n);
+      xml.remove_prefix(n);
+      if (piece_.size() == kPieceBytes) Parse(/*last=*/false);
     }
-    if (XML_Parse(parser_, xml.data(), static_cast<int>(xml.size()), last ? 1 : 0) !=
-        XML_STATUS_OK) {
-      if (!status_.ok()) return status_;
-      return absl::InvalidArgumentError(absl::StrCat(
-          name_, ":", XML_GetCurrentLineNumber(parser_),
-          ": not a SUMO FCD file: XML error: ", XML_ErrorString(XML_GetErrorCode(parser_))));
-    }
-    if (last && !root_seen_) {
-      return absl::InvalidArgumentError(absl::StrCat(name_, ": no <fcd-export> element"));
+    return status_;
+  }
+
+  // After the last Feed.
+  absl::Status Close() {
+    if (status_.ok()) Parse(/*last=*/true);
+    if (status_.ok() && !root_seen_) {
+      status_ = absl::InvalidArgumentError(absl::StrCat(name_, ": no <fcd-export> element"));
     }
     return status_;
   }
@@ -94,6 +110,31 @@ class FcdParse {
     static_cast<FcdParse*>(self)->End(element);
   }
 
+  void Parse(bool last) {
+    const XML_Status parsed =
+        XML_Parse(parser_, piece_.data(), static_cast<int>(piece_.size()), last ? 1 : 0);
+    parsed_bytes_ += static_cast<int64_t>(piece_.size());
+    piece_.clear();
+    if (!status_.ok()) return;  // a handler's error
+    if (parsed != XML_STATUS_OK) {
+      status_ = absl::InvalidArgumentError(absl::StrCat(
+          name_, ":", XML_GetCurrentLineNumber(parser_),
+          ": not a SUMO FCD file: XML error: ", XML_ErrorString(XML_GetErrorCode(parser_))));
+      return;
+    }
+    // Between calls expat's position is the start of the token it has not finished (-1 before
+    // its first event, when all of the input is unfinished).
+    const int64_t unfinished =
+        parsed_bytes_ - std::max<int64_t>(XML_GetCurrentByteIndex(parser_), 0);
+    if (!last && unfinished > kMaxTokenBytes) {
+      status_ = absl::InvalidArgumentError(
+          absl::StrCat(name_, ":", Line(),
+                       ": not a SUMO FCD file: an XML token (a tag, a comment or a declaration) "
+                       "runs past ",
+                       kMaxTokenBytes, " bytes, the limit"));
+    }
+  }
+
   uint32_t Line() const { return static_cast<uint32_t>(XML_GetCurrentLineNumber(parser_)); }
 
   void Fail(absl::Status status) {
@@ -112,7 +153,11 @@ class FcdParse {
   }
 
   void Start(const char* element, const XML_Char** attributes) {
-    ++depth_;
+    if (++depth_ > kMaxDepth) {
+      FailAt(absl::StrCat("not a SUMO FCD file: elements nested more than ", kMaxDepth,
+                          " deep, the limit (FCD nests 3)"));
+      return;
+    }
     if (depth_ == 1) {
       if (std::strcmp(element, "fcd-export") != 0) {
         FailAt(absl::StrCat("not a SUMO FCD file: the root element is <", Shown(element),
@@ -254,7 +299,9 @@ class FcdParse {
   XML_Parser parser_;
   absl::Status status_;
   TrackReadReport report_;
-  ProblemLog problems_;  // after report_, which it writes to
+  ProblemLog problems_;       // after report_, which it writes to
+  std::string piece_;         // the XML not yet given to expat, less than kPieceBytes
+  int64_t parsed_bytes_ = 0;  // given to expat
   int depth_ = 0;
   bool root_seen_ = false;
   bool in_timestep_ = false;
@@ -278,7 +325,7 @@ absl::StatusOr<SumoFcdFile> ReadSumoFcd(const std::string& path, const SumoFcdOp
   // Gzip or plain is decided by the first bytes; FCD is bounded by max_rows, not by its size.
   std::optional<GzipInflater> gzip;
   bool first = true;
-  auto feed_xml = [&](absl::string_view xml) { return parse.Feed(xml, false); };
+  auto feed_xml = [&](absl::string_view xml) { return parse.Feed(xml); };
   Sha256Hasher sha;
   absl::Status status = ReadFileInChunks(path, kChunkBytes, [&](absl::string_view bytes) {
     sha.Update(bytes);
@@ -289,7 +336,7 @@ absl::StatusOr<SumoFcdFile> ReadSumoFcd(const std::string& path, const SumoFcdOp
     return gzip ? gzip->Feed(bytes, feed_xml) : feed_xml(bytes);
   });
   if (status.ok() && gzip) status = gzip->Finish();
-  if (status.ok()) status = parse.Feed({}, true);
+  if (status.ok()) status = parse.Close();
   if (!status.ok()) return status;
   SumoFcdFile out = parse.Finish();
   out.file.sha256 = sha.HexDigest();

@@ -43,7 +43,9 @@ struct SumoFcdFile {
 };
 
 // NotFound/PermissionDenied/DataLoss for the file itself; InvalidArgument naming FILE:LINE for
-// XML that is not well-formed, a root element other than <fcd-export>, or a bad time step.
+// XML that is not well-formed, a root element other than <fcd-export>, a bad time step, or what
+// no FCD file has and would cost more than its size to parse: elements nested more than 8 deep,
+// an XML token (tag, comment, declaration) still unfinished after 1 MiB.
 absl::StatusOr<SumoFcdFile> ReadSumoFcd(const std::string& path, const SumoFcdOptions& options);
 
 }  // namespace trajpred

@@ -166,5 +166,78 @@ TEST(SumoFcdReaderTest, MoreRowsThanTheLimitIsRefused) {
   EXPECT_THAT(file.status().message(), HasSubstr("more than 1000 vehicle rows, the limit"));
 }
 
+// FCD nests three levels; a few kilobytes of gzip of nested tags took gigabytes of expat's stack
+// of open elements before the depth was bounded.
+TEST(SumoFcdReaderTest, RefusesNestingDeeperThanEightLevels) {
+  constexpr int kLevels = 100'000;
+  std::string deep = "<fcd-export>\n";
+  for (int i = 0; i < kLevels; ++i) deep += "<a>";
+  for (int i = 0; i < kLevels; ++i) deep += "</a>";
+  deep += "\n</fcd-export>\n";
+  for (const bool gzipped : {false, true}) {
+    absl::StatusOr<SumoFcdFile> file =
+        ReadText("fcd_deep.xml", gzipped ? testing::Gzip(deep) : deep, {});
+    ASSERT_FALSE(file.ok()) << gzipped;
+    EXPECT_TRUE(absl::IsInvalidArgument(file.status())) << file.status();
+    EXPECT_THAT(file.status().message(),
+                HasSubstr("fcd_deep.xml:2: not a SUMO FCD file: elements nested more than 8 deep, "
+                          "the limit (FCD nests 3)"));
+  }
+  // Eight levels are read, and the vehicle among them.
+  absl::StatusOr<SumoFcdFile> eight =
+      ReadText("fcd_eight.xml",
+               "<fcd-export>\n<timestep time=\"0.00\">\n<vehicle id=\"a\" x=\"1\" y=\"-1\">"
+               "<b><c><d><e><f/></e></d></c></b></vehicle>\n</timestep>\n</fcd-export>\n",
+               {});
+  ASSERT_TRUE(eight.ok()) << eight.status();
+  EXPECT_EQ(eight->file.report.rows_accepted, 1);
+}
+
+constexpr size_t kMiB = size_t{1} << 20;
+
+// Expat 2.5.0 rescans an unfinished token at every piece it is given, so a 40 MB comment took
+// 14 s and a 1 GB one would take hours, before a token was bounded.
+TEST(SumoFcdReaderTest, RefusesATokenThatRunsPastOneMebibyte) {
+  const std::string head = "<fcd-export>\n<timestep time=\"0.00\">\n";
+  const std::string tail = "\n</timestep>\n</fcd-export>\n";
+  const std::string long_comment = "<!--" + std::string(3 * kMiB, 'x') + "-->";
+  const std::string long_tag =
+      "<vehicle id=\"a\" x=\"1\" y=\"-1\" pad=\"" + std::string(3 * kMiB, 'x') + "\"/>";
+  for (const std::string& token : {long_comment, long_tag}) {
+    for (const bool gzipped : {false, true}) {
+      const std::string xml = head + token + tail;
+      absl::StatusOr<SumoFcdFile> file =
+          ReadText("fcd_long.xml", gzipped ? testing::Gzip(xml) : xml, {});
+      ASSERT_FALSE(file.ok()) << token.substr(0, 8) << " " << gzipped;
+      EXPECT_TRUE(absl::IsInvalidArgument(file.status())) << file.status();
+      EXPECT_THAT(file.status().message(),
+                  HasSubstr("fcd_long.xml:3: not a SUMO FCD file: an XML token (a tag, a comment "
+                            "or a declaration) runs past 1048576 bytes, the limit"));
+    }
+  }
+}
+
+TEST(SumoFcdReaderTest, ReadsTokensOfOneMebibyteAcrossPieces) {
+  // Each token is of exactly 1 MiB and starts half a MiB in, so that it spans two of the pieces
+  // given to expat.
+  const std::string head =
+      "<fcd-export>\n<timestep time=\"0.00\">\n<!--" + std::string(kMiB / 2, ' ') + "-->\n";
+  const std::string tail = "\n</timestep>\n</fcd-export>\n";
+  const std::string comment = "<!--" + std::string(kMiB - 7, 'x') + "-->";
+  std::string tag = "<vehicle id=\"a\" x=\"1\" y=\"-1\" pad=\"";
+  tag += std::string(kMiB - tag.size() - 3, 'x') + "\"/>";
+  ASSERT_EQ(comment.size(), kMiB);
+  ASSERT_EQ(tag.size(), kMiB);
+  for (const std::string& token : {comment + "<vehicle id=\"a\" x=\"1\" y=\"-1\"/>", tag}) {
+    for (const bool gzipped : {false, true}) {
+      const std::string xml = head + token + tail;
+      absl::StatusOr<SumoFcdFile> file =
+          ReadText("fcd_mib.xml", gzipped ? testing::Gzip(xml) : xml, {});
+      ASSERT_TRUE(file.ok()) << file.status();
+      EXPECT_EQ(file->file.report.rows_accepted, 1);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace trajpred
