@@ -51,6 +51,7 @@ class FcdParse {
         problems_(name, options.strict, &report_) {
     XML_SetUserData(parser_, this);
     XML_SetElementHandler(parser_, &FcdParse::OnStart, &FcdParse::OnEnd);
+    XML_SetEntityDeclHandler(parser_, &FcdParse::OnEntityDecl);
     piece_.reserve(kPieceBytes);
     report_.shape = TrackFileShape::kSumoFcd;
   }
@@ -108,6 +109,13 @@ class FcdParse {
   }
   static void OnEnd(void* self, const XML_Char* element) {
     static_cast<FcdParse*>(self)->End(element);
+  }
+  // FCD declares no entities; a chain of them, each naming the next, overflows expat 2.5.0's
+  // stack (it expands them recursively), and refusing them all ends entity bombs too.
+  static void OnEntityDecl(void* self, const XML_Char*, int, const XML_Char*, int, const XML_Char*,
+                           const XML_Char*, const XML_Char*, const XML_Char*) {
+    static_cast<FcdParse*>(self)->FailAt(
+        "not a SUMO FCD file: it declares an entity (FCD has no DTD)");
   }
 
   void Parse(bool last) {

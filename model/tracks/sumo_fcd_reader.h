@@ -45,7 +45,7 @@ struct SumoFcdFile {
 // NotFound/PermissionDenied/DataLoss for the file itself; InvalidArgument naming FILE:LINE for
 // XML that is not well-formed, a root element other than <fcd-export>, a bad time step, or what
 // no FCD file has and would cost more than its size to parse: elements nested more than 8 deep,
-// an XML token (tag, comment, declaration) still unfinished after 1 MiB.
+// an XML token (tag, comment, declaration) still unfinished after 1 MiB, an entity declaration.
 absl::StatusOr<SumoFcdFile> ReadSumoFcd(const std::string& path, const SumoFcdOptions& options);
 
 }  // namespace trajpred

@@ -239,5 +239,35 @@ TEST(SumoFcdReaderTest, ReadsTokensOfOneMebibyteAcrossPieces) {
   }
 }
 
+// FCD declares no entities. A chain of them, each naming the next, overflowed expat 2.5.0's stack
+// (a crash) before declarations were refused.
+TEST(SumoFcdReaderTest, RefusesEntityDeclarations) {
+  constexpr int kEntities = 100'000;
+  std::string chain = "<!DOCTYPE fcd-export [\n";
+  absl::StrAppend(&chain, "<!ENTITY e", kEntities, " \"x\">\n");
+  for (int i = kEntities - 1; i >= 0; --i) {
+    absl::StrAppend(&chain, "<!ENTITY e", i, " \"&e", i + 1, ";\">\n");
+  }
+  chain += "]>\n<fcd-export>&e0;</fcd-export>\n";
+  const std::string one =
+      "<?xml version=\"1.0\"?>\n<!DOCTYPE fcd-export [\n<!ENTITY e \"x\">\n]>\n"
+      "<fcd-export>&e;</fcd-export>\n";
+  for (const std::string& xml : {chain, one}) {
+    absl::StatusOr<SumoFcdFile> file = ReadText("fcd_entity.xml", xml, {});
+    ASSERT_FALSE(file.ok());
+    EXPECT_TRUE(absl::IsInvalidArgument(file.status())) << file.status();
+    EXPECT_THAT(file.status().message(),
+                HasSubstr(": not a SUMO FCD file: it declares an entity (FCD has no DTD)"));
+  }
+  // A DOCTYPE without entities, and the predefined ones, are still read.
+  absl::StatusOr<SumoFcdFile> plain =
+      ReadText("fcd_doctype.xml",
+               "<!DOCTYPE fcd-export>\n<fcd-export>\n<timestep time=\"0.00\">\n"
+               "<vehicle id=\"a&amp;b\" x=\"1\" y=\"-1\"/>\n</timestep>\n</fcd-export>\n",
+               {});
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  EXPECT_EQ(plain->sumo_ids, std::vector<std::string>{"a&b"});
+}
+
 }  // namespace
 }  // namespace trajpred
