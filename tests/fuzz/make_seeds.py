@@ -160,6 +160,31 @@ def sumo_fcd_seeds():
     write("sumo_fcd", "fcd_problems", b"\x00" + broken.encode())
     write("sumo_fcd", "fcd_two_members_gz", b"\x00" + gzip.compress(text[:300].encode(), mtime=0)
           + gzip.compress(text[300:].encode(), mtime=0))
+    # At and past the reader's bounds: elements 8 deep (read) and 9 (refused), a gzip of 100,000
+    # levels; a tag of 1 MiB across expat's 1 MiB pieces (read) and a comment of 3 MiB (refused),
+    # gzip to keep the seeds small; an entity declaration (refused).
+    vehicle = '<vehicle id="flow.0" x="0.00" y="-1.60"'
+    write("sumo_fcd", "fcd_depth_8", b"\x00" + text.replace(
+        vehicle + ' angle', vehicle + '><b><c><d><e><f/></e></d></c></b></vehicle><vehicle id="x" '
+        'x="0" y="-1" angle', 1).encode())
+    write("sumo_fcd", "fcd_depth_9", b"\x00" + text.replace(
+        vehicle + ' angle', vehicle + '><b><c><d><e><f><g/></f></e></d></c></b></vehicle><vehicle '
+        'id="x" x="0" y="-1" angle', 1).encode())
+    deep = "<fcd-export>" + "<a>" * 100000 + "</a>" * 100000 + "</fcd-export>\n"
+    write("sumo_fcd", "fcd_depth_100000_gz", b"\x00" + gzip.compress(deep.encode(), mtime=0))
+    mib = 1 << 20
+    head = '<fcd-export>\n<timestep time="0.00">\n<!--' + " " * (mib // 2) + "-->\n"
+    tag = '<vehicle id="a" x="1" y="-1" pad="'
+    tag += "x" * (mib - len(tag) - 3) + '"/>'
+    tail = "\n</timestep>\n</fcd-export>\n"
+    write("sumo_fcd", "fcd_token_1mib_gz", b"\x00" + gzip.compress((head + tag + tail).encode(),
+                                                                  mtime=0))
+    comment = "<!--" + "x" * (3 * mib) + "-->"
+    write("sumo_fcd", "fcd_token_3mib_gz", b"\x00" + gzip.compress((head + comment + tail).encode(),
+                                                                  mtime=0))
+    write("sumo_fcd", "fcd_entity", b"\x00" + text.replace(
+        "<fcd-export", '<!DOCTYPE fcd-export [<!ENTITY e "flow.0">]>\n<fcd-export', 1).replace(
+        'id="flow.0"', 'id="&e;"').encode())
 
 
 def dataset_file(pieces, with_pieces_sha256, checksum):
