@@ -199,7 +199,7 @@ class Client:
             request = trajpred_pb2.PredictRequest(model=self._model(model),
                                                   scene=_scene_pb(scene, "scene"))
             reply = self._call(self._predictor.Predict, request)
-            future = _points(reply.trajectory.points)
+            future = _future(reply.trajectory.points, "trajectory")
         return (future, _model_ref(reply.model)) if return_model else future
 
     def batch_predict(self, scenes, model: Optional[str] = None) -> BatchResult:
@@ -215,19 +215,36 @@ class Client:
                 packed_response=True)
             reply = self._call(self._predictor.BatchPredict, request)
             trajectories = _unpack(reply.packed_trajectories, len(scenes)).copy()
-            errs = {e.scene: _scene_error(e, e.scene) for e in reply.packed_errors}
+            errs = {}
+            for k, e in enumerate(reply.packed_errors):
+                if not 0 <= e.scene < len(scenes):
+                    raise errors.TrajpredError(
+                        f"the server answered packed_errors[{k}] for scene {e.scene}, not one of "
+                        f"the {len(scenes)} scenes sent")
+                if e.scene in errs:
+                    raise errors.TrajpredError(
+                        f"the server answered packed_errors[{k}] for scene {e.scene} again")
+                errs[e.scene] = _scene_error(e, e.scene)
+            trajectories[list(errs)] = np.nan  # as the typed form: NaN where refused
             return BatchResult(trajectories, errs, _model_ref(reply.model))
         request = trajpred_pb2.BatchPredictRequest(
             model=self._model(model),
             scenes=[_scene_pb(s, f"scenes[{i}]") for i, s in enumerate(scenes)])
         reply = self._call(self._predictor.BatchPredict, request)
+        if len(reply.results) != len(scenes):
+            raise errors.TrajpredError(f"the server answered {len(reply.results)} results for "
+                                       f"{len(scenes)} scenes")
         trajectories = np.full((len(scenes),) + FUTURE_SHAPE, np.nan)
         errs = {}
         for i, r in enumerate(reply.results):
-            if r.WhichOneof("result") == "trajectory":
-                trajectories[i] = _points(r.trajectory.points)
-            else:
+            kind = r.WhichOneof("result")
+            if kind == "trajectory":
+                trajectories[i] = _future(r.trajectory.points, f"results[{i}].trajectory")
+            elif kind == "error":
                 errs[i] = _scene_error(r.error, i)
+            else:
+                raise errors.TrajpredError(
+                    f"the server answered results[{i}] with neither a trajectory nor an error")
         return BatchResult(trajectories, errs, _model_ref(reply.model))
 
     def stream(self, frames: Iterable[Frame], model: Optional[str] = None,
@@ -343,33 +360,47 @@ def _scene_error(e, i):
                                  point=e.point if e.point >= 0 else None)
 
 
+def _vehicle_rows(vehicles):
+    """A frame's vehicles as float64 [k, 4] (id, lane, x, y), ids and lanes checked to be
+    32-bit integers: the same checks whichever wire form carries them."""
+    rows = np.asarray(vehicles, dtype=np.float64)
+    if rows.size == 0:
+        return rows.reshape(0, 4)
+    if rows.ndim != 2 or rows.shape[1] != 4:
+        raise ValueError(f"vehicles: expected shape (k, 4) (id, lane, x, y), got {rows.shape}")
+    ids = rows[:, :2]
+    if not (np.isfinite(ids).all() and (ids == np.round(ids)).all()
+            and (np.abs(ids) < 2**31).all()):
+        raise ValueError("ids and lanes must be 32-bit integers")
+    return rows
+
+
 def _frame_pb(k, frame, packed=False):
     try:
         frame_id, time_us, vehicles = frame
+        rows = _vehicle_rows(vehicles)
         if packed:
-            rows = np.asarray(vehicles, dtype=np.float64).reshape(-1, 4)
-            ids = rows[:, :2]
-            if not (np.isfinite(ids).all() and (ids == np.round(ids)).all()
-                    and (np.abs(ids) < 2**31).all()):
-                raise ValueError("ids and lanes must be 32-bit integers")
             return stream_pb2.SceneFrame(
                 frame_id=int(frame_id), time_us=int(time_us),
                 packed_vehicles=stream_pb2.PackedVehicles(
-                    count=len(rows), id_lane=ids.astype("<i4").tobytes(),
+                    count=len(rows), id_lane=rows[:, :2].astype("<i4").tobytes(),
                     xy=np.ascontiguousarray(rows[:, 2:], dtype=_LE_F64).tobytes()))
-        rows = vehicles.tolist() if isinstance(vehicles, np.ndarray) else vehicles
         Vehicle = stream_pb2.VehicleObservation
         return stream_pb2.SceneFrame(
             frame_id=int(frame_id), time_us=int(time_us),
-            vehicles=[Vehicle(id=int(i), lane=int(lane), x=float(x), y=float(y))
-                      for i, lane, x, y in rows])
+            vehicles=[Vehicle(id=int(i), lane=int(lane), x=x, y=y)
+                      for i, lane, x, y in rows.tolist()])
     except (TypeError, ValueError) as e:
         raise ValueError(f"frames[{k}]: expected (frame_id, time_us, [(id, lane, x, y), ...]): "
                          f"{e}") from None
 
 
-def _points(points):
-    return np.array([(p.x, p.y) for p in points], dtype=np.float64).reshape(-1, 2)
+def _future(points, what):
+    """A future's points as [10, 2]; an answer of another length raises naming `what`."""
+    if len(points) != FUTURE_SHAPE[0]:
+        raise errors.TrajpredError(f"{what} holds {len(points)} points, a future has "
+                                   f"{FUTURE_SHAPE[0]} (the server's answer)")
+    return np.array([(p.x, p.y) for p in points], dtype=np.float64)
 
 
 def _model_ref(m):
@@ -391,6 +422,41 @@ def _check_packed(r, message, n, arrays):
                 f"{n} needs {max(n, 0) * row}")
 
 
+def _by_vehicle(r, field, ids, values):
+    """{id: value}; an id answered twice in `field` raises naming the frame."""
+    out = dict(zip(ids, values))
+    if len(out) != len(ids):
+        repeated = next(v for v in ids if ids.count(v) > 1)
+        raise errors.TrajpredError(
+            f"frame {r.frame_id}: {field} holds vehicle {repeated} more than once")
+    return out
+
+
+def _neighbours(r, field, ids):
+    if len(ids) != 9:
+        raise errors.TrajpredError(
+            f"frame {r.frame_id}: {field}.neighbour_ids holds {len(ids)} ids, a scene has 9 slots")
+    return tuple(ids)
+
+
+def _predictions(r):
+    """FrameResult.predictions by vehicle id."""
+    ids = [p.vehicle_id for p in r.predictions]
+    return _by_vehicle(r, "predictions", ids, [
+        VehiclePrediction(_future(p.future.points, f"frame {r.frame_id}: predictions[{i}].future"),
+                          _neighbours(r, f"predictions[{i}]", p.neighbour_ids),
+                          _model_ref(p.model), p.fallback)
+        for i, p in enumerate(r.predictions)])
+
+
+def _incomplete(r):
+    """FrameResult.incomplete: vehicle id -> reason."""
+    for i, v in enumerate(r.incomplete):
+        _neighbours(r, f"incomplete[{i}]", v.neighbour_ids)
+    return _by_vehicle(r, "incomplete", [v.vehicle_id for v in r.incomplete],
+                       [v.reason for v in r.incomplete])
+
+
 def _packed_predictions(r):
     """FrameResult.packed_predictions (StreamConfig.packed_results) by vehicle id."""
     packed = r.packed_predictions
@@ -402,10 +468,10 @@ def _packed_predictions(r):
     futures = np.frombuffer(packed.futures, dtype=_LE_F64).reshape((n,) + FUTURE_SHAPE).copy()
     neighbours = np.frombuffer(packed.neighbour_ids, dtype="<i4").reshape(n, 9)
     main, fallback = _model_ref(r.model), _model_ref(packed.fallback_model)
-    return {int(ids[i]): VehiclePrediction(futures[i], tuple(int(v) for v in neighbours[i]),
-                                           fallback if packed.fallback[i] else main,
-                                           bool(packed.fallback[i]))
-            for i in range(n)}
+    return _by_vehicle(r, "packed_predictions", ids.tolist(), [
+        VehiclePrediction(futures[i], tuple(int(v) for v in neighbours[i]),
+                          fallback if packed.fallback[i] else main, bool(packed.fallback[i]))
+        for i in range(n)])
 
 
 def _packed_incomplete(r):
@@ -421,23 +487,17 @@ def _packed_incomplete(r):
         raise errors.TrajpredError(
             f"frame {r.frame_id}: packed_incomplete.reason_index holds {int(index.min())}.."
             f"{int(index.max())}; reasons holds {len(packed.reasons)}")
-    return {int(ids[i]): packed.reasons[int(index[i])] for i in range(n)}
+    return _by_vehicle(r, "packed_incomplete", ids.tolist(),
+                       [packed.reasons[k] for k in index.tolist()])
 
 
 def _frame_result(r):
     error = errors.from_wire_code(r.error.code, r.error.message) if r.HasField("error") else None
-    if r.HasField("packed_predictions"):
-        predictions = _packed_predictions(r)
-    else:
-        predictions = {p.vehicle_id: VehiclePrediction(_points(p.future.points),
-                                                       tuple(p.neighbour_ids),
-                                                       _model_ref(p.model), p.fallback)
-                       for p in r.predictions}
     return FrameResult(
         frame_id=r.frame_id, time_us=r.time_us,
-        predictions=predictions,
-        incomplete=(_packed_incomplete(r) if r.HasField("packed_incomplete")
-                    else {v.vehicle_id: v.reason for v in r.incomplete}),
+        predictions=(_packed_predictions(r) if r.HasField("packed_predictions")
+                     else _predictions(r)),
+        incomplete=_packed_incomplete(r) if r.HasField("packed_incomplete") else _incomplete(r),
         model=_model_ref(r.model) if r.HasField("model") else None,
         skipped_frames=r.skipped_frames, skipped_frame_ids=tuple(r.skipped_frame_ids),
         tracked_vehicles=r.tracked_vehicles, error=error)
