@@ -220,4 +220,5 @@ def test_api_doc_example_runs(server, capsys, monkeypatch):
     monkeypatch.chdir(SOURCE_DIR)
     exec(compile(example.replace("127.0.0.1:50051", server.target), "docs/API.md", "exec"), {})
     out = capsys.readouterr().out
-    assert "NOT_FOUND: no model named 'nope'" in out and "\n39 {1: array(" in out, out
+    assert "NOT_FOUND: no model named 'nope'" in out, out
+    assert "\nframe 39 (" in out and " skipped before it): {1: array(" in out, out
