@@ -197,6 +197,7 @@ int Replay(const std::vector<std::string>&) {
   run.input = options->input.track_input().path;
   run.frames = *range;
   run.rate = options->rate.text();
+  run.fallback = !options->fallback_model.empty();
   run.elapsed_s = elapsed;
   run.latency_ms = {progress.LatencyMs(0.5), progress.LatencyMs(0.9), progress.LatencyMs(0.99),
                     progress.LatencyMs(1.0)};

@@ -31,6 +31,12 @@ Spread SpreadOf(const std::vector<FrameCounts>& frames, int64_t FrameCounts::*co
   return s;
 }
 
+// "40.9 %" of `whole`; "-" when it is 0.
+std::string Percent(int64_t part, int64_t whole) {
+  if (whole == 0) return "-";
+  return absl::StrFormat("%.1f %%", 100.0 * static_cast<double>(part) / static_cast<double>(whole));
+}
+
 void AppendBreaks(const std::vector<StreamBreak>& breaks, std::string* out) {
   int64_t lost = 0;
   for (const StreamBreak& b : breaks) lost += b.lost;
@@ -89,8 +95,35 @@ std::string ReplayReport(const ReplayRun& run, const ReplayTally& tally) {
   if (!run.out.empty()) {
     absl::StrAppendFormat(&out, "wrote %d predictions to %s\n", run.out_rows, run.out);
   }
-  absl::StrAppend(&out, RmseTable(tally.model_rmse(), tally.fallback_rmse()));
+  absl::StrAppend(&out, CoverageTable(tally, run.fallback),
+                  RmseTable(tally.model_rmse(), tally.fallback_rmse()));
   return out;
+}
+
+std::string CoverageTable(const ReplayTally& tally, bool own_history) {
+  const LaneCoverage all = tally.coverage();
+  if (all.vehicles == 0) return "";
+  std::string table =
+      own_history
+          ? "\ncoverage: model answers / vehicles of the answered frames, and / vehicles with "
+            "their own 3 s history (model + fallback answers):\n"
+            "| lane | vehicles | model | model / vehicles | own history | model / own history "
+            "|\n|---|---|---|---|---|---|\n"
+          : "\ncoverage: model answers / vehicles of the answered frames (a --fallback_model "
+            "also counts the vehicles with their own 3 s history):\n"
+            "| lane | vehicles | model | model / vehicles |\n|---|---|---|---|\n";
+  auto row = [&](const std::string& lane, const LaneCoverage& c) {
+    absl::StrAppendFormat(&table, "| %s | %d | %d | %s |", lane, c.vehicles, c.model,
+                          Percent(c.model, c.vehicles));
+    if (own_history) {
+      absl::StrAppendFormat(&table, " %d | %s |", c.model + c.fallback,
+                            Percent(c.model, c.model + c.fallback));
+    }
+    absl::StrAppend(&table, "\n");
+  };
+  for (const auto& [lane, c] : tally.lanes()) row(absl::StrCat(lane), c);
+  row("all", all);
+  return table;
 }
 
 std::string RmseTable(const HorizonRmse& model, const HorizonRmse& fallback) {

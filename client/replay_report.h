@@ -2,7 +2,8 @@
 //   replayed FILE frames A-B (N frames, S s of traffic) at rate R
 //   elapsed …, results …, reconnects …, the models that answered, vehicles per predicted frame,
 //   answer bytes per result, per-frame latency percentiles, the predictions file written,
-// then the RMSE table at 1–5 s, a row for the model and one for the fallback when it answered.
+// then the coverage table by lane (CoverageTable) and the RMSE table at 1–5 s, a row for the model
+// and one for the fallback when it answered.
 #ifndef TRAJPRED_CLIENT_REPLAY_REPORT_H_
 #define TRAJPRED_CLIENT_REPLAY_REPORT_H_
 
@@ -31,6 +32,9 @@ struct ReplayRun {
   std::string input;  // the file replayed, as named
   FrameRange frames;
   std::string rate;  // --rate as given
+  // The stream had a fallback model: its answers and the model's are then the vehicles with
+  // their own 3 s history, which the coverage table adds.
+  bool fallback = false;
   double elapsed_s = 0;
   LatencyPercentiles latency_ms;
   // The predictions file and the rows written to it; empty: none.
@@ -40,6 +44,12 @@ struct ReplayRun {
 
 // The replay's report, through the RMSE table (RmseTable), one line per "\n".
 std::string ReplayReport(const ReplayRun& run, const ReplayTally& tally);
+
+// A blank line, a line saying what the figures are, and a table of the model's answers against
+// the vehicles of the answered frames, a row per lane and one for every lane; with
+// `own_history`, also against the vehicles with their own 3 s history (model + fallback
+// answers). Empty when the answered frames carried no vehicle.
+std::string CoverageTable(const ReplayTally& tally, bool own_history);
 
 // A blank line, the table's header (kRmseTableHeader), the model's row and, when it holds any
 // prediction, the fallback's.

@@ -22,7 +22,22 @@ std::vector<double> FuturePoints(const v1::VehiclePrediction& p) {
   return xy;
 }
 
+// The row of `track` (null: none) at `frame`; null when the track does not hold that frame.
+const TrackRow* RowAt(const Recording& recording, const Track* track, int64_t frame) {
+  if (track == nullptr || frame < track->first_frame || frame > track->last_frame()) {
+    return nullptr;
+  }
+  return &recording.row(*track, static_cast<int32_t>(frame));
+}
+
 }  // namespace
+
+LaneCoverage& LaneCoverage::operator+=(const LaneCoverage& other) {
+  vehicles += other.vehicles;
+  model += other.model;
+  fallback += other.fallback;
+  return *this;
+}
 
 AnswerBytes& AnswerBytes::operator+=(const AnswerBytes& other) {
   total += other.total;
@@ -63,12 +78,22 @@ void ReplayTally::Add(const v1::FrameResult& result, const AnswerBytes& wire_byt
   }
   FrameCounts counts;
   counts.frame_id = result.frame_id();
+  for (const Track& t : recording_.tracks) {
+    if (const TrackRow* row = RowAt(recording_, &t, result.frame_id())) {
+      ++lanes_[row->lane].vehicles;
+    }
+  }
   for (const v1::VehiclePrediction& p : result.predictions()) {
+    const TrackRow* row =
+        RowAt(recording_, recording_.FindTrack(p.vehicle_id()), result.frame_id());
+    LaneCoverage* lane = row != nullptr ? &lanes_[row->lane] : nullptr;
     if (p.fallback()) {
       ++counts.fallback;
+      if (lane != nullptr) ++lane->fallback;
       fallback_rmse_.Add(recording_, p.vehicle_id(), result.frame_id(), FuturePoints(p));
     } else {
       ++counts.model;
+      if (lane != nullptr) ++lane->model;
       model_rmse_.Add(recording_, p.vehicle_id(), result.frame_id(), FuturePoints(p));
     }
   }
@@ -80,6 +105,12 @@ void ReplayTally::Add(const v1::FrameResult& result, const AnswerBytes& wire_byt
                          result.model().version().substr(0, 12))];
   fallback_ += counts.fallback;
   frames_.push_back(counts);
+}
+
+LaneCoverage ReplayTally::coverage() const {
+  LaneCoverage all;
+  for (const auto& [lane, c] : lanes_) all += c;
+  return all;
 }
 
 void ReplayTally::AddBreak(int64_t after_frame, int64_t lost, std::string why) {

@@ -1,8 +1,10 @@
 // What the results of a replay held, summed as they are read: results, frames the server skipped,
 // frame errors, the models that answered, per answered frame the vehicles the model predicted,
-// the fallback answered and the incomplete neighbourhoods, the answers' bytes on the wire, the
-// RMSE against the recording's own future (model and fallback apart), and each time a stream
-// broke and when predictions resumed after it. The report (client/replay_report.h) prints it.
+// the fallback answered and the incomplete neighbourhoods, the coverage by lane (the vehicles the
+// answered frames carried against the model's and the fallback's answers), the answers' bytes on
+// the wire, the RMSE against the recording's own future (model and fallback apart), and each time
+// a stream broke and when predictions resumed after it. The report (client/replay_report.h)
+// prints it.
 //
 // Per-frame counts are kept frame by frame, not only summed, so that any ratio per frame (for
 // instance against the vehicles the frame carried) can be derived from them.
@@ -52,6 +54,17 @@ struct FrameCounts {
   int64_t incomplete = 0;  // vehicles whose neighbourhood was incomplete
 };
 
+// The vehicles of one lane over every answered frame (vehicle-frames), and how many of them the
+// stream's model and its fallback answered. The server answers with the fallback exactly the
+// vehicles whose neighbourhood is incomplete but whose own 3 s history exists, so with a fallback
+// model, model + fallback is the vehicles with their own history.
+struct LaneCoverage {
+  int64_t vehicles = 0;
+  int64_t model = 0;
+  int64_t fallback = 0;
+  LaneCoverage& operator+=(const LaneCoverage& other);
+};
+
 class ReplayTally {
  public:
   // The recording replayed, whose future the predictions are scored against; it must outlive
@@ -75,6 +88,12 @@ class ReplayTally {
   // In the order the results were read.
   const std::vector<FrameCounts>& frames() const { return frames_; }
   int64_t fallback() const { return fallback_; }  // over every frame
+  // By lane at the answered frame, as the recording has it: the frame's vehicles are the
+  // recording's at that frame (what replay sent), so a vehicle the server left out of its answer
+  // counts as unanswered; an answer for a vehicle the frame did not carry is not counted.
+  const std::map<int32_t, LaneCoverage>& lanes() const { return lanes_; }
+  // Every lane's summed.
+  LaneCoverage coverage() const;
   const AnswerBytes& answer_bytes() const { return answer_bytes_; }
   const std::vector<StreamBreak>& breaks() const { return breaks_; }
   const HorizonRmse& model_rmse() const { return model_rmse_; }
@@ -89,6 +108,7 @@ class ReplayTally {
   std::map<std::string, int64_t> models_;
   std::vector<FrameCounts> frames_;
   int64_t fallback_ = 0;
+  std::map<int32_t, LaneCoverage> lanes_;
   AnswerBytes answer_bytes_;
   std::vector<StreamBreak> breaks_;
   HorizonRmse model_rmse_;

@@ -62,6 +62,7 @@ TEST_F(ReplayReportTest, PrintsTheRunTheTallyAndTheRmseTable) {
   run.input = "road.csv";
   run.frames = {40, 69};
   run.rate = "lockstep";
+  run.fallback = true;
   run.elapsed_s = 2;
   run.latency_ms = {1.5, 2.25, 3, 4.126};
   run.out = "p.csv";
@@ -81,13 +82,40 @@ TEST_F(ReplayReportTest, PrintsTheRunTheTallyAndTheRmseTable) {
                   "fallback total 1\n"
                   "answer bytes per result: 300 (predictions 200, incomplete 50)\n"
                   "per-frame latency (send -> result) ms: p50 1.50 p90 2.25 p99 3.00 max 4.13\n"
-                  "wrote 4 predictions to p.csv\n") +
+                  "wrote 4 predictions to p.csv\n"
+                  "\n"
+                  "coverage: model answers / vehicles of the answered frames, and / vehicles "
+                  "with their own 3 s history (model + fallback answers):\n"
+                  "| lane | vehicles | model | model / vehicles | own history | model / own "
+                  "history |\n"
+                  "|---|---|---|---|---|---|\n"
+                  "| 1 | 8 | 2 | 25.0 % | 2 | 100.0 % |\n"
+                  "| 2 | 8 | 1 | 12.5 % | 2 | 50.0 % |\n"
+                  "| 3 | 8 | 0 | 0.0 % | 0 | - |\n"
+                  "| all | 24 | 3 | 12.5 % | 4 | 75.0 % |\n") +
           kTable +
           "| model | 3 | 0.0000 | 0.0000 | 0.0000 | 0.0000 | 0.0000 |\n"
           "| fallback | 1 | 1.0000 | 1.0000 | 1.0000 | 1.0000 | 1.0000 |\n");
 }
 
-// No result: zeros, no optional line, and a model row of nan with no fallback row.
+// Without a fallback model, the vehicles with their own history are not known.
+TEST_F(ReplayReportTest, CoverageWithoutAFallbackIsAgainstEveryVehicleOnly) {
+  ReplayTally tally(rec_);
+  for (const v1::FrameResult& r : Results()) tally.Add(r, {});
+  EXPECT_EQ(CoverageTable(tally, false),
+            "\n"
+            "coverage: model answers / vehicles of the answered frames (a --fallback_model also "
+            "counts the vehicles with their own 3 s history):\n"
+            "| lane | vehicles | model | model / vehicles |\n"
+            "|---|---|---|---|\n"
+            "| 1 | 8 | 2 | 25.0 % |\n"
+            "| 2 | 8 | 1 | 12.5 % |\n"
+            "| 3 | 8 | 0 | 0.0 % |\n"
+            "| all | 24 | 3 | 12.5 % |\n");
+}
+
+// No result: zeros, no optional line (no coverage table), and a model row of nan with no fallback
+// row.
 TEST_F(ReplayReportTest, AReplayWithoutResultsPrintsZerosAndNoOptionalLine) {
   const ReplayTally tally(rec_);
   ReplayRun run;

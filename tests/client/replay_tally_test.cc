@@ -78,6 +78,42 @@ TEST_F(ReplayTallyTest, CountsEveryResultAndEachAnsweredFrame) {
   EXPECT_TRUE(tally.breaks().empty());
 }
 
+// Coverage counts the recording's vehicles at each answered frame, by their lane then: the
+// model's and the fallback's answers against them; an answer for a vehicle the frame does not
+// carry, and a refused frame, count nowhere.
+TEST_F(ReplayTallyTest, CoverageCountsEveryVehicleOfTheAnsweredFramesByLane) {
+  ReplayTally tally(rec_);
+  v1::FrameResult first = Answer(40);
+  AddModel(&first, 2);  // lane 1
+  AddModel(&first, 6);  // lane 2
+  AddFallback(&first, 7, 1.0);
+  first.add_incomplete()->set_vehicle_id(1);
+  first.add_incomplete()->set_vehicle_id(7);
+  first.add_predictions()->set_vehicle_id(99);  // not in the recording
+  tally.Add(first, {});
+  v1::FrameResult error;
+  error.set_frame_id(41);
+  error.mutable_error()->set_message("frame 41: vehicle 3: x is NaN");
+  tally.Add(error, {});
+  v1::FrameResult second = Answer(45);
+  AddModel(&second, 3);  // lane 1
+  tally.Add(second, {});
+  v1::FrameResult past_the_end = Answer(250);
+  past_the_end.add_predictions()->set_vehicle_id(3);
+  tally.Add(past_the_end, {});
+
+  auto coverage = [](int64_t vehicles, int64_t model, int64_t fallback) {
+    return AllOf(Field(&LaneCoverage::vehicles, vehicles), Field(&LaneCoverage::model, model),
+                 Field(&LaneCoverage::fallback, fallback));
+  };
+  EXPECT_THAT(tally.lanes(), ElementsAre(Pair(1, coverage(8, 2, 0)), Pair(2, coverage(8, 1, 1)),
+                                         Pair(3, coverage(8, 0, 0))));
+  EXPECT_THAT(tally.coverage(), coverage(24, 3, 1));
+  // The per-frame counts still count every answer, as the server sent it.
+  ASSERT_EQ(tally.frames().size(), 3u);
+  EXPECT_EQ(tally.frames()[0].model, 3);
+}
+
 // The model's predictions are the recorded future, the fallback's 1 m to the side of it; a
 // prediction whose 5 s future is past the recording is not scored.
 TEST_F(ReplayTallyTest, ScoresModelAndFallbackApartAgainstTheRecordedFuture) {
