@@ -255,15 +255,17 @@ Command ReplayCommand() {
     if (name != "timeout") flags.push_back(std::move(name));
   }
   return {"replay",
-          "stream an NGSIM or SUMO FCD file to SceneStream and report RMSE, vehicles per frame "
-          "and latency",
+          "stream an NGSIM or SUMO FCD file to SceneStream and report RMSE, vehicles per frame, "
+          "coverage by lane and latency",
           "usage: trajpred-client replay --ngsim FILE|--sumo_fcd FILE [--rate 1x|Nx|max|lockstep] "
           "[--frames A-B] "
           "[--out FILE.csv|FILE.jsonl] [--wire typed|packed] [flags]\n"
           "Streams every vehicle of every frame to SceneStream and reports RMSE at 1-5 s against\n"
-          "the file's own future, vehicles predicted per frame and per-frame latency. The stream\n"
-          "has no deadline: it lasts as long as the file. --out saves every prediction, one row\n"
-          "per vehicle and frame (columns: see --out; JSON Lines has \"future\": [[x, y] x 10]\n"
+          "the file's own future, vehicles predicted per frame, the model's coverage by lane\n"
+          "(its answers / the frames' vehicles; with --fallback_model also / the vehicles with\n"
+          "their own 3 s history) and per-frame latency. The stream has no deadline: it lasts\n"
+          "as long as the file. --out saves every prediction, one row per vehicle and frame\n"
+          "(columns: see --out; JSON Lines has \"future\": [[x, y] x 10]\n"
           "and \"neighbours\": [9 ids] instead of the numbered columns); `trajpred-client score`\n"
           "computes the same RMSE from that file. A stream that ends UNAVAILABLE (its replica\n"
           "stopped) is reopened on a replica of --target and goes on from the next frame; the\n"

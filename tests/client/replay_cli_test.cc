@@ -125,6 +125,15 @@ TEST(ReplayCli, SharedChunkReportsRmseEqualToTheOfflinePipelines) {
   EXPECT_EQ(model[1], offline[1]);
   EXPECT_EQ(model[2], offline[2]);
   EXPECT_THAT(out, HasSubstr("| fallback |"));
+  // Coverage over every lane: the model's answers within the vehicles with their own history
+  // (model + fallback answers), within the frames' vehicles.
+  std::smatch all;
+  ASSERT_TRUE(std::regex_search(
+      out, all, std::regex(R"(\| all \| (\d+) \| (\d+) \| [^|]* \| (\d+) \| [^|]* \|\n)")))
+      << out;
+  EXPECT_GT(std::stoi(all[2]), 0);
+  EXPECT_LE(std::stoi(all[2]), std::stoi(all[3]));
+  EXPECT_LE(std::stoi(all[3]), std::stoi(all[1]));
   // stderr is a pipe here: --progress=auto prints no progress line.
   EXPECT_THAT(out, Not(HasSubstr("/193 frames")));
   std::filesystem::remove_all(dir);
