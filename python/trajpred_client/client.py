@@ -363,6 +363,8 @@ def _scene_error(e, i):
 def _vehicle_rows(vehicles):
     """A frame's vehicles as float64 [k, 4] (id, lane, x, y), ids and lanes checked to be
     32-bit integers: the same checks whichever wire form carries them."""
+    if not isinstance(vehicles, np.ndarray):
+        vehicles = list(vehicles)  # any iterable, a generator too
     rows = np.asarray(vehicles, dtype=np.float64)
     if rows.size == 0:
         return rows.reshape(0, 4)

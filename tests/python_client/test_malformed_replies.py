@@ -187,3 +187,5 @@ def test_frames_must_be_k_by_4_on_either_wire(fake, wire):
             list(client.stream([(1, 0, [(1.5, 1, 0.0, 0.0)])]))
         assert [r.frame_id for r in client.stream([(1, 0, np.array([[1, 1, 0.0, 0.0]]))])] == [1]
         assert [r.frame_id for r in client.stream([(1, 0, [])])] == [1]
+        vehicles = ((i, 1, 0.0, 10.0 * i) for i in range(1, 3))
+        assert [r.frame_id for r in client.stream([(1, 0, vehicles)])] == [1]
