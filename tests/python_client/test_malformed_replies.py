@@ -156,9 +156,11 @@ def test_typed_stream_results_check_every_count(fake):
 def test_packed_stream_results_name_a_repeated_vehicle(fake):
     ids = np.array([3, 3], dtype="<i4").tobytes()
     neighbours = np.full((2, 9), -1, dtype="<i4").tobytes()
+    masks = np.array([0x1ff, 0x1ff], dtype="<u4").tobytes()
     predictions = stream_pb2.PackedPredictions(count=2, vehicle_ids=ids,
                                                futures=np.zeros((2, 10, 2)).tobytes(),
-                                               neighbour_ids=neighbours, fallback=b"\0\0")
+                                               neighbour_ids=neighbours, fallback=b"\0\0",
+                                               slot_masks=masks)
     with pytest.raises(tc.TrajpredError,
                        match="frame 7: packed_predictions holds vehicle 3 more than once"):
         stream_once(fake, stream_pb2.FrameResult(frame_id=7, packed_predictions=predictions),
