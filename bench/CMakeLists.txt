@@ -2,13 +2,13 @@
 # The Python drivers beside them (bench/*.py, bench/sumo/) run these and the built binaries.
 
 add_executable(ngsim_bench ngsim_bench.cc)
-target_link_libraries(ngsim_bench PRIVATE trajpred_dataset_builder benchmark::benchmark ZLIB::ZLIB absl::str_format)
+target_link_libraries(ngsim_bench PRIVATE trajpred_dataset_builder trajpred_util benchmark::benchmark ZLIB::ZLIB absl::str_format)
 target_compile_definitions(ngsim_bench PRIVATE TRAJPRED_SHARED_DATA_DIR="${TRAJPRED_SHARED_DATA_DIR}")
 trajpred_apply_warnings(ngsim_bench)
 
 # The model core beside PyTorch: bench/run_model_bench.py runs both.
 add_executable(model_bench model_bench.cc)
-target_link_libraries(model_bench PRIVATE trajpred_model benchmark::benchmark absl::strings)
+target_link_libraries(model_bench PRIVATE trajpred_model trajpred_util benchmark::benchmark absl::strings)
 trajpred_apply_warnings(model_bench)
 
 add_executable(train_bench train_bench.cc)
@@ -23,15 +23,15 @@ trajpred_apply_warnings(stream_bench)
 
 # The wire forms of a BatchPredict request: bytes, parse + conversion time, precision at 10^6 m.
 add_executable(wire_bench wire_bench.cc)
-target_link_libraries(wire_bench PRIVATE trajpred_api trajpred_client_lib)
+target_link_libraries(wire_bench PRIVATE trajpred_api trajpred_client_lib trajpred_util)
 trajpred_apply_warnings(wire_bench)
 
 # The floor under Predict's latency: a bare gRPC server answering a fixed trajectory.
 add_executable(floor_server floor_server.cc)
-target_link_libraries(floor_server PRIVATE trajpred_proto absl::strings absl::synchronization)
+target_link_libraries(floor_server PRIVATE trajpred_proto trajpred_util absl::strings absl::synchronization)
 trajpred_apply_warnings(floor_server)
 
 # What Abseil's deadlock detection costs a lock (Debian's Abseil keeps it on).
 add_executable(mutex_bench mutex_bench.cc)
-target_link_libraries(mutex_bench PRIVATE absl::synchronization)
+target_link_libraries(mutex_bench PRIVATE trajpred_util absl::synchronization)
 trajpred_apply_warnings(mutex_bench)

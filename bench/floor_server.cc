@@ -11,10 +11,12 @@
 #include <cstdio>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "absl/strings/numbers.h"
 #include "absl/synchronization/mutex.h"
 #include "trajpred/v1/trajpred.grpc.pb.h"
+#include "util/flags.h"
 
 namespace {
 
@@ -51,28 +53,35 @@ class FloorService final : public v1::TrajectoryPredictor::CallbackService {
 }  // namespace
 
 int main(int argc, char** argv) {
+  constexpr char kProgram[] = "floor_server";
+  const std::vector<std::string> args = trajpred::ParseFlagsOrExit(
+      argc, argv, kProgram,
+      "usage: floor_server ADDRESS [BUSY_US]\nA bare gRPC server answering every Predict with a "
+      "fixed trajectory: the floor under\ntrajpred-server's latency (docs/BENCHMARKS.md). "
+      "ADDRESS: HOST:PORT or unix:PATH;\nBUSY_US: microseconds of busy work per Predict, an "
+      "integer >= 0.");
   int busy_us = 0;
-  if ((argc != 2 && argc != 3) ||
-      (argc == 3 && (!absl::SimpleAtoi(argv[2], &busy_us) || busy_us < 0))) {
-    std::fprintf(stderr,
-                 "usage: floor_server ADDRESS [BUSY_US] (ADDRESS: HOST:PORT or unix:PATH; "
-                 "BUSY_US: microseconds of busy work per Predict, an integer >= 0)\n");
-    return 2;
+  if (args.size() != 1 && args.size() != 2) {
+    return trajpred::UsageError(kProgram, "takes ADDRESS [BUSY_US] (floor_server --help)");
   }
+  if (args.size() == 2 && (!absl::SimpleAtoi(args[1], &busy_us) || busy_us < 0)) {
+    return trajpred::UsageError(kProgram, "BUSY_US must be an integer >= 0, got '" + args[1] + "'");
+  }
+  const std::string& address = args[0];
   // As trajpred-server does: Debian's Abseil records every Mutex lock (gRPC's too) in a global
   // graph for deadlock detection unless told not to.
   absl::SetMutexDeadlockDetectionMode(absl::OnDeadlockCycle::kIgnore);
   FloorService service{std::chrono::microseconds(busy_us)};
   grpc::ServerBuilder builder;
   int port = 0;
-  builder.AddListeningPort(argv[1], grpc::InsecureServerCredentials(), &port);
+  builder.AddListeningPort(address, grpc::InsecureServerCredentials(), &port);
   builder.RegisterService(&service);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (server == nullptr || port == 0) {
-    std::fprintf(stderr, "floor_server: cannot listen on %s\n", argv[1]);
+    std::fprintf(stderr, "floor_server: cannot listen on %s\n", address.c_str());
     return 1;
   }
-  std::printf("floor_server listening on %s (port %d)\n", argv[1], port);
+  std::printf("floor_server listening on %s (port %d)\n", address.c_str(), port);
   std::fflush(stdout);
   server->Wait();
   return 0;

@@ -269,11 +269,14 @@ void RegisterAll() {
 }  // namespace trajpred
 
 int main(int argc, char** argv) {
+  constexpr char kUsage[] =
+      "usage: model_bench [--benchmark_* flags] [flags]\nThe model core's forward pass per "
+      "architecture (docs/BENCHMARKS.md, Model core).";
+  // Google Benchmark would answer --help with its flags alone; --version is ours.
+  trajpred::AnswerHelpOrVersion(argc, argv, "model_bench", kUsage, benchmark::PrintDefaultHelp);
   // Google Benchmark takes its --benchmark_* flags first; the rest are ours.
   benchmark::Initialize(&argc, argv);
-  trajpred::ParseFlagsOrExit(argc, argv, "model_bench",
-                             "usage: model_bench [--benchmark_* flags] [flags]\nThe model core's "
-                             "forward pass per architecture (docs/BENCHMARKS.md, Model core).");
+  trajpred::ParseFlagsOrExit(argc, argv, "model_bench", kUsage);
   benchmark::AddCustomContext("trajpred_isa",
                               std::string(trajpred::IsaName(trajpred::SelectedIsa())));
   trajpred::RegisterAll();

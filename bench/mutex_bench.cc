@@ -3,8 +3,11 @@
 // detection on (the library's default) and off (what trajpred-server sets).
 #include <chrono>
 #include <cstdio>
+#include <string>
+#include <vector>
 
 #include "absl/synchronization/mutex.h"
+#include "util/flags.h"
 
 namespace {
 
@@ -34,7 +37,14 @@ void Measure(const char* mode) {
 
 }  // namespace
 
-int main() {
+int main(int argc, char** argv) {
+  const std::vector<std::string> positionals = trajpred::ParseFlagsOrExit(
+      argc, argv, "mutex_bench",
+      "usage: mutex_bench\nWhat Abseil's deadlock detection costs a lock: ns per nested lock "
+      "pair and per lock of a new Mutex, detection on and off (docs/BENCHMARKS.md).");
+  if (!positionals.empty()) {
+    return trajpred::UsageError("mutex_bench", "takes no arguments, got '" + positionals[0] + "'");
+  }
   Measure("on");
   absl::SetMutexDeadlockDetectionMode(absl::OnDeadlockCycle::kIgnore);
   Measure("off");

@@ -18,6 +18,7 @@
 #include "model/dataset/pieces.h"
 #include "model/tracks/ngsim_reader.h"
 #include "util/file_io.h"
+#include "util/flags.h"
 
 namespace trajpred {
 namespace {
@@ -223,7 +224,21 @@ void BM_ReadDatasetFile(benchmark::State& state) {
 }
 BENCHMARK(BM_ReadDatasetFile)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+constexpr char kUsage[] =
+    "usage: ngsim_bench [--benchmark_* flags]\nThe NGSIM pipeline's throughput: rows parsed, "
+    "neighbour searches and pieces extracted per second (docs/BENCHMARKS.md).";
+
 }  // namespace
 }  // namespace trajpred
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  // Google Benchmark would answer --help with its flags alone and refuse --version.
+  trajpred::AnswerHelpOrVersion(argc, argv, "ngsim_bench", trajpred::kUsage,
+                                benchmark::PrintDefaultHelp);
+  benchmark::Initialize(&argc, argv);
+  // What Google Benchmark left is ours: nothing but --flagfile and the like.
+  trajpred::ParseFlagsOrExit(argc, argv, "ngsim_bench", trajpred::kUsage);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -11,7 +11,9 @@ Weights are PyTorch-default random (tests/reference/make_parity_case.py, "defaul
   single scene  median wall-clock time of one call (trajpred: p50 of the calls in model_bench);
   batch B       thread CPU time per call, and scenes/s from it (Google Benchmark's default).
 PyTorch also runs the largest batches on 2 threads (wall clock), the anchor the figures are quoted against.
-Prints a Markdown table for docs/BENCHMARKS.md.
+Prints a Markdown table for docs/BENCHMARKS.md. With the defaults it runs for minutes: a progress
+line on stderr starts each step (model_bench per architecture, then PyTorch per architecture) with
+the time so far.
 """
 import argparse
 import json
@@ -34,20 +36,43 @@ BATCHES = [1, 8, 64, 256, 1024]
 POOL = 1024
 
 
-def run_cpp(bench, inputs, min_time, archs):
+class Progress:
+    """One stderr line per step, "run_model_bench: [3/10 after 0:42] PyTorch, cnn_lstm"."""
+
+    def __init__(self, steps):
+        self.steps, self.done, self.start = steps, 0, time.monotonic()
+
+    def elapsed(self):
+        seconds = int(time.monotonic() - self.start)
+        return f"{seconds // 60}:{seconds % 60:02d}"
+
+    def step(self, what):
+        self.done += 1
+        print(f"run_model_bench: [{self.done}/{self.steps} after {self.elapsed()}] {what}",
+              file=sys.stderr, flush=True)
+
+    def finish(self):
+        print(f"run_model_bench: done after {self.elapsed()}", file=sys.stderr, flush=True)
+
+
+def run_cpp(bench, inputs, min_time, archs, progress):
     """trajpred's figures by (path, arch, single or batch) and the instruction set it serves with.
 
     Paths: "served" (the packed kernels of the set this CPU selects) and "layer" (the Eigen
-    layer code they replaced, the anchor inside trajpred)."""
-    pattern = "^(single|batch)/(" + "|".join(archs) + ")/"
-    out = json.loads(subprocess.run(
-        [bench, f"--trajpred_inputs={inputs}", f"--benchmark_min_time={min_time}",
-         f"--benchmark_filter={pattern}", "--benchmark_format=json",
-         "--trajpred_kernels=selected,layer"],
-        check=True, stdout=subprocess.PIPE).stdout)
+    layer code they replaced, the anchor inside trajpred). One model_bench run per
+    architecture, so that the progress lines come between them."""
+    benchmarks = []
+    for arch in archs:
+        progress.step(f"model_bench, {arch}")
+        out = json.loads(subprocess.run(
+            [bench, f"--trajpred_inputs={inputs}", f"--benchmark_min_time={min_time}",
+             f"--benchmark_filter=^(single|batch)/{arch}/", "--benchmark_format=json",
+             "--trajpred_kernels=selected,layer"],
+            check=True, stdout=subprocess.PIPE).stdout)
+        benchmarks += out["benchmarks"]
     isa = out["context"]["trajpred_isa"]
     results = {}
-    for b in out["benchmarks"]:
+    for b in benchmarks:
         kind, arch, path, *rest = b["name"].split("/")
         path = "layer" if path == "layer" else "served"
         scale = {"ns": 1e-3, "us": 1.0, "ms": 1e3}[b["time_unit"]]
@@ -87,10 +112,11 @@ def time_calls(fn, min_time, clock):
     return times
 
 
-def run_torch(inputs, min_time, archs):
+def run_torch(inputs, min_time, archs, progress):
     results = {}
     with torch.inference_mode():
         for arch in archs:
+            progress.step(f"PyTorch, {arch}")
             model = torch_model(arch, inputs)
             raw = bytearray(open(os.path.join(inputs, f"{arch}.scenes.f32"), "rb").read())
             scenes = torch.frombuffer(raw, dtype=torch.float32).reshape(POOL, 9, 16, 2)
@@ -133,9 +159,11 @@ def main():
         for k, arch in enumerate(args.arch):
             make_parity_case.torch_model(arch, POOL, 20201001 + 1000 * k, inputs)
         load_before = os.getloadavg()
-        cpp, isa = run_cpp(args.bench, inputs, args.min_time, args.arch)
-        py = run_torch(inputs, args.min_time, args.arch)
+        progress = Progress(2 * len(args.arch))
+        cpp, isa = run_cpp(args.bench, inputs, args.min_time, args.arch, progress)
+        py = run_torch(inputs, args.min_time, args.arch, progress)
         load_after = os.getloadavg()
+        progress.finish()
 
     print(f"PyTorch {torch.__version__}, {os.cpu_count()} CPUs, load average "
           f"{load_before[0]:.2f} before / {load_after[0]:.2f} after, "

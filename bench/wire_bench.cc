@@ -16,6 +16,7 @@
 #include "client/generated_scenes.h"
 #include "model/core/scene_layout.h"
 #include "proto/codec/scene_codec.h"
+#include "util/flags.h"
 
 namespace trajpred {
 namespace {
@@ -179,4 +180,13 @@ int Run() {
 }  // namespace
 }  // namespace trajpred
 
-int main() { return trajpred::Run(); }
+int main(int argc, char** argv) {
+  const std::vector<std::string> positionals = trajpred::ParseFlagsOrExit(
+      argc, argv, "wire_bench",
+      "usage: wire_bench\nThe wire forms of a BatchPredict(256): bytes, parse + conversion time "
+      "per call, worst error at 10^6 m (docs/BENCHMARKS.md).");
+  if (!positionals.empty()) {
+    return trajpred::UsageError("wire_bench", "takes no arguments, got '" + positionals[0] + "'");
+  }
+  return trajpred::Run();
+}

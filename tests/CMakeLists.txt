@@ -19,6 +19,6 @@ function(trajpred_test name)
 endfunction()
 
 foreach(dir harness util model reference tracks scene dataset training train codec server client
-    stream docs python_client deploy sumo soak image)
+    stream docs python_client deploy sumo soak image bench)
   add_subdirectory(${dir})
 endforeach()

@@ -259,6 +259,20 @@ constexpr char kCommonFlags[] =
     "\n  --version prints the version and commit; --flagfile=FILE reads flags from FILE;\n"
     "  --helpfull lists every flag linked in.\n";
 
+// The --help of a binary without subcommands: `usage`, then every flag of ours linked in.
+void PrintHelp(absl::string_view usage) {
+  std::vector<std::pair<std::string, std::string>> ours;  // (file, name)
+  for (const auto& [name, flag] : absl::GetAllFlags()) {
+    if (IsOurs(*flag)) ours.emplace_back(NormalizeFilename(flag->Filename()), name);
+  }
+  std::sort(ours.begin(), ours.end());
+  std::vector<std::string> names;
+  for (auto& [file, name] : ours) names.push_back(std::move(name));
+  std::printf("%.*s\n%s%s", static_cast<int>(usage.size()), usage.data(),
+              names.empty() ? "" : absl::StrCat("\nflags:\n", FlagsHelp(names)).c_str(),
+              kCommonFlags);
+}
+
 }  // namespace
 
 std::string FlagsHelp(absl::Span<const std::string> names) {
@@ -301,18 +315,30 @@ std::vector<std::string> ParseFlagsOrExit(int argc, char** argv, absl::string_vi
     std::exit(UsageError(program, *error));
   }
   if (checked.help) {
-    std::vector<std::pair<std::string, std::string>> ours;  // (file, name)
-    for (const auto& [name, flag] : absl::GetAllFlags()) {
-      if (IsOurs(*flag)) ours.emplace_back(NormalizeFilename(flag->Filename()), name);
-    }
-    std::sort(ours.begin(), ours.end());
-    std::vector<std::string> names;
-    for (auto& [file, name] : ours) names.push_back(std::move(name));
-    std::printf("%.*s\n\nflags:\n%s%s", static_cast<int>(usage.size()), usage.data(),
-                FlagsHelp(names).c_str(), kCommonFlags);
+    PrintHelp(usage);
     std::exit(0);
   }
   return ParseChecked(checked);
+}
+
+void AnswerHelpOrVersion(int argc, char** argv, absl::string_view program, absl::string_view usage,
+                         void (*more_help)()) {
+  for (int i = 1; i < argc; ++i) {
+    const absl::string_view arg = argv[i];
+    if (arg == "--") return;
+    if (arg == "--version") {
+      std::printf("%s\n", VersionLine(program).c_str());
+      std::exit(0);
+    }
+    if (arg == "--help" || arg == "-h") {
+      PrintHelp(usage);
+      if (more_help != nullptr) {
+        std::printf("\n");
+        more_help();
+      }
+      std::exit(0);
+    }
+  }
 }
 
 int RunCommand(int argc, char** argv, absl::string_view program, absl::string_view about,

@@ -36,6 +36,13 @@ inline constexpr int64_t kMaxFlagfileBytes = 1 << 20;
 std::vector<std::string> ParseFlagsOrExit(int argc, char** argv, absl::string_view program,
                                           absl::string_view usage);
 
+// For a binary whose command line another parser reads (Google Benchmark's --benchmark_*
+// flags), called before that parser: if argv holds --help (or -h) or --version before any "--",
+// answers it as ParseFlagsOrExit does, --help followed by what `more_help` prints (that parser's
+// flags), and exits 0; otherwise returns, argv untouched.
+void AnswerHelpOrVersion(int argc, char** argv, absl::string_view program, absl::string_view usage,
+                         void (*more_help)() = nullptr);
+
 // One subcommand of a binary such as `trajpred train`.
 struct Command {
   std::string name;

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -262,6 +263,28 @@ TEST(ParseFlagsOrExit, ExitsTwoNamingABadFlagAndZeroAfterHelpOrVersion) {
   const std::string twice = WriteTemp("exit_twice", "--test_models=a=x.st\n");
   EXPECT_EXIT(parse({"--flagfile=" + twice, "--test_models=b=y.st"}), ::testing::ExitedWithCode(2),
               "--test_models is given twice");
+}
+
+// For a binary whose flags another parser reads first (Google Benchmark's): --help and --version
+// are answered, anything else is left to that parser, argv untouched.
+void PrintMoreHelp() { std::printf("more: --benchmark_filter\n"); }
+
+TEST(AnswerHelpOrVersion, AnswersHelpAndVersionAndLeavesEverythingElse) {
+  auto answer = [](std::vector<std::string> words) {
+    words.insert(words.begin(), "prog");
+    std::vector<char*> argv;
+    for (std::string& w : words) argv.push_back(w.data());
+    AnswerHelpOrVersion(static_cast<int>(argv.size()), argv.data(), "prog",
+                        "usage: prog [--benchmark_* flags]", PrintMoreHelp);
+    std::fprintf(stderr, "went on with %zu words\n", words.size());
+    std::exit(42);
+  };
+  EXPECT_EXIT(answer({"--benchmark_filter=x", "--help"}), ::testing::ExitedWithCode(0), "");
+  EXPECT_EXIT(answer({"-h"}), ::testing::ExitedWithCode(0), "");
+  EXPECT_EXIT(answer({"--version"}), ::testing::ExitedWithCode(0), "");
+  EXPECT_EXIT(answer({"--benchmark_filter=x"}), ::testing::ExitedWithCode(42), "went on with 2");
+  EXPECT_EXIT(answer({"--", "--help"}), ::testing::ExitedWithCode(42), "went on with 3");
+  EXPECT_EXIT(answer({}), ::testing::ExitedWithCode(42), "went on with 1");
 }
 
 }  // namespace

@@ -1,0 +1,34 @@
+# Every binary a user runs (bench/, server/, client/, train/, trajpred-soak) answers --help and
+# --version, as README.md says. The list is every executable those folders' CMakeLists define,
+# so that a new binary is checked without being named here.
+set(user_binaries)
+foreach(dir bench server client train tests/soak)
+  if(EXISTS ${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    get_property(targets DIRECTORY ${PROJECT_SOURCE_DIR}/${dir} PROPERTY BUILDSYSTEM_TARGETS)
+    foreach(target ${targets})
+      get_target_property(type ${target} TYPE)
+      get_target_property(links ${target} LINK_LIBRARIES)
+      # A GoogleTest binary beside them (tests/soak's rules) answers --help in its own way.
+      if(type STREQUAL "EXECUTABLE" AND NOT "GTest::gtest_main" IN_LIST links)
+        list(APPEND user_binaries ${target})
+      endif()
+    endforeach()
+  endif()
+endforeach()
+
+if(Python3_EXECUTABLE)
+  set(binary_args)
+  foreach(target ${user_binaries})
+    list(APPEND binary_args "${target}=$<TARGET_FILE:${target}>")
+  endforeach()
+  add_test(NAME binaries_help_version
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/help_version_test.py ${binary_args})
+endif()
+
+# bench/run_model_bench.py's progress lines, on the cheapest architecture (it needs Debian's
+# python3-torch, as tests/reference does).
+if(EXISTS /usr/bin/python3 AND TARGET model_bench)
+  add_test(NAME model_bench_driver
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/model_bench_driver_test.py
+      --source ${PROJECT_SOURCE_DIR} --bench $<TARGET_FILE:model_bench>)
+endif()
