@@ -179,13 +179,23 @@ int Replay(const std::vector<std::string>&) {
   stream_options.model = options->model;
   stream_options.fallback_model = options->fallback_model;
   stream_options.reconnects = options->reconnects;
+  if (options->progress == ProgressStyle::kNone && absl::GetFlag(FLAGS_progress) == "auto") {
+    std::fputs(ScheduleNotice(range->size(), options->rate.speedup(), options->rate.text()).c_str(),
+               stderr);
+  }
   ReplayProgress progress(stderr, options->progress, range->first, range->size(),
                           options->rate.speedup());
   ReplayTally tally(rec);
   const auto start = std::chrono::steady_clock::now();
   const absl::StatusOr<StreamEnd> end =
       ReplayStream(target, frames, stream_options, &progress, &tally, out.get());
-  if (!end.ok()) return Fail(kWho, end.status().message());
+  if (!end.ok()) {
+    // The first stream refused outright: the status is the call's.
+    const std::string hint = connection->Hint(grpc::Status(
+        static_cast<grpc::StatusCode>(end.status().code()), std::string(end.status().message())));
+    return Fail(kWho, hint.empty() ? std::string(end.status().message())
+                                   : absl::StrCat(end.status().message(), " (", hint, ")"));
+  }
   progress.Finish();
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -214,12 +224,12 @@ int Replay(const std::vector<std::string>&) {
   if (status.error_code() == grpc::StatusCode::UNAVAILABLE && end->newest_answered < range->last) {
     // Every replica is draining or gone: what was answered is above, the rest is to be sent to
     // a serving one (a new stream starts its tracks afresh).
-    return Fail(kWho,
-                absl::StrCat("the server ended the stream after frame ", end->newest_answered, " (",
-                             Describe(status), "); reconnect and replay the rest with --frames ",
-                             end->newest_answered + 1, "-", range->last));
+    return Fail(kWho, absl::StrCat("the server ended the stream after frame ", end->newest_answered,
+                                   " (", connection->Describe(status),
+                                   "); reconnect and replay the rest with --frames ",
+                                   end->newest_answered + 1, "-", range->last));
   }
-  if (!status.ok()) return Fail(kWho, Describe(status));
+  if (!status.ok()) return Fail(kWho, connection->Describe(status));
   return 0;
 }
 

@@ -25,6 +25,13 @@ std::string MinutesSeconds(double s) {
   return absl::StrFormat("%d:%02d", whole / 60, whole % 60);
 }
 
+// The send schedule of a finite rate: the last frame goes out (total − 1) frame periods /
+// speedup after the start.
+double ScheduleSeconds(int64_t total, double speedup) {
+  return static_cast<double>(std::max<int64_t>(total - 1, 0)) * static_cast<double>(kNgsimFrameUs) /
+         1e6 / speedup;
+}
+
 }  // namespace
 
 ReplayProgress::ReplayProgress(std::FILE* out, ProgressStyle style, int64_t first_frame,
@@ -105,10 +112,7 @@ std::string ReplayProgress::Line(bool done) const {
   if (done) {
     absl::StrAppend(&line, ", done in ", MinutesSeconds(elapsed));
   } else if (speedup_ > 0) {
-    // The schedule: the last frame goes out (total − 1) frame periods / speedup after the start.
-    const double end =
-        static_cast<double>(total_ - 1) * static_cast<double>(kNgsimFrameUs) / 1e6 / speedup_;
-    absl::StrAppend(&line, ", ETA ", MinutesSeconds(end - elapsed));
+    absl::StrAppend(&line, ", ETA ", MinutesSeconds(ScheduleSeconds(total_, speedup_) - elapsed));
   } else if (sent_ > 0) {
     const double left = static_cast<double>(total_ - sent_) * elapsed / static_cast<double>(sent_);
     absl::StrAppend(&line, ", ETA ", MinutesSeconds(left));
@@ -120,6 +124,13 @@ std::string ReplayProgress::Line(bool done) const {
   absl::StrAppendFormat(&line, ", latency p50 %.1f ms p99 %.1f ms", Percentile(latency_ms_, 0.5),
                         Percentile(latency_ms_, 0.99));
   return line;
+}
+
+std::string ScheduleNotice(int64_t total_frames, double speedup, const std::string& rate_text) {
+  if (speedup <= 0) return "";
+  return absl::StrFormat("replaying %d frames at %s: about %s (--progress=on prints progress)\n",
+                         total_frames, rate_text,
+                         MinutesSeconds(ScheduleSeconds(total_frames, speedup)));
 }
 
 }  // namespace trajpred::client

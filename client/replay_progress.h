@@ -72,6 +72,12 @@ class ReplayProgress {
   std::thread printer_;
 };
 
+// For a replay that prints no progress line (--progress=auto off a terminal): how long the send
+// schedule of `total_frames` at `speedup` times real time takes, as one line to print at the
+// start ("replaying 1193 frames at 1x: about 1:59 (--progress=on prints progress)\n"), so that a
+// replay at real time is not minutes of silence. "" for speedup 0 (max, lockstep: no schedule).
+std::string ScheduleNotice(int64_t total_frames, double speedup, const std::string& rate_text);
+
 }  // namespace trajpred::client
 
 #endif  // TRAJPRED_CLIENT_REPLAY_PROGRESS_H_

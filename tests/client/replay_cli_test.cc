@@ -246,8 +246,9 @@ TEST(ReplayCli, CsvOutHoldsEveryPredictionAndScoresLikeTheReplay) {
   std::filesystem::remove_all(dir);
 }
 
-// At real time the progress line comes every five seconds with the time left, and the JSON Lines
-// file reads back and scores like the replay.
+// At real time the progress line comes every five seconds with the time left (without a progress
+// line, one line at the start states the duration), and the JSON Lines file reads back and scores
+// like the replay.
 TEST(ReplayCli, JsonLinesOutAndProgressLinesAtRealTime) {
   if (!std::filesystem::exists(kChunk))
     GTEST_SKIP() << "the shared NGSIM chunk is absent: " << kChunk;
@@ -270,6 +271,16 @@ TEST(ReplayCli, JsonLinesOutAndProgressLinesAtRealTime) {
                       R"(\([\d.]+/s\), skipped \d+, latency p50 [\d.]+ ms p99 [\d.]+ ms\n)")))
       << out;
   EXPECT_THAT(out, HasSubstr("sent 60/60 frames, done in 0:0"));
+  EXPECT_THAT(out, Not(HasSubstr("replaying 60 frames")));
+  // Off a terminal, --progress=auto prints no progress line: a replay at a finite rate then says
+  // at the start how long its schedule takes, where it used to run that long without a word.
+  const std::string quiet = RunClient(std::string("replay --ngsim ") + kChunk +
+                                          " --frames 300-310 --rate 1x --target " + server.target(),
+                                      &code);
+  ASSERT_EQ(code, 0) << quiet;
+  EXPECT_THAT(quiet, HasSubstr("replaying 11 frames at 1x: about 0:01 (--progress=on prints "
+                               "progress)\n"));
+  EXPECT_THAT(quiet, Not(HasSubstr("/11 frames")));
 
   std::smatch wrote, fallback;
   ASSERT_TRUE(std::regex_search(out, wrote, std::regex(R"(wrote (\d+) predictions to )"))) << out;

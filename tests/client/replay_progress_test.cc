@@ -57,6 +57,19 @@ TEST(ReplayProgressTest, TheLastLineSaysWhatWasDone) {
       << text;
 }
 
+// Off a terminal a replay at 1x ran minutes without a word; it now says how long at the start.
+TEST(ReplayProgressTest, TheScheduleNoticeStatesTheDurationOfAFiniteRate) {
+  // 1,201 frames 0.1 s apart: the last is sent 120 s after the first.
+  EXPECT_EQ(ScheduleNotice(1201, 1, "1x"),
+            "replaying 1201 frames at 1x: about 2:00 (--progress=on prints progress)\n");
+  EXPECT_EQ(ScheduleNotice(1201, 4, "4x"),
+            "replaying 1201 frames at 4x: about 0:30 (--progress=on prints progress)\n");
+  EXPECT_EQ(ScheduleNotice(1, 1, "1x"),
+            "replaying 1 frames at 1x: about 0:00 (--progress=on prints progress)\n");
+  // max and lockstep have no schedule: nothing to state.
+  EXPECT_EQ(ScheduleNotice(1201, 0, "max"), "");
+}
+
 TEST(ReplayProgressTest, NoneCountsWithoutPrinting) {
   std::FILE* out = std::tmpfile();
   ASSERT_NE(out, nullptr);
