@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <functional>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <random>
@@ -103,8 +104,9 @@ void PrintInfo(const v1::ModelInfo& m) {
         "  loaded at %s\n",
         absl::FormatTime(absl::FromUnixMillis(m.loaded_at_unix_ms()), absl::UTCTimeZone()).c_str());
   }
-  std::printf("  reloads %lld, refused %lld\n", static_cast<long long>(m.reloads()),
-              static_cast<long long>(m.reload_failures()));
+  // The count includes the load at start: "reloads 1" for a model never reloaded misled.
+  std::printf("  loads %lld (the first at start), reloads refused %lld\n",
+              static_cast<long long>(m.reloads()), static_cast<long long>(m.reload_failures()));
   if (!m.last_reload_error().empty()) {
     std::printf(
         "  last refusal (%s): %s\n",
@@ -112,7 +114,10 @@ void PrintInfo(const v1::ModelInfo& m) {
             .c_str(),
         m.last_reload_error().c_str());
   }
-  for (const auto& [k, v] : m.metadata()) std::printf("  metadata %s = %s\n", k.c_str(), v.c_str());
+  // A protobuf map's order differs from one message to the next; sorted, the lines are the same
+  // for every command and every run.
+  const std::map<std::string, std::string> metadata(m.metadata().begin(), m.metadata().end());
+  for (const auto& [k, v] : metadata) std::printf("  metadata %s = %s\n", k.c_str(), v.c_str());
 }
 
 nlohmann::json PointsJson(const v1::Trajectory& t) {
@@ -243,7 +248,7 @@ int Predict(const std::vector<std::string>&) {
   v1::PredictResponse response;
   grpc::Status status =
       Call(*connection, &v1::TrajectoryPredictor::Stub::Predict, request, &response);
-  if (!status.ok()) return Fail(Describe(status));
+  if (!status.ok()) return Fail(connection->Describe(status));
   if (*packed) {
     if (response.packed_trajectory().xy().size() != api::kPackedFutureBytes) {
       return Fail("the server sent no packed trajectory (does it know the packed form?)");
@@ -290,7 +295,7 @@ int Batch(const std::vector<std::string>&) {
   v1::BatchPredictResponse response;
   grpc::Status status =
       Call(*connection, &v1::TrajectoryPredictor::Stub::BatchPredict, request, &response);
-  if (!status.ok()) return Fail(Describe(status));
+  if (!status.ok()) return Fail(connection->Describe(status));
   if (*packed) {
     const v1::PackedTrajectories& futures = response.packed_trajectories();
     if (futures.count() < 0 ||
@@ -329,12 +334,24 @@ int Batch(const std::vector<std::string>&) {
   return 0;
 }
 
+// ModelInfo as protobuf's JSON, its metadata sorted by key: the printer writes a map in the map's
+// own order, which differs from one message to the next.
+std::string InfoJson(const v1::ModelInfo& m) {
+  std::string s;
+  (void)google::protobuf::util::MessageToJsonString(m, &s);
+  nlohmann::ordered_json j = nlohmann::ordered_json::parse(s);
+  if (j.contains("metadata")) {
+    std::map<std::string, nlohmann::ordered_json> sorted;
+    for (const auto& [key, value] : j["metadata"].items()) sorted[key] = value;
+    j["metadata"] = sorted;
+  }
+  return j.dump();
+}
+
 void PrintInfos(const std::vector<v1::ModelInfo>& infos) {
   for (const v1::ModelInfo& m : infos) {
     if (absl::GetFlag(FLAGS_json)) {
-      std::string s;
-      (void)google::protobuf::util::MessageToJsonString(m, &s);
-      std::printf("%s\n", s.c_str());
+      std::printf("%s\n", InfoJson(m).c_str());
     } else {
       PrintInfo(m);
     }
@@ -349,7 +366,7 @@ int Info(const std::vector<std::string>&) {
   v1::GetModelInfoResponse response;
   grpc::Status status =
       Call(*connection, &v1::TrajectoryPredictor::Stub::GetModelInfo, request, &response);
-  if (!status.ok()) return Fail(Describe(status));
+  if (!status.ok()) return Fail(connection->Describe(status));
   PrintInfos({response.info()});
   return 0;
 }
@@ -360,7 +377,7 @@ int List(const std::vector<std::string>&) {
   v1::ListModelsResponse response;
   grpc::Status status = Call(*connection, &v1::TrajectoryPredictor::Stub::ListModels,
                              v1::ListModelsRequest(), &response);
-  if (!status.ok()) return Fail(Describe(status));
+  if (!status.ok()) return Fail(connection->Describe(status));
   PrintInfos({response.models().begin(), response.models().end()});
   return 0;
 }
@@ -374,7 +391,7 @@ int Health(const std::vector<std::string>&) {
   grpc::health::v1::HealthCheckResponse response;
   grpc::Status status =
       Call(*connection, &grpc::health::v1::Health::Stub::Check, request, &response);
-  if (!status.ok()) return Fail(Describe(status));
+  if (!status.ok()) return Fail(connection->Describe(status));
   std::printf("%s\n",
               grpc::health::v1::HealthCheckResponse::ServingStatus_Name(response.status()).c_str());
   return response.status() == grpc::health::v1::HealthCheckResponse::SERVING ? 0 : 1;

@@ -116,6 +116,8 @@ absl::StatusOr<Connection> Connection::FromFlags() {
       ssl.pem_cert_chain = *std::move(cert);
       ssl.pem_private_key = *std::move(key);
     }
+    c.tls_ = true;
+    c.client_certificate_ = !cert_path.empty();
     c.credentials_ = grpc::SslCredentials(ssl);
     c.server_name_ = absl::GetFlag(FLAGS_tls_server_name);
   } else {
@@ -149,6 +151,16 @@ void Connection::Prepare(grpc::ClientContext* ctx) const {
   if (!token_.empty()) ctx->AddMetadata("authorization", "Bearer " + token_);
 }
 
+std::string Connection::Hint(const grpc::Status& status) const {
+  return TlsHint(status, tls_, client_certificate_);
+}
+
+std::string Connection::Describe(const grpc::Status& status) const {
+  const std::string hint = Hint(status);
+  return hint.empty() ? client::Describe(status)
+                      : absl::StrCat(client::Describe(status), " (", hint, ")");
+}
+
 std::string StatusCodeName(int code) {
   // absl::StatusCode has gRPC's numbering and spelling.
   return absl::StatusCodeToString(static_cast<absl::StatusCode>(code));
@@ -158,6 +170,23 @@ std::string Describe(const grpc::Status& status) {
   std::string name = StatusCodeName(status.error_code());
   return absl::StrCat(name.empty() ? absl::StrCat("code ", status.error_code()) : name, ": ",
                       status.error_message());
+}
+
+std::string TlsHint(const grpc::Status& status, bool tls, bool client_certificate) {
+  if (status.error_code() != grpc::StatusCode::UNAVAILABLE ||
+      !absl::StrContains(status.error_message(), "Socket closed")) {
+    return "";
+  }
+  if (!tls) {
+    return "if the server serves TLS, try --tls, with --tls_ca CA.pem when its certificate is "
+           "not signed by a system root";
+  }
+  if (!client_certificate) {
+    return "if the server requires client certificates (mTLS), try --tls_cert CERT.pem "
+           "--tls_key KEY.pem";
+  }
+  return "if the server requires client certificates (mTLS), check that --tls_cert is signed by "
+         "the CA it trusts";
 }
 
 }  // namespace trajpred::client

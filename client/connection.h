@@ -38,6 +38,10 @@ class Connection {
   void DisableClientHealthChecking() { health_checked_ = false; }
   // Sets the deadline (now + --timeout) and the token.
   void Prepare(grpc::ClientContext* ctx) const;
+  // TlsHint for this connection's TLS settings.
+  std::string Hint(const grpc::Status& status) const;
+  // Describe(status), then the hint in parentheses when there is one.
+  std::string Describe(const grpc::Status& status) const;
   const std::string& target() const { return target_; }
   // "pick_first" or "round_robin": --lb_policy, or what auto chose for the target.
   const std::string& lb_policy() const { return lb_policy_; }
@@ -46,6 +50,8 @@ class Connection {
   std::string target_;
   std::string lb_policy_;
   bool health_checked_ = true;
+  bool tls_ = false;
+  bool client_certificate_ = false;
   std::shared_ptr<grpc::ChannelCredentials> credentials_;
   std::string server_name_;
   std::string token_;
@@ -65,6 +71,12 @@ std::string StatusCodeName(int code);
 
 // "CODE: message" for a failed call.
 std::string Describe(const grpc::Status& status);
+
+// What to try when a call failed UNAVAILABLE with "Socket closed": all gRPC reports when a TLS
+// server closes a plaintext connection (`tls` false: try --tls) and when an mTLS server closes a
+// TLS connection that offered no client certificate (`client_certificate` false: try
+// --tls_cert/--tls_key). "" for any other status, so that a hint never hides the real cause.
+std::string TlsHint(const grpc::Status& status, bool tls, bool client_certificate);
 
 }  // namespace trajpred::client
 

@@ -168,11 +168,22 @@ class Results {
     std::lock_guard<std::mutex> lock(mu_);
     return latencies_;
   }
+  // Keeps the first non-empty Connection::Hint of a failed call, to print when none succeeded.
+  void NoteHint(const std::string& hint) {
+    if (hint.empty()) return;
+    std::lock_guard<std::mutex> lock(mu_);
+    if (hint_.empty()) hint_ = hint;
+  }
+  std::string hint() const {
+    std::lock_guard<std::mutex> lock(mu_);
+    return hint_;
+  }
 
  private:
   mutable std::mutex mu_;
   std::map<int, int64_t> codes_;
   std::vector<int64_t> latencies_;
+  std::string hint_;
 };
 
 struct Plan {
@@ -303,7 +314,7 @@ int PredictInProcess(const Plan& plan, const Predictor& predictor, int64_t i) {
 using Stubs = std::vector<std::unique_ptr<v1::TrajectoryPredictor::Stub>>;
 
 int CallServer(const Plan& plan, const Connection& connection, v1::TrajectoryPredictor::Stub& stub,
-               int64_t i) {
+               int64_t i, Results* results) {
   grpc::ClientContext ctx;
   connection.Prepare(&ctx);
   grpc::Status status;
@@ -314,6 +325,7 @@ int CallServer(const Plan& plan, const Connection& connection, v1::TrajectoryPre
     v1::PredictResponse response;
     status = stub.Predict(&ctx, plan.predicts[i % plan.predicts.size()], &response);
   }
+  if (!status.ok()) results->NoteHint(connection.Hint(status));
   return status.error_code();
 }
 
@@ -342,6 +354,7 @@ int64_t RunOpenLoop(double rate, const Plan& plan, const Connection& connection,
       const Clock::time_point done = Clock::now();
       results->Add(status.error_code(), (done - scheduled).count(),
                    window.Measured(scheduled, done));
+      if (!status.ok()) results->NoteHint(connection.Hint(status));
       outstanding--;
     };
     if (plan.batch) {
@@ -401,6 +414,10 @@ int Report(const Options& o, const std::string& target, const Results& results, 
   }
   j["errors"] = errors;
   if (open_loop) j["skipped_client_saturated"] = skipped;
+  // On stderr, so that --json's output stays one object.
+  if (const std::string hint = results.hint(); ok == 0 && !hint.empty()) {
+    std::fprintf(stderr, "%s: no call succeeded; %s\n", kProgram, hint.c_str());
+  }
   if (o.json) {
     std::printf("%s\n", j.dump().c_str());
     return ok > 0 ? 0 : 1;
@@ -471,7 +488,7 @@ int Run(int argc, char** argv) {
     RunCallers(
         o.callers, window,
         [&](int t, int64_t i) {
-          return CallServer(plan, *connection, *stubs[t % stubs.size()], i);
+          return CallServer(plan, *connection, *stubs[t % stubs.size()], i, &results);
         },
         &results);
   }

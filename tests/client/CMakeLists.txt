@@ -6,8 +6,9 @@ trajpred_test(client_cli_tests
        nlohmann_json::nlohmann_json
   LABELS "asan")
 target_compile_definitions(client_cli_tests PRIVATE
-  TRAJPRED_CLIENT_BINARY="$<TARGET_FILE:trajpred-client>")
-add_dependencies(client_cli_tests trajpred-server trajpred-client)
+  TRAJPRED_CLIENT_BINARY="$<TARGET_FILE:trajpred-client>"
+  TRAJPRED_LOAD_BINARY="$<TARGET_FILE:trajpred-load>")
+add_dependencies(client_cli_tests trajpred-server trajpred-client trajpred-load)
 
 trajpred_test(load_cli_tests
   SOURCES load_cli_test.cc

@@ -1,11 +1,14 @@
 // The real trajpred-client binary against the real server: predict from the example scene (its
 // JSON answer equals the in-process model), batch, info, health and its exit codes; and its
-// command line: each command's --help, flags of other commands, bad values, --version.
+// command line: each command's --help, flags of other commands, bad values, --version; the TLS
+// recipe of the docs, and the hint of both clients when TLS settings do not match the server's.
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <string>
@@ -248,6 +251,119 @@ TEST(ClientCliTest, AFlagOfAnotherCommandIsRefusedNamingIt) {
   EXPECT_EQ(code, 2);
   EXPECT_THAT(RunClient("frobnicate", &code), HasSubstr("unknown command 'frobnicate'"));
   EXPECT_EQ(code, 2);
+}
+
+// `info` said "reloads 1" of a model loaded once, at start; and it listed the metadata in the
+// protobuf map's order, which differs from one answer to the next.
+TEST(ClientCliTest, InfoCountsLoadsAndListsMetadataSorted) {
+  const std::string dir = MakeTempDir("client_info");
+  std::map<std::string, std::string> metadata;
+  for (char c = 'a'; c <= 'p'; ++c) metadata[std::string("key_") + c] = std::string(1, c);
+  WriteFile(dir + "/m.safetensors",
+            SerializeModel(InitParams(Architecture::kCnnLstm, 1), metadata));
+  ServerProcess server({"--model", "m=" + dir + "/m.safetensors"});
+  const std::string target = " --target " + server.target();
+  int code = -1;
+  for (const std::string command : {"info", "list"}) {
+    const std::string text = RunClient(command + target, &code);
+    ASSERT_EQ(code, 0) << text;
+    EXPECT_THAT(text, HasSubstr("  loads 1 (the first at start), reloads refused 0\n"));
+    std::vector<std::string> keys;
+    for (size_t at = text.find("  metadata "); at != std::string::npos;
+         at = text.find("  metadata ", at + 1)) {
+      keys.push_back(text.substr(at + 11, text.find(' ', at + 11) - at - 11));
+    }
+    EXPECT_GE(keys.size(), metadata.size()) << text;
+    EXPECT_TRUE(std::is_sorted(keys.begin(), keys.end())) << text;
+    // The JSON form keeps the keys in order too (nlohmann::json would sort them on parsing).
+    const std::string json = RunClient(command + " --json" + target, &code);
+    ASSERT_EQ(code, 0) << json;
+    size_t previous = 0;
+    for (const auto& [key, value] : metadata) {
+      const size_t at = json.find("\"" + key + "\"");
+      ASSERT_NE(at, std::string::npos) << json;
+      EXPECT_GT(at, previous) << key << " out of order in " << json;
+      previous = at;
+    }
+  }
+}
+
+// The openssl lines of docs/OPERATIONS.md's test-certificate recipe (its ```sh block that makes
+// server.pem), continued lines joined.
+std::vector<std::string> DocumentedOpensslLines() {
+  std::ifstream in(std::string(TRAJPRED_SOURCE_DIR) + "/docs/OPERATIONS.md");
+  std::vector<std::string> block, lines;
+  bool inside = false;
+  std::string pending;
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("```", 0) == 0) {
+      if (inside) {
+        for (const std::string& l : block) {
+          if (l.find("-out server.pem") != std::string::npos) return lines;
+        }
+        block.clear();
+        lines.clear();
+      }
+      inside = !inside && line == "```sh";
+      continue;
+    }
+    if (!inside) continue;
+    block.push_back(line);
+    if (!line.empty() && line.back() == '\\') {
+      pending += line.substr(0, line.size() - 1);
+      continue;
+    }
+    pending += line;
+    if (pending.rfind("openssl ", 0) == 0) lines.push_back(pending);
+    pending.clear();
+  }
+  return {};
+}
+
+// A plaintext client refused by a TLS server, or a TLS client without a certificate refused by
+// an mTLS server, got only "UNAVAILABLE: ... Socket closed"; the clients now say what to try.
+// The certificates are made by the recipe docs/OPERATIONS.md gives, so that it is known to work.
+TEST(ClientCliTest, TlsRecipeOfTheDocsWorksAndATlsMismatchSaysWhatToTry) {
+  int code = -1;
+  if (RunCommand("openssl version", &code).empty() || code != 0) GTEST_SKIP() << "no openssl CLI";
+  const std::string dir = MakeTempDir("tls_recipe");
+  const std::vector<std::string> recipe = DocumentedOpensslLines();
+  ASSERT_GE(recipe.size(), 4u) << "no openssl recipe making server.pem in docs/OPERATIONS.md";
+  for (const std::string& line : recipe) {
+    const std::string out = RunCommand("cd " + dir + " && " + line, &code);
+    ASSERT_EQ(code, 0) << line << "\n" << out;
+  }
+  EXPECT_THAT(
+      RunCommand("openssl x509 -noout -ext subjectAltName -in " + dir + "/server.pem", &code),
+      HasSubstr("IP Address:127.0.0.1"));
+  WriteFile(dir + "/m.safetensors", ModelBytes(Architecture::kCnnLstm, 1));
+  const std::string trust = " --tls_ca " + dir + "/server.pem";
+  const std::string client_cert =
+      " --tls_cert " + dir + "/client.pem --tls_key " + dir + "/client.key";
+  {
+    ServerProcess server({"--model", "m=" + dir + "/m.safetensors", "--tls_cert",
+                          dir + "/server.pem", "--tls_key", dir + "/server.key"});
+    const std::string target = " --target " + server.target();
+    EXPECT_EQ(RunClient("health" + trust + target, &code), "SERVING\n");
+    EXPECT_EQ(code, 0);
+    std::string out = RunClient("info" + target, &code);
+    EXPECT_THAT(out, HasSubstr("Socket closed"));
+    EXPECT_THAT(out, HasSubstr("try --tls"));
+    EXPECT_EQ(code, 1);
+    out = RunCommand(std::string(TRAJPRED_LOAD_BINARY) +
+                         " --warmup=0s --duration=300ms --concurrency=1" + target,
+                     &code);
+    EXPECT_THAT(out, HasSubstr("no call succeeded; if the server serves TLS, try --tls"));
+    EXPECT_EQ(code, 1);
+  }
+  ServerProcess server({"--model", "m=" + dir + "/m.safetensors", "--tls_cert", dir + "/server.pem",
+                        "--tls_key", dir + "/server.key", "--tls_client_ca", dir + "/ca.pem"});
+  const std::string target = " --target " + server.target();
+  EXPECT_EQ(RunClient("health" + trust + client_cert + target, &code), "SERVING\n");
+  EXPECT_EQ(code, 0);
+  const std::string out = RunClient("health" + trust + target, &code);
+  EXPECT_THAT(out, HasSubstr("try --tls_cert"));
+  EXPECT_EQ(code, 1);
 }
 
 TEST(ClientCliTest, VersionPrintsTheVersionLine) {

@@ -1,5 +1,6 @@
 // AutoLbPolicy, the policy --lb_policy=auto takes: round_robin where the target names several
-// replicas (a dns: name, an ipv4:/ipv6: list of more than one address), pick_first otherwise.
+// replicas (a dns: name, an ipv4:/ipv6: list of more than one address), pick_first otherwise;
+// TlsHint, what a client says to try when a TLS mismatch shows only as "Socket closed".
 #include "client/connection.h"
 
 #include "gtest/gtest.h"
@@ -32,6 +33,29 @@ TEST(AutoLbPolicyTest, RoundRobinOnlyWhereTheTargetNamesSeveralReplicas) {
       {"mydns:///name:50051", "pick_first"},
   };
   for (const auto& c : cases) EXPECT_EQ(AutoLbPolicy(c.target), c.policy) << c.target;
+}
+
+TEST(TlsHintTest, OnlyASocketClosedUnavailableGetsAHintFittingTheClientsTls) {
+  // gRPC 1.51's message for a plaintext client at a TLS server, and for a client without a
+  // certificate at an mTLS server.
+  const grpc::Status closed(grpc::StatusCode::UNAVAILABLE,
+                            "failed to connect to all addresses; last error: UNAVAILABLE: "
+                            "ipv4:127.0.0.1:50051: Socket closed");
+  EXPECT_NE(TlsHint(closed, /*tls=*/false, false).find("try --tls,"), std::string::npos);
+  EXPECT_NE(TlsHint(closed, /*tls=*/true, /*client_certificate=*/false).find("try --tls_cert"),
+            std::string::npos);
+  EXPECT_NE(TlsHint(closed, true, true).find("signed by the CA"), std::string::npos);
+  // Any other failure is left as it is: a hint there would mislead.
+  EXPECT_EQ(TlsHint(grpc::Status(grpc::StatusCode::UNAVAILABLE,
+                                 "failed to connect to all addresses; last error: UNKNOWN: "
+                                 "ipv4:127.0.0.1:50051: Failed to connect to remote host: "
+                                 "Connection refused"),
+                    false, false),
+            "");
+  EXPECT_EQ(
+      TlsHint(grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED, "Socket closed"), false, false),
+      "");
+  EXPECT_EQ(TlsHint(grpc::Status::OK, false, false), "");
 }
 
 }  // namespace
