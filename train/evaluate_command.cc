@@ -90,9 +90,24 @@ int Run(const std::vector<std::string>& args) {
 
   std::string md = absl::StrCat("RMSE (m) on the ", subset, " pieces of ", dataset_path, "\n\n");
   MarkdownTable(md, rows, -1);
-  for (int ph = 0; ph < kPhases; ++ph) {
-    absl::StrAppend(&md, "\nPhase: ", PhaseName(static_cast<Phase>(ph)), "\n\n");
-    MarkdownTable(md, rows, ph);
+  // Every row is evaluated on the same pieces: the baseline's counts are everyone's. A table of
+  // dashes said nothing; a phase without pieces is named once, with why it has none.
+  const Evaluation& counts = rows.back().eval;
+  int empty_phases = 0;
+  for (int ph = 0; ph < kPhases; ++ph) empty_phases += counts.by_phase[ph].pieces == 0;
+  if (empty_phases == kPhases) {
+    absl::StrAppend(&md, "\nNo table by lane-change phase: no ", subset,
+                    " piece's ego changes lane (an every-vehicle dataset, or one without lane "
+                    "changes).\n");
+  } else {
+    for (int ph = 0; ph < kPhases; ++ph) {
+      absl::StrAppend(&md, "\nPhase: ", PhaseName(static_cast<Phase>(ph)), "\n\n");
+      if (counts.by_phase[ph].pieces == 0) {
+        absl::StrAppend(&md, "No ", subset, " piece is in this phase.\n");
+      } else {
+        MarkdownTable(md, rows, ph);
+      }
+    }
   }
   nlohmann::json json = {{"dataset", dataset_path},
                          {"subset", subset},

@@ -336,6 +336,30 @@ TEST_F(CliTest, HelpListsTheCommandsOwnFlags) {
   EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("fly"));
 }
 
+// A dataset whose egos never change lane (every vehicle an ego) printed three Phase tables of
+// dashes; now one line says why there is no table by phase.
+TEST_F(CliTest, EvaluateSaysWhyAPhaseHasNoTable) {
+  Dataset every = SyntheticDataset(120, 3, 0.3, 6);
+  for (PieceInfo& piece : every.pieces) piece.lane_change_frame = -1;
+  ASSERT_TRUE(WriteDatasetFile(dir_ + "/every.tpds", every).ok());
+  ASSERT_EQ(Run(absl::StrCat("evaluate --dataset ", dir_, "/every.tpds")), 0)
+      << Slurp(dir_ + "/err");
+  std::string out = Slurp(dir_ + "/out");
+  EXPECT_THAT(out, HasSubstr("| constant_velocity | 36 |"));
+  EXPECT_THAT(out, HasSubstr("No table by lane-change phase: no test piece's ego changes lane"));
+  EXPECT_THAT(out, Not(HasSubstr("Phase:")));
+
+  // Only one phase empty: its heading stays, with the reason in place of a table.
+  Dataset before_only = SyntheticDataset(120, 3, 0.3, 6);
+  for (PieceInfo& piece : before_only.pieces) piece.lane_change_frame = piece.frame + 100;
+  ASSERT_TRUE(WriteDatasetFile(dir_ + "/before.tpds", before_only).ok());
+  ASSERT_EQ(Run(absl::StrCat("evaluate --dataset ", dir_, "/before.tpds")), 0)
+      << Slurp(dir_ + "/err");
+  out = Slurp(dir_ + "/out");
+  EXPECT_THAT(out, HasSubstr("Phase: before\n\n| model |"));
+  EXPECT_THAT(out, HasSubstr("Phase: during\n\nNo test piece is in this phase."));
+}
+
 TEST_F(CliTest, PredictReadsTheClientsSceneFile) {
   ASSERT_EQ(Run(absl::StrCat("predict --scene ", kExampleScene)), 0) << Slurp(dir_ + "/err");
   const std::vector<std::vector<double>> rows = PredictRows(Slurp(dir_ + "/out"));
