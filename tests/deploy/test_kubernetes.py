@@ -1,7 +1,9 @@
 """deploy/kubernetes, with no cluster: every manifest checked against the Kubernetes API's
 types (k8s_schema), names and ports that must agree do, the container's arguments start the
 real server, its probes (the image's own client) pass against it and tell a missing model from
-a dead process, and a ConfigMap update (the kubelet's symlink swap) reaches the served model."""
+a dead process, a ConfigMap update (the kubelet's symlink swap) reaches the served model, and
+the offline kubectl commands docs/DEPLOY.md gives work."""
+import base64
 import json
 import os
 import shutil
@@ -245,3 +247,36 @@ def test_with_tls_on_the_probes_still_pass(tmp_path, start_server, client_binary
     plain["livenessProbe"] = {"exec": {"command": [
         a for a in container["livenessProbe"]["exec"]["command"] if not a.startswith("--tls")]}}
     assert probe(plain, "livenessProbe", server.target, client_binary).returncode != 0
+
+
+# Client-side apply keeps the whole object in this annotation, which the API server bounds.
+LAST_APPLIED = "kubectl.kubernetes.io/last-applied-configuration"
+MAX_ANNOTATIONS_BYTES = 262144
+
+
+def kubectl(*args, stdin=None):
+    return subprocess.run(["kubectl", *args], input=stdin, check=True, capture_output=True,
+                          text=True, timeout=120).stdout
+
+
+@pytest.mark.skipif(shutil.which("kubectl") is None, reason="no kubectl")
+def test_the_documented_offline_kubectl_commands_work():
+    # `kubectl kustomize` renders exactly the resources the kustomization lists.
+    rendered = [d for d in yaml.safe_load_all(kubectl("kustomize", BASE)) if d]
+    assert sorted((d["kind"], d["metadata"]["name"]) for d in rendered) == sorted(
+        (d["kind"], d["metadata"]["name"]) for _, d in documents())
+    # The ConfigMap of the largest shipped weights: its data are the file, and client-side
+    # apply's copy of it would exceed the annotation bound (docs/DEPLOY.md says why it uses
+    # server-side apply or replace).
+    largest = max((os.path.join(MODELS, f) for f in os.listdir(MODELS)), key=os.path.getsize)
+    create = ["create", "configmap", "trajpred-model",
+              f"--from-file=model.safetensors={largest}", "--dry-run=client", "-o", "yaml"]
+    configmap = yaml.safe_load(kubectl(*create))
+    with open(largest, "rb") as f:
+        assert base64.b64decode(configmap["binaryData"]["model.safetensors"]) == f.read()
+    saved = yaml.safe_load(kubectl(*create, "--save-config"))
+    assert len(saved["metadata"]["annotations"][LAST_APPLIED]) > MAX_ANNOTATIONS_BYTES
+    with open(os.path.join(SOURCE_DIR, "docs", "DEPLOY.md"), encoding="utf-8") as f:
+        deploy_md = f.read()
+    assert "| kubectl apply -f -" not in deploy_md
+    assert "kubectl apply --server-side --force-conflicts -f -" in deploy_md
