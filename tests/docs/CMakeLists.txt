@@ -1,5 +1,5 @@
-# The command lines shown in README.md, docs/*.md and docs/benchmarks/*.md, checked against the
-# binaries' flags; and docs/ARCHITECTURE.md's module tables, dependency list and page list,
+# The command lines shown in README.md, docs/*.md and docs/*/*.md (benchmarks/, results/),
+# checked against the binaries' flags; and docs/ARCHITECTURE.md's module tables, dependency list and page list,
 # checked against the source tree and its CMakeLists (no build needed).
 if(Python3_EXECUTABLE)
   add_test(NAME doc_commands

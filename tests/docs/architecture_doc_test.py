@@ -8,7 +8,8 @@ Checks, against the source tree:
   - the text dependency list of "## Dependencies" (one target per line, then its direct links)
     has one line per library and executable that the CMakeLists outside tests/ define, and those
     lines' links are exactly the targets each one's target_link_libraries names;
-  - every docs/*.md page and docs/benchmarks/ is named in "## Documentation".
+  - every docs/*.md page, and every folder of docs/ that holds pages (benchmarks/, results/),
+    is named in "## Documentation".
 A folder counts when it holds a file, build trees (build*/, out/) and caches aside.
 
 usage: architecture_doc_test.py --source DIR
@@ -132,7 +133,9 @@ def main():
 
     pages = "\n".join(section(text, "Documentation"))
     expected = [os.path.basename(p) for p in glob.glob(os.path.join(source, "docs", "*.md"))]
-    for name in sorted(expected) + ["benchmarks/"]:
+    folders = {os.path.basename(os.path.dirname(p)) + "/"
+               for p in glob.glob(os.path.join(source, "docs", "*", "*.md"))}
+    for name in sorted(expected) + sorted(folders):
         if not re.search(rf"(?<![\w/.]){re.escape(name)}", pages):
             failed.append(f"{DOC}: ## Documentation does not name {name}")
 

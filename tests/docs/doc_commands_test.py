@@ -1,13 +1,13 @@
 #!/usr/bin/env python3
 """Every command line the documentation shows for a trajpred binary must still parse.
 
-Reads the shell blocks (```sh / ```bash / ```) of README.md, docs/*.md and the dated benchmark
-records docs/benchmarks/*.md, joins continued lines, expands the NAME=value variables a block
-sets, and runs each invocation of trajpred, trajpred-server, trajpred-client, trajpred-load or
-trajpred-soak (scripts/run.sh passes its arguments to trajpred-server) from the build tree with
-Abseil's --only_check_args appended: the binary checks every flag (known, of that subcommand, a
-value of its type) and exits without doing the work. A stale flag in the docs fails here with
-the file and line that shows it.
+Reads the shell blocks (```sh / ```bash / ```) of README.md, docs/*.md and the dated records in
+docs/'s folders (docs/benchmarks/*.md, docs/results/*.md), joins continued lines, expands the
+NAME=value variables a block sets, and runs each invocation of trajpred, trajpred-server,
+trajpred-client, trajpred-load or trajpred-soak (scripts/run.sh passes its arguments to
+trajpred-server) from the build tree with Abseil's --only_check_args appended: the binary checks
+every flag (known, of that subcommand, a value of its type) and exits without doing the work. A
+stale flag in the docs fails here with the file and line that shows it.
 
 usage: doc_commands_test.py --source DIR --build DIR
 """
@@ -111,7 +111,7 @@ def main():
     args = parser.parse_args()
     docs = [os.path.join(args.source, "README.md")] + sorted(
         glob.glob(os.path.join(args.source, "docs", "*.md"))) + sorted(
-        glob.glob(os.path.join(args.source, "docs", "benchmarks", "*.md")))
+        glob.glob(os.path.join(args.source, "docs", "*", "*.md")))
     checked, failed = 0, []
     for doc in docs:
         for number, program, argv in invocations(doc):
