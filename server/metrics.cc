@@ -89,6 +89,9 @@ Metrics::Metrics()
       frames_skipped_(AddCounter(*registry_, "trajpred_stream_frames_skipped_total",
                                  "SceneStream frames used for the tracks but not predicted (a "
                                  "newer frame superseded them)")),
+      results_too_large_(AddCounter(*registry_, "trajpred_stream_results_too_large_total",
+                                    "SceneStream frames refused because their answer was larger "
+                                    "than --max_message_bytes")),
       stream_vehicles_(AddHistogram(*registry_, "trajpred_stream_frame_vehicles",
                                     "Vehicles in each predicted SceneStream frame",
                                     BatchBuckets())),
@@ -182,6 +185,8 @@ void Metrics::RecordStreamFramePredicted(int vehicles, absl::Duration latency) {
 void Metrics::RecordStreamFrameRefused() { frames_refused_->Increment(); }
 
 void Metrics::RecordStreamFrameSkipped() { frames_skipped_->Increment(); }
+
+void Metrics::RecordStreamResultTooLarge() { results_too_large_->Increment(); }
 
 void Metrics::AddCallsInFlight(double delta) { calls_in_flight_->Increment(delta); }
 

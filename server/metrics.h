@@ -64,6 +64,8 @@ class Metrics {
   void RecordStreamFramePredicted(int vehicles, absl::Duration latency);
   void RecordStreamFrameRefused();
   void RecordStreamFrameSkipped();
+  // A refused frame whose answer was over the message limit (also counted refused).
+  void RecordStreamResultTooLarge();
 
   // Unary calls begun and not yet answered (trajpred_calls_in_flight), and their bound
   // (--max_concurrent_calls).
@@ -89,6 +91,7 @@ class Metrics {
   prometheus::Counter* frames_predicted_;
   prometheus::Counter* frames_refused_;
   prometheus::Counter* frames_skipped_;
+  prometheus::Counter* results_too_large_;
   prometheus::Histogram* stream_vehicles_;
   prometheus::Histogram* frame_latency_;
   std::array<std::array<prometheus::Counter*, kStatusCodes>, kMethods> request_counters_{};

@@ -18,7 +18,9 @@
 #include "grpcpp/grpcpp.h"
 #include "grpcpp/health_check_service_interface.h"
 #include "grpcpp/resource_quota.h"
+#include "model/core/architecture.h"
 #include "prometheus/exposer.h"
+#include "proto/codec/stream_codec.h"
 #include "server/event_log.h"
 #include "server/inference_queue.h"
 #include "server/listen_address.h"
@@ -157,6 +159,27 @@ absl::Status Server::Options::Validate() const {
            InRange("max_undelivered_per_connection", max_undelivered_per_connection, 1, 1048576),
        }) {
     if (!s.ok()) return s;
+  }
+  // A server that takes frames of stream_max_vehicles must be able to send their answer in the
+  // smallest form (packed, every vehicle predicted); larger answers (typed, or with many
+  // incomplete vehicles) are then checked frame by frame.
+  if (stream_max_streams > 0) {
+    // The built-in fallback goes by its architecture's name.
+    size_t longest_name = ArchitectureName(Architecture::kConstantVelocity).size();
+    for (const Model& m : models) longest_name = std::max(longest_name, m.name.size());
+    const int64_t needed = api::PackedFrameResultBytes(stream_max_vehicles, longest_name);
+    if (needed > max_message_bytes) {
+      const int64_t fit =
+          std::max<int64_t>(0, (max_message_bytes - api::PackedFrameResultBytes(0, longest_name)) /
+                                   api::kPackedPredictionRowBytes);
+      return absl::InvalidArgumentError(absl::StrCat(
+          "--stream_max_vehicles=", stream_max_vehicles, " needs --max_message_bytes of at least ",
+          needed, " (a frame's packed answer takes ", api::kPackedPredictionRowBytes,
+          " bytes per vehicle), not ", max_message_bytes,
+          "; raise it, lower --stream_max_vehicles "
+          "to at most ",
+          fit, ", or turn streaming off with --stream_max_streams=0"));
+    }
   }
   if (send_timeout <= absl::ZeroDuration() || send_timeout > absl::Hours(1)) {
     return absl::InvalidArgumentError(
@@ -320,6 +343,7 @@ absl::Status Server::Serve() {
   stream_options.tracks.max_tracked = options_.stream_max_vehicles * 4;
   stream_options.tracks.forget_after_us = absl::ToInt64Microseconds(options_.stream_forget_after);
   stream_options.token = token_.get();
+  stream_options.max_result_bytes = options_.max_message_bytes;
   stream_service_ = std::make_unique<StreamService>(registry_.get(), queue_.get(), metrics,
                                                     std::move(stream_options));
 

@@ -255,6 +255,20 @@ void AddFrameAnswers(const FrameAnswers& answers, ResultForm form, v1::FrameResu
   }
 }
 
+void ClearFrameAnswers(v1::FrameResult* result) {
+  result->clear_predictions();
+  result->clear_incomplete();
+  result->clear_packed_predictions();
+  result->clear_packed_incomplete();
+}
+
+int64_t PackedFrameResultBytes(int64_t vehicles, size_t model_name_bytes) {
+  // The rest at its largest (64 skipped ids, every int64 negative, 300-byte names) measured 893
+  // bytes besides the names, in tests/codec/stream_codec_test.cc.
+  constexpr int64_t kRest = 1024;
+  return vehicles * kPackedPredictionRowBytes + kRest + 2 * static_cast<int64_t>(model_name_bytes);
+}
+
 void SetFrameError(const absl::Status& status, v1::FrameResult* result) {
   result->mutable_error()->set_code(static_cast<int>(status.code()));
   result->mutable_error()->set_message(std::string(status.message()));

@@ -16,6 +16,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/string_view.h"
 #include "absl/types/span.h"
+#include "model/core/scene_layout.h"
 #include "proto/codec/scene_codec.h"
 #include "server/stream/stream_tracks.h"
 #include "trajpred/v1/stream.pb.h"
@@ -54,6 +55,22 @@ struct FrameAnswers {
 // incomplete one. The rest of `result` (ids, skipped frames, model) is the caller's.
 void AddFrameAnswers(const FrameAnswers& answers, ResultForm form,
                      trajpred::v1::FrameResult* result);
+
+// Removes from `result` everything AddFrameAnswers adds (the rest is kept): for a result that
+// cannot be sent whole.
+void ClearFrameAnswers(trajpred::v1::FrameResult* result);
+
+// Bytes one vehicle's row of PackedPredictions takes: its id, future, neighbour ids and flag.
+inline constexpr int64_t kPackedPredictionRowBytes =
+    sizeof(int32_t) + kPackedFutureBytes + kSlots * sizeof(int32_t) + 1;
+
+// At most how many bytes the FrameResult of a frame of `vehicles` vehicles takes when the model
+// predicts every one of them and the results are packed (packed_results), with model names of at
+// most `model_name_bytes`: `vehicles` rows of kPackedPredictionRowBytes and under 1 KiB plus the
+// two ModelRefs' names for the rest (ids and times, 64 skipped frame ids, the ModelRefs'
+// versions and architectures, tags and lengths). What a server's message limit must hold to
+// answer its largest frames in the smallest form.
+int64_t PackedFrameResultBytes(int64_t vehicles, size_t model_name_bytes);
 
 // `result`'s error: `status`'s code and message, as they are.
 void SetFrameError(const absl::Status& status, trajpred::v1::FrameResult* result);

@@ -9,6 +9,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "model/core/scene_layout.h"
+#include "server/event_log.h"
 #include "server/rpc_common.h"
 
 namespace trajpred::server {
@@ -26,10 +27,12 @@ struct FramePipeline::Call {
   absl::Status fallback_error;
 };
 
-FramePipeline::FramePipeline(InferenceQueue* queue, Metrics* metrics, int chunk_scenes)
+FramePipeline::FramePipeline(InferenceQueue* queue, Metrics* metrics, int chunk_scenes,
+                             int64_t max_result_bytes)
     : queue_(queue),
       metrics_(metrics),
       chunk_scenes_(std::max(1, chunk_scenes)),
+      max_result_bytes_(max_result_bytes),
       gate_(std::max(1, queue->options().workers)),
       workers_(std::max(1, queue->options().workers)) {}
 
@@ -135,6 +138,28 @@ void FramePipeline::Finish(const std::shared_ptr<Call>& call) {
       api::SetFrameError(
           absl::InternalError(absl::StrCat("frame ", frame_id, ": the server failed: ", e.what())),
           &r);
+    }
+    if (!r.has_error()) {
+      const size_t bytes = r.ByteSizeLong();
+      if (bytes > static_cast<uint64_t>(max_result_bytes_)) {
+        const int vehicles = static_cast<int>(call->batch.vehicles.size());
+        api::ClearFrameAnswers(&r);
+        api::SetFrameError(
+            absl::ResourceExhaustedError(absl::StrCat(
+                "frame ", r.frame_id(), ": its answer for ", vehicles, " vehicles takes ", bytes,
+                " bytes, more than this server's message limit of ", max_result_bytes_,
+                " (--max_message_bytes); ask for packed_results and packed_incomplete, or send "
+                "fewer vehicles per frame (the frame's tracks are kept)")),
+            &r);
+        metrics_->RecordStreamResultTooLarge();
+        LogEvent("stream_result_too_large",
+                 {{"frame", absl::StrCat(r.frame_id())},
+                  {"vehicles", absl::StrCat(vehicles)},
+                  {"bytes", absl::StrCat(bytes)},
+                  {"max_message_bytes", absl::StrCat(max_result_bytes_)},
+                  {"packed_results", call->frame.form.packed_predictions ? "true" : "false"},
+                  {"packed_incomplete", call->frame.form.packed_incomplete ? "true" : "false"}});
+      }
     }
     if (r.has_error()) {
       metrics_->RecordStreamFrameRefused();

@@ -6,10 +6,14 @@
 // model. When the last job is done, the answers become the result (AddFrameAnswers, in the
 // stream's form), the frame is counted in the Metrics as predicted or refused, and the result
 // goes to the frame's `done`. A failed model job makes the frame a refused one; a failed
-// fallback job only leaves the incomplete vehicles unanswered. Thread-safe.
+// fallback job only leaves the incomplete vehicles unanswered. A result larger than
+// `max_result_bytes` (the server's message limit, which gRPC would end the whole stream over)
+// loses its answers for an error naming the limits, is counted as refused and too large, and
+// logged. Thread-safe.
 #ifndef TRAJPRED_SERVER_STREAM_FRAME_PIPELINE_H_
 #define TRAJPRED_SERVER_STREAM_FRAME_PIPELINE_H_
 
+#include <cstdint>
 #include <functional>
 #include <memory>
 
@@ -53,7 +57,8 @@ class FramePipeline {
   // packed kernels' is 32) keeps the answers bit-identical to one job per frame. The StreamWorkers
   // and the ChunkGate get one thread and one slot per worker of `queue`. `queue` and `metrics` must
   // outlive the pipeline, and so must the frames' callbacks' targets until `done` has run.
-  FramePipeline(InferenceQueue* queue, Metrics* metrics, int chunk_scenes);
+  FramePipeline(InferenceQueue* queue, Metrics* metrics, int chunk_scenes,
+                int64_t max_result_bytes);
   ~FramePipeline();  // builds the frames handed in, then joins the workers
   FramePipeline(const FramePipeline&) = delete;
   FramePipeline& operator=(const FramePipeline&) = delete;
@@ -72,6 +77,7 @@ class FramePipeline {
   InferenceQueue* const queue_;
   Metrics* const metrics_;
   const int chunk_scenes_;
+  const int64_t max_result_bytes_;
   ChunkGate gate_;
   StreamWorkers workers_;  // last: its threads stop first
 };

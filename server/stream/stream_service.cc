@@ -13,7 +13,8 @@ namespace trajpred::server {
 
 StreamService::StreamService(ModelRegistry* registry, InferenceQueue* queue, Metrics* metrics,
                              Options options)
-    : options_(std::move(options)), pipeline_(queue, metrics, options_.chunk_scenes) {
+    : options_(std::move(options)),
+      pipeline_(queue, metrics, options_.chunk_scenes, options_.max_result_bytes) {
   context_.registry = registry;
   context_.metrics = metrics;
   context_.pipeline = &pipeline_;

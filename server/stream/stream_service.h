@@ -45,6 +45,9 @@ class StreamService final : public trajpred::v1::SceneStream::CallbackService {
     // Scenes per inference job of a frame, ≥ 1; a multiple of 64 (the layer path's chunk; the
     // packed kernels' is 32) keeps the answers bit-identical to one job per frame.
     int chunk_scenes = 128;
+    // Largest FrameResult sent, the server's --max_message_bytes: a larger one becomes a frame
+    // error (frame_pipeline.h) rather than ending its stream.
+    int64_t max_result_bytes = 16 << 20;
   };
 
   // What the drain did, for its log line.

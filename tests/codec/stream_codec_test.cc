@@ -334,6 +334,58 @@ TEST(StreamCodecTest, MalformedPackedPredictionsAreNamed) {
   }
 }
 
+TEST(StreamCodecTest, ClearingTheAnswersLeavesTheHeaderInEveryForm) {
+  v1::FrameResult header;
+  header.set_frame_id(Batch().frame_id);
+  *header.mutable_model() = Ref("cnn", "cnn_lstm");
+  for (bool with_fallback : {true, false}) {
+    for (const ResultForm form : {ResultForm{false, false}, ResultForm{true, true},
+                                  ResultForm{true, false}, ResultForm{false, true}}) {
+      v1::FrameResult r = Build(form, with_fallback);
+      ClearFrameAnswers(&r);
+      EXPECT_EQ(r.SerializeAsString(), header.SerializeAsString())
+          << "fallback " << with_fallback << ", packed " << form.packed_predictions << "/"
+          << form.packed_incomplete;
+    }
+  }
+}
+
+// The largest packed result of a frame whose vehicles are all predicted: every varint of the
+// header at its longest, 64 skipped ids, long model names and both ModelRefs set.
+TEST(StreamCodecTest, PackedFrameResultBytesBoundsAFullyPredictedFrame) {
+  constexpr int64_t kMin = std::numeric_limits<int64_t>::min();
+  for (const size_t name_bytes : {size_t{1}, size_t{17}, size_t{300}}) {
+    for (const int n : {0, 1, 300, 100'000}) {
+      StreamBatch batch;
+      batch.vehicles.resize(n);
+      for (int i = 0; i < n; ++i) {
+        batch.vehicles[i].vehicle_id = std::numeric_limits<int32_t>::max() - i;
+        batch.vehicles[i].neighbour_ids.fill(kNoVehicle);
+        batch.vehicles[i].complete = true;
+        batch.scene_of.push_back(i);
+      }
+      const std::vector<float> futures = Futures(n, 3.0f);
+      v1::ModelRef model;
+      model.set_name(std::string(name_bytes, 'm'));
+      model.set_version(std::string(64, 'f'));      // a SHA-256 in hex
+      model.set_architecture("constant_velocity");  // the longest architecture name
+      v1::FrameResult r;
+      r.set_frame_id(kMin);
+      r.set_time_us(kMin);
+      r.set_skipped_frames(kMin);
+      for (int k = 0; k < 64; ++k) r.add_skipped_frame_ids(kMin);
+      r.set_tracked_vehicles(std::numeric_limits<int32_t>::max());
+      *r.mutable_model() = model;
+      AddFrameAnswers(FrameAnswers{&batch, futures, &model, {}, nullptr}, {true, true}, &r);
+      *r.mutable_packed_predictions()->mutable_fallback_model() = model;
+      const int64_t bytes = static_cast<int64_t>(r.ByteSizeLong());
+      const int64_t bound = PackedFrameResultBytes(n, name_bytes);
+      EXPECT_LE(bytes, bound) << n << " vehicles, names of " << name_bytes;
+      EXPECT_GT(bytes, bound - 200) << n << " vehicles, names of " << name_bytes;
+    }
+  }
+}
+
 TEST(StreamCodecTest, AFrameErrorCarriesTheStatusAsItIs) {
   v1::FrameResult r;
   r.set_frame_id(8);

@@ -157,7 +157,8 @@ def test_unavailable_without_weights_and_retries_bounded(start_server, tmp_path)
 
 def test_resource_exhausted(start_server):
     s = start_server(f"--model=cnn_lstm={MODELS}/cnn_lstm_us101.safetensors",
-                     "--max_message_bytes=8192", "--stream_max_streams=1")
+                     "--max_message_bytes=8192", "--stream_max_streams=1",
+                     "--stream_max_vehicles=30")  # whose packed answers fit in 8 KiB
     with tc.Client(s.target, retries=0) as client:
         with pytest.raises(tc.ResourceExhausted):
             client.batch_predict(np.repeat(example_scene()[None], 8, axis=0))

@@ -433,7 +433,8 @@ TEST_F(E2eTest, ServesOverAUnixDomainSocket) {
 
 TEST_F(E2eTest, MessagesOverTheLimitAreRefused) {
   std::vector<std::string> args = ModelArgs();
-  args.insert(args.end(), {"--max_message_bytes", "65536"});
+  // Frames of at most 300 vehicles, whose packed answers fit in 64 KiB.
+  args.insert(args.end(), {"--max_message_bytes", "65536", "--stream_max_vehicles", "300"});
   ServerProcess server(args);
   auto stub = server.Stub();
   std::mt19937_64 rng(8);

@@ -113,6 +113,19 @@ TEST_F(ServerTest, ValidateNamesTheFlagOfTheOptionOutOfRange) {
        "--keepalive_max_ping_strikes must be"},
       {[](Server::Options& o) { o.max_connection_idle = absl::Hours(25); },
        "--max_connection_idle must be"},
+      // 100,000 vehicles' packed answer takes 201 bytes each, more than 16 MiB.
+      {[](Server::Options& o) { o.stream_max_vehicles = 100000; },
+       "--stream_max_vehicles=100000 needs --max_message_bytes of at least 20101058 (a frame's "
+       "packed answer takes 201 bytes per vehicle), not 16777216; raise it, lower "
+       "--stream_max_vehicles to at most 83463, or turn streaming off with "
+       "--stream_max_streams=0"},
+      {[](Server::Options& o) { o.max_message_bytes = 65536; },
+       "--stream_max_vehicles=1000 needs --max_message_bytes of at least 202058"},
+      {[](Server::Options& o) {
+         o.models[0].name = std::string(1000, 'n');
+         o.stream_max_vehicles = 83463;
+       },
+       "--stream_max_vehicles=83463 needs --max_message_bytes of at least 16779087"},
   };
   EXPECT_TRUE(Options().Validate().ok());
   for (const Case& c : cases) {
@@ -123,6 +136,18 @@ TEST_F(ServerTest, ValidateNamesTheFlagOfTheOptionOutOfRange) {
     EXPECT_THAT(s.message(), HasSubstr(c.message));
     EXPECT_EQ(Server::Start(o).status(), s) << "Start validates too";
   }
+}
+
+TEST_F(ServerTest, ValidateTakesStreamLimitsWhosePackedAnswersFit) {
+  Server::Options o = Options();
+  o.stream_max_vehicles = 83463;  // the most whose packed answer fits in 16 MiB
+  EXPECT_TRUE(o.Validate().ok());
+  o.stream_max_vehicles = 100000;
+  o.max_message_bytes = 20101058;
+  EXPECT_TRUE(o.Validate().ok());
+  o.max_message_bytes = 1024;
+  o.stream_max_streams = 0;  // no streams, no stream answers
+  EXPECT_TRUE(o.Validate().ok());
 }
 
 // A gzip request is refused before it is inflated: 64 MiB of one repeated byte compresses to

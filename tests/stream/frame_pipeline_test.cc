@@ -1,16 +1,19 @@
 // The frame pipeline in-process (runs under TSan): a frame's chunks through the gate and the
 // inference queue come back as one forward pass over its scenes would answer, the fallback
-// answers the incomplete vehicles, and a frame whose jobs are dropped is refused naming itself.
+// answers the incomplete vehicles, a frame whose jobs are dropped is refused naming itself, and
+// one whose answer is over the message limit is refused naming the limits.
 // The chunk gate alone: at most its slots run, in arrival order, without recursion.
 #include "server/stream/frame_pipeline.h"
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <functional>
 #include <future>
 #include <string>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "model/core/predictor.h"
@@ -126,7 +129,7 @@ class FramePipelineTest : public ::testing::Test {
   v1::FrameResult Predict(int chunk_scenes, bool with_fallback, api::ResultForm form = {},
                           std::function<bool()> cancelled = nullptr) {
     InferenceQueue queue(InferenceQueue::Options{});
-    FramePipeline pipeline(&queue, &metrics_, chunk_scenes);
+    FramePipeline pipeline(&queue, &metrics_, chunk_scenes, max_result_bytes_);
     std::promise<v1::FrameResult> answered;
     StreamFrame frame;
     frame.snapshot = snapshot_;
@@ -155,6 +158,7 @@ class FramePipelineTest : public ::testing::Test {
     return out;
   }
 
+  int64_t max_result_bytes_ = int64_t{16} << 20;
   Metrics metrics_;
   StreamSnapshot snapshot_;
   StreamBatch batch_;
@@ -226,6 +230,41 @@ TEST_F(FramePipelineTest, AFrameWhoseJobsAreDroppedIsRefusedNamingItself) {
   EXPECT_EQ(r.predictions_size(), 0);
   EXPECT_EQ(r.incomplete_size(), 0);
   EXPECT_EQ(Counter(metrics_, "trajpred_stream_frames_refused_total"), refused_before + 1);
+}
+
+TEST_F(FramePipelineTest, AnAnswerOverTheMessageLimitIsAFrameErrorNamingTheLimits) {
+  const v1::FrameResult typed = Predict(128, /*with_fallback=*/true);
+  ASSERT_FALSE(typed.has_error()) << typed.error().message();
+  const int64_t bytes = static_cast<int64_t>(typed.ByteSizeLong());
+
+  // At the limit the answer is sent as it is.
+  max_result_bytes_ = bytes;
+  EXPECT_EQ(Predict(128, /*with_fallback=*/true).SerializeAsString(), typed.SerializeAsString());
+
+  // One byte over, the frame keeps its header and gets an error naming the sizes and the flag.
+  max_result_bytes_ = bytes - 1;
+  const double predicted = Counter(metrics_, "trajpred_stream_frames_predicted_total");
+  const double refused = Counter(metrics_, "trajpred_stream_frames_refused_total");
+  const v1::FrameResult r = Predict(128, /*with_fallback=*/true);
+  ASSERT_TRUE(r.has_error());
+  EXPECT_EQ(r.error().code(), static_cast<int>(absl::StatusCode::kResourceExhausted));
+  EXPECT_THAT(r.error().message(),
+              HasSubstr(absl::StrCat("frame 17: its answer for 64 vehicles takes ", bytes,
+                                     " bytes, more than this server's message limit of ", bytes - 1,
+                                     " (--max_message_bytes)")));
+  EXPECT_THAT(r.error().message(), HasSubstr("packed_results"));
+  EXPECT_EQ(r.frame_id(), 17);
+  EXPECT_EQ(r.model().name(), "cnn");
+  EXPECT_EQ(r.predictions_size(), 0);
+  EXPECT_EQ(r.incomplete_size(), 0);
+  EXPECT_EQ(Counter(metrics_, "trajpred_stream_frames_refused_total"), refused + 1);
+  EXPECT_EQ(Counter(metrics_, "trajpred_stream_results_too_large_total"), 1);
+  EXPECT_EQ(Counter(metrics_, "trajpred_stream_frames_predicted_total"), predicted);
+
+  // The packed form of the same answers fits.
+  const v1::FrameResult packed = Predict(128, /*with_fallback=*/true, {true, true});
+  EXPECT_FALSE(packed.has_error()) << packed.error().message();
+  EXPECT_EQ(packed.packed_predictions().count(), 64);
 }
 
 TEST_F(FramePipelineTest, AFrameWithNothingToComputeIsAnsweredAtOnce) {

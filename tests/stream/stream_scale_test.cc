@@ -1,7 +1,8 @@
 // SceneStream at scale against the real trajpred-server: a large frame split over the workers
 // answers bit for bit what one forward pass over its scenes gives, unary calls keep short
 // deadlines while streams send 5,000-vehicle frames, and SIGTERM ends open streams UNAVAILABLE
-// (the frame in flight answered first) well inside a long grace period.
+// (the frame in flight answered first) well inside a long grace period. A frame whose answer is
+// over the message limit is a frame error, not the end of its stream.
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -12,6 +13,7 @@
 #include <thread>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "client/generated_scenes.h"
 #include "gmock/gmock.h"
 #include "grpcpp/grpcpp.h"
@@ -111,6 +113,100 @@ TEST_F(StreamScale, AFrameSplitOverTheWorkersIsBitIdenticalToOneForwardPass) {
       ASSERT_EQ(p.future().points(t).x(), want.points(t).x()) << "vehicle " << v.vehicle_id;
       ASSERT_EQ(p.future().points(t).y(), want.points(t).y()) << "vehicle " << v.vehicle_id;
     }
+  }
+}
+
+// The server's message limit of 32 KiB holds the packed answer to its largest frame (150
+// vehicles: start-up checks that), not their typed answer once they are predicted.
+TEST_F(StreamScale, AnAnswerOverTheMessageLimitIsAFrameErrorAndTheStreamKeepsItsTracks) {
+  StartServer({"--max_message_bytes", "32768", "--stream_max_vehicles", "150"});
+  constexpr int kVehicles = 150;
+  grpc::ClientContext ctx;
+  std::unique_ptr<Stream> stream = Open(&ctx);
+  v1::FrameResult r;
+  for (int64_t f = 0; f < 15; ++f) {
+    ASSERT_TRUE(Send(*stream, BigFrame(f, kVehicles)));
+    ASSERT_TRUE(stream->Read(&r)) << f;
+    ASSERT_FALSE(r.has_error()) << r.error().message();
+  }
+  for (int64_t f = 15; f < 18; ++f) {
+    ASSERT_TRUE(Send(*stream, BigFrame(f, kVehicles)));
+    // gRPC ended the whole stream RESOURCE_EXHAUSTED here when the answer went out as it was.
+    ASSERT_TRUE(stream->Read(&r)) << "frame " << f << ": " << stream->Finish().error_message();
+    EXPECT_EQ(r.frame_id(), f);
+    ASSERT_TRUE(r.has_error()) << f;
+    EXPECT_EQ(r.error().code(), static_cast<int>(grpc::StatusCode::RESOURCE_EXHAUSTED));
+    EXPECT_THAT(r.error().message(),
+                HasSubstr(absl::StrCat("frame ", f, ": its answer for ", kVehicles, " vehicles")));
+    EXPECT_THAT(r.error().message(),
+                HasSubstr("more than this server's message limit of 32768 (--max_message_bytes)"));
+    EXPECT_EQ(r.predictions_size(), 0);
+    EXPECT_EQ(r.tracked_vehicles(), kVehicles);
+  }
+  // The tracks were kept: a smaller frame of the same vehicles is predicted at once.
+  ASSERT_TRUE(Send(*stream, BigFrame(18, 48)));
+  ASSERT_TRUE(stream->Read(&r));
+  ASSERT_FALSE(r.has_error()) << r.error().message();
+  EXPECT_GT(r.predictions_size(), 10);
+  stream->WritesDone();
+  EXPECT_TRUE(stream->Finish().ok());
+  const std::string metrics = HttpGet(server_->metrics_port(), "/metrics");
+  EXPECT_THAT(metrics, HasSubstr("\ntrajpred_stream_results_too_large_total 3\n"));
+  EXPECT_THAT(server_->Log(), HasSubstr("stream_result_too_large frame=15 vehicles=150 bytes="));
+
+  // The packed answers to the same frames fit.
+  grpc::ClientContext packed_ctx;
+  std::unique_ptr<Stream> packed = Open(&packed_ctx);
+  v1::StreamRequest config;
+  config.mutable_config()->set_packed_results(true);
+  config.mutable_config()->set_packed_incomplete(true);
+  ASSERT_TRUE(packed->Write(config));
+  r = Lockstep(*packed, 17, kVehicles);
+  EXPECT_EQ(r.packed_predictions().count(), 100);  // the rest lack a neighbour
+  packed->WritesDone();
+  EXPECT_TRUE(packed->Finish().ok());
+}
+
+// One real-size frame: 80,000 vehicles in one lane, sent packed, whose typed list of incomplete
+// vehicles (six empty slots each, ~230 bytes) is over the default 16 MiB; packed it is 3.5 MB.
+TEST_F(StreamScale, ARealSizeFrameWhoseTypedAnswerIsOver16MiBIsAFrameError) {
+  StartServer({"--stream_max_vehicles", "80000"});
+  constexpr int kVehicles = 80'000;
+  auto frame = [](int64_t frame_id, int vehicles) {
+    v1::SceneFrame f;
+    f.set_frame_id(frame_id);
+    f.set_time_us(frame_id * kStepUs);
+    for (int i = 0; i < vehicles; ++i) {
+      api::AppendPackedVehicle({1 + i, 1, 3.7, 10.0 * i + 5.0 * frame_id},
+                               f.mutable_packed_vehicles());
+    }
+    return f;
+  };
+  for (const bool packed_incomplete : {false, true}) {
+    grpc::ClientContext ctx;
+    std::unique_ptr<Stream> stream = Open(&ctx);
+    v1::StreamRequest config;
+    config.mutable_config()->set_packed_incomplete(packed_incomplete);
+    ASSERT_TRUE(stream->Write(config));
+    v1::FrameResult r;
+    ASSERT_TRUE(Send(*stream, frame(0, kVehicles)));
+    ASSERT_TRUE(stream->Read(&r)) << stream->Finish().error_message();
+    if (packed_incomplete) {
+      EXPECT_FALSE(r.has_error()) << r.error().message();
+      EXPECT_EQ(r.packed_incomplete().count(), kVehicles);
+    } else {
+      ASSERT_TRUE(r.has_error());
+      EXPECT_EQ(r.error().code(), static_cast<int>(grpc::StatusCode::RESOURCE_EXHAUSTED));
+      EXPECT_THAT(r.error().message(), HasSubstr("frame 0: its answer for 80000 vehicles takes "));
+      EXPECT_THAT(r.error().message(), HasSubstr("message limit of 16777216"));
+      EXPECT_EQ(r.tracked_vehicles(), kVehicles);
+    }
+    // The stream goes on.
+    ASSERT_TRUE(Send(*stream, frame(1, 100)));
+    ASSERT_TRUE(stream->Read(&r));
+    EXPECT_FALSE(r.has_error()) << r.error().message();
+    stream->WritesDone();
+    EXPECT_TRUE(stream->Finish().ok());
   }
 }
 
