@@ -27,7 +27,6 @@ StreamReactor::StreamReactor(const StreamContext* context, grpc::CallbackServerC
     Finish(admitted);
     return;
   }
-  counted_ = true;
   context_->metrics->StreamOpened();
   StartRead(&request_);
   // A drain that began since the admission left this stream to end here, once its first read
@@ -88,10 +87,6 @@ void StreamReactor::OnDone() {
     done_ = true;
     last_reference = !predicting_;
   }
-  if (counted_) {
-    context_->metrics->StreamClosed();
-    context_->remove(this);
-  }
   // A stream ended by the drain's deadline may still have a frame computing: FrameDone then
   // deletes it.
   if (last_reference) delete this;
@@ -113,21 +108,27 @@ void StreamReactor::EndNow(Actions* actions) {
 }
 
 // The frame goes last: its `done` may run inside Predict and finish the stream. Until it has run
-// the stream cannot be deleted, so `this` stays alive through Predict.
+// the stream cannot be deleted, so `this` stays alive through Predict. The stream's slot is given
+// back before Finish (which happens once, and only here for an admitted stream), so that a client
+// that sees the end and reconnects at once finds it free.
 void StreamReactor::Run(Actions& actions) {
   if (actions.write) StartWrite(&writing_msg_);
   if (actions.read) StartRead(&request_);
   if (actions.finish) {
+    context_->metrics->StreamClosed();
+    context_->remove(this);
     Finish(actions.status);
     return;
   }
   if (actions.frame) context_->pipeline->Predict(*std::move(actions.frame));
 }
 
-void StreamReactor::End(grpc::StatusCode code, std::string message) {
+void StreamReactor::End(grpc::StatusCode code, absl::string_view message,
+                        absl::string_view client_text) {
   if (ending_) return;
   ending_ = true;
-  status_ = grpc::Status(code, std::move(message));
+  // grpc::StatusCode and absl::StatusCode number the codes alike.
+  status_ = ToGrpcStatus(absl::Status(static_cast<absl::StatusCode>(code), message), client_text);
 }
 
 // An exception here is a server bug, never the client's input; escaping into gRPC it would leave
@@ -190,7 +191,8 @@ void StreamReactor::Configure(const v1::StreamConfig& config) {
   form_ = {config.packed_results(), config.packed_incomplete()};
   absl::StatusOr<std::shared_ptr<const ServedModel>> model = context_->registry->Get(model_name_);
   if (!model.ok() && model.status().code() == absl::StatusCode::kNotFound) {
-    End(grpc::StatusCode::NOT_FOUND, absl::StrCat("config.model: ", model.status().message()));
+    End(grpc::StatusCode::NOT_FOUND, absl::StrCat("config.model: ", model.status().message()),
+        model_name_);
     return;
   }
   fallback_name_ = config.fallback_model();
@@ -199,7 +201,7 @@ void StreamReactor::Configure(const v1::StreamConfig& config) {
       context_->registry->GetOrBuiltIn(fallback_name_);
   if (!fallback.ok()) {
     End(static_cast<grpc::StatusCode>(fallback.status().code()),
-        absl::StrCat("config.fallback_model: ", fallback.status().message()));
+        absl::StrCat("config.fallback_model: ", fallback.status().message()), fallback_name_);
     return;
   }
   if (TraitsOf((*fallback)->model.architecture).encodes_all_slots) {

@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "absl/strings/string_view.h"
 #include "absl/time/time.h"
 #include "grpcpp/grpcpp.h"
 #include "proto/codec/stream_codec.h"
@@ -43,7 +44,7 @@ struct StreamContext {
   StreamTracksOptions tracks;
   const TokenCheck* token = nullptr;  // non-null: its tokens are required
   // Admits a new stream among the open ones, or says why not; `remove` is called once for each
-  // stream admitted, when gRPC is done with it.
+  // stream admitted, just before its final status is sent (not under the service's lock).
   std::function<grpc::Status(StreamReactor*)> admit;
   std::function<void(StreamReactor*)> remove;
 };
@@ -78,7 +79,9 @@ class StreamReactor final
   void Run(Actions& actions);
 
  private:
-  void End(grpc::StatusCode code, std::string message);
+  // Ends the stream with the first status given; `client_text`, a string of the client's that
+  // `message` quotes, is shortened there (ToGrpcStatus), as the status goes in a trailer.
+  void End(grpc::StatusCode code, absl::string_view message, absl::string_view client_text = {});
   void Fail(const std::exception& e);
   void Skip(int64_t frame_id);
   void Handle();
@@ -88,7 +91,6 @@ class StreamReactor final
   void FrameDone(trajpred::v1::FrameResult result);
 
   const StreamContext* const context_;
-  bool counted_ = false;  // holds one of the service's stream slots
   std::mutex mu_;
   StreamTracks tracks_;
   // The read buffer: only touched between StartRead and OnReadDone.

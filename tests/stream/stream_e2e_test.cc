@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "client/replay_frames.h"
 #include "gmock/gmock.h"
 #include "grpcpp/grpcpp.h"
@@ -388,6 +389,48 @@ TEST_F(StreamE2e, FullHistoryPredictsTheMiddleVehicleAndFallbackAnswersTheRest) 
   grpc::Status s = bad->Finish();
   EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_THAT(s.error_message(), HasSubstr("needs the neighbours"));
+}
+
+TEST_F(StreamE2e, AnUnknownLongModelNameIsNotFoundQuotedShort) {
+  StartServer();
+  const std::string name(10'000, 'x');
+  for (const bool fallback : {false, true}) {
+    grpc::ClientContext ctx;
+    std::unique_ptr<Stream> stream = Open(&ctx);
+    v1::StreamRequest config;
+    if (fallback) {
+      config.mutable_config()->set_fallback_model(name);
+    } else {
+      config.mutable_config()->set_model(name);
+    }
+    ASSERT_TRUE(stream->Write(config));
+    stream->WritesDone();
+    const grpc::Status s = stream->Finish();
+    // A 10,000-byte name echoed whole made a trailer over the client's metadata limit, which
+    // gRPC reports as RESOURCE_EXHAUSTED.
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::NOT_FOUND) << fallback << ": " << s.error_message();
+    EXPECT_THAT(s.error_message(),
+                HasSubstr(absl::StrCat(fallback ? "config.fallback_model" : "config.model",
+                                       ": no model named '", std::string(64, 'x'),
+                                       "\u2026(10000 bytes)'")));
+    EXPECT_LE(s.error_message().size(), 1024u);
+  }
+}
+
+// A client that sees its stream end and opens the next one at once, at --stream_max_streams,
+// is admitted: the slot is free before the final status is sent.
+TEST_F(StreamE2e, AStreamsSlotIsFreeWhenItsClientSeesTheEnd) {
+  StartServer({"--stream_max_streams", "1"});
+  for (int i = 0; i < 300; ++i) {
+    grpc::ClientContext ctx;
+    std::unique_ptr<Stream> stream = Open(&ctx, 10);
+    ASSERT_TRUE(Send(*stream, Traffic(0, 100'000)));
+    v1::FrameResult r;
+    ASSERT_TRUE(stream->Read(&r)) << "stream " << i << " was refused";
+    stream->WritesDone();
+    const grpc::Status s = stream->Finish();
+    ASSERT_TRUE(s.ok()) << "stream " << i << ": " << s.error_message();
+  }
 }
 
 TEST_F(StreamE2e, DisconnectingClientsFreeTheirStreamSlots) {
