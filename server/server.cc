@@ -176,9 +176,8 @@ absl::Status Server::Options::Validate() const {
           "--stream_max_vehicles=", stream_max_vehicles, " needs --max_message_bytes of at least ",
           needed, " (a frame's packed answer takes ", api::kPackedPredictionRowBytes,
           " bytes per vehicle), not ", max_message_bytes,
-          "; raise it, lower --stream_max_vehicles "
-          "to at most ",
-          fit, ", or turn streaming off with --stream_max_streams=0"));
+          "; raise it, lower --stream_max_vehicles to at most ", fit,
+          ", or turn streaming off with --stream_max_streams=0"));
     }
   }
   if (send_timeout <= absl::ZeroDuration() || send_timeout > absl::Hours(1)) {

@@ -163,7 +163,9 @@ class Server {
     // Most concurrent SceneStream calls, 0–4096 (0: streaming refused).
     int stream_max_streams = 16;
 
-    // Most vehicles one SceneStream frame may carry, 1–100000.
+    // Most vehicles one SceneStream frame may carry, 1–100000. With streaming on, the packed
+    // answer to a frame of that many, every one predicted (api::PackedFrameResultBytes, with the
+    // longest model name), must fit max_message_bytes; a larger answer is a frame error.
     int stream_max_vehicles = 1000;
 
     // A streamed vehicle not seen for this long is dropped from its stream's tracks, > 0 and
