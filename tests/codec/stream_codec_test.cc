@@ -377,7 +377,8 @@ TEST(StreamCodecTest, PackedFrameResultBytesBoundsAFullyPredictedFrame) {
       for (int i = 0; i < n; ++i) {
         batch.vehicles[i].vehicle_id = std::numeric_limits<int32_t>::max() - i;
         batch.vehicles[i].neighbour_ids.fill(kNoVehicle);
-        batch.vehicles[i].complete = true;
+        batch.vehicles[i].model_scene = true;
+        batch.vehicles[i].slot_mask = kAllSlots;
         batch.scene_of.push_back(i);
       }
       const std::vector<float> futures = Futures(n, 3.0f);
