@@ -19,6 +19,8 @@ import shlex
 import subprocess
 import sys
 
+import doc_check
+
 BINARIES = {
     "trajpred": "train/trajpred",
     "trajpred-server": "server/trajpred-server",
@@ -126,13 +128,7 @@ def main():
             if run.returncode != 0:
                 failed.append(f"{where}: {program} {' '.join(argv)}\n    exit {run.returncode}: "
                               f"{(run.stderr or run.stdout).strip()}")
-    for f in failed:
-        print("FAIL", f)
-    print(f"{checked} documented command lines checked, {len(failed)} failed")
-    if checked == 0:
-        print("FAIL: no documented command line found")
-        return 1
-    return 1 if failed else 0
+    return doc_check.report(failed, checked, "documented command lines")
 
 
 if __name__ == "__main__":

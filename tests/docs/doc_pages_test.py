@@ -19,6 +19,8 @@ import re
 import sys
 import unicodedata
 
+import doc_check
+
 MAX_LINES = {"README.md": 150}
 DEFAULT_MAX_LINES = 400
 
@@ -129,13 +131,8 @@ def main():
             if fragment and resolved.endswith(".md") and fragment not in anchors(resolved):
                 failed.append(f"{where}: {os.path.relpath(resolved, source)} has no heading "
                               f"#{fragment}")
-    for f in failed:
-        print("FAIL", f)
-    print(f"{len(pages)} pages, {checked} relative links checked, {len(failed)} failed")
-    if checked == 0:
-        print("FAIL: no relative link found")
-        return 1
-    return 1 if failed else 0
+    print(f"{len(pages)} pages")
+    return doc_check.report(failed, checked, "relative links")
 
 
 if __name__ == "__main__":

@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <string>
+#include <vector>
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
@@ -207,26 +209,23 @@ TEST_F(DatasetCommandTest, StrictModeFailsWithTheLine) {
 TEST_F(DatasetCommandTest, BadFlagsAreUsageErrors) {
   const std::string io =
       absl::StrCat(" --out ", (kDir / "o").string(), " --report ", (kDir / "r").string());
-  for (const std::string& flags : {std::string("--out x --report y"),
-                                   absl::StrCat("--ngsim ", input_, " --report y"),
-                                   absl::StrCat("--ngsim ", input_, io, " --lanes 0-3"),
-                                   absl::StrCat("--ngsim ", input_, io, " --frames 9-1"),
-                                   absl::StrCat("--ngsim ", input_, io, " --egos some"),
-                                   absl::StrCat("--ngsim ", input_, io, " --split halves"),
-                                   absl::StrCat("--ngsim ", input_, io, " --neighbours nearest"),
-                                   absl::StrCat("--ngsim ", input_, io, " --stride 0"),
-                                   absl::StrCat("--ngsim ", input_, io, " --min_neighbours 9"),
-                                   absl::StrCat("--ngsim ", input_, io, " --min_neighbours -1"),
-                                   absl::StrCat("--ngsim ", input_, io, " --seed -1"),
-                                   absl::StrCat("--ngsim ", input_, io, " --stride 2147483648"),
-                                   absl::StrCat("--ngsim ", input_, io, " --test_fraction nan"),
-                                   absl::StrCat("--ngsim ", input_, io, " --test_fraction 1.5"),
-                                   absl::StrCat("--ngsim ", input_, io, " --epochs 3"),
-                                   absl::StrCat("--ngsim ", input_, io, " ", input_),
-                                   absl::StrCat("--ngsim ", input_, io, " --bogus 1"),
-                                   absl::StrCat("--sumo_fcd ", input_, io, " --sumo_lane_width 0"),
-                                   absl::StrCat("--sumo_fcd ", input_, io, " --sumo_median_y inf"),
-                                   absl::StrCat("--sumo_fcd=", io)}) {
+  std::vector<std::string> bad = {"--out x --report y",
+                                  absl::StrCat("--ngsim ", input_, " --report y"),
+                                  absl::StrCat("--sumo_fcd=", io)};
+  const std::string ngsim = absl::StrCat("--ngsim ", input_, io);
+  for (const char* flag :
+       {" --lanes 0-3", " --frames 9-1", " --egos some", " --split halves", " --neighbours nearest",
+        " --stride 0", " --min_neighbours 9", " --min_neighbours -1", " --seed -1",
+        " --stride 2147483648", " --test_fraction nan", " --test_fraction 1.5", " --epochs 3",
+        " --bogus 1"}) {
+    bad.push_back(ngsim + flag);
+  }
+  bad.push_back(absl::StrCat(ngsim, " ", input_));
+  const std::string sumo = absl::StrCat("--sumo_fcd ", input_, io);
+  for (const char* flag : {" --sumo_lane_width 0", " --sumo_median_y inf"}) {
+    bad.push_back(sumo + flag);
+  }
+  for (const std::string& flags : bad) {
     EXPECT_EQ(RunCli(flags), 2) << flags;
   }
   EXPECT_EQ(RunCli("--out x --report y"), 2);
