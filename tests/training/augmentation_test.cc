@@ -30,27 +30,25 @@ TEST(AugmentationTest, MirrorMapsTheSceneToItsHandComputedMirror) {
   std::vector<float> scene, future;
   HandMadePiece(scene, future);
   MirrorPiece(scene.data(), future.data());
+  // Point `point` of 0-based slot `slot` of the mirrored scene is (x, y).
+  const auto expect_point = [&](int slot, int point, float x, float y) {
+    EXPECT_EQ(scene[SceneIndex(slot, point, 0)], x) << slot << "/" << point;
+    EXPECT_EQ(scene[SceneIndex(slot, point, 1)], y) << slot << "/" << point;
+  };
   // Left-lane following (slot 1, 0-based 0) now holds the right-lane following vehicle (slot 7,
   // 0-based 6) with x negated: point 3 was (603, 1063).
-  EXPECT_EQ(scene[SceneIndex(0, 3, 0)], -603.0f);
-  EXPECT_EQ(scene[SceneIndex(0, 3, 1)], 1063.0f);
+  expect_point(0, 3, -603.0f, 1063.0f);
   // Left-lane nearest ← right-lane nearest (0-based 7): point 0 was (700, 1070).
-  EXPECT_EQ(scene[SceneIndex(1, 0, 0)], -700.0f);
-  EXPECT_EQ(scene[SceneIndex(1, 0, 1)], 1070.0f);
+  expect_point(1, 0, -700.0f, 1070.0f);
   // Right-lane preceding (0-based 8) ← left-lane preceding (0-based 2): point 15 was (215, 1035).
-  EXPECT_EQ(scene[SceneIndex(8, 15, 0)], -215.0f);
-  EXPECT_EQ(scene[SceneIndex(8, 15, 1)], 1035.0f);
+  expect_point(8, 15, -215.0f, 1035.0f);
   // Right-lane following (0-based 6) ← left-lane following (0-based 0): point 15 was (15, 1015).
-  EXPECT_EQ(scene[SceneIndex(6, 15, 0)], -15.0f);
-  EXPECT_EQ(scene[SceneIndex(6, 15, 1)], 1015.0f);
+  expect_point(6, 15, -15.0f, 1015.0f);
   // The own lane stays in its slots: own-lane following point 2 was (302, 1032), the ego's
   // point 9 (409, 1049), own-lane preceding point 1 (501, 1051).
-  EXPECT_EQ(scene[SceneIndex(3, 2, 0)], -302.0f);
-  EXPECT_EQ(scene[SceneIndex(3, 2, 1)], 1032.0f);
-  EXPECT_EQ(scene[SceneIndex(4, 9, 0)], -409.0f);
-  EXPECT_EQ(scene[SceneIndex(4, 9, 1)], 1049.0f);
-  EXPECT_EQ(scene[SceneIndex(5, 1, 0)], -501.0f);
-  EXPECT_EQ(scene[SceneIndex(5, 1, 1)], 1051.0f);
+  expect_point(3, 2, -302.0f, 1032.0f);
+  expect_point(4, 9, -409.0f, 1049.0f);
+  expect_point(5, 1, -501.0f, 1051.0f);
   // The future: lateral negated, longitudinal kept; point 4 was (4.5, 200).
   EXPECT_EQ(future[FutureIndex(4, 0)], -4.5f);
   EXPECT_EQ(future[FutureIndex(4, 1)], 200.0f);
