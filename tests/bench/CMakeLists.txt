@@ -1,9 +1,13 @@
 # Every binary a user runs (bench/, server/, client/, train/, trajpred-soak) answers --help and
 # --version, as README.md says. The list is every executable those folders' CMakeLists define,
 # so that a new binary is checked without being named here.
+# A folder this configuration leaves out (bench/ under the sanitizer presets) has no targets.
+get_property(added_top DIRECTORY ${PROJECT_SOURCE_DIR} PROPERTY SUBDIRECTORIES)
+get_property(added_tests DIRECTORY ${PROJECT_SOURCE_DIR}/tests PROPERTY SUBDIRECTORIES)
 set(user_binaries)
 foreach(dir bench server client train tests/soak)
-  if(EXISTS ${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+  if("${PROJECT_SOURCE_DIR}/${dir}" IN_LIST added_top OR
+     "${PROJECT_SOURCE_DIR}/${dir}" IN_LIST added_tests)
     get_property(targets DIRECTORY ${PROJECT_SOURCE_DIR}/${dir} PROPERTY BUILDSYSTEM_TARGETS)
     foreach(target ${targets})
       get_target_property(type ${target} TYPE)
