@@ -194,10 +194,9 @@ absl::StatusOr<TrainResult> Train(const Dataset& data, absl::Span<const SlotMask
       const std::string value = ours == run.end() ? "" : ours->second;
       const std::string checkpoint_value = theirs == c->run.end() ? "" : theirs->second;
       if (ours == run.end() || theirs == c->run.end() || value != checkpoint_value) {
-        return absl::FailedPreconditionError(
-            absl::StrCat("checkpoint '", o.checkpoint_path, "' is of another run: its ", key,
-                         " is '", checkpoint_value, "', this run's is '", value,
-                         "' (delete it to start over)"));
+        return absl::FailedPreconditionError(absl::StrCat(
+            "checkpoint '", o.checkpoint_path, "' is of another run: its ", key, " is '",
+            checkpoint_value, "', this run's is '", value, "' (delete it to start over)"));
       }
     }
     if (static_cast<int>(c->history.size()) > o.epochs) {
