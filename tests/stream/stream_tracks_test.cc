@@ -107,7 +107,8 @@ TEST(StreamTracks, EachModelIsAskedForTheSlotsItReads) {
   for (SlotMask m : ego_only.masks) EXPECT_EQ(m, SlotBit(kEgoSlot));
   const float* alone = SceneOf(ego_only, 21);
   ASSERT_NE(alone, nullptr);
-  const float* full = SceneOf(tracks.Build(SlotUse::kCompleteScenes), 21);
+  const StreamBatch complete = tracks.Build(SlotUse::kCompleteScenes);
+  const float* full = SceneOf(complete, 21);
   ASSERT_NE(full, nullptr);
   for (int s = 0; s < kSlots; ++s) {
     for (int p = 0; p < kHistoryPoints; ++p) {
