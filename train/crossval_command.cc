@@ -3,12 +3,15 @@
 // architecture is trained with the given recipe on K−1 folds and tested on the held-out one,
 // and the constant-velocity baseline is tested on every fold. The table gives per horizon the
 // mean ± sample standard deviation over folds, the 5 s range, and the RMSE pooled over every
-// piece (each held out exactly once), as Markdown on stdout and JSON.
+// piece (each held out exactly once), as Markdown on stdout and JSON; then, pooled over the
+// folds, the RMSE by the pieces' number of present neighbours and by the ego's lane, since
+// every-vehicle datasets mix complete scenes with scenes at the road's edge.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -43,7 +46,7 @@ constexpr char kName[] = "crossval";
 constexpr char kBaseline[] = "constant_velocity";
 
 struct FoldResult {
-  Rmse rmse;
+  Evaluation eval;
   size_t train_pieces = 0;
   size_t validation_pieces = 0;
   int epochs_run = 0;
@@ -69,6 +72,59 @@ double SampleSd(const std::vector<double>& v) {
   double s = 0;
   for (double x : v) s += (x - m) * (x - m);
   return std::sqrt(s / static_cast<double>(v.size() - 1));
+}
+
+// One model's RMSE by group, pooled over its folds (each piece is held out exactly once).
+struct Pooled {
+  std::map<int32_t, Rmse> by_neighbours;
+  std::map<int32_t, Rmse> by_lane;
+};
+
+Pooled PoolGroups(const std::vector<Task>& tasks, const std::string& model) {
+  std::map<int32_t, std::vector<Rmse>> neighbours, lanes;
+  for (const Task& t : tasks) {
+    if (t.model != model) continue;
+    for (int k = 0; k < kSlots; ++k) {
+      if (t.result.eval.by_neighbours[k].pieces > 0) {
+        neighbours[k].push_back(t.result.eval.by_neighbours[k]);
+      }
+    }
+    for (const auto& [lane, rmse] : t.result.eval.by_lane) lanes[lane].push_back(rmse);
+  }
+  Pooled out;
+  for (const auto& [k, parts] : neighbours) out.by_neighbours[k] = PoolRmse(parts);
+  for (const auto& [lane, parts] : lanes) out.by_lane[lane] = PoolRmse(parts);
+  return out;
+}
+
+nlohmann::json Json(const Rmse& r) { return {{"pieces", r.pieces}, {"rmse_m", r.metres}}; }
+
+// A Markdown table of every model's pooled RMSE per group: one row per group and model, the
+// groups in ascending order, or descending with `largest_first` (present neighbours: the
+// complete scenes first, as `trajpred evaluate` prints them). False when no piece has a group.
+bool GroupTable(std::string& md, const std::vector<Task>& tasks,
+                const std::vector<std::string>& models, const std::string& group_name,
+                std::map<int32_t, Rmse> Pooled::*groups, bool largest_first) {
+  std::vector<Pooled> pooled;
+  for (const std::string& m : models) pooled.push_back(PoolGroups(tasks, m));
+  const std::map<int32_t, Rmse>& keys = pooled.back().*groups;  // the baseline saw every piece
+  if (keys.empty()) return false;
+  absl::StrAppend(&md, "\nPooled over the folds, by ", group_name, ":\n\n| ", group_name,
+                  " | pieces | model | 1 s | 2 s | 3 s | 4 s | 5 s |\n",
+                  "|---|---|---|---|---|---|---|---|\n");
+  std::vector<int32_t> order;
+  for (const auto& [key, rmse] : keys) order.push_back(key);
+  if (largest_first) std::reverse(order.begin(), order.end());
+  for (int32_t key : order) {
+    for (size_t i = 0; i < models.size(); ++i) {
+      const auto it = (pooled[i].*groups).find(key);
+      if (it == (pooled[i].*groups).end()) continue;
+      absl::StrAppend(&md, "| ", key, " | ", it->second.pieces, " | ", models[i]);
+      for (double v : it->second.metres) absl::StrAppendFormat(&md, " | %.2f", v);
+      absl::StrAppend(&md, " |\n");
+    }
+  }
+  return true;
 }
 
 int Run(const std::vector<std::string>& args) {
@@ -131,10 +187,10 @@ int Run(const std::vector<std::string>& args) {
       const auto task_start = std::chrono::steady_clock::now();
       absl::Status status;
       if (task.model == kBaseline) {
-        absl::StatusOr<Rmse> r =
-            EvaluatePieces(*MakeConstantVelocityPredictor(), *data, test_of[task.fold], masks);
-        status = r.status();
-        if (r.ok()) task.result.rmse = *r;
+        absl::StatusOr<Evaluation> e =
+            EvaluateBreakdown(*MakeConstantVelocityPredictor(), *data, test_of[task.fold], masks);
+        status = e.status();
+        if (e.ok()) task.result.eval = *e;
       } else {
         Dataset fold_data = *data;
         for (size_t i = 0; i < all.size(); ++i) {
@@ -145,11 +201,11 @@ int Run(const std::vector<std::string>& args) {
         absl::StatusOr<TrainResult> trained = Train(fold_data, masks, o);
         status = trained.status();
         if (trained.ok()) {
-          absl::StatusOr<Rmse> r =
-              EvaluatePieces(*MakePredictor(trained->params), fold_data, test_of[task.fold], masks);
-          status = r.status();
-          if (r.ok()) {
-            task.result.rmse = *r;
+          absl::StatusOr<Evaluation> e = EvaluateBreakdown(*MakePredictor(trained->params),
+                                                           fold_data, test_of[task.fold], masks);
+          status = e.status();
+          if (e.ok()) {
+            task.result.eval = *e;
             task.result.train_pieces = trained->fit_pieces.size();
             task.result.validation_pieces = trained->validation_pieces.size();
             task.result.epochs_run = static_cast<int>(trained->history.size());
@@ -170,7 +226,7 @@ int Run(const std::vector<std::string>& args) {
         return;
       }
       std::fprintf(stderr, "%s fold %d/%d: %zu test pieces, 5 s RMSE %.3f m", task.model.c_str(),
-                   task.fold + 1, folds, test_of[task.fold].size(), task.result.rmse.metres[4]);
+                   task.fold + 1, folds, test_of[task.fold].size(), task.result.eval.all.metres[4]);
       if (task.model != kBaseline) {
         std::fprintf(stderr, " (weights of epoch %d of %d, %.0f s)", task.result.weights_epoch,
                      task.result.epochs_run, task.result.seconds);
@@ -208,9 +264,10 @@ int Run(const std::vector<std::string>& args) {
     int64_t pieces = 0;
     for (const Task& t : tasks) {
       if (t.model != m) continue;
+      const Rmse& rmse = t.result.eval.all;
       nlohmann::json f = {{"fold", t.fold + 1},
-                          {"test_pieces", t.result.rmse.pieces},
-                          {"rmse_m", t.result.rmse.metres},
+                          {"test_pieces", rmse.pieces},
+                          {"rmse_m", rmse.metres},
                           {"seconds", std::round(t.result.seconds * 10) / 10}};
       if (m != kBaseline) {
         f["train_pieces"] = t.result.train_pieces;
@@ -219,11 +276,11 @@ int Run(const std::vector<std::string>& args) {
         f["weights_epoch"] = t.result.weights_epoch;
       }
       per_fold.push_back(f);
-      pieces += t.result.rmse.pieces;
+      pieces += rmse.pieces;
       for (int h = 0; h < kHorizons; ++h) {
-        const double v = t.result.rmse.metres[h];
+        const double v = rmse.metres[h];
         by_horizon[h].push_back(v);
-        squares[h] += v * v * static_cast<double>(t.result.rmse.pieces);
+        squares[h] += v * v * static_cast<double>(rmse.pieces);
       }
     }
     nlohmann::json mean = nlohmann::json::array(), sd = nlohmann::json::array(),
@@ -241,13 +298,27 @@ int Run(const std::vector<std::string>& args) {
     }
     absl::StrAppendFormat(&md, " | %.2f–%.2f | %.2f |\n", lo[4].get<double>(), hi[4].get<double>(),
                           pooled[4].get<double>());
+    const Pooled groups = PoolGroups(tasks, m);
+    nlohmann::json by_neighbours = nlohmann::json::object(), by_lane = nlohmann::json::object();
+    for (const auto& [k, rmse] : groups.by_neighbours) by_neighbours[absl::StrCat(k)] = Json(rmse);
+    for (const auto& [lane, rmse] : groups.by_lane) by_lane[absl::StrCat(lane)] = Json(rmse);
     json["models"].push_back({{"model", m},
                               {"folds", per_fold},
                               {"mean_m", mean},
                               {"sd_m", sd},
                               {"min_m", lo},
                               {"max_m", hi},
-                              {"pooled_m", pooled}});
+                              {"pooled_m", pooled},
+                              {"pooled_by_neighbours", by_neighbours},
+                              {"pooled_by_lane", by_lane}});
+  }
+  // As `trajpred evaluate` prints them: by neighbours only when the dataset has empty slots.
+  if (!masks.empty()) {
+    GroupTable(md, tasks, models, "present neighbours", &Pooled::by_neighbours,
+               /*largest_first=*/true);
+  }
+  if (!GroupTable(md, tasks, models, "lane", &Pooled::by_lane, /*largest_first=*/false)) {
+    absl::StrAppend(&md, "\nBy lane: none, the pieces do not record the ego's lane\n");
   }
   absl::StrAppendFormat(&md, "\n%.0f s wall time, %d job(s)\n", wall, jobs);
   std::fputs(md.c_str(), stdout);

@@ -95,13 +95,10 @@ absl::StatusOr<Rmse> EvaluatePieces(const Predictor& predictor, const Dataset& d
   return RmseOf(data, indices, predicted->data());
 }
 
-absl::StatusOr<Evaluation> Evaluate(const Predictor& predictor, const Dataset& data, Split split,
-                                    absl::Span<const SlotMask> masks) {
-  const std::vector<size_t> indices = PiecesOf(data, split);
-  if (indices.empty()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "the dataset has no ", split == Split::kTest ? "test" : "training", " pieces"));
-  }
+absl::StatusOr<Evaluation> EvaluateBreakdown(const Predictor& predictor, const Dataset& data,
+                                             const std::vector<size_t>& indices,
+                                             absl::Span<const SlotMask> masks) {
+  if (indices.empty()) return absl::InvalidArgumentError("no pieces to evaluate");
   absl::StatusOr<std::vector<float>> prediction = PredictPieces(predictor, data, indices, masks);
   if (!prediction.ok()) return prediction.status();
   const std::vector<float>& predicted = *prediction;
@@ -140,6 +137,34 @@ absl::StatusOr<Evaluation> Evaluate(const Predictor& predictor, const Dataset& d
     e.by_lane[lane] = rmse_where([](const PieceInfo& p, size_t) { return p.lane; }, lane);
   }
   return e;
+}
+
+absl::StatusOr<Evaluation> Evaluate(const Predictor& predictor, const Dataset& data, Split split,
+                                    absl::Span<const SlotMask> masks) {
+  const std::vector<size_t> indices = PiecesOf(data, split);
+  if (indices.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "the dataset has no ", split == Split::kTest ? "test" : "training", " pieces"));
+  }
+  return EvaluateBreakdown(predictor, data, indices, masks);
+}
+
+Rmse PoolRmse(absl::Span<const Rmse> parts) {
+  Rmse pooled;
+  std::array<double, kHorizons> squares = {};
+  for (const Rmse& part : parts) {
+    if (part.pieces == 0) continue;
+    pooled.pieces += part.pieces;
+    for (int h = 0; h < kHorizons; ++h) {
+      squares[h] += part.metres[h] * part.metres[h] * static_cast<double>(part.pieces);
+    }
+  }
+  for (int h = 0; h < kHorizons; ++h) {
+    pooled.metres[h] = pooled.pieces == 0
+                           ? std::numeric_limits<double>::quiet_NaN()
+                           : std::sqrt(squares[h] / static_cast<double>(pooled.pieces));
+  }
+  return pooled;
 }
 
 }  // namespace trajpred

@@ -62,10 +62,19 @@ absl::StatusOr<Rmse> EvaluatePieces(const Predictor& predictor, const Dataset& d
                                     const std::vector<size_t>& indices,
                                     absl::Span<const SlotMask> masks = {});
 
-// Predicts every piece of `split` with `predictor` and evaluates it, overall and by phase,
-// present neighbours and lane. InvalidArgument when that side of the split is empty.
+// Predicts the pieces listed in `indices` with `predictor` and evaluates them, overall and by
+// phase, present neighbours and lane. InvalidArgument when `indices` is empty.
+absl::StatusOr<Evaluation> EvaluateBreakdown(const Predictor& predictor, const Dataset& data,
+                                             const std::vector<size_t>& indices,
+                                             absl::Span<const SlotMask> masks = {});
+
+// EvaluateBreakdown over every piece of `split`. InvalidArgument when that side is empty.
 absl::StatusOr<Evaluation> Evaluate(const Predictor& predictor, const Dataset& data, Split split,
                                     absl::Span<const SlotMask> masks = {});
+
+// The RMSE over the union of disjoint piece sets, from each set's RMSE and count (NaN cells of
+// empty sets contribute nothing): how k-fold results are pooled over folds.
+Rmse PoolRmse(absl::Span<const Rmse> parts);
 
 }  // namespace trajpred
 

@@ -327,6 +327,52 @@ TEST_F(CliTest, CrossvalHoldsEveryPieceOutOnce) {
             120);
 }
 
+// On a dataset with empty slots and lanes, crossval adds the RMSE by present neighbours and by
+// lane, pooled over the folds: each group's pieces add up to the dataset's, and a group's RMSE
+// is that of its pieces over every fold.
+TEST_F(CliTest, CrossvalPoolsItsFoldsByNeighboursAndLane) {
+  Dataset d = SyntheticDataset(120, 3, 0.3, 6);
+  for (size_t i = 0; i < d.size(); ++i) {
+    PieceInfo& p = d.pieces[i];
+    p.lane = 1 + static_cast<int32_t>(i % 2);
+    if (i % 3 == 1) p.slots &= ~(SlotBit(0) | SlotBit(1) | SlotBit(2));  // no left lane
+  }
+  ASSERT_TRUE(WriteDatasetFile(dir_ + "/masked.tpds", d).ok());
+  ASSERT_EQ(Run(absl::StrCat("crossval --dataset ", dir_, "/masked.tpds --folds 3 --archs ",
+                             "cnn_lstm --epochs 1 --crossval_json ", dir_, "/k.json")),
+            0)
+      << Slurp(dir_ + "/err");
+  const std::string table = Slurp(dir_ + "/out");
+  EXPECT_THAT(table, HasSubstr("Pooled over the folds, by present neighbours"));
+  EXPECT_THAT(table, HasSubstr("| 8 | 80 | cnn_lstm |"));
+  EXPECT_THAT(table, HasSubstr("| 5 | 40 | constant_velocity |"));
+  EXPECT_THAT(table, HasSubstr("| 2 | 60 | cnn_lstm |"));
+  const nlohmann::json json = nlohmann::json::parse(Slurp(dir_ + "/k.json"));
+  // The baseline needs no training: its pooled group figures are those of one evaluation of
+  // the whole dataset.
+  const nlohmann::json& baseline = json["models"][1];
+  ASSERT_EQ(baseline["model"], "constant_velocity");
+  std::vector<size_t> five;
+  for (size_t i = 0; i < d.size(); ++i) {
+    if (PresentNeighbours(d.pieces[i].slots) == 5) five.push_back(i);
+  }
+  const Rmse direct = *EvaluatePieces(*MakeConstantVelocityPredictor(), d, five, SlotMasksOf(d));
+  for (int h = 0; h < kHorizons; ++h) {
+    EXPECT_NEAR(baseline["pooled_by_neighbours"]["5"]["rmse_m"][h].get<double>(), direct.metres[h],
+                1e-9);
+  }
+  EXPECT_EQ(baseline["pooled_by_lane"]["1"]["pieces"].get<int64_t>() +
+                baseline["pooled_by_lane"]["2"]["pieces"].get<int64_t>(),
+            120);
+  // A complete dataset without lanes: no table by neighbours, and crossval says why there is
+  // none by lane.
+  ASSERT_EQ(Run(absl::StrCat("crossval --dataset ", dir_, "/d.tpds --folds 2 --archs ",
+                             "vanilla_lstm --epochs 1")),
+            0);
+  EXPECT_THAT(Slurp(dir_ + "/out"), Not(HasSubstr("present neighbours")));
+  EXPECT_THAT(Slurp(dir_ + "/out"), HasSubstr("By lane: none"));
+}
+
 TEST_F(CliTest, InSampleEvaluationIsWarnedWithItsCount) {
   // d.tpds cycles its 6 egos through both sides of its split; v.tpds has the same pieces with
   // egos 5 and 6 as its test set.
