@@ -38,6 +38,10 @@ ABSL_FLAG(std::vector<std::string>, archs,
           "architectures to train, as a comma list (constant velocity is always a row)");
 ABSL_FLAG(int32_t, jobs, 1, "trainings run at once, one thread each (1 to 64)");
 ABSL_FLAG(std::string, crossval_json, "", "write the JSON here (per fold and summary)");
+ABSL_FLAG(int32_t, train_min_neighbours, 0,
+          "train only on the pieces of the training folds with at least this many present "
+          "neighbours (0 to 8; 8: complete scenes only); the test folds keep every piece, so that "
+          "models trained without empty slots are compared on the same pieces");
 
 namespace trajpred {
 namespace {
@@ -139,6 +143,11 @@ int Run(const std::vector<std::string>& args) {
   if (jobs < 1 || jobs > 64) {
     return CommandUsageError(kName, absl::StrCat("--jobs must be between 1 and 64, got ", jobs));
   }
+  const int train_min_neighbours = absl::GetFlag(FLAGS_train_min_neighbours);
+  if (train_min_neighbours < 0 || train_min_neighbours > kSlots - 1) {
+    return CommandUsageError(kName, absl::StrCat("--train_min_neighbours must be between 0 and ",
+                                                 kSlots - 1, ", got ", train_min_neighbours));
+  }
   absl::StatusOr<TrainOptions> parsed = TrainOptionsFromFlags();
   if (!parsed.ok()) return CommandUsageError(kName, parsed.status().message());
   const TrainOptions options = *parsed;
@@ -175,8 +184,9 @@ int Run(const std::vector<std::string>& args) {
   }
   std::fprintf(stderr,
                "trajpred crossval: %zu pieces in %d vehicle folds, %zu architectures, recipe %s, "
-               "%d job(s)\n",
-               data->size(), folds, models.size() - 1, options.recipe.c_str(), jobs);
+               "trained on pieces with at least %d present neighbours, %d job(s)\n",
+               data->size(), folds, models.size() - 1, options.recipe.c_str(), train_min_neighbours,
+               jobs);
   const auto start = std::chrono::steady_clock::now();
   std::atomic<size_t> next{0};
   std::mutex mu;  // guards first_error and stderr
@@ -193,8 +203,13 @@ int Run(const std::vector<std::string>& args) {
         if (e.ok()) task.result.eval = *e;
       } else {
         Dataset fold_data = *data;
+        // Pieces left out of training are marked test too: Train fits and validates on the
+        // training side only, and the evaluation below reads the fold's own list.
         for (size_t i = 0; i < all.size(); ++i) {
-          fold_data.pieces[i].split = (*fold_of)[i] == task.fold ? Split::kTest : Split::kTrain;
+          const bool trained =
+              (*fold_of)[i] != task.fold &&
+              (masks.empty() || PresentNeighbours(masks[i]) >= train_min_neighbours);
+          fold_data.pieces[i].split = trained ? Split::kTrain : Split::kTest;
         }
         TrainOptions o = options;
         o.arch = *ParseArchitecture(task.model);
@@ -245,15 +260,22 @@ int Run(const std::vector<std::string>& args) {
 
   nlohmann::json recipe = nlohmann::json::object();
   for (const auto& [k, v] : RecipeMetadata(options)) recipe[k] = v;
-  nlohmann::json json = {
-      {"dataset", dataset_path},          {"dataset_sha256", DatasetSha256(*data)},
-      {"pieces", data->size()},           {"folds", folds},
-      {"fold_seed", options.seed},        {"recipe", recipe},
-      {"horizons_s", {1, 2, 3, 4, 5}},    {"wall_seconds", std::round(wall * 10) / 10},
-      {"models", nlohmann::json::array()}};
+  nlohmann::json json = {{"dataset", dataset_path},
+                         {"dataset_sha256", DatasetSha256(*data)},
+                         {"pieces", data->size()},
+                         {"folds", folds},
+                         {"fold_seed", options.seed},
+                         {"recipe", recipe},
+                         {"train_min_neighbours", train_min_neighbours},
+                         {"horizons_s", {1, 2, 3, 4, 5}},
+                         {"wall_seconds", std::round(wall * 10) / 10},
+                         {"models", nlohmann::json::array()}};
   std::string md = absl::StrCat(
       "RMSE (m) on held-out vehicles, ", folds, "-fold vehicle cross-validation of ", dataset_path,
       " (", data->size(), " pieces, recipe ", options.recipe,
+      train_min_neighbours == 0 ? std::string()
+                                : absl::StrCat(", trained on the pieces with at least ",
+                                               train_min_neighbours, " present neighbours"),
       "): mean ± sd over folds, the 5 s range over folds, and pooled over every piece\n\n",
       "| model | 1 s | 2 s | 3 s | 4 s | 5 s | 5 s min–max | pooled 5 s |\n",
       "|---|---|---|---|---|---|---|---|\n");
@@ -331,7 +353,8 @@ int Run(const std::vector<std::string>& args) {
 }  // namespace
 
 Command CrossvalCommand() {
-  std::vector<std::string> flags = {"dataset", "folds", "archs", "jobs", "crossval_json"};
+  std::vector<std::string> flags = {"dataset", "folds",         "archs",
+                                    "jobs",    "crossval_json", "train_min_neighbours"};
   for (std::string& f : TrainingFlagNames()) flags.push_back(std::move(f));
   return {kName, "vehicle k-fold cross-validation of the architectures and the baseline",
           "usage: trajpred crossval --dataset=FILE [--folds=5] [--archs=cnn_lstm,vanilla_lstm] "

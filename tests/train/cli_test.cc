@@ -235,6 +235,8 @@ TEST_F(CliTest, BadFlagsAreNamed) {
            {absl::StrCat("crossval --dataset ", dir_, "/d.tpds --archs constant_velocity"),
             "--archs"},
            {absl::StrCat("crossval --dataset ", dir_, "/d.tpds --jobs 0"), "--jobs"},
+           {absl::StrCat("crossval --dataset ", dir_, "/d.tpds --train_min_neighbours 9"),
+            "--train_min_neighbours"},
            {absl::StrCat("evaluate --dataset ", dir_, "/d.tpds --subset all"), "--subset"},
            {absl::StrCat("evaluate --dataset ", dir_, "/d.tpds --weights a b"), "'b'"},
            {"evaluate", "--dataset"},
@@ -364,6 +366,30 @@ TEST_F(CliTest, CrossvalPoolsItsFoldsByNeighboursAndLane) {
   EXPECT_EQ(baseline["pooled_by_lane"]["1"]["pieces"].get<int64_t>() +
                 baseline["pooled_by_lane"]["2"]["pieces"].get<int64_t>(),
             120);
+  // Trained on complete scenes only, tested on every piece: each fold fits the 8-neighbour
+  // pieces of the other folds (two thirds of them) and is tested on all of its own.
+  ASSERT_EQ(Run(absl::StrCat("crossval --dataset ", dir_, "/masked.tpds --folds 3 --archs ",
+                             "vanilla_lstm --epochs 1 --train_min_neighbours 8 --crossval_json ",
+                             dir_, "/k8.json")),
+            0)
+      << Slurp(dir_ + "/err");
+  EXPECT_THAT(Slurp(dir_ + "/out"), HasSubstr("trained on the pieces with at least 8 present"));
+  const nlohmann::json k8 = nlohmann::json::parse(Slurp(dir_ + "/k8.json"));
+  EXPECT_EQ(k8["train_min_neighbours"], 8);
+  int64_t tested = 0;
+  for (const nlohmann::json& fold : k8["models"][0]["folds"]) {
+    const int64_t test = fold["test_pieces"].get<int64_t>();
+    tested += test;
+    EXPECT_LE(fold["train_pieces"].get<int64_t>(), 120 - test);
+  }
+  EXPECT_EQ(tested, 120);
+  int64_t complete = 0;
+  for (const PieceInfo& p : d.pieces) complete += PresentNeighbours(p.slots) == 8;
+  int64_t fitted = 0;
+  for (const nlohmann::json& fold : k8["models"][0]["folds"]) {
+    fitted += fold["train_pieces"].get<int64_t>();
+  }
+  EXPECT_EQ(fitted, 2 * complete);  // each complete piece trains the two folds it is not in
   // A complete dataset without lanes: no table by neighbours, and crossval says why there is
   // none by lane.
   ASSERT_EQ(Run(absl::StrCat("crossval --dataset ", dir_, "/d.tpds --folds 2 --archs ",
