@@ -182,10 +182,14 @@ int Run(const std::vector<std::string>& args) {
   for (const std::string& m : models) {
     for (int f = 0; f < folds; ++f) tasks.push_back({m, f, {}});
   }
+  const std::string trained_on = train_min_neighbours == 0
+                                     ? std::string()
+                                     : absl::StrCat(", trained on the pieces with at least ",
+                                                    train_min_neighbours, " present neighbours");
   std::fprintf(stderr,
-               "trajpred crossval: %zu pieces in %d vehicle folds, %zu architectures, recipe %s, "
-               "trained on pieces with at least %d present neighbours, %d job(s)\n",
-               data->size(), folds, models.size() - 1, options.recipe.c_str(), train_min_neighbours,
+               "trajpred crossval: %zu pieces in %d vehicle folds, %zu architectures, recipe "
+               "%s%s, %d job(s)\n",
+               data->size(), folds, models.size() - 1, options.recipe.c_str(), trained_on.c_str(),
                jobs);
   const auto start = std::chrono::steady_clock::now();
   std::atomic<size_t> next{0};
@@ -272,10 +276,7 @@ int Run(const std::vector<std::string>& args) {
                          {"models", nlohmann::json::array()}};
   std::string md = absl::StrCat(
       "RMSE (m) on held-out vehicles, ", folds, "-fold vehicle cross-validation of ", dataset_path,
-      " (", data->size(), " pieces, recipe ", options.recipe,
-      train_min_neighbours == 0 ? std::string()
-                                : absl::StrCat(", trained on the pieces with at least ",
-                                               train_min_neighbours, " present neighbours"),
+      " (", data->size(), " pieces, recipe ", options.recipe, trained_on,
       "): mean ± sd over folds, the 5 s range over folds, and pooled over every piece\n\n",
       "| model | 1 s | 2 s | 3 s | 4 s | 5 s | 5 s min–max | pooled 5 s |\n",
       "|---|---|---|---|---|---|---|---|\n");
