@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Installs every Debian 12 package trajpred needs to build, test, benchmark, fuzz (clang-14 and
 # libFuzzer, for scripts/fuzz.sh), run its PyTorch reference, build and test the container image
-# (podman, runc, debootstrap), check the Kubernetes manifests (python3-kubernetes) and run SUMO
-# scenarios (sumo, sumo-tools; FCD files are read with expat). Idempotent: packages already
-# present are left alone.
+# (podman, runc, debootstrap), run the Kubernetes Deployment as a pod (catatonit: the infra
+# process of every pod `podman kube play` starts), check the Kubernetes manifests
+# (python3-kubernetes) and run SUMO scenarios (sumo, sumo-tools; FCD files are read with
+# expat). Idempotent: packages already present are left alone.
 set -euo pipefail
 
 packages=(
@@ -15,7 +16,7 @@ packages=(
   python3 python3-torch python3-numpy python3-grpcio python3-protobuf
   python3-pytest python3-yaml python3-venv python3-pip python3-setuptools python3-wheel
   prometheus
-  podman runc debootstrap python3-kubernetes
+  podman runc debootstrap catatonit python3-kubernetes
   sumo sumo-tools libexpat1-dev
 )
 
