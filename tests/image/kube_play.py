@@ -3,20 +3,20 @@
 The manifests are rendered as docs/DEPLOY.md renders them (`kubectl kustomize`, the weights
 ConfigMap from `kubectl create configmap --dry-run=client -o yaml`), through an overlay holding
 only what podman needs changed (TRANSFORMS says why each one), and played with the image
-deploy/build-image.sh builds from this checkout. Then, against the pod: the startup and
-readiness probes' commands, run in the container with `podman exec` exactly as the manifest
-states them, pass; podman's healthcheck made from the liveness probe reports healthy; the
-host's trajpred-client predicts examples/scene.json through the pod's address and gets the
-answer a host server on the same weights gives; /metrics counts the call; the mounted ConfigMap
-holds the weights' bytes; the server process runs as uid/gid 10001 with no capabilities,
-no_new_privs and a seccomp filter, under the memory and CPU limits, on a read-only root
-filesystem; stopping the pod drains the server to exit 0. The pod, its ConfigMap volume and the
-temporary directory are removed on every exit the test sees (SIGTERM and SIGINT included); a
-run killed outright leaves them to the next, which replaces them.
+deploy/build-image.sh builds from this checkout (ctest's image_build). Then, against the pod:
+the startup and readiness probes' commands, run in the container with `podman exec` exactly as
+the manifest states them, pass; podman's healthcheck made from the liveness probe reports
+healthy; the host's trajpred-client predicts examples/scene.json through the pod's address and
+gets the answer a host server on the same weights gives; /metrics counts the call; the mounted
+ConfigMap holds the weights' bytes; the server process runs as uid/gid 10001 with no
+capabilities, no_new_privs and a seccomp filter, under the memory and CPU limits, on a
+read-only root filesystem; stopping the pod drains the server to exit 0. The pod, its ConfigMap
+volume and the temporary directory are removed on every exit the test sees (SIGTERM and SIGINT
+included); a run killed outright leaves them to the next, which replaces them.
 
 Exits 77 (ctest's skip) without root, podman, catatonit (podman's pod infra process) or kubectl.
-Environment: TRAJPRED_SOURCE_DIR, TRAJPRED_SERVER, TRAJPRED_CLIENT; PODMAN_OPTS as for
-deploy/build-image.sh."""
+Environment: TRAJPRED_SOURCE_DIR, TRAJPRED_SERVER, TRAJPRED_CLIENT, TRAJPRED_TEST_IMAGE (the
+image's tag); PODMAN_OPTS as for deploy/build-image.sh."""
 import json
 import os
 import shlex
@@ -40,7 +40,7 @@ BASE = os.path.join(SOURCE_DIR, "deploy", "kubernetes")
 SCENE = os.path.join(SOURCE_DIR, "examples", "scene.json")
 # The weights docs/DEPLOY.md puts in the ConfigMap.
 WEIGHTS = os.path.join(SOURCE_DIR, "models", "vanilla_lstm_us101.safetensors")
-TAG = "localhost/trajpred-server:kube-test"
+TAG = os.environ["TRAJPRED_TEST_IMAGE"]
 PODMAN = ["podman"] + shlex.split(
     os.environ.get("PODMAN_OPTS", "--storage-driver vfs --runtime runc"))
 SKIP = 77
@@ -56,7 +56,7 @@ default_ulimits = ["nofile=1024:1024", "nproc=1024:1024"]
 # What the overlay changes, and why: everything else is the base as shipped.
 TRANSFORMS = [
     ("images: trajpred-server -> " + TAG, "the image built from this checkout, not :latest"),
-    ("replicas: 1", "one pod shows the pod spec; podman has no scheduler to spread three"),
+    ("replicas: 1", "one pod is what the checks need, and each takes a 2-CPU limit"),
     ("remove the container's ports",
      "podman 4.3 publishes every containerPort on the host's 0.0.0.0 (a cluster publishes "
      "none without hostPort), which would take the host's ports 50051 and 9464"),
@@ -85,14 +85,6 @@ def missing_prerequisite():
     if not shutil.which("kubectl"):
         return "needs kubectl (`kubectl kustomize` renders the manifests as docs/DEPLOY.md does)"
     return None
-
-
-def build_image():
-    started = time.monotonic()
-    build = subprocess.run(["bash", os.path.join(SOURCE_DIR, "deploy", "build-image.sh"), TAG],
-                           capture_output=True, text=True, timeout=2400)
-    assert build.returncode == 0, build.stdout[-4000:] + build.stderr[-4000:]
-    print(f"image {TAG} built in {time.monotonic() - started:.0f} s", flush=True)
 
 
 def render(work):
@@ -275,7 +267,8 @@ def main():
     # ctest's timeout and ^C end the test with a signal: the cleanup below runs then too.
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda signum, frame: sys.exit(128 + signum))
-    build_image()
+    assert podman("image", "exists", TAG, check=False).returncode == 0, (
+        f"no image {TAG}: ctest's image_build (tests/image/build_image.sh) builds it")
     work = tempfile.mkdtemp(prefix="trajpred-kube-")
     rendered = os.path.join(work, "rendered.yaml")
     volume = PREFIX + "trajpred-model"

@@ -1,8 +1,9 @@
-"""The container image, built from this checkout by deploy/build-image.sh and run with podman:
-checked through the image's own client (podman exec): health SERVING, a prediction for
-examples/scene.json equal to the host binary's from a host server on the same weights, a hot
-reload of a weights file mounted into the container, and SIGTERM -> exit 0 within the grace
-period. Needs root, podman, runc and debootstrap (scripts/install-deps.sh installs them)."""
+"""The container image, built from this checkout by deploy/build-image.sh (ctest's image_build),
+run with podman and checked through the image's own client (podman exec): health SERVING, a
+prediction for examples/scene.json equal to the host binary's from a host server on the same
+weights, a hot reload of a weights file mounted into the container, and SIGTERM -> exit 0
+within the grace period. Needs root, podman, runc and debootstrap (scripts/install-deps.sh
+installs them)."""
 import os
 import shlex
 import shutil
@@ -20,7 +21,7 @@ from child_server import trajpred_server  # noqa: E402
 HOST_SERVER = os.environ["TRAJPRED_SERVER"]
 HOST_CLIENT = os.environ["TRAJPRED_CLIENT"]
 MODELS = os.path.join(SOURCE_DIR, "models")
-TAG = "localhost/trajpred-server:test"
+TAG = os.environ["TRAJPRED_TEST_IMAGE"]
 PODMAN = ["podman"] + shlex.split(os.environ.get("PODMAN_OPTS", "--storage-driver vfs --runtime runc"))
 LIMITS = ["--ulimit", "nofile=1024:1024", "--ulimit", "nproc=1024:1024"]
 GRACE_S = 5
@@ -41,12 +42,8 @@ def podman(*args, timeout=120, check=True):
 def image():
     if os.geteuid() != 0 or not shutil.which("podman"):
         pytest.skip("needs root and podman (scripts/install-deps.sh installs podman)")
-    started = time.monotonic()
-    build = subprocess.run(["bash", os.path.join(SOURCE_DIR, "deploy", "build-image.sh"), TAG],
-                           capture_output=True, text=True, timeout=2400)
-    assert build.returncode == 0, build.stdout[-4000:] + build.stderr[-4000:]
-    size = int(podman("image", "inspect", "--format", "{{.Size}}", TAG).stdout)
-    print(f"image {TAG}: {size / 1e6:.0f} MB, built in {time.monotonic() - started:.0f} s")
+    assert podman("image", "exists", TAG, check=False).returncode == 0, (
+        f"no image {TAG}: ctest's image_build (tests/image/build_image.sh) builds it")
     return TAG
 
 
