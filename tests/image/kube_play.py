@@ -281,8 +281,6 @@ def main():
         assert one(docs, "ConfigMap")["metadata"]["name"] == volume
         for change, why in TRANSFORMS:
             print(f"overlay: {change}: {why}")
-        # Left over from a run that was killed: `kube play` would reuse the volume's old data.
-        podman("volume", "rm", "--force", volume, check=False)
         played = podman("kube", "play", "--replace", rendered, timeout=300, check=False)
         print(played.stdout, flush=True)
         assert played.returncode == 0, played.stderr
