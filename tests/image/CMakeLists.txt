@@ -1,9 +1,9 @@
 # The container image (deploy/Dockerfile) built with podman and checked through its own client,
 # and the kustomize base's Deployment run as a pod by `podman kube play`. Slow (the build
 # compiles the binaries inside the image): label "image", left out of the release test preset
-# and run as its own CI stage (`ctest --preset image`). image_build builds the image once, as
-
-# storage being shared.
+# and run as its own CI stage (`ctest --preset image`). image_build builds the image once per
+# run, as the fixture of both tests (`ctest -R` on either runs it first); one test at a time,
+# podman's storage being shared.
 set(TRAJPRED_TEST_IMAGE localhost/trajpred-server:test)
 set(image_test_env
   "TRAJPRED_SERVER=$<TARGET_FILE:trajpred-server>;TRAJPRED_CLIENT=$<TARGET_FILE:trajpred-client>;TRAJPRED_SOURCE_DIR=${PROJECT_SOURCE_DIR};TRAJPRED_TEST_IMAGE=${TRAJPRED_TEST_IMAGE}")
