@@ -5,6 +5,7 @@ add_library(trajpred_model
   core/layer_predictor.cc
   core/neural_predictor.cc
   core/predictor.cc
+  core/trained_range.cc
   core/model_params.cc
   kernels/isa.cc
   kernels/packed_model.cc

@@ -11,6 +11,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "model/core/predictor.h"
+#include "model/core/trained_range.h"
 #include "model/dataset/dataset_file.h"
 #include "model/dataset/provenance.h"
 #include "model/training/evaluation.h"
@@ -154,6 +155,9 @@ int Run(const std::vector<std::string>& args) {
       {"weights_epoch", absl::StrCat(result->best_epoch)},
       {kTrainingEgosKey, TrainingEgosRecord(*data, PiecesOf(*data, Split::kTrain))},
   };
+  // The ego motion of the pieces the weights were fitted on: the server and `predict` flag the
+  // scenes outside it.
+  if (result->trained_range) metadata[kTrainedRangeKey] = TrainedRangeJson(*result->trained_range);
   metadata.merge(RecipeMetadata(options));
   // What the server reads to know that the model has learnt empty slots.
   if (result->trained_with_empty_slots) metadata[kEmptySlotsKey] = kEmptySlotsTrained;

@@ -177,6 +177,7 @@ absl::StatusOr<TrainResult> Train(const Dataset& data, absl::Span<const SlotMask
   result.trained_with_empty_slots =
       !masks.empty() && std::any_of(train.begin(), train.end(),
                                     [&](size_t piece) { return masks[piece] != kAllSlots; });
+  result.trained_range = MeasureTrainedRange(data.scenes.data(), train);
 
   result.params = InitParams(o.arch, o.seed);
   Adam adam(result.params, AdamOptions{.lr = o.lr, .weight_decay = o.weight_decay});

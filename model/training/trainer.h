@@ -15,6 +15,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,7 @@
 #include "absl/types/span.h"
 #include "model/core/architecture.h"
 #include "model/core/model_params.h"
+#include "model/core/trained_range.h"
 #include "model/dataset/dataset.h"
 #include "model/training/checkpoint.h"
 
@@ -72,6 +74,9 @@ struct TrainResult {
   // Some fitted piece had an empty slot: the weights' metadata should say so
   // (kEmptySlotsKey, model/weights/model_file.h).
   bool trained_with_empty_slots = false;
+  // The ego motion of the fitted pieces (model/core/trained_range.h): the weights' metadata
+  // should record it (kTrainedRangeKey, TrainedRangeJson).
+  std::optional<TrainedRange> trained_range;
 };
 
 // The mean over the five horizons of an epoch's validation RMSE, the score early stopping

@@ -65,6 +65,10 @@ absl::StatusOr<LoadedModel> LoadParsed(SafetensorsContents contents, std::string
                                                    empty_slots->second, "', expected '",
                                                    kEmptySlotsTrained, "' or no entry"));
   }
+  absl::StatusOr<std::optional<TrainedRange>> range = TrainedRangeOf(contents.metadata);
+  if (!range.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("model file: ", range.status().message()));
+  }
   absl::StatusOr<ModelParams<float>> params = ParamsFromTensors(*arch, contents.tensors);
   if (!params.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("model file: ", params.status().message()));
@@ -82,7 +86,8 @@ absl::StatusOr<LoadedModel> LoadParsed(SafetensorsContents contents, std::string
           "model file: the canary scene's prediction is not finite (weights overflow)");
     }
   }
-  return LoadedModel{*arch, std::move(predictor), std::move(contents.metadata), std::move(version)};
+  return LoadedModel{*arch, std::move(predictor), std::move(contents.metadata), std::move(version),
+                     *std::move(range)};
 }
 
 }  // namespace

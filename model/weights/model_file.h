@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "absl/status/status.h"
@@ -15,6 +16,7 @@
 #include "model/core/architecture.h"
 #include "model/core/model_params.h"
 #include "model/core/predictor.h"
+#include "model/core/trained_range.h"
 
 namespace trajpred {
 
@@ -23,6 +25,9 @@ struct LoadedModel {
   std::shared_ptr<const Predictor> predictor;
   std::map<std::string, std::string> metadata;
   std::string version;  // SHA-256 of the file's bytes, hex
+  // The metadata's kTrainedRangeKey (model/core/trained_range.h); nullopt for weights that do
+  // not record it, whose scenes are never flagged.
+  std::optional<TrainedRange> trained_range;
 };
 
 // Metadata beyond this many bytes (keys and values) is refused, so that a served model's info
@@ -56,8 +61,8 @@ inline SlotUse SlotUseOf(const LoadedModel& model) {
 }
 
 // Parses and checks a model file's bytes. Errors: InvalidArgument naming the problem. The
-// metadata must hold `architecture`, `units` if present must be "ft", and `empty_slots` if
-// present must be "trained".
+// metadata must hold `architecture`, `units` if present must be "ft", `empty_slots` if
+// present must be "trained", and `trained_range` if present must parse (TrainedRangeOf).
 absl::StatusOr<LoadedModel> LoadModelFromBytes(absl::string_view bytes);
 // The same, taking the bytes: they are freed once parsed, so a large file is not held twice.
 absl::StatusOr<LoadedModel> LoadModelFromBytes(std::string&& bytes);
