@@ -107,7 +107,7 @@ ABSL_FLAG(int32_t, stream_max_streams, Defaults().stream_max_streams,
           "most concurrent SceneStream calls, 0-4096");
 ABSL_FLAG(int32_t, stream_max_vehicles, Defaults().stream_max_vehicles,
           "most vehicles one SceneStream frame may carry, 1-100000; the packed answer to a frame "
-          "of that many (205 bytes a vehicle) must fit --max_message_bytes");
+          "of that many (206 bytes a vehicle) must fit --max_message_bytes");
 ABSL_FLAG(absl::Duration, stream_forget_after, Defaults().stream_forget_after,
           "a streamed vehicle not seen for this long is dropped, more than 0 and at most 1h");
 ABSL_FLAG(std::string, port_file, "",

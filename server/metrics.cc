@@ -67,6 +67,12 @@ Metrics::Metrics()
                     .Name("trajpred_model_version")
                     .Help("1 for the version each model serves")
                     .Register(*registry_)),
+      outside_range_(prometheus::BuildCounter()
+                         .Name("trajpred_outside_trained_range_total")
+                         .Help("Scenes answered (Predict, BatchPredict, SceneStream vehicles) "
+                               "whose ego was outside the model's trained range (its weights' "
+                               "trained_range metadata)")
+                         .Register(*registry_)),
       queued_(&prometheus::BuildGauge()
                    .Name("trajpred_queued_scenes")
                    .Help("Scenes waiting for an inference worker")
@@ -162,6 +168,8 @@ void Metrics::SetModelVersion(absl::string_view model, absl::string_view version
                                         {"architecture", std::string(architecture)}});
   g.Set(1);
   version_gauges_.emplace(std::string(model), &g);
+  // The model's range counter exists from its first load, at 0, so that its rate is defined.
+  outside_range_.Add({{"model", std::string(model)}});
 }
 
 void Metrics::SetQueuedScenes(double scenes) { queued_->Set(scenes); }
@@ -187,6 +195,11 @@ void Metrics::RecordStreamFrameRefused() { frames_refused_->Increment(); }
 void Metrics::RecordStreamFrameSkipped() { frames_skipped_->Increment(); }
 
 void Metrics::RecordStreamResultTooLarge() { results_too_large_->Increment(); }
+
+void Metrics::RecordOutsideTrainedRange(absl::string_view model, int64_t scenes) {
+  if (scenes <= 0) return;
+  outside_range_.Add({{"model", std::string(model)}}).Increment(static_cast<double>(scenes));
+}
 
 void Metrics::AddCallsInFlight(double delta) { calls_in_flight_->Increment(delta); }
 

@@ -1,12 +1,13 @@
 // The server's Prometheus metrics (served on their own port by main): requests by method and
 // status code, latency histograms for queue / compute / total, forward-pass batch sizes, reloads
 // and refusals by model, the version each model serves, the queue's depth and bound, whether health
-// says SERVING, and the SceneStream's open streams, frames by fate, vehicles per frame and frame
-// latency. Thread-safe.
+// says SERVING, the SceneStream's open streams, frames by fate, vehicles per frame and frame
+// latency, and the answers outside their model's trained range by model. Thread-safe.
 #ifndef TRAJPRED_SERVER_METRICS_H_
 #define TRAJPRED_SERVER_METRICS_H_
 
 #include <array>
+#include <cstdint>
 #include <map>
 #include <memory>
 #include <string>
@@ -67,6 +68,10 @@ class Metrics {
   // A refused frame whose answer was over the message limit (also counted refused).
   void RecordStreamResultTooLarge();
 
+  // `scenes` answers of `model` (Predict, BatchPredict, SceneStream alike) whose ego was outside
+  // the model's trained range (trajpred_outside_trained_range_total{model}); 0 records nothing.
+  void RecordOutsideTrainedRange(absl::string_view model, int64_t scenes);
+
   // Unary calls begun and not yet answered (trajpred_calls_in_flight), and their bound
   // (--max_concurrent_calls).
   void AddCallsInFlight(double delta);
@@ -83,6 +88,7 @@ class Metrics {
   prometheus::Family<prometheus::Histogram>& batch_;
   prometheus::Family<prometheus::Counter>& reloads_;
   prometheus::Family<prometheus::Gauge>& versions_;
+  prometheus::Family<prometheus::Counter>& outside_range_;
   prometheus::Gauge* queued_;
   prometheus::Gauge* capacity_;
   prometheus::Gauge* serving_;

@@ -38,6 +38,11 @@ struct ServedModel {
   LoadedModel model;
 };
 
+// The model's trained range, or null when its weights record none.
+inline const TrainedRange* RangeOf(const ServedModel& model) {
+  return model.model.trained_range ? &*model.model.trained_range : nullptr;
+}
+
 // A snapshot of an entry for model info and metrics.
 struct ModelStatus {
   std::string name;

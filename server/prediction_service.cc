@@ -68,6 +68,15 @@ struct PredictCall {
   float future[kFutureFloats];
 };
 
+// Flags the answer of `scene` (range flags `flags` under the model's range) in a typed result.
+template <typename Result>
+void SetOutsideTrainedRange(const ServedModel& model, const float* scene, RangeFlags flags,
+                            Result* result) {
+  if (flags == 0) return;
+  result->set_outside_trained_range(true);
+  api::AddRangeExcesses(*RangeOf(model), scene, flags, result->mutable_range_excess());
+}
+
 struct BatchCall {
   std::shared_ptr<const ServedModel> model;
   std::vector<float> scenes;
@@ -197,6 +206,9 @@ grpc::ServerUnaryReactor* PredictionService::Predict(grpc::CallbackServerContext
     }
     metrics_->RecordCompute(Method::kPredict, timing.compute);
     auto* response = google::protobuf::Arena::CreateMessage<v1::PredictResponse>(call->arena());
+    const RangeFlags flags = api::RangeFlagsOf(RangeOf(*state->model), state->scene);
+    SetOutsideTrainedRange(*state->model, state->scene, flags, response);
+    metrics_->RecordOutsideTrainedRange(state->model->name, flags != 0);
     if (state->packed_response) {
       v1::PackedTrajectories* packed = response->mutable_packed_trajectory();
       packed->set_count(1);
@@ -267,6 +279,7 @@ grpc::ServerUnaryReactor* PredictionService::BatchPredict(grpc::CallbackServerCo
       api::DecodePackedFuture(nan_future.data(), EgoOrigin{},
                               packed->mutable_xy()->data() + i * api::kPackedFutureBytes);
     }
+    response->mutable_packed_outside_trained_range()->assign(static_cast<size_t>(n), '\0');
   } else {
     response->mutable_results()->Reserve(n);
   }
@@ -323,7 +336,7 @@ grpc::ServerUnaryReactor* PredictionService::BatchPredict(grpc::CallbackServerCo
       std::clamp((valid + options_.min_chunk_scenes - 1) / options_.min_chunk_scenes, 1, workers);
   const int per_chunk = (valid + chunks - 1) / chunks;
   state->pending.store(chunks);
-  auto chunk_done = [call, state, response](const absl::Status& s) {
+  auto chunk_done = [this, call, state, response](const absl::Status& s) {
     if (!s.ok()) {
       std::lock_guard<std::mutex> lock(state->mu);
       if (state->error.ok()) state->error = s;
@@ -335,18 +348,30 @@ grpc::ServerUnaryReactor* PredictionService::BatchPredict(grpc::CallbackServerCo
       std::lock_guard<std::mutex> lock(state->mu);
       error = state->error;
     }
+    const TrainedRange* range = RangeOf(*state->model);
+    int64_t outside = 0;
     if (error.ok() && state->packed_response) {
       char* xy = response->mutable_packed_trajectories()->mutable_xy()->data();
+      std::string* flags = response->mutable_packed_outside_trained_range();
       for (size_t k = 0; k < state->index.size(); ++k) {
         api::DecodePackedFuture(state->futures.data() + k * kFutureFloats, state->origins[k],
                                 xy + state->index[k] * api::kPackedFutureBytes);
+        const RangeFlags f = api::RangeFlagsOf(range, state->scenes.data() + k * kSceneFloats);
+        (*flags)[state->index[k]] = static_cast<char>(f);
+        outside += f != 0;
       }
     } else if (error.ok()) {
       for (size_t k = 0; k < state->index.size(); ++k) {
+        v1::SceneResult* result = response->mutable_results(state->index[k]);
         DecodeFuture(state->futures.data() + k * kFutureFloats, state->origins[k],
-                     response->mutable_results(state->index[k])->mutable_trajectory());
+                     result->mutable_trajectory());
+        const float* scene = state->scenes.data() + k * kSceneFloats;
+        const RangeFlags f = api::RangeFlagsOf(range, scene);
+        SetOutsideTrainedRange(*state->model, scene, f, result);
+        outside += f != 0;
       }
     }
+    if (error.ok()) metrics_->RecordOutsideTrainedRange(state->model->name, outside);
     call->Finish(ToGrpcStatus(error), response);
   };
   UnaryCall* c = call.get();

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <string>
 
 #include "absl/strings/str_cat.h"
@@ -249,6 +250,34 @@ void UnpackFuture(const char* xy, trajpred::v1::Trajectory* out) {
     trajpred::v1::Point* p = out->add_points();
     p->set_x(LoadDouble(xy + t * 2 * sizeof(double)));
     p->set_y(LoadDouble(xy + (t * 2 + 1) * sizeof(double)));
+  }
+}
+
+RangeFlags RangeFlagsOf(const TrainedRange* range, const float* scene) {
+  return range == nullptr ? 0 : CheckTrainedRange(*range, scene);
+}
+
+void AddRangeExcesses(const TrainedRange& range, const float* scene, RangeFlags flags,
+                      google::protobuf::RepeatedPtrField<v1::RangeExcess>* out) {
+  for (const RangeExcess& e : RangeExcesses(range, scene, flags)) {
+    v1::RangeExcess* m = out->Add();
+    m->set_quantity(std::string(RangeQuantityName(e.quantity)));
+    m->set_value(e.value);
+    m->set_trained_low(e.low);
+    m->set_trained_high(e.high);
+  }
+}
+
+void AddPackedRangeExcesses(RangeFlags flags,
+                            google::protobuf::RepeatedPtrField<v1::RangeExcess>* out) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (int q = 0; q < kRangeQuantities; ++q) {
+    if ((flags & (1u << q)) == 0) continue;
+    v1::RangeExcess* m = out->Add();
+    m->set_quantity(std::string(RangeQuantityName(static_cast<RangeQuantity>(q))));
+    m->set_value(nan);
+    m->set_trained_low(nan);
+    m->set_trained_high(nan);
   }
 }
 

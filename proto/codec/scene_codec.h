@@ -19,6 +19,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/string_view.h"
 #include "model/core/scene_layout.h"
+#include "model/core/trained_range.h"
 #include "trajpred/v1/trajpred.pb.h"
 
 namespace trajpred::api {
@@ -87,6 +88,20 @@ void DecodePackedFuture(const float* future, const EgoOrigin& origin, char* xy);
 
 // The kPackedFutureBytes at `xy` as a Trajectory: the inverse of DecodePackedFuture.
 void UnpackFuture(const char* xy, trajpred::v1::Trajectory* out);
+
+// The range flags of one model scene (kSceneFloats, ego-centred feet) under `range`: 0 when
+// `range` is null (a model that records none).
+RangeFlags RangeFlagsOf(const TrainedRange* range, const float* scene);
+
+// Appends to `out` one RangeExcess per quantity of `flags`, with `scene`'s values and `range`'s
+// bounds: the typed answers' range_excess.
+void AddRangeExcesses(const TrainedRange& range, const float* scene, RangeFlags flags,
+                      google::protobuf::RepeatedPtrField<trajpred::v1::RangeExcess>* out);
+
+// Appends one RangeExcess per quantity of `flags` naming the quantity alone, value and bounds NaN:
+// a typed answer rebuilt from packed range flags, which carry no values.
+void AddPackedRangeExcesses(RangeFlags flags,
+                            google::protobuf::RepeatedPtrField<trajpred::v1::RangeExcess>* out);
 
 }  // namespace trajpred::api
 

@@ -69,6 +69,15 @@ absl::Status UnpackPredictions(v1::FrameResult* result) {
       !s.ok()) {
     return s;
   }
+  const bool flagged = !packed.outside_trained_range().empty();
+  if (flagged) {
+    if (absl::Status s = CheckPackedArrays(
+            "packed_predictions", n,
+            {{"outside_trained_range", packed.outside_trained_range().size(), 1}});
+        !s.ok()) {
+      return s;
+    }
+  }
   result->mutable_predictions()->Reserve(static_cast<int>(n));
   for (int64_t r = 0; r < n; ++r) {
     v1::VehiclePrediction* p = result->add_predictions();
@@ -79,6 +88,12 @@ absl::Status UnpackPredictions(v1::FrameResult* result) {
     p->set_slot_mask(
         static_cast<uint32_t>(LoadInt32(packed.slot_masks().data() + r * sizeof(uint32_t))));
     *p->mutable_model() = p->fallback() ? packed.fallback_model() : result->model();
+    const RangeFlags flags =
+        flagged ? static_cast<RangeFlags>(packed.outside_trained_range()[r]) : 0;
+    if (flags != 0) {
+      p->set_outside_trained_range(true);
+      AddPackedRangeExcesses(flags, p->mutable_range_excess());
+    }
   }
   result->clear_packed_predictions();
   return absl::OkStatus();
@@ -154,7 +169,7 @@ void AppendPackedVehicle(const PackedVehicle& vehicle, v1::PackedVehicles* packe
 
 void AppendPackedPrediction(int32_t vehicle_id, const float* future, const EgoOrigin& origin,
                             const int32_t* neighbour_ids, bool fallback, SlotMask slot_mask,
-                            trajpred::v1::PackedPredictions* packed) {
+                            RangeFlags range_flags, trajpred::v1::PackedPredictions* packed) {
   std::string* futures = packed->mutable_futures();
   const size_t j = futures->size();
   futures->resize(j + kPackedFutureBytes);
@@ -164,6 +179,7 @@ void AppendPackedPrediction(int32_t vehicle_id, const float* future, const EgoOr
   packed->mutable_fallback()->push_back(fallback ? 1 : 0);
   const int32_t mask = slot_mask;
   AppendInt32s(&mask, 1, packed->mutable_slot_masks());
+  packed->mutable_outside_trained_range()->push_back(static_cast<char>(range_flags));
   packed->set_count(packed->count() + 1);
 }
 
@@ -202,7 +218,7 @@ absl::Status DecodeFrame(const v1::SceneFrame& frame, int max_vehicles,
   return absl::OkStatus();
 }
 
-void AddFrameAnswers(const FrameAnswers& answers, ResultForm form, v1::FrameResult* result) {
+RangeCounts AddFrameAnswers(const FrameAnswers& answers, ResultForm form, v1::FrameResult* result) {
   const server::StreamBatch& batch = *answers.batch;
   const std::vector<server::StreamVehicleScene>& vehicles = batch.vehicles;
   // Each vehicle's row in the model's or the fallback's futures, or -1.
@@ -220,7 +236,9 @@ void AddFrameAnswers(const FrameAnswers& answers, ResultForm form, v1::FrameResu
     packed->mutable_neighbour_ids()->reserve(vehicles.size() * kSlots * sizeof(int32_t));
     packed->mutable_fallback()->reserve(vehicles.size());
     packed->mutable_slot_masks()->reserve(vehicles.size() * sizeof(uint32_t));
+    packed->mutable_outside_trained_range()->reserve(vehicles.size());
   }
+  RangeCounts counts;
   std::optional<PackedIncompleteWriter> packed_incomplete;
   if (form.packed_incomplete) packed_incomplete.emplace(result->mutable_packed_incomplete());
   for (size_t i = 0; i < vehicles.size(); ++i) {
@@ -235,23 +253,36 @@ void AddFrameAnswers(const FrameAnswers& answers, ResultForm form, v1::FrameResu
     }
     const float* future = nullptr;
     const v1::ModelRef* model = nullptr;
+    // The vehicle's scene as its model read it, and that model's range.
+    const std::vector<float>* scenes = nullptr;
+    int row = 0;
+    const TrainedRange* range = nullptr;
     if (main_of[i] >= 0) {
-      future = answers.futures.data() + static_cast<size_t>(main_of[i]) * kFutureFloats;
+      row = main_of[i];
+      future = answers.futures.data() + static_cast<size_t>(row) * kFutureFloats;
       model = answers.model;
+      scenes = &batch.scenes;
+      range = answers.range;
     } else if (fallback_of[i] >= 0) {
-      future =
-          answers.fallback_futures.data() + static_cast<size_t>(fallback_of[i]) * kFutureFloats;
+      row = fallback_of[i];
+      future = answers.fallback_futures.data() + static_cast<size_t>(row) * kFutureFloats;
       model = answers.fallback_model;
+      scenes = &batch.ego_scenes;
+      range = answers.fallback_range;
     } else {
       continue;
     }
+    const float* scene =
+        range == nullptr ? nullptr : scenes->data() + static_cast<size_t>(row) * kSceneFloats;
+    const RangeFlags range_flags = RangeFlagsOf(range, scene);
+    if (range_flags != 0) ++(main_of[i] >= 0 ? counts.model : counts.fallback);
     const EgoOrigin origin{v.origin_x, v.origin_y};
     const bool fallback = !v.model_scene;
     // A fallback reads the ego alone.
     const SlotMask slot_mask = fallback ? SlotBit(kEgoSlot) : v.slot_mask;
     if (packed) {
       AppendPackedPrediction(v.vehicle_id, future, origin, v.neighbour_ids.data(), fallback,
-                             slot_mask, packed);
+                             slot_mask, range_flags, packed);
       if (fallback && !packed->has_fallback_model()) *packed->mutable_fallback_model() = *model;
       continue;
     }
@@ -262,7 +293,12 @@ void AddFrameAnswers(const FrameAnswers& answers, ResultForm form, v1::FrameResu
     *p->mutable_model() = *model;
     p->set_fallback(fallback);
     p->set_slot_mask(slot_mask);
+    if (range_flags != 0) {
+      p->set_outside_trained_range(true);
+      AddRangeExcesses(*range, scene, range_flags, p->mutable_range_excess());
+    }
   }
+  return counts;
 }
 
 void ClearFrameAnswers(v1::FrameResult* result) {

@@ -17,6 +17,7 @@
 #include "absl/strings/string_view.h"
 #include "absl/types/span.h"
 #include "model/core/scene_layout.h"
+#include "model/core/trained_range.h"
 #include "proto/codec/scene_codec.h"
 #include "server/stream/stream_tracks.h"
 #include "trajpred/v1/stream.pb.h"
@@ -47,24 +48,36 @@ struct FrameAnswers {
   const trajpred::v1::ModelRef* model = nullptr;
   absl::Span<const float> fallback_futures;                // empty: no fallback answers
   const trajpred::v1::ModelRef* fallback_model = nullptr;  // set when fallback_futures is not
+  // The trained ranges of the model and the fallback (LoadedModel::trained_range); null: the
+  // model records none, and its answers are never flagged.
+  const TrainedRange* range = nullptr;
+  const TrainedRange* fallback_range = nullptr;
+};
+
+// How many answers AddFrameAnswers flagged outside the trained range, by who answered.
+struct RangeCounts {
+  int64_t model = 0;
+  int64_t fallback = 0;
 };
 
 // Adds every vehicle of `answers.batch` to `result`, in the batch's (id) order and in `form`: a
 // prediction (in the caller's frame, metres, with its model scene's slot mask) for each vehicle
 // with a model scene and each other one the fallback answered (marked fallback, slot mask the
 // ego alone), and an incomplete entry with its reason for each vehicle without a model scene.
+// Each prediction whose scene's ego is outside its model's trained range is flagged
+// (outside_trained_range and range_excess, or the packed range flags); the counts are returned.
 // The rest of `result` (ids, skipped frames, model) is the caller's.
-void AddFrameAnswers(const FrameAnswers& answers, ResultForm form,
-                     trajpred::v1::FrameResult* result);
+RangeCounts AddFrameAnswers(const FrameAnswers& answers, ResultForm form,
+                            trajpred::v1::FrameResult* result);
 
 // Removes from `result` everything AddFrameAnswers adds (the rest is kept): for a result that
 // cannot be sent whole.
 void ClearFrameAnswers(trajpred::v1::FrameResult* result);
 
-// Bytes one vehicle's row of PackedPredictions takes: its id, future, neighbour ids, flag and
-// slot mask.
+// Bytes one vehicle's row of PackedPredictions takes: its id, future, neighbour ids, fallback
+// flag, slot mask and range flags.
 inline constexpr int64_t kPackedPredictionRowBytes =
-    sizeof(int32_t) + kPackedFutureBytes + kSlots * sizeof(int32_t) + 1 + sizeof(uint32_t);
+    sizeof(int32_t) + kPackedFutureBytes + kSlots * sizeof(int32_t) + 1 + sizeof(uint32_t) + 1;
 
 // At most how many bytes the FrameResult of a frame of `vehicles` vehicles takes when the model
 // predicts every one of them and the results are packed (packed_results), with model names of at
@@ -79,8 +92,11 @@ void SetFrameError(const absl::Status& status, trajpred::v1::FrameResult* result
 
 // Moves result->packed_predictions into typed `predictions` (models from result->model and the
 // packed fallback_model) and result->packed_incomplete into typed `incomplete`, for callers that
-// consume messages. INVALID_ARGUMENT naming the field when an array's length does not match its
-// `count` or a reason index is out of range; parts that are not packed are left as they are.
+// consume messages; a row's range flags become its outside_trained_range and range_excess naming
+// the quantities, their values NaN (the packed form carries none). An empty
+// outside_trained_range array (a server older than it) flags nothing. INVALID_ARGUMENT naming
+// the field when an array's length does not match its `count` or a reason index is out of range;
+// parts that are not packed are left as they are.
 absl::Status UnpackFrameResult(trajpred::v1::FrameResult* result);
 
 // The packed arrays row by row, for the functions above and for callers that build or read
@@ -106,11 +122,11 @@ PackedVehicle PackedVehicleAt(const trajpred::v1::PackedVehicles& packed, int i)
 void AppendPackedVehicle(const PackedVehicle& vehicle, trajpred::v1::PackedVehicles* packed);
 
 // Appends one prediction to `packed` (the model's future decoded as DecodePackedFuture does, the
-// kSlots neighbour ids, the fallback flag, the slot mask), counting it: AddFrameAnswers's
-// packed row.
+// kSlots neighbour ids, the fallback flag, the slot mask, the range flags), counting it:
+// AddFrameAnswers's packed row.
 void AppendPackedPrediction(int32_t vehicle_id, const float* future, const EgoOrigin& origin,
                             const int32_t* neighbour_ids, bool fallback, SlotMask slot_mask,
-                            trajpred::v1::PackedPredictions* packed);
+                            RangeFlags range_flags, trajpred::v1::PackedPredictions* packed);
 
 // Fills a PackedIncomplete row by row, storing each distinct reason text once. Not thread-safe;
 // `out` must outlive the writer and not be changed by anyone else meanwhile.

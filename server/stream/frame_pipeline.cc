@@ -113,6 +113,7 @@ void FramePipeline::JobDone(const std::shared_ptr<Call>& call, bool is_fallback,
 // Every job of the frame is done (or none was needed): the result is built and handed on.
 void FramePipeline::Finish(const std::shared_ptr<Call>& call) {
   trajpred::v1::FrameResult& r = call->frame.result;
+  api::RangeCounts outside;
   {
     std::lock_guard<std::mutex> lock(call->mu);
     try {
@@ -125,12 +126,14 @@ void FramePipeline::Finish(const std::shared_ptr<Call>& call) {
         const trajpred::v1::ModelRef model = r.model();
         trajpred::v1::ModelRef fallback_model;
         api::FrameAnswers answers{&call->batch, call->futures, &model, {}, nullptr};
+        answers.range = RangeOf(*call->frame.model);
         if (call->frame.fallback != nullptr && call->fallback_error.ok()) {
           FillModelRef(*call->frame.fallback, &fallback_model);
           answers.fallback_futures = call->fallback_futures;
           answers.fallback_model = &fallback_model;
+          answers.fallback_range = RangeOf(*call->frame.fallback);
         }
-        api::AddFrameAnswers(answers, call->frame.form, &r);
+        outside = api::AddFrameAnswers(answers, call->frame.form, &r);
       }
     } catch (const std::exception& e) {
       const int64_t frame_id = r.frame_id();
@@ -165,6 +168,10 @@ void FramePipeline::Finish(const std::shared_ptr<Call>& call) {
     if (r.has_error()) {
       metrics_->RecordStreamFrameRefused();
     } else {
+      metrics_->RecordOutsideTrainedRange(call->frame.model->name, outside.model);
+      if (outside.fallback > 0) {
+        metrics_->RecordOutsideTrainedRange(call->frame.fallback->name, outside.fallback);
+      }
       metrics_->RecordStreamFramePredicted(static_cast<int>(call->batch.vehicles.size()),
                                            absl::Now() - call->frame.arrived);
     }

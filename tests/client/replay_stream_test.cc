@@ -108,7 +108,7 @@ class ScriptedStreams final : public v1::SceneStream::Service {
           future[FutureIndex(k, 1)] = static_cast<float>(p.future().points(k).y() / kMetresPerFoot);
         }
         api::AppendPackedPrediction(p.vehicle_id(), future.data(), {}, p.neighbour_ids().data(),
-                                    false, kAllSlots, r.mutable_packed_predictions());
+                                    false, kAllSlots, 0, r.mutable_packed_predictions());
       }
       r.clear_predictions();
     } else if (answers_ == Answers::kMalformedPacked) {

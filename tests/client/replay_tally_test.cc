@@ -190,7 +190,7 @@ TEST_F(ReplayTallyTest, AnswerBytesSplitTheEncodingIntoItsParts) {
   v1::FrameResult packed;
   const std::vector<float> future(kFutureFloats, 1.0f);
   const int32_t neighbours[kSlots] = {-1, -1, -1, -1, 2, -1, -1, -1, -1};
-  api::AppendPackedPrediction(2, future.data(), {10, 20}, neighbours, false, kAllSlots,
+  api::AppendPackedPrediction(2, future.data(), {10, 20}, neighbours, false, kAllSlots, 0,
                               packed.mutable_packed_predictions());
   api::PackedIncompleteWriter(packed.mutable_packed_incomplete())
       .Append(5, neighbours, "slot 3 (left-lane preceding) is empty");

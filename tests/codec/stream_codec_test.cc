@@ -156,8 +156,19 @@ TEST(StreamCodecTest, AFrameOfTheWrongFormOrSizeIsRefusedNamingItBeforeACopy) {
   EXPECT_THAT(in.vehicles, IsEmpty());
 }
 
+// A scene (ego-centred feet) whose ego drives `speed` m/s straight on; the neighbours zero.
+std::vector<float> EgoScene(double speed) {
+  std::vector<float> scene(kSceneFloats, 0.0f);
+  for (int t = 0; t < kHistoryPoints; ++t) {
+    const double ago = (kHistoryPoints - 1 - t) * kHistoryStepSeconds;
+    scene[SceneIndex(kEgoSlot, t, 1)] = static_cast<float>(-speed * ago / kMetresPerFoot);
+  }
+  return scene;
+}
+
 // Four vehicles in id order: 5 and 11 complete, 7 incomplete with its ego history (the
-// fallback's), 9 incomplete without one.
+// fallback's), 9 incomplete without one. The model's scenes drive 23 m/s (5) and 14 m/s (11),
+// the fallback's 30 m/s (7).
 StreamBatch Batch() {
   StreamBatch b;
   b.frame_id = 3;
@@ -186,6 +197,11 @@ StreamBatch Batch() {
   b.scene_of = {0, 3};
   b.masks = {kAllSlots, 0x1F8};
   b.ego_scene_of = {1};
+  for (double speed : {23.0, 14.0}) {
+    const std::vector<float> scene = EgoScene(speed);
+    b.scenes.insert(b.scenes.end(), scene.begin(), scene.end());
+  }
+  b.ego_scenes = EgoScene(30.0);
   return b;
 }
 
@@ -203,8 +219,17 @@ v1::ModelRef Ref(const char* name, const char* architecture) {
   return ref;
 }
 
+// Speeds 9–19 m/s, the rest unbounded.
+TrainedRange SpeedRange() {
+  TrainedRange range;
+  range.low = {9.0, -1e9, -1e9};
+  range.high = {19.0, 1e9, 1e9};
+  return range;
+}
+
 // The result as the stream builds it: the model in its header, then the answers.
-v1::FrameResult Build(ResultForm form, bool with_fallback) {
+v1::FrameResult Build(ResultForm form, bool with_fallback, bool with_ranges = false,
+                      RangeCounts* counts = nullptr) {
   static const StreamBatch batch = Batch();
   static const std::vector<float> futures = Futures(2, 1.0f);
   static const std::vector<float> fallback_futures = Futures(1, -5.0f);
@@ -213,12 +238,18 @@ v1::FrameResult Build(ResultForm form, bool with_fallback) {
   v1::FrameResult r;
   r.set_frame_id(batch.frame_id);
   *r.mutable_model() = model;
+  static const TrainedRange range = SpeedRange();
   FrameAnswers answers{&batch, futures, &model, {}, nullptr};
   if (with_fallback) {
     answers.fallback_futures = fallback_futures;
     answers.fallback_model = &fallback;
   }
-  AddFrameAnswers(answers, form, &r);
+  if (with_ranges) {
+    answers.range = &range;
+    answers.fallback_range = &range;
+  }
+  const RangeCounts c = AddFrameAnswers(answers, form, &r);
+  if (counts != nullptr) *counts = c;
   return r;
 }
 
@@ -310,6 +341,58 @@ TEST(StreamCodecTest, PackedAnswersUnpackToTheTypedResultInEveryForm) {
   }
 }
 
+TEST(StreamCodecTest, AnswersOutsideTheirModelsTrainedRangeAreFlaggedInEveryForm) {
+  // Without ranges nothing is flagged, in either form.
+  RangeCounts counts;
+  v1::FrameResult plain = Build({}, /*with_fallback=*/true, /*with_ranges=*/false, &counts);
+  EXPECT_EQ(counts.model + counts.fallback, 0);
+  for (const v1::VehiclePrediction& p : plain.predictions()) {
+    EXPECT_FALSE(p.outside_trained_range()) << p.vehicle_id();
+    EXPECT_EQ(p.range_excess_size(), 0);
+  }
+  EXPECT_EQ(Build({true, true}, true).packed_predictions().outside_trained_range(),
+            std::string(3, '\0'));
+
+  // 5 (23 m/s, the model's) and 7 (30 m/s, the fallback's) are outside 9–19 m/s, 11 is not.
+  const v1::FrameResult typed = Build({}, true, /*with_ranges=*/true, &counts);
+  EXPECT_EQ(counts.model, 1);
+  EXPECT_EQ(counts.fallback, 1);
+  ASSERT_EQ(typed.predictions_size(), 3);
+  const v1::VehiclePrediction& p5 = typed.predictions(0);
+  EXPECT_TRUE(p5.outside_trained_range());
+  ASSERT_EQ(p5.range_excess_size(), 1);
+  EXPECT_EQ(p5.range_excess(0).quantity(), "ego_speed_mps");
+  EXPECT_NEAR(p5.range_excess(0).value(), 23.0, 1e-4);
+  EXPECT_EQ(p5.range_excess(0).trained_low(), 9.0);
+  EXPECT_EQ(p5.range_excess(0).trained_high(), 19.0);
+  EXPECT_TRUE(typed.predictions(1).outside_trained_range());
+  EXPECT_NEAR(typed.predictions(1).range_excess(0).value(), 30.0, 1e-4);
+  EXPECT_FALSE(typed.predictions(2).outside_trained_range());
+  EXPECT_EQ(typed.predictions(2).range_excess_size(), 0);
+
+  // Packed: one byte of range flags a row; unpacked, the flag and the quantity, without values.
+  v1::FrameResult packed = Build({true, true}, true, /*with_ranges=*/true, &counts);
+  EXPECT_EQ(counts.model, 1);
+  EXPECT_EQ(packed.packed_predictions().outside_trained_range(), std::string("\1\1\0", 3));
+  ASSERT_TRUE(UnpackFrameResult(&packed).ok());
+  ASSERT_EQ(packed.predictions_size(), 3);
+  for (int i = 0; i < 3; ++i) {
+    const v1::VehiclePrediction& p = packed.predictions(i);
+    EXPECT_EQ(p.outside_trained_range(), typed.predictions(i).outside_trained_range());
+    ASSERT_EQ(p.range_excess_size(), typed.predictions(i).range_excess_size());
+    for (const v1::RangeExcess& e : p.range_excess()) {
+      EXPECT_EQ(e.quantity(), "ego_speed_mps");
+      EXPECT_TRUE(std::isnan(e.value()));
+      EXPECT_TRUE(std::isnan(e.trained_low()));
+    }
+  }
+  // A result from a server older than the flags (no array) unpacks with nothing flagged.
+  v1::FrameResult old = Build({true, true}, true, /*with_ranges=*/true);
+  old.mutable_packed_predictions()->clear_outside_trained_range();
+  ASSERT_TRUE(UnpackFrameResult(&old).ok());
+  for (const v1::VehiclePrediction& p : old.predictions()) EXPECT_FALSE(p.outside_trained_range());
+}
+
 TEST(StreamCodecTest, UnpackingATypedResultLeavesItAsItIs) {
   v1::FrameResult r = Build({}, /*with_fallback=*/true);
   const std::string before = r.SerializeAsString();
@@ -341,6 +424,8 @@ TEST(StreamCodecTest, MalformedPackedPredictionsAreNamed) {
        "packed_predictions.fallback holds 4 bytes; count 3 needs 3"},
       {[](v1::PackedPredictions* p) { p->mutable_slot_masks()->resize(8); },
        "packed_predictions.slot_masks holds 8 bytes; count 3 needs 12"},
+      {[](v1::PackedPredictions* p) { p->mutable_outside_trained_range()->resize(2); },
+       "packed_predictions.outside_trained_range holds 2 bytes; count 3 needs 3"},
       {[](v1::PackedPredictions* p) { p->set_count(-2); }, "packed_predictions.count is -2"},
   };
   for (const Damage& damage : damages) {

@@ -21,6 +21,12 @@ trajpred_test(server_e2e_tests
   LABELS "asan")
 add_dependencies(server_e2e_tests trajpred-server)
 
+trajpred_test(server_trained_range_tests
+  SOURCES trained_range_e2e_test.cc
+  LIBS trajpred_server_testing trajpred_training trajpred_api
+  LABELS "asan")
+add_dependencies(server_trained_range_tests trajpred-server)
+
 trajpred_test(server_tests
   SOURCES server_test.cc
   LIBS trajpred_in_process_server_testing trajpred_client_lib

@@ -67,7 +67,7 @@ TEST_F(ServerCliTest, EveryBadFlagIsAUsageErrorNamingIt) {
       {"--max_weights_bytes=100", "--max_weights_bytes must be between 1024 and 17179869184"},
       {"--stream_max_vehicles=0", "--stream_max_vehicles must be between 1 and 100000"},
       {"--stream_max_vehicles=100000",
-       "--stream_max_vehicles=100000 needs --max_message_bytes of at least 20501058"},
+       "--stream_max_vehicles=100000 needs --max_message_bytes of at least 20601058"},
       // Durations: NaN busy-looped the watcher.
       {"--reload_interval nan", "--reload_interval=nan: Illegal value"},
       {"--reload_interval=inf", "--reload_interval must be between 0 and 24h, got inf"},

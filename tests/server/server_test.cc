@@ -111,19 +111,19 @@ TEST_F(ServerTest, ValidateNamesTheFlagOfTheOptionOutOfRange) {
        "--keepalive_max_ping_strikes must be"},
       {[](Server::Options& o) { o.max_connection_idle = absl::Hours(25); },
        "--max_connection_idle must be"},
-      // 100,000 vehicles' packed answer takes 205 bytes each, more than 16 MiB.
+      // 100,000 vehicles' packed answer takes 206 bytes each, more than 16 MiB.
       {[](Server::Options& o) { o.stream_max_vehicles = 100000; },
-       "--stream_max_vehicles=100000 needs --max_message_bytes of at least 20501058 (a frame's "
-       "packed answer takes 205 bytes per vehicle), not 16777216; raise it, lower "
-       "--stream_max_vehicles to at most 81834, or turn streaming off with "
+       "--stream_max_vehicles=100000 needs --max_message_bytes of at least 20601058 (a frame's "
+       "packed answer takes 206 bytes per vehicle), not 16777216; raise it, lower "
+       "--stream_max_vehicles to at most 81437, or turn streaming off with "
        "--stream_max_streams=0"},
       {[](Server::Options& o) { o.max_message_bytes = 65536; },
-       "--stream_max_vehicles=1000 needs --max_message_bytes of at least 206058"},
+       "--stream_max_vehicles=1000 needs --max_message_bytes of at least 207058"},
       {[](Server::Options& o) {
          o.models[0].name = std::string(1000, 'n');
-         o.stream_max_vehicles = 81834;
+         o.stream_max_vehicles = 81437;
        },
-       "--stream_max_vehicles=81834 needs --max_message_bytes of at least 16778994"},
+       "--stream_max_vehicles=81437 needs --max_message_bytes of at least 16779046"},
   };
   EXPECT_TRUE(Options().Validate().ok());
   for (const Case& c : cases) {
@@ -138,10 +138,10 @@ TEST_F(ServerTest, ValidateNamesTheFlagOfTheOptionOutOfRange) {
 
 TEST_F(ServerTest, ValidateTakesStreamLimitsWhosePackedAnswersFit) {
   Server::Options o = Options();
-  o.stream_max_vehicles = 81834;  // the most whose packed answer fits in 16 MiB
+  o.stream_max_vehicles = 81437;  // the most whose packed answer fits in 16 MiB
   EXPECT_TRUE(o.Validate().ok());
   o.stream_max_vehicles = 100000;
-  o.max_message_bytes = 20501058;
+  o.max_message_bytes = 20601058;
   EXPECT_TRUE(o.Validate().ok());
   o.max_message_bytes = 1024;
   o.stream_max_streams = 0;  // no streams, no stream answers
