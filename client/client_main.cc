@@ -126,14 +126,47 @@ nlohmann::json PointsJson(const v1::Trajectory& t) {
   return points;
 }
 
+// The quantities outside the trained range as JSON: [{"quantity", "value", "trained_low",
+// "trained_high"}].
+nlohmann::json ExcessJson(const google::protobuf::RepeatedPtrField<v1::RangeExcess>& excess) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const v1::RangeExcess& e : excess) {
+    out.push_back({{"quantity", e.quantity()},
+                   {"value", e.value()},
+                   {"trained_low", e.trained_low()},
+                   {"trained_high", e.trained_high()}});
+  }
+  return out;
+}
+
+// One warning line on stderr per quantity outside the model's trained range.
+void WarnOutsideTrainedRange(const std::string& what,
+                             const google::protobuf::RepeatedPtrField<v1::RangeExcess>& excess) {
+  for (const v1::RangeExcess& e : excess) {
+    const std::string excess =
+        std::isnan(e.value())
+            ? absl::StrCat(e.quantity(),
+                           " is outside the model's trained range (the packed form carries no "
+                           "values)")
+            : absl::StrFormat("%s %.2f is outside the model's trained range [%.2f, %.2f]",
+                              e.quantity(), e.value(), e.trained_low(), e.trained_high());
+    std::fprintf(stderr, "%s: warning: %s: %s; the prediction is an extrapolation\n", kProgram,
+                 what.c_str(), excess.c_str());
+  }
+}
+
 // The prediction, beside the recorded future when there is one.
 void PrintPrediction(const v1::PredictResponse& response,
                      const std::optional<v1::Trajectory>& truth, bool json) {
+  WarnOutsideTrainedRange("the scene", response.range_excess());
   if (json) {
     nlohmann::json out = {{"model", response.model().name()},
                           {"version", response.model().version()},
                           {"trajectory", PointsJson(response.trajectory())}};
     if (truth) out["truth"] = PointsJson(*truth);
+    if (response.outside_trained_range()) {
+      out["outside_trained_range"] = ExcessJson(response.range_excess());
+    }
     std::printf("%s\n", out.dump().c_str());
     return;
   }
@@ -187,6 +220,12 @@ void UnpackResults(v1::BatchPredictResponse* response) {
       *r->mutable_error() = *errors[i];
     } else {
       api::UnpackFuture(packed.xy().data() + i * api::kPackedFutureBytes, r->mutable_trajectory());
+      // A server older than the range flags sends none.
+      const std::string& flags = response->packed_outside_trained_range();
+      if (static_cast<int>(flags.size()) == packed.count() && flags[i] != 0) {
+        r->set_outside_trained_range(true);
+        api::AddPackedRangeExcesses(static_cast<RangeFlags>(flags[i]), r->mutable_range_excess());
+      }
     }
   }
 }
@@ -320,10 +359,15 @@ int Batch(const std::vector<std::string>&) {
       continue;
     }
     out["results"].push_back({{"trajectory", PointsJson(r.trajectory())}});
+    if (r.outside_trained_range()) {
+      out["results"].back()["outside_trained_range"] = ExcessJson(r.range_excess());
+    }
     if (!json) {
       const v1::Point& last = r.trajectory().points(r.trajectory().points_size() - 1);
-      std::printf("scene %d: at +5.0 s (%.3f, %.3f) m\n", i, last.x(), last.y());
+      std::printf("scene %d: at +5.0 s (%.3f, %.3f) m%s\n", i, last.x(), last.y(),
+                  r.outside_trained_range() ? " (outside the trained range)" : "");
     }
+    WarnOutsideTrainedRange(absl::StrCat("scene ", i), r.range_excess());
   }
   if (json) {
     std::printf("%s\n", out.dump().c_str());

@@ -13,6 +13,7 @@
 #include "absl/strings/str_cat.h"
 #include "model/core/predictor.h"
 #include "model/core/scene_layout.h"
+#include "model/core/trained_range.h"
 #include "model/weights/model_file.h"
 #include "proto/codec/scene_codec.h"
 #include "train/commands.h"
@@ -92,10 +93,18 @@ int Run(const std::vector<std::string>& args) {
   }
   std::shared_ptr<const Predictor> predictor;
   std::string model_name = "constant_velocity (baseline)";
+  std::optional<TrainedRange> range;
   if (!weights.empty()) {
     absl::StatusOr<LoadedModel> model = LoadModelFile(weights[0]);
     if (!model.ok()) return CommandFailure(kName, model.status().ToString());
     predictor = model->predictor;
+    range = model->trained_range;
+    if (!range) {
+      std::fprintf(stderr,
+                   "trajpred predict: note: %s records no trained range (%s absent: trained "
+                   "before it was recorded), so the scene is not checked against it\n",
+                   weights[0].c_str(), kTrainedRangeKey);
+    }
     model_name =
         absl::StrCat(ArchitectureName(model->architecture), " ", model->version.substr(0, 12));
   } else {
@@ -125,6 +134,15 @@ int Run(const std::vector<std::string>& args) {
                                                 " s: the weights or the scene are unusable"));
     }
   }
+  if (range) {
+    const RangeFlags flags = CheckTrainedRange(*range, scene.data());
+    for (const RangeExcess& e : RangeExcesses(*range, scene.data(), flags)) {
+      std::fprintf(stderr,
+                   "trajpred predict: warning: the scene's %s; the prediction is an "
+                   "extrapolation\n",
+                   DescribeExcess(e).c_str());
+    }
+  }
   v1::Trajectory trajectory;
   api::DecodeFuture(future.data(), origin, &trajectory);
   std::printf(
@@ -147,7 +165,8 @@ Command PredictCommand() {
           "predict one scene (a JSON file or a built-in example) with a weights file",
           "usage: trajpred predict [--weights=FILE] [--scene=FILE]\n"
           "Predicts the ego's next 5 s (10 points at 0.5 s) from one scene; a scene the server "
-          "would refuse is refused with the same message.",
+          "would refuse is refused with the same message. A warning on stderr names each "
+          "quantity of the ego's motion outside the range the weights were trained on.",
           {"weights", "scene"},
           Run};
 }

@@ -5,11 +5,12 @@
         future = c.predict(scene)  # scene [9, 16, 2] metres -> [10, 2]
 """
 from .client import (FUTURE_SHAPE, SCENE_SHAPE, BatchResult, Client, FrameResult, ModelInfo,
-                     ModelRef, TlsConfig, VehiclePrediction)
+                     ModelRef, OutsideTrainedRangeWarning, RangeExcess, TlsConfig,
+                     VehiclePrediction)
 from .errors import (Cancelled, DeadlineExceeded, InvalidArgument, NotFound, ResourceExhausted,
                      TrajpredError, Unauthenticated, Unavailable)
 
 __all__ = ["Client", "TlsConfig", "ModelRef", "ModelInfo", "BatchResult", "FrameResult",
-           "VehiclePrediction", "SCENE_SHAPE", "FUTURE_SHAPE", "TrajpredError",
+           "VehiclePrediction", "RangeExcess", "OutsideTrainedRangeWarning", "SCENE_SHAPE", "FUTURE_SHAPE", "TrajpredError",
            "InvalidArgument", "NotFound", "Unavailable", "ResourceExhausted",
            "DeadlineExceeded", "Cancelled", "Unauthenticated"]

@@ -3,6 +3,7 @@ import dataclasses
 import json
 import random
 import time
+import warnings
 from typing import Dict, Iterable, Iterator, List, Optional, Tuple, Union
 
 import grpc
@@ -77,15 +78,39 @@ class ModelInfo:
     last_reload_error_unix_ms: int
 
 
+# The packed range flags' bits (docs/API.md): bit q set = _RANGE_QUANTITIES[q] outside.
+_RANGE_QUANTITIES = ("ego_speed_mps", "ego_acceleration_mps2", "ego_lateral_speed_mps")
+
+
+@dataclasses.dataclass(frozen=True)
+class RangeExcess:
+    """One quantity of a scene's ego outside the range the model was trained on (its metadata
+    trained_range): the answer is an extrapolation. value and the bounds are NaN in answers of
+    the packed wire, which carries only which quantities are outside."""
+
+    quantity: str  # "ego_speed_mps", "ego_acceleration_mps2" or "ego_lateral_speed_mps"
+    value: float  # the scene's
+    trained_low: float  # the 0.5th percentile of the training pieces
+    trained_high: float  # the 99.5th
+
+
+class OutsideTrainedRangeWarning(UserWarning):
+    """Issued (warnings.warn) when an answer's scene is outside the model's trained range."""
+
+
 @dataclasses.dataclass
 class BatchResult:
     """trajectories[i] is scene i's future ([n, 10, 2]; NaN where errors has i); errors maps
     the index of each refused scene to its exception (an InvalidArgument with scene, slot,
-    point); model is the one version every trajectory comes from."""
+    point); model is the one version every trajectory comes from; outside_trained_range maps
+    the index of each answered scene whose ego is outside the model's trained range to its
+    RangeExcess tuple."""
 
     trajectories: np.ndarray
     errors: Dict[int, errors.TrajpredError]
     model: ModelRef
+    outside_trained_range: Dict[int, Tuple[RangeExcess, ...]] = dataclasses.field(
+        default_factory=dict)
 
     def raise_for_errors(self):
         """Raises the first scene's error, if any."""
@@ -100,6 +125,12 @@ class VehiclePrediction:
     model: ModelRef
     fallback: bool  # answered by the stream's fallback model
     slot_mask: int  # the slots the answer read: bit s = neighbour_ids[s] (0x1ff all, 0x010 alone)
+    # Each quantity of the vehicle's motion outside its model's trained range; empty: inside.
+    range_excess: Tuple[RangeExcess, ...] = ()
+
+    @property
+    def outside_trained_range(self) -> bool:
+        return bool(self.range_excess)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -186,9 +217,12 @@ class Client:
     def __exit__(self, *exc):
         self.close()
 
-    def predict(self, scene, model: Optional[str] = None, return_model: bool = False):
-        """scene: [9, 16, 2] metres → the ego's future [10, 2] (and its ModelRef when
-        return_model)."""
+    def predict(self, scene, model: Optional[str] = None, return_model: bool = False,
+                return_range: bool = False):
+        """scene: [9, 16, 2] metres → the ego's future [10, 2], then its ModelRef when
+        return_model, then when return_range the tuple of RangeExcess of the quantities outside
+        the model's trained range (empty: inside, or a model that records no range). A scene
+        outside also issues an OutsideTrainedRangeWarning."""
         scene = np.asarray(scene)
         if self.wire == "packed":
             request = trajpred_pb2.PredictRequest(
@@ -201,7 +235,12 @@ class Client:
                                                   scene=_scene_pb(scene, "scene"))
             reply = self._call(self._predictor.Predict, request)
             future = _future(reply.trajectory.points, "trajectory")
-        return (future, _model_ref(reply.model)) if return_model else future
+        # Predict answers the flag and its values typed on either wire.
+        excess = _range_excess(reply.range_excess)
+        _warn_outside("the scene", excess)
+        out = (future,) + ((_model_ref(reply.model),) if return_model else ()) + (
+            (excess,) if return_range else ())
+        return out if len(out) > 1 else future
 
     def batch_predict(self, scenes, model: Optional[str] = None) -> BatchResult:
         """scenes: [n, 9, 16, 2] metres (or a sequence of [9, 16, 2]) → a BatchResult. A bad
@@ -227,7 +266,9 @@ class Client:
                         f"the server answered packed_errors[{k}] for scene {e.scene} again")
                 errs[e.scene] = _scene_error(e, e.scene)
             trajectories[list(errs)] = np.nan  # as the typed form: NaN where refused
-            return BatchResult(trajectories, errs, _model_ref(reply.model))
+            outside = _packed_outside(reply.packed_outside_trained_range, len(scenes))
+            _warn_batch(outside)
+            return BatchResult(trajectories, errs, _model_ref(reply.model), outside)
         request = trajpred_pb2.BatchPredictRequest(
             model=self._model(model),
             scenes=[_scene_pb(s, f"scenes[{i}]") for i, s in enumerate(scenes)])
@@ -237,16 +278,20 @@ class Client:
                                        f"{len(scenes)} scenes")
         trajectories = np.full((len(scenes),) + FUTURE_SHAPE, np.nan)
         errs = {}
+        outside = {}
         for i, r in enumerate(reply.results):
             kind = r.WhichOneof("result")
             if kind == "trajectory":
                 trajectories[i] = _future(r.trajectory.points, f"results[{i}].trajectory")
+                if r.outside_trained_range:
+                    outside[i] = _range_excess(r.range_excess)
             elif kind == "error":
                 errs[i] = _scene_error(r.error, i)
             else:
                 raise errors.TrajpredError(
                     f"the server answered results[{i}] with neither a trajectory nor an error")
-        return BatchResult(trajectories, errs, _model_ref(reply.model))
+        _warn_batch(outside)
+        return BatchResult(trajectories, errs, _model_ref(reply.model), outside)
 
     def stream(self, frames: Iterable[Frame], model: Optional[str] = None,
                fallback_model: str = "", timeout: Optional[float] = None
@@ -410,6 +455,42 @@ def _model_ref(m):
     return ModelRef(m.name, m.version, m.architecture)
 
 
+def _range_excess(excess):
+    return tuple(RangeExcess(e.quantity, e.value, e.trained_low, e.trained_high)
+                 for e in excess)
+
+
+def _flag_excess(flags):
+    """The RangeExcess tuple of one packed range-flags byte: quantities only, values NaN."""
+    nan = float("nan")
+    return tuple(RangeExcess(q, nan, nan, nan) for k, q in enumerate(_RANGE_QUANTITIES)
+                 if flags & (1 << k))
+
+
+def _packed_outside(flags, n):
+    """{scene index: RangeExcess tuple} of a packed answer's range flags; a server older than
+    them sends none."""
+    if len(flags) != n:
+        return {}
+    return {i: _flag_excess(f) for i, f in enumerate(flags) if f}
+
+
+def _warn_outside(what, excess):
+    for e in excess:
+        excess = (f"{e.quantity} is outside the model's trained range" if np.isnan(e.value) else
+                  f"{e.quantity} {e.value:.2f} is outside the model's trained range "
+                  f"[{e.trained_low:.2f}, {e.trained_high:.2f}]")
+        warnings.warn(f"{what}: {excess}; the prediction is an extrapolation",
+                      OutsideTrainedRangeWarning, stacklevel=3)
+
+
+def _warn_batch(outside):
+    if outside:
+        warnings.warn(f"{len(outside)} scene(s) outside the model's trained range (scenes "
+                      f"{sorted(outside)[:10]}): their predictions are extrapolations",
+                      OutsideTrainedRangeWarning, stacklevel=3)
+
+
 def _model_info(m):
     return ModelInfo(m.name, m.is_default, m.loaded, m.architecture, m.version, m.source_path,
                      m.loaded_at_unix_ms, dict(m.metadata), m.reloads, m.reload_failures,
@@ -448,7 +529,8 @@ def _predictions(r):
     return _by_vehicle(r, "predictions", ids, [
         VehiclePrediction(_future(p.future.points, f"frame {r.frame_id}: predictions[{i}].future"),
                           _neighbours(r, f"predictions[{i}]", p.neighbour_ids),
-                          _model_ref(p.model), p.fallback, p.slot_mask)
+                          _model_ref(p.model), p.fallback, p.slot_mask,
+                          _range_excess(p.range_excess))
         for i, p in enumerate(r.predictions)])
 
 
@@ -471,12 +553,15 @@ def _packed_predictions(r):
     ids = np.frombuffer(packed.vehicle_ids, dtype="<i4")
     masks = np.frombuffer(packed.slot_masks, dtype="<u4")
     futures = np.frombuffer(packed.futures, dtype=_LE_F64).reshape((n,) + FUTURE_SHAPE).copy()
+    # A server older than the range flags sends none.
+    flags = packed.outside_trained_range if len(packed.outside_trained_range) else bytes(n)
+    _check_packed(r, "packed_predictions", n, {"outside_trained_range": (flags, 1)})
     neighbours = np.frombuffer(packed.neighbour_ids, dtype="<i4").reshape(n, 9)
     main, fallback = _model_ref(r.model), _model_ref(packed.fallback_model)
     return _by_vehicle(r, "packed_predictions", ids.tolist(), [
         VehiclePrediction(futures[i], tuple(int(v) for v in neighbours[i]),
                           fallback if packed.fallback[i] else main, bool(packed.fallback[i]),
-                          int(masks[i]))
+                          int(masks[i]), _flag_excess(flags[i]))
         for i in range(n)])
 
 

@@ -1,7 +1,9 @@
 """trajpred_client against an in-process fake server whose every reply is wrong in one count or
 shape: the client raises a TrajpredError naming what is wrong instead of returning it as an
 answer, on every path (Predict, BatchPredict, SceneStream; typed and packed). Also the frames the
-client sends: a vehicle array that is not [k, 4] is refused before it is sent, whichever wire."""
+client sends: a vehicle array that is not [k, 4] is refused before it is sent, whichever wire.
+And the range flags: answers marked outside the trained range are exposed (and warned about) on
+every path, typed and packed."""
 import concurrent.futures
 
 import grpc
@@ -191,3 +193,64 @@ def test_frames_must_be_k_by_4_on_either_wire(fake, wire):
         assert [r.frame_id for r in client.stream([(1, 0, [])])] == [1]
         vehicles = ((i, 1, 0.0, 10.0 * i) for i in range(1, 3))
         assert [r.frame_id for r in client.stream([(1, 0, vehicles)])] == [1]
+
+
+SPEED = trajpred_pb2.RangeExcess(quantity="ego_speed_mps", value=23.1, trained_low=9.2,
+                                 trained_high=18.8)
+
+
+def test_answers_outside_the_trained_range_are_exposed_and_warned(fake):
+    with tc.Client(fake.target, retries=0) as client:
+        fake.reply = trajpred_pb2.PredictResponse(trajectory=trajectory(10))
+        future, excess = client.predict(SCENE, return_range=True)
+        assert future.shape == tc.FUTURE_SHAPE and excess == ()
+        fake.reply = trajpred_pb2.PredictResponse(trajectory=trajectory(10),
+                                                  outside_trained_range=True,
+                                                  range_excess=[SPEED])
+        with pytest.warns(tc.OutsideTrainedRangeWarning,
+                          match=r"ego_speed_mps 23.10 is outside the model's trained range "
+                                r"\[9.20, 18.80\]"):
+            future, model, excess = client.predict(SCENE, return_model=True, return_range=True)
+        assert excess == (tc.RangeExcess("ego_speed_mps", 23.1, 9.2, 18.8),)
+        good = trajpred_pb2.SceneResult(trajectory=trajectory(10))
+        flagged = trajpred_pb2.SceneResult(trajectory=trajectory(10), outside_trained_range=True,
+                                           range_excess=[SPEED])
+        fake.reply = trajpred_pb2.BatchPredictResponse(results=[good, flagged])
+        with pytest.warns(tc.OutsideTrainedRangeWarning, match=r"1 scene\(s\)"):
+            batch = client.batch_predict(np.zeros((2,) + tc.SCENE_SHAPE))
+        assert list(batch.outside_trained_range) == [1]
+        assert batch.outside_trained_range[1][0].value == 23.1
+    with tc.Client(fake.target, retries=0, wire="packed") as client:
+        # Bits 0 and 2: speed and lateral speed; the packed form carries no values.
+        fake.reply = trajpred_pb2.BatchPredictResponse(
+            packed_trajectories=packed_futures(2, 20), packed_outside_trained_range=b"\5\0")
+        with pytest.warns(tc.OutsideTrainedRangeWarning):
+            batch = client.batch_predict(np.zeros((2,) + tc.SCENE_SHAPE))
+        assert [e.quantity for e in batch.outside_trained_range[0]] == [
+            "ego_speed_mps", "ego_lateral_speed_mps"]
+        assert np.isnan(batch.outside_trained_range[0][0].value)
+        assert 1 not in batch.outside_trained_range
+
+
+def test_stream_predictions_carry_the_range_flag_in_either_form(fake):
+    typed = prediction(3)
+    typed.outside_trained_range = True
+    typed.range_excess.append(SPEED)
+    [r] = stream_once(fake, stream_pb2.FrameResult(frame_id=7, predictions=[typed]))
+    assert r.predictions[3].outside_trained_range
+    assert r.predictions[3].range_excess[0].trained_high == 18.8
+    packed = stream_pb2.PackedPredictions(
+        count=2, vehicle_ids=np.array([3, 4], dtype="<i4").tobytes(),
+        futures=np.zeros((2, 10, 2)).tobytes(),
+        neighbour_ids=np.full((2, 9), -1, dtype="<i4").tobytes(), fallback=b"\0\0",
+        slot_masks=np.array([0x1ff, 0x1ff], dtype="<u4").tobytes(),
+        outside_trained_range=b"\0\2")
+    [r] = stream_once(fake, stream_pb2.FrameResult(frame_id=7, packed_predictions=packed),
+                      wire="packed")
+    assert not r.predictions[3].outside_trained_range
+    assert [e.quantity for e in r.predictions[4].range_excess] == ["ego_acceleration_mps2"]
+    packed.outside_trained_range = b"\0"
+    with pytest.raises(tc.TrajpredError,
+                       match="frame 7: packed_predictions.outside_trained_range holds 1 bytes"):
+        stream_once(fake, stream_pb2.FrameResult(frame_id=7, packed_predictions=packed),
+                    wire="packed")

@@ -9,16 +9,19 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "model/core/model_params.h"
 #include "model/core/predictor.h"
 #include "model/core/scene_layout.h"
+#include "model/core/trained_range.h"
 #include "model/dataset/dataset_file.h"
 #include "model/dataset/provenance.h"
 #include "model/training/evaluation.h"
@@ -427,14 +430,15 @@ TEST_F(CliTest, PredictReadsTheClientsSceneFile) {
   ASSERT_EQ(Run(absl::StrCat("predict --scene ", kExampleScene)), 0) << Slurp(dir_ + "/err");
   const std::vector<std::vector<double>> rows = PredictRows(Slurp(dir_ + "/out"));
   ASSERT_EQ(rows.size(), static_cast<size_t>(kFuturePoints)) << Slurp(dir_ + "/out");
-  // The example's ego (slot 5) is at (7.03, 348.55) m now, driving ~23 m/s along y: the future is
-  // in the file's frame, in metres, and its feet columns are the offsets from the ego.
+  // The example's ego (slot 5, NGSIM vehicle 120) is at (6.17, 214.89) m now, driving ~14 m/s
+  // along y: the future is in the file's frame, in metres, and its feet columns are the offsets
+  // from the ego.
   EXPECT_DOUBLE_EQ(rows[0][0], 0.5);
-  EXPECT_NEAR(rows[0][1], 7.0, 0.5);
-  EXPECT_NEAR(rows[0][2], 348.5 + 11.6, 2.0);
-  EXPECT_NEAR(rows[9][2], 348.5 + 116, 10.0);
+  EXPECT_NEAR(rows[0][1], 6.2, 0.5);
+  EXPECT_NEAR(rows[0][2], 214.9 + 7.0, 1.0);
+  EXPECT_NEAR(rows[9][2], 214.9 + 70, 5.0);
   for (const std::vector<double>& r : rows) {
-    EXPECT_NEAR(r[2] - 348.546, r[4] * kMetresPerFoot, 0.01);
+    EXPECT_NEAR(r[2] - 214.887, r[4] * kMetresPerFoot, 0.01);
   }
   // The same scene through a trained model.
   ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch vanilla_lstm --epochs 1 ",
@@ -446,6 +450,76 @@ TEST_F(CliTest, PredictReadsTheClientsSceneFile) {
       << Slurp(dir_ + "/err");
   EXPECT_THAT(Slurp(dir_ + "/out"), HasSubstr("model: vanilla_lstm"));
   EXPECT_EQ(PredictRows(Slurp(dir_ + "/out")).size(), static_cast<size_t>(kFuturePoints));
+}
+
+// A scene file whose nine vehicles (three lanes, 30 m gaps) all drive `speed` m/s with
+// `accel` m/s² and `lateral` m/s sideways.
+void WriteMotionScene(const std::string& path, double speed, double accel, double lateral) {
+  nlohmann::json tracks = nlohmann::json::array();
+  for (int s = 0; s < kSlots; ++s) {
+    nlohmann::json track = nlohmann::json::array();
+    for (int t = 0; t < kHistoryPoints; ++t) {
+      const double ago = (kHistoryPoints - 1 - t) * kHistoryStepSeconds;
+      track.push_back({5.0 + 3.7 * (s / 3 - 1) - lateral * ago,
+                       1000.0 + 30.0 * (s % 3 - 1) - (speed * ago - 0.5 * accel * ago * ago)});
+    }
+    tracks.push_back(track);
+  }
+  std::ofstream(path) << nlohmann::json{{"tracks", tracks}}.dump();
+}
+
+TEST_F(CliTest, TrainRecordsTheTrainedRangeAndPredictWarnsOutsideIt) {
+  ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch vanilla_lstm --epochs 1 ",
+                             "--quiet --out ", dir_, "/v.safetensors")),
+            0)
+      << Slurp(dir_ + "/err");
+  absl::StatusOr<LoadedModel> model = LoadModelFile(dir_ + "/v.safetensors");
+  ASSERT_TRUE(model.ok()) << model.status();
+  // The range of the fitted pieces (the paper's recipe fits every training piece).
+  absl::StatusOr<Dataset> data = ReadDatasetFile(dir_ + "/d.tpds");
+  ASSERT_TRUE(data.ok());
+  const std::vector<size_t> train = PiecesOf(*data, Split::kTrain);
+  const std::optional<TrainedRange> expected = MeasureTrainedRange(data->scenes.data(), train);
+  ASSERT_TRUE(expected.has_value());
+  EXPECT_EQ(model->metadata[kTrainedRangeKey], TrainedRangeJson(*expected));
+  ASSERT_TRUE(model->trained_range.has_value());
+  EXPECT_EQ(model->trained_range->pieces, static_cast<int64_t>(train.size()));
+  const TrainedRange& r = *model->trained_range;
+
+  // The middle of the range: no warning.
+  WriteMotionScene(dir_ + "/inside.json", (r.low[0] + r.high[0]) / 2, (r.low[1] + r.high[1]) / 2,
+                   (r.low[2] + r.high[2]) / 2);
+  ASSERT_EQ(Run(absl::StrCat("predict --weights ", dir_, "/v.safetensors --scene ", dir_,
+                             "/inside.json")),
+            0)
+      << Slurp(dir_ + "/err");
+  EXPECT_THAT(Slurp(dir_ + "/err"), Not(HasSubstr("warning")));
+  EXPECT_EQ(PredictRows(Slurp(dir_ + "/out")).size(), static_cast<size_t>(kFuturePoints));
+  // 15 m/s faster than the range: a warning naming the speed and the range, and
+  // the prediction all the same.
+  const double fast = std::ceil(r.high[0]) + 15.0;
+  WriteMotionScene(dir_ + "/outside.json", fast, (r.low[1] + r.high[1]) / 2,
+                   (r.low[2] + r.high[2]) / 2);
+  ASSERT_EQ(Run(absl::StrCat("predict --weights ", dir_, "/v.safetensors --scene ", dir_,
+                             "/outside.json")),
+            0)
+      << Slurp(dir_ + "/err");
+  EXPECT_THAT(Slurp(dir_ + "/err"),
+              HasSubstr(absl::StrFormat("warning: the scene's ego_speed_mps %.2f is outside the "
+                                        "trained range [%.2f, %.2f]",
+                                        fast, r.low[0], r.high[0])));
+  EXPECT_EQ(PredictRows(Slurp(dir_ + "/out")).size(), static_cast<size_t>(kFuturePoints));
+  // Weights written before the range was recorded: a note that the scene is not checked.
+  std::map<std::string, std::string> old = model->metadata;
+  old.erase(kTrainedRangeKey);
+  ASSERT_TRUE(
+      SaveModelFile(dir_ + "/old.safetensors", InitParams(Architecture::kVanillaLstm, 1), old)
+          .ok());
+  ASSERT_EQ(Run(absl::StrCat("predict --weights ", dir_, "/old.safetensors --scene ", dir_,
+                             "/outside.json")),
+            0);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("records no trained range"));
+  EXPECT_THAT(Slurp(dir_ + "/err"), Not(HasSubstr("warning")));
 }
 
 TEST_F(CliTest, PredictRefusesWhatTheServerRefuses) {
