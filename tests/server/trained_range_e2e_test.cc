@@ -73,9 +73,12 @@ class TrainedRangeE2eTest : public ::testing::Test {
     absl::StatusOr<TrainResult> trained = Train(data, o);
     ASSERT_TRUE(trained.ok()) << trained.status();
     ASSERT_TRUE(trained->trained_range.has_value());
-    range_ = new TrainedRange(*trained->trained_range);
     trained_bytes_ = new std::string(SerializeModel(
         trained->params, {{kTrainedRangeKey, TrainedRangeJson(*trained->trained_range)}}));
+    // The range as the server reads it back (rounded outwards to 0.001).
+    absl::StatusOr<LoadedModel> loaded = LoadModelFromBytes(*trained_bytes_);
+    ASSERT_TRUE(loaded.ok()) << loaded.status();
+    range_ = new TrainedRange(*loaded->trained_range);
   }
   static void TearDownTestSuite() {
     delete range_;
@@ -110,7 +113,8 @@ class TrainedRangeE2eTest : public ::testing::Test {
   void ExpectSpeedExcess(const google::protobuf::RepeatedPtrField<v1::RangeExcess>& excess) {
     ASSERT_EQ(excess.size(), 1);
     EXPECT_EQ(excess[0].quantity(), "ego_speed_mps");
-    EXPECT_NEAR(excess[0].value(), outside_.speed, 1e-3);
+    // The scene's float feet, ego-centred, hold its metres to a few millimetres a second.
+    EXPECT_NEAR(excess[0].value(), outside_.speed, 1e-2);
     EXPECT_EQ(excess[0].trained_low(), range_->low[kSpeed]);
     EXPECT_EQ(excess[0].trained_high(), range_->high[kSpeed]);
   }
@@ -163,8 +167,9 @@ TEST_F(TrainedRangeE2eTest, UnaryAnswersOutsideTheRangeAreFlaggedInBothFormsAndC
   EXPECT_EQ(OutsideCount("trained"), 2);
 
   // A batch of [inside, outside, malformed]: only the outside answer is flagged.
-  v1::Scene bad = in;
-  bad.mutable_tracks(4)->mutable_points(3)->set_x(std::nan(""));
+  v1::Scene malformed = in;
+  malformed.mutable_tracks(4)->mutable_points(3)->set_x(std::nan(""));
+  const v1::Scene& bad = malformed;
   v1::BatchPredictRequest batch;
   batch.set_model("trained");
   for (const v1::Scene* s : {&in, &out, &bad}) *batch.add_scenes() = *s;

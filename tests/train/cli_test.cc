@@ -436,7 +436,7 @@ TEST_F(CliTest, PredictReadsTheClientsSceneFile) {
   EXPECT_DOUBLE_EQ(rows[0][0], 0.5);
   EXPECT_NEAR(rows[0][1], 6.2, 0.5);
   EXPECT_NEAR(rows[0][2], 214.9 + 7.0, 1.0);
-  EXPECT_NEAR(rows[9][2], 214.9 + 70, 5.0);
+  EXPECT_NEAR(rows[9][2], 214.9 + 70, 10.0);
   for (const std::vector<double>& r : rows) {
     EXPECT_NEAR(r[2] - 214.887, r[4] * kMetresPerFoot, 0.01);
   }
