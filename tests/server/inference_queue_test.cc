@@ -5,6 +5,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "gtest/gtest.h"
@@ -58,8 +59,8 @@ class GatePredictor : public Predictor {
 };
 
 std::shared_ptr<const ServedModel> Serve(std::shared_ptr<const Predictor> p, const char* name) {
-  return std::make_shared<ServedModel>(
-      ServedModel{name, "", absl::Now(), LoadedModel{p->architecture(), std::move(p), {}, name}});
+  return std::make_shared<ServedModel>(ServedModel{
+      name, "", absl::Now(), LoadedModel{p->architecture(), std::move(p), {}, name, std::nullopt}});
 }
 
 struct Slot {

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <functional>
 #include <future>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -120,9 +121,11 @@ class FramePipelineTest : public ::testing::Test {
         LoadModelFromBytes(testing::ModelBytes(Architecture::kCnnLstm, 7));
     EXPECT_TRUE(cnn.ok()) << cnn.status();
     model_ = Serve("cnn", *std::move(cnn));
-    fallback_ = Serve(
-        "cv", LoadedModel{
-                  Architecture::kConstantVelocity, MakeConstantVelocityPredictor(), {}, "builtin"});
+    fallback_ = Serve("cv", LoadedModel{Architecture::kConstantVelocity,
+                                        MakeConstantVelocityPredictor(),
+                                        {},
+                                        "builtin",
+                                        std::nullopt});
   }
 
   // `snapshot_` through a pipeline of `chunk_scenes`, in `form`.
