@@ -5,8 +5,9 @@
 //   model_bench [--trajpred_inputs=DIR] [--trajpred_kernels=LIST] [Google Benchmark flags]
 //
 // Benchmarks are named single/ARCH/PATH and batch/ARCH/PATH/BATCH, PATH being one of the
-// packed kernels' instruction sets (baseline, avx2, avx512: those this CPU has) or `layer`, the
-// Eigen layer code the kernels replaced (constant_velocity, which has neither, is path `any`).
+// packed kernels' instruction sets (baseline, avx2, avx512: those this CPU has), `bf16` (the
+// bf16 kernel, Precision::kBf16, where the CPU has AVX512_BF16) or `layer`, the Eigen layer
+// code the kernels replaced (constant_velocity, which has neither, is path `any`).
 // The set the server would use is the context entry trajpred_isa. For the architectures that
 // read neighbours, empty/single/ARCH/PATH/K and empty/batch/ARCH/PATH/K time the same with K
 // (0–8) empty neighbour slots in every scene (a batch of 256; kEmptyingOrder says which).
@@ -42,8 +43,9 @@ ABSL_FLAG(std::string, trajpred_inputs, "",
           "bench/run_model_bench.py (default: weights from InitParams and generated scenes)");
 ABSL_FLAG(std::vector<std::string>, trajpred_kernels, {"all"},
           "forward paths to measure: baseline, avx2, avx512 (the packed kernels of that "
-          "instruction set), selected (the set this process would serve with), layer (the "
-          "Eigen layer code), or all (layer and every set this CPU has)");
+          "instruction set), bf16 (the bf16 kernel), selected (the set this process would serve "
+          "with), layer (the Eigen layer code), or all (layer, every set this CPU has and bf16 "
+          "if it has AVX512_BF16)");
 
 namespace trajpred {
 namespace {
@@ -67,11 +69,12 @@ struct Inputs {
   std::vector<float> scenes;  // kPoolScenes scenes
 };
 
-// A forward path: the packed kernels of one instruction set, or the layer code.
+// A forward path: the packed kernels of one instruction set or of bf16, or the layer code.
 struct Path {
   std::string name;
   bool layer = false;
   Isa isa = Isa::kBaseline;
+  Precision precision = Precision::kFp32;
 };
 
 std::string InputsDir() { return absl::GetFlag(FLAGS_trajpred_inputs); }
@@ -141,6 +144,11 @@ const Inputs& InputsFor(Architecture arch) {
 std::shared_ptr<const Predictor> PredictorFor(Architecture arch, const Path& path) {
   const ModelParams<float>& params = InputsFor(arch).params;
   if (path.layer) return MakeLayerPredictor(params);
+  if (path.precision == Precision::kBf16) {
+    absl::StatusOr<std::unique_ptr<Predictor>> bf16 = MakePredictorIn(params, path.precision);
+    if (!bf16.ok()) Die(std::string(bf16.status().message()));
+    return *std::move(bf16);
+  }
   return MakePredictor(params, path.isa);
 }
 
@@ -151,12 +159,21 @@ std::vector<Path> SelectedPaths() {
     if (!IsaSupported(isa)) Die(absl::StrCat("--trajpred_kernels: this CPU has no ", IsaName(isa)));
     paths.push_back({std::string(IsaName(isa)), false, isa});
   };
+  const auto add_bf16 = [&] {
+    if (!PrecisionSupported(Precision::kBf16)) {
+      Die("--trajpred_kernels: this CPU has no AVX512_BF16 (bf16)");
+    }
+    paths.push_back({"bf16", false, Isa::kAvx512, Precision::kBf16});
+  };
   for (const std::string& name : absl::GetFlag(FLAGS_trajpred_kernels)) {
     if (name == "all") {
       paths.push_back({"layer", true, Isa::kBaseline});
       for (Isa isa : kAllIsas) {
         if (IsaSupported(isa)) add_isa(isa);
       }
+      if (PrecisionSupported(Precision::kBf16)) add_bf16();
+    } else if (name == "bf16") {
+      add_bf16();
     } else if (name == "layer") {
       paths.push_back({"layer", true, Isa::kBaseline});
     } else if (name == "selected") {
@@ -171,7 +188,7 @@ std::vector<Path> SelectedPaths() {
       }
       if (!known) {
         Die(absl::StrCat("--trajpred_kernels: '", name,
-                         "' is not baseline, avx2, avx512, selected, layer or all"));
+                         "' is not baseline, avx2, avx512, bf16, selected, layer or all"));
       }
     }
   }

@@ -3,6 +3,8 @@
 #include <memory>
 #include <utility>
 
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
 #include "model/core/predictor.h"
 #include "model/kernels/packed_model.h"
 
@@ -11,8 +13,8 @@ namespace {
 
 class NeuralPredictor final : public Predictor {
  public:
-  NeuralPredictor(const ModelParams<float>& params, Isa isa)
-      : arch_(params.arch), model_(params, isa) {}
+  NeuralPredictor(const ModelParams<float>& params, Isa isa, Precision precision)
+      : arch_(params.arch), model_(params, isa, precision) {}
 
   Architecture architecture() const override { return arch_; }
 
@@ -36,7 +38,21 @@ std::unique_ptr<Predictor> MakePredictor(ModelParams<float> params) {
 std::unique_ptr<Predictor> MakePredictor(ModelParams<float> params, Isa isa) {
   if (!TraitsOf(params.arch).has_weights) return MakeConstantVelocityPredictor();
   if (!IsaSupported(isa)) isa = Isa::kBaseline;
-  return std::make_unique<NeuralPredictor>(params, isa);
+  return std::make_unique<NeuralPredictor>(params, isa, Precision::kFp32);
+}
+
+absl::StatusOr<std::unique_ptr<Predictor>> MakePredictorIn(ModelParams<float> params,
+                                                           Precision precision) {
+  if (precision == Precision::kFp32 || !TraitsOf(params.arch).has_weights) {
+    return MakePredictor(std::move(params));
+  }
+  if (!PrecisionSupported(precision)) {
+    return absl::FailedPreconditionError(
+        absl::StrCat(PrecisionName(precision),
+                     " precision needs a CPU with AVX-512F, AVX512BW and AVX512_BF16; this "
+                     "one lacks them"));
+  }
+  return std::make_unique<NeuralPredictor>(params, SelectedIsa(), precision);
 }
 
 }  // namespace trajpred

@@ -59,6 +59,12 @@ std::unique_ptr<Predictor> MakePredictor(ModelParams<float> params);
 // The same with the kernels of `isa`, which must be supported by this CPU (IsaSupported).
 std::unique_ptr<Predictor> MakePredictor(ModelParams<float> params, Isa isa);
 
+// The same in `precision` (model/kernels/isa.h): fp32 as MakePredictor(params), bf16 with the
+// bf16 kernel. FailedPrecondition, naming the CPU feature, if this CPU cannot run it
+// (PrecisionSupported); constant_velocity has no weights and ignores the precision.
+absl::StatusOr<std::unique_ptr<Predictor>> MakePredictorIn(ModelParams<float> params,
+                                                           Precision precision);
+
 // The forward pass of the layer code (model/layers, which training differentiates) instead of
 // the packed kernels: the reference the kernels are tested against, and slower.
 std::unique_ptr<Predictor> MakeLayerPredictor(ModelParams<float> params);

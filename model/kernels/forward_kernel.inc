@@ -1,7 +1,19 @@
 // The forward pass over packed weights (packed_net.h), written once and compiled once per
 // instruction set: forward_baseline.cc (SSE2), forward_avx2.cc (AVX2 + FMA, built with
-// -mavx2 -mfma) and forward_avx512.cc (AVX-512F, built with -mavx512f) include this file after
-// defining TRAJPRED_KERNEL_NS, and TRAJPRED_KERNEL_AVX2 or TRAJPRED_KERNEL_AVX512.
+// -mavx2 -mfma), forward_avx512.cc (AVX-512F, built with -mavx512f) and forward_avx512bf16.cc
+// (AVX-512F with bf16 products, built with -mavx512f -mavx512bf16) include this file after
+// defining TRAJPRED_KERNEL_NS, and TRAJPRED_KERNEL_AVX2 or TRAJPRED_KERNEL_AVX512 (and, for the
+// last, TRAJPRED_KERNEL_BF16).
+//
+// The bf16 kernel runs the products on weights held in bf16 and rounds each product's input
+// column to bf16 (round to nearest even) just before the product, which sums pairs of
+// products in fp32 (VDPBF16PS); everything else (biases, accumulators, σ/tanh, the cell state)
+// stays fp32. Three products keep fp32 because they carry positions in feet, where bf16's
+// 8-bit significand resolves only 1 ft between 128 and 256 ft: the embedding (of the raw
+// positions), the encoder's input product (of the embedding, linear in the positions, whose
+// step-to-step differences are the speeds) and `out` (the answer itself). Together they are a
+// small part of the work: two inputs per embedding row, 16 of the encoder's 48 inputs, and
+// one panel of `out` against the decoder's sixteen.
 //
 // Everything here is in that per-set namespace and, apart from the entry points, in an
 // anonymous namespace, and the file includes nothing with inline code: a function compiled
@@ -16,6 +28,7 @@
 #include <immintrin.h>
 
 #include <cstddef>
+#include <cstdint>
 
 #include "model/core/scene_layout.h"
 #include "model/kernels/packed_net.h"
@@ -26,6 +39,10 @@
 
 namespace trajpred::kernels::TRAJPRED_KERNEL_NS {
 namespace {
+
+#if defined(TRAJPRED_KERNEL_BF16) && !defined(TRAJPRED_KERNEL_AVX512)
+#error "the bf16 kernel is an AVX-512 kernel"
+#endif
 
 #if defined(TRAJPRED_KERNEL_AVX512)
 using V = __m512;
@@ -116,23 +133,64 @@ inline V SigmoidOfHalf(V half_x) {
   return MulAdd(half, Tanh(half_x), half);
 }
 
-// Rows [p0·kL, (p0 + R)·kL) of a linear layer for C columns:
-// y[c·ys + r] = act(bias[r] + Σ_k W(r, k) x[c·xs + k]).
-template <int R, int C>
-inline void LinearTile(const PackedLinear& l, int p0, const float* x, std::ptrdiff_t xs, float* y,
-                       std::ptrdiff_t ys, bool leaky) {
-  const float* w = l.weight + static_cast<std::ptrdiff_t>(p0) * l.in * kL;
+// Inputs per packed weight: one for fp32 weights, a pair for bf16 (packed_net.h).
+template <typename W>
+constexpr int kPerWeight = sizeof(float) / sizeof(W);
+
+// acc + w·x over one packed weight vector: for fp32, x is a broadcast input; for bf16, x is a
+// broadcast pair of bf16 inputs (a column of RoundToPairs) and w holds the matching pairs of
+// weights, each lane summing its pair's two products.
+inline V MulAddWeights(const float* w, V x, V acc) { return MulAdd(Load(w), x, acc); }
+#if defined(TRAJPRED_KERNEL_BF16)
+inline V MulAddWeights(const std::uint16_t* w, V x, V acc) {
+  return _mm512_dpbf16_ps(acc, reinterpret_cast<__m512bh>(_mm512_loadu_si512(w)),
+                          reinterpret_cast<__m512bh>(x));
+}
+
+// Elements [j, j + 16) of a column of `count`, zero past count.
+inline V LoadPartial(const float* x, int j, int count) {
+  const int left = count - j;
+  if (left >= kL) return Load(x + j);
+  const __mmask16 mask = left <= 0 ? 0 : static_cast<__mmask16>((1u << left) - 1);
+  return _mm512_maskz_loadu_ps(mask, x + j);
+}
+
+// The bf16 kernel's columns: the first `count` inputs of each of `cols` columns x (stride xs)
+// rounded to bf16 (to nearest even; a NaN stays NaN), two to a float slot so that a slot
+// broadcasts as a pair: column c at pairs + c·PairStride(count), zero past count.
+inline std::ptrdiff_t PairStride(int count) { return (count + 2 * kL - 1) / (2 * kL) * kL; }
+void RoundToPairs(const float* x, std::ptrdiff_t xs, int count, int cols, float* pairs) {
+  const std::ptrdiff_t stride = PairStride(count);
+  for (int c = 0; c < cols; ++c) {
+    const float* from = x + c * xs;
+    float* to = pairs + c * stride;
+    for (int j = 0; j < count; j += 2 * kL) {
+      const __m512bh v =
+          _mm512_cvtne2ps_pbh(LoadPartial(from, j + kL, count), LoadPartial(from, j, count));
+      Store(to + j / 2, reinterpret_cast<V>(v));
+    }
+  }
+}
+#endif
+
+// Rows [p0·kL, (p0 + R)·kL) of a linear layer with weights w (l.weight, or l.weight_bf16 over
+// columns of RoundToPairs) for C columns: y[c·ys + r] = act(bias[r] + Σ_k W(r, k) x[c·xs + k]).
+template <typename W, int R, int C>
+inline void LinearTile(const PackedLinear& l, const W* weights, int p0, const float* x,
+                       std::ptrdiff_t xs, float* y, std::ptrdiff_t ys, bool leaky) {
+  const int steps = (l.in + kPerWeight<W> - 1) / kPerWeight<W>;
+  const W* w = weights + static_cast<std::ptrdiff_t>(p0) * steps * kL * kPerWeight<W>;
   V acc[R][C];
   for (int r = 0; r < R; ++r) {
     const V b = Load(l.bias + (p0 + r) * kL);
     for (int c = 0; c < C; ++c) acc[r][c] = b;
   }
-  for (int k = 0; k < l.in; ++k) {
+  for (int k = 0; k < steps; ++k) {
     V xk[C];
     for (int c = 0; c < C; ++c) xk[c] = Broadcast(x + c * xs + k);
     for (int r = 0; r < R; ++r) {
-      const V wr = Load(w + (static_cast<std::ptrdiff_t>(r) * l.in + k) * kL);
-      for (int c = 0; c < C; ++c) acc[r][c] = MulAdd(wr, xk[c], acc[r][c]);
+      const W* wr = w + (static_cast<std::ptrdiff_t>(r) * steps + k) * kL * kPerWeight<W>;
+      for (int c = 0; c < C; ++c) acc[r][c] = MulAddWeights(wr, xk[c], acc[r][c]);
     }
   }
   for (int r = 0; r < R; ++r) {
@@ -142,34 +200,64 @@ inline void LinearTile(const PackedLinear& l, int p0, const float* x, std::ptrdi
   }
 }
 
-// A linear layer (with LeakyReLU if `leaky`) over `cols` columns; y holds out_padded rows.
-void Linear(const PackedLinear& l, const float* x, std::ptrdiff_t xs, float* y, std::ptrdiff_t ys,
-            int cols, bool leaky) {
+template <typename W>
+void LinearOver(const PackedLinear& l, const W* w, const float* x, std::ptrdiff_t xs, float* y,
+                std::ptrdiff_t ys, int cols, bool leaky) {
   const int panels = l.out_padded / kL;
   int c = 0;
   for (; c + 4 <= cols; c += 4) {
     int p = 0;
-    for (; p + 2 <= panels; p += 2) LinearTile<2, 4>(l, p, x + c * xs, xs, y + c * ys, ys, leaky);
-    for (; p < panels; ++p) LinearTile<1, 4>(l, p, x + c * xs, xs, y + c * ys, ys, leaky);
+    for (; p + 2 <= panels; p += 2) {
+      LinearTile<W, 2, 4>(l, w, p, x + c * xs, xs, y + c * ys, ys, leaky);
+    }
+    for (; p < panels; ++p) LinearTile<W, 1, 4>(l, w, p, x + c * xs, xs, y + c * ys, ys, leaky);
   }
   // Single columns: enough panels at once to keep the multiply–add units busy.
   for (; c < cols; ++c) {
     int p = 0;
-    for (; p + 8 <= panels; p += 8) LinearTile<8, 1>(l, p, x + c * xs, xs, y + c * ys, ys, leaky);
-    for (; p + 2 <= panels; p += 2) LinearTile<2, 1>(l, p, x + c * xs, xs, y + c * ys, ys, leaky);
-    for (; p < panels; ++p) LinearTile<1, 1>(l, p, x + c * xs, xs, y + c * ys, ys, leaky);
+    for (; p + 8 <= panels; p += 8) {
+      LinearTile<W, 8, 1>(l, w, p, x + c * xs, xs, y + c * ys, ys, leaky);
+    }
+    for (; p + 2 <= panels; p += 2) {
+      LinearTile<W, 2, 1>(l, w, p, x + c * xs, xs, y + c * ys, ys, leaky);
+    }
+    for (; p < panels; ++p) LinearTile<W, 1, 1>(l, w, p, x + c * xs, xs, y + c * ys, ys, leaky);
   }
 }
 
+// A linear layer (with LeakyReLU if `leaky`) over `cols` columns; y holds out_padded rows.
+// pairs is the bf16 kernel's scratch for the rounded columns (unused by the others).
+void Linear(const PackedLinear& l, const float* x, std::ptrdiff_t xs, float* y, std::ptrdiff_t ys,
+            int cols, bool leaky, float* pairs) {
+#if defined(TRAJPRED_KERNEL_BF16)
+  if (l.weight_bf16 != nullptr) {
+    RoundToPairs(x, xs, l.in, cols, pairs);
+    LinearOver(l, l.weight_bf16, pairs, PairStride(l.in), y, ys, cols, leaky);
+    return;
+  }
+#else
+  (void)pairs;
+#endif
+  LinearOver(l, l.weight, x, xs, y, ys, cols, leaky);
+}
+
 // The pre-activation gates of hidden blocks [b0, b0 + HB) for C sequences: the first `k_end`
-// inputs of each sequence's column x (the rest are a zero state) through the packed weights,
+// inputs of each sequence's column (the rest are a zero state) through the packed weights,
 // plus either the packed bias or, when gin is given, each sequence's precomputed input
-// projection. Not inlined: on its own the loop keeps every accumulator in a register, where
-// inlined beside the nonlinearities (whose constants the compiler hoists) it spilled some.
-template <int HB, int C>
-__attribute__((noinline)) void GateSums(const PackedLstm& l, int b0, int k_end, const float* x,
-                                        std::ptrdiff_t xs, const float* gin, std::ptrdiff_t gs,
+// projection. The inputs are x (stride xs) through w: l.weight, or for the bf16 kernel
+// l.weight_bf16 over columns of RoundToPairs holding the inputs from l.fp32_in on, the first
+// l.fp32_in being read from x32 (stride xs32) through l.weight. Not inlined: on its own the
+// loop keeps every accumulator in a register, where inlined beside the nonlinearities (whose
+// constants the compiler hoists) it spilled some.
+template <typename W, int HB, int C>
+__attribute__((noinline)) void GateSums(const PackedLstm& l, const W* weights, int b0, int k_end,
+                                        const float* x, std::ptrdiff_t xs, const float* x32,
+                                        std::ptrdiff_t xs32, const float* gin, std::ptrdiff_t gs,
                                         V (&out)[HB][4][C]) {
+  constexpr int kVector = kL * kPerWeight<W>;  // a packed weight vector's elements
+  const int first = kPerWeight<W> == 1 ? 0 : l.fp32_in;
+  const int steps = (l.in - first + kPerWeight<W> - 1) / kPerWeight<W>;
+  const int k_steps = k_end <= first ? 0 : (k_end - first + kPerWeight<W> - 1) / kPerWeight<W>;
   V acc[HB][4][C];
   for (int hb = 0; hb < HB; ++hb) {
     for (int g = 0; g < 4; ++g) {
@@ -179,14 +267,26 @@ __attribute__((noinline)) void GateSums(const PackedLstm& l, int b0, int k_end, 
       }
     }
   }
-  for (int k = 0; k < k_end; ++k) {
+  for (int k = 0; k < first && k < k_end; ++k) {
     V xk[C];
-    for (int c = 0; c < C; ++c) xk[c] = Broadcast(x + c * xs + k);
+    for (int c = 0; c < C; ++c) xk[c] = Broadcast(x32 + c * xs32 + k);
     for (int hb = 0; hb < HB; ++hb) {
-      const float* w = l.weight + ((static_cast<std::ptrdiff_t>(b0 + hb) * l.in + k) * 4) * kL;
+      const float* w = l.weight + ((static_cast<std::ptrdiff_t>(b0 + hb) * first + k) * 4) * kL;
       for (int g = 0; g < 4; ++g) {
         const V wg = Load(w + g * kL);
         for (int c = 0; c < C; ++c) acc[hb][g][c] = MulAdd(wg, xk[c], acc[hb][g][c]);
+      }
+    }
+  }
+  for (int k = 0; k < k_steps; ++k) {
+    V xk[C];
+    for (int c = 0; c < C; ++c) xk[c] = Broadcast(x + c * xs + k);
+    for (int hb = 0; hb < HB; ++hb) {
+      const W* w = weights + ((static_cast<std::ptrdiff_t>(b0 + hb) * steps + k) * 4) * kVector;
+      for (int g = 0; g < 4; ++g) {
+        for (int c = 0; c < C; ++c) {
+          acc[hb][g][c] = MulAddWeights(w + g * kVector, xk[c], acc[hb][g][c]);
+        }
       }
     }
   }
@@ -199,12 +299,13 @@ __attribute__((noinline)) void GateSums(const PackedLstm& l, int b0, int k_end, 
 
 // One LSTM step for hidden blocks [b0, b0 + HB) of C sequences: the gates (GateSums), then
 // c ← f∘c + i∘g and h ← o∘tanh(c). c is updated in place; h goes to its own column.
-template <int HB, int C>
-inline void LstmTile(const PackedLstm& l, int b0, int k_end, const float* x, std::ptrdiff_t xs,
-                     const float* gin, std::ptrdiff_t gs, float* cell, std::ptrdiff_t cs, float* h,
+template <typename W, int HB, int C>
+inline void LstmTile(const PackedLstm& l, const W* weights, int b0, int k_end, const float* x,
+                     std::ptrdiff_t xs, const float* x32, std::ptrdiff_t xs32, const float* gin,
+                     std::ptrdiff_t gs, float* cell, std::ptrdiff_t cs, float* h,
                      std::ptrdiff_t hs) {
   V acc[HB][4][C];
-  GateSums<HB, C>(l, b0, k_end, x, xs, gin, gs, acc);
+  GateSums<W, HB, C>(l, weights, b0, k_end, x, xs, x32, xs32, gin, gs, acc);
   for (int hb = 0; hb < HB; ++hb) {
     for (int c = 0; c < C; ++c) {
       const V i = SigmoidOfHalf(acc[hb][0][c]);
@@ -219,30 +320,48 @@ inline void LstmTile(const PackedLstm& l, int b0, int k_end, const float* x, std
   }
 }
 
-// One step of an LSTM over `cols` sequences (see LstmTile).
-void LstmStep(const PackedLstm& l, int k_end, const float* x, std::ptrdiff_t xs, const float* gin,
-              std::ptrdiff_t gs, float* cell, std::ptrdiff_t cs, float* h, std::ptrdiff_t hs,
-              int cols) {
+template <typename W>
+void LstmOver(const PackedLstm& l, const W* w, int k_end, const float* x, std::ptrdiff_t xs,
+              const float* x32, std::ptrdiff_t xs32, const float* gin, std::ptrdiff_t gs,
+              float* cell, std::ptrdiff_t cs, float* h, std::ptrdiff_t hs, int cols) {
   const int blocks = l.hidden / kL;
   int c = 0;
   for (; c + kLstmCols <= cols; c += kLstmCols) {
     for (int b = 0; b < blocks; ++b) {
-      LstmTile<1, kLstmCols>(l, b, k_end, x + c * xs, xs, gin == nullptr ? nullptr : gin + c * gs,
-                             gs, cell + c * cs, cs, h + c * hs, hs);
+      LstmTile<W, 1, kLstmCols>(l, w, b, k_end, x + c * xs, xs, x32 + c * xs32, xs32,
+                                gin == nullptr ? nullptr : gin + c * gs, gs, cell + c * cs, cs,
+                                h + c * hs, hs);
     }
   }
   // Single sequences: two blocks at once, for eight independent accumulators.
   for (; c < cols; ++c) {
     int b = 0;
     for (; b + 2 <= blocks; b += 2) {
-      LstmTile<2, 1>(l, b, k_end, x + c * xs, xs, gin == nullptr ? nullptr : gin + c * gs, gs,
-                     cell + c * cs, cs, h + c * hs, hs);
+      LstmTile<W, 2, 1>(l, w, b, k_end, x + c * xs, xs, x32 + c * xs32, xs32,
+                        gin == nullptr ? nullptr : gin + c * gs, gs, cell + c * cs, cs,
+                        h + c * hs, hs);
     }
     for (; b < blocks; ++b) {
-      LstmTile<1, 1>(l, b, k_end, x + c * xs, xs, gin == nullptr ? nullptr : gin + c * gs, gs,
-                     cell + c * cs, cs, h + c * hs, hs);
+      LstmTile<W, 1, 1>(l, w, b, k_end, x + c * xs, xs, x32 + c * xs32, xs32,
+                        gin == nullptr ? nullptr : gin + c * gs, gs, cell + c * cs, cs,
+                        h + c * hs, hs);
     }
   }
+}
+
+// One step of an LSTM over `cols` sequences (see LstmTile); pairs as for Linear.
+void LstmStep(const PackedLstm& l, int k_end, const float* x, std::ptrdiff_t xs, const float* gin,
+              std::ptrdiff_t gs, float* cell, std::ptrdiff_t cs, float* h, std::ptrdiff_t hs,
+              int cols, float* pairs) {
+#if defined(TRAJPRED_KERNEL_BF16)
+  const int rounded = k_end > l.fp32_in ? k_end - l.fp32_in : 0;
+  RoundToPairs(x + l.fp32_in, xs, rounded, cols, pairs);
+  LstmOver(l, l.weight_bf16, k_end, pairs, PairStride(rounded), x, xs, gin, gs, cell, cs, h, hs,
+           cols);
+#else
+  (void)pairs;
+  LstmOver(l, l.weight, k_end, x, xs, x, xs, gin, gs, cell, cs, h, hs, cols);
+#endif
 }
 
 // Every scratch buffer starts on a cache line.
@@ -263,12 +382,41 @@ struct Buffers {
   float* dec_cell;  // decoder cell state
   float* point;     // out's padded output per scene
   float* history;   // the present slots' histories, gathered (scenes with empty slots)
+  float* pairs;     // the bf16 kernel's rounded input columns of the product at hand
 };
 
 int Slots(const PackedNet& net) { return net.encodes_all_slots ? kSlots : 1; }
 
 // SlotPresent of scene_layout.h, local to this set's namespace (see the file comment).
 bool Present(SlotMask mask, int slot) { return ((mask >> slot) & 1u) != 0; }
+
+// Floats of the largest RoundToPairs a call makes: the columns of each product but the
+// embedding's (zero for the fp32 kernels).
+std::size_t PairFloats(const PackedNet& net, int n) {
+#if defined(TRAJPRED_KERNEL_BF16)
+  const std::size_t seqs = static_cast<std::size_t>(Slots(net)) * n;
+  std::size_t most = seqs * PairStride(net.enc.in);
+  const auto product = [&](const PackedLinear& l, std::size_t cols) {
+    const std::size_t floats = cols * PairStride(l.in);
+    if (floats > most) most = floats;
+  };
+  if (net.has_cnn) {
+    product(net.conv1, 4 * static_cast<std::size_t>(n));
+    product(net.conv2, n);
+  }
+  if (net.has_fc_interaction) product(net.fc_i, n);
+  if (net.has_cnn || net.has_fc_interaction) product(net.fc_n, n);
+  if (net.has_ego_channel) product(net.fc_e, n);
+  product(net.dec_input, n);
+  product(net.out, n);
+  const std::size_t decoder = n * PairStride(net.dec.hidden);
+  return decoder > most ? decoder : most;
+#else
+  (void)net;
+  (void)n;
+  return 0;
+#endif
+}
 
 // Floats of each buffer above, in order (the layout both Carve and ScratchFloats follow).
 template <typename Visit>
@@ -293,12 +441,13 @@ void ForEachBuffer(const PackedNet& net, int n, Visit&& visit) {
   visit(static_cast<std::size_t>(net.dec.hidden) * n);
   visit(static_cast<std::size_t>(net.out.out_padded) * n);
   visit(net.encodes_all_slots ? seqs * kHistoryPoints * kCoords : 0);
+  visit(PairFloats(net, n));
 }
 
 Buffers Carve(const PackedNet& net, int n, float* scratch) {
   Buffers b{};
   float** order[] = {&b.x[0], &b.x[1], &b.cell,     &b.grid,     &b.patches,  &b.conv1, &b.hidden,
-                     &b.z,    &b.gin,  &b.dec_h[0], &b.dec_h[1], &b.dec_cell, &b.point, &b.history};
+                     &b.z,    &b.gin,  &b.dec_h[0], &b.dec_h[1], &b.dec_cell, &b.point, &b.history, &b.pairs};
   int next = 0;
   ForEachBuffer(net, n, [&](std::size_t floats) {
     *order[next++] = scratch;
@@ -353,10 +502,10 @@ float* Encode(const PackedNet& net, const Sequences& sequences, const Buffers& b
   float* cur = b.x[0];
   float* next = b.x[1];
   for (int t = 0; t < kHistoryPoints; ++t) {
-    Linear(net.emb, history + t * kCoords, stride, cur, col, seqs, /*leaky=*/true);
+    Linear(net.emb, history + t * kCoords, stride, cur, col, seqs, /*leaky=*/true, b.pairs);
     // The initial hidden state is zero: the first step reads the embedding alone.
     LstmStep(net.enc, t == 0 ? in : net.enc.in, cur, col, nullptr, 0, b.cell, net.enc.hidden,
-             next + in, col, seqs);
+             next + in, col, seqs, b.pairs);
     float* done = next;
     next = cur;
     cur = done;
@@ -403,26 +552,26 @@ void Interaction(const PackedNet& net, const float* enc, const SlotMask* masks, 
         }
       }
     }
-    Linear(net.conv1, b.patches, patch, b.conv1, net.conv1.out_padded, 4 * n, true);
+    Linear(net.conv1, b.patches, patch, b.conv1, net.conv1.out_padded, 4 * n, true, b.pairs);
     // A 2×2 grid is its own patch: a scene's four cells are consecutive.
-    Linear(net.conv2, b.conv1, 4 * net.conv1.out_padded, b.hidden, net.conv2.out_padded, n, true);
-    Linear(net.fc_n, hidden, net.conv2.out_padded, b.z, net.decoder_input, n, true);
+    Linear(net.conv2, b.conv1, 4 * net.conv1.out_padded, b.hidden, net.conv2.out_padded, n, true, b.pairs);
+    Linear(net.fc_n, hidden, net.conv2.out_padded, b.z, net.decoder_input, n, true, b.pairs);
   } else {
-    Linear(net.fc_i, b.grid, grid_col, b.hidden, net.fc_i.out_padded, n, true);
-    Linear(net.fc_n, hidden, net.fc_i.out_padded, b.z, net.decoder_input, n, true);
+    Linear(net.fc_i, b.grid, grid_col, b.hidden, net.fc_i.out_padded, n, true, b.pairs);
+    Linear(net.fc_n, hidden, net.fc_i.out_padded, b.z, net.decoder_input, n, true, b.pairs);
   }
 }
 
 void Decode(const PackedNet& net, int n, float* futures, const Buffers& b) {
   const int hid = net.dec.hidden;
   const std::ptrdiff_t gs = net.dec_input.out_padded;
-  Linear(net.dec_input, b.z, net.decoder_input, b.gin, gs, n, false);
+  Linear(net.dec_input, b.z, net.decoder_input, b.gin, gs, n, false, b.pairs);
   for (std::size_t i = 0; i < static_cast<std::size_t>(n) * hid; ++i) b.dec_cell[i] = 0;
   float* cur = b.dec_h[0];
   float* next = b.dec_h[1];
   for (int t = 0; t < kFuturePoints; ++t) {
-    LstmStep(net.dec, t == 0 ? 0 : hid, cur, hid, b.gin, gs, b.dec_cell, hid, next, hid, n);
-    Linear(net.out, next, hid, b.point, net.out.out_padded, n, false);
+    LstmStep(net.dec, t == 0 ? 0 : hid, cur, hid, b.gin, gs, b.dec_cell, hid, next, hid, n, b.pairs);
+    Linear(net.out, next, hid, b.point, net.out.out_padded, n, false, b.pairs);
     for (int s = 0; s < n; ++s) {
       for (int k = 0; k < kCoords; ++k) {
         futures[s * kFutureFloats + FutureIndex(t, k)] = b.point[s * net.out.out_padded + k];
@@ -459,7 +608,7 @@ void Forward(const PackedNet& net, const float* scenes, const SlotMask* masks, i
     const int ego = sequences.egos_first ? 0 : kEgoSlot;
     const int stride = sequences.egos_first ? 1 : kSlots;
     const int row = net.has_cnn || net.has_fc_interaction ? net.fc_n.out : 0;
-    Linear(net.fc_e, enc + ego * col + in, stride * col, b.z + row, net.decoder_input, n, true);
+    Linear(net.fc_e, enc + ego * col + in, stride * col, b.z + row, net.decoder_input, n, true, b.pairs);
   }
   Decode(net, n, futures, b);
 }

@@ -4,6 +4,9 @@
 #include <cstdlib>
 #include <string>
 
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+
 namespace trajpred {
 namespace {
 
@@ -58,6 +61,35 @@ bool IsaSupported(Isa isa) {
 Isa SelectedIsa() {
   static const Isa isa = Select();
   return isa;
+}
+
+absl::string_view PrecisionName(Precision precision) {
+  switch (precision) {
+    case Precision::kFp32:
+      return "fp32";
+    case Precision::kBf16:
+      return "bf16";
+  }
+  return "unknown";
+}
+
+absl::StatusOr<Precision> ParsePrecision(absl::string_view name) {
+  for (Precision precision : {Precision::kFp32, Precision::kBf16}) {
+    if (name == PrecisionName(precision)) return precision;
+  }
+  return absl::InvalidArgumentError(absl::StrCat("precision '", name, "' is not fp32 or bf16"));
+}
+
+bool PrecisionSupported(Precision precision) {
+  switch (precision) {
+    case Precision::kFp32:
+      return true;
+    case Precision::kBf16:
+      // -mavx512bf16 implies AVX512BW, which the compiler may use in that kernel.
+      return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+             __builtin_cpu_supports("avx512bf16");
+  }
+  return false;
 }
 
 }  // namespace trajpred

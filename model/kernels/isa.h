@@ -8,6 +8,7 @@
 #ifndef TRAJPRED_MODEL_KERNELS_ISA_H_
 #define TRAJPRED_MODEL_KERNELS_ISA_H_
 
+#include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 
 namespace trajpred {
@@ -29,6 +30,24 @@ bool IsaSupported(Isa isa);
 
 // The set the process uses: detection and TRAJPRED_ISA, evaluated on the first call.
 Isa SelectedIsa();
+
+// The arithmetic of a model's forward pass, chosen per model (fp32 unless asked): kBf16 holds
+// the weights of every layer but the embedding in bf16 and rounds each product's inputs to
+// bf16, summing in fp32 (model/kernels/forward_kernel.inc). It has one kernel, for CPUs with
+// AVX-512F and AVX512_BF16, which TRAJPRED_ISA does not affect.
+enum class Precision {
+  kFp32,
+  kBf16,
+};
+
+// "fp32" or "bf16".
+absl::string_view PrecisionName(Precision precision);
+
+// The precision named "fp32" or "bf16"; InvalidArgument naming the text otherwise.
+absl::StatusOr<Precision> ParsePrecision(absl::string_view name);
+
+// Whether this CPU can run `precision`'s kernels (fp32: always).
+bool PrecisionSupported(Precision precision);
 
 }  // namespace trajpred
 

@@ -1,6 +1,7 @@
 #include "model/kernels/packed_model.h"
 
 #include <algorithm>
+#include <bit>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -70,6 +71,35 @@ std::vector<float> PackLstm(const MatrixT<float>& w, int hidden, int lanes) {
   return packed;
 }
 
+// The bf16 nearest to f (even on a tie), as its bits; a NaN stays a (quiet) NaN. This is what
+// the kernel's VCVTNE2PS2BF16 gives its inputs, so weights and inputs round alike.
+uint16_t RoundToBf16(float f) {
+  const uint32_t bits = std::bit_cast<uint32_t>(f);
+  if ((bits & 0x7fffffffu) > 0x7f800000u) return static_cast<uint16_t>((bits >> 16) | 0x40u);
+  return static_cast<uint16_t>((bits + 0x7fffu + ((bits >> 16) & 1u)) >> 16);
+}
+
+// A packed fp32 layout (packed_net.h) whose element ((o·in + k)·group + g)·lanes + l is input k
+// of lane l (group 1 for a linear layer's panels, 4 gates for an LSTM's blocks) in the bf16
+// layout: inputs in pairs, each lane's pair side by side.
+std::vector<uint16_t> PackBf16(const std::vector<float>& packed, int in, int group, int lanes) {
+  const size_t per_outer = static_cast<size_t>(in) * group * lanes;
+  const size_t outers = packed.size() / per_outer;
+  const int pairs = (in + 1) / 2;
+  std::vector<uint16_t> bf16(outers * pairs * group * lanes * 2, 0);
+  for (size_t o = 0; o < outers; ++o) {
+    for (int k = 0; k < in; ++k) {
+      for (int g = 0; g < group; ++g) {
+        for (int l = 0; l < lanes; ++l) {
+          const float w = packed[((o * in + k) * group + g) * lanes + l];
+          bf16[(((o * pairs + k / 2) * group + g) * lanes + l) * 2 + k % 2] = RoundToBf16(w);
+        }
+      }
+    }
+  }
+  return bf16;
+}
+
 // A scratch block of the calling thread, on a cache line, grown on demand and then reused.
 float* ThreadScratch(size_t floats) {
   constexpr size_t kAlign = 64 / sizeof(float);
@@ -81,9 +111,10 @@ float* ThreadScratch(size_t floats) {
 
 }  // namespace
 
-PackedModel::PackedModel(const ModelParams<float>& p, Isa isa) : isa_(isa) {
+PackedModel::PackedModel(const ModelParams<float>& p, Isa isa, Precision precision)
+    : isa_(precision == Precision::kBf16 ? Isa::kAvx512 : isa), precision_(precision) {
   int lanes = 0;
-  switch (isa) {
+  switch (isa_) {
     case Isa::kBaseline:
       lanes = kernels::baseline::kLanes;
       scratch_floats_ = kernels::baseline::ScratchFloats;
@@ -100,6 +131,20 @@ PackedModel::PackedModel(const ModelParams<float>& p, Isa isa) : isa_(isa) {
       forward_ = kernels::avx512::Forward;
       break;
   }
+  const bool bf16 = precision == Precision::kBf16;
+  if (bf16) {
+    lanes = kernels::avx512bf16::kLanes;
+    scratch_floats_ = kernels::avx512bf16::ScratchFloats;
+    forward_ = kernels::avx512bf16::Forward;
+  }
+  // The packed weights of a layer in this precision.
+  const auto weights = [&](auto& layer, std::vector<float> packed, int group) {
+    if (bf16) {
+      layer.weight_bf16 = StoreBf16(PackBf16(packed, layer.in, group, lanes));
+    } else {
+      layer.weight = Store(std::move(packed));
+    }
+  };
   const ArchitectureTraits traits = TraitsOf(p.arch);
   net_.lanes = lanes;
   net_.encodes_all_slots = traits.encodes_all_slots;
@@ -110,7 +155,8 @@ PackedModel::PackedModel(const ModelParams<float>& p, Isa isa) : isa_(isa) {
 
   // Every layer but `out` has a multiple of the lanes as rows (so that a layer's output can be
   // written in place inside a wider column, as fc_n and fc_e share z); `out` is padded.
-  const auto linear = [&](const LinearParams<float>& l, bool may_pad) {
+  // `fp32`: the layer stays fp32 in bf16 too (forward_kernel.inc says why).
+  const auto linear = [&](const LinearParams<float>& l, bool may_pad, bool fp32 = false) {
     kernels::PackedLinear packed;
     packed.in = l.in();
     packed.out = l.out();
@@ -120,13 +166,18 @@ PackedModel::PackedModel(const ModelParams<float>& p, Isa isa) : isa_(isa) {
                    lanes);
       std::abort();  // the layer table's sizes changed: a bug, not an input
     }
-    packed.weight = Store(PackRows(l.weight, packed.out_padded, lanes, [](int r) { return r; }));
+    std::vector<float> w = PackRows(l.weight, packed.out_padded, lanes, [](int r) { return r; });
+    if (fp32) {
+      packed.weight = Store(std::move(w));
+    } else {
+      weights(packed, std::move(w), 1);
+    }
     std::vector<float> bias(packed.out_padded, 0.0f);
     std::copy_n(l.bias.data(), l.out(), bias.begin());
     packed.bias = Store(std::move(bias));
     return packed;
   };
-  net_.emb = linear(p.emb, false);
+  net_.emb = linear(p.emb, false, /*fp32=*/true);
   if (traits.has_ego_channel) net_.fc_e = linear(p.fc_e, false);
   if (traits.has_cnn) {
     net_.conv1 = linear(p.conv1, false);
@@ -134,9 +185,10 @@ PackedModel::PackedModel(const ModelParams<float>& p, Isa isa) : isa_(isa) {
   }
   if (traits.has_fc_interaction) net_.fc_i = linear(p.fc_i, false);
   if (traits.has_cnn || traits.has_fc_interaction) net_.fc_n = linear(p.fc_n, false);
-  net_.out = linear(p.out, true);
+  net_.out = linear(p.out, true, /*fp32=*/true);
 
-  // The encoder: [W_ih | W_hh] in one gate-interleaved matrix, both biases summed.
+  // The encoder: [W_ih | W_hh] in one gate-interleaved matrix, both biases summed; in bf16,
+  // W_ih stays fp32 (forward_kernel.inc says why) and W_hh alone is bf16.
   {
     const int hidden = p.enc.hidden();
     const int rows = 4 * hidden;
@@ -145,7 +197,14 @@ PackedModel::PackedModel(const ModelParams<float>& p, Isa isa) : isa_(isa) {
     const auto row_of = [&](int r) { return GateRow(r, hidden, lanes); };
     net_.enc.in = static_cast<int>(w.cols());
     net_.enc.hidden = hidden;
-    net_.enc.weight = Store(PackLstm(w, hidden, lanes));
+    if (bf16) {
+      net_.enc.fp32_in = p.enc.in();
+      net_.enc.weight = Store(PackLstm(p.enc.w_ih, hidden, lanes));
+      net_.enc.weight_bf16 =
+          StoreBf16(PackBf16(PackLstm(p.enc.w_hh, hidden, lanes), hidden, 4, lanes));
+    } else {
+      net_.enc.weight = Store(PackLstm(w, hidden, lanes));
+    }
     std::vector<float> bias(rows);
     for (int r = 0; r < rows; ++r) {
       bias[r] = (p.enc.b_ih(row_of(r)) + p.enc.b_hh(row_of(r))) * GateScale(r, lanes);
@@ -163,7 +222,7 @@ PackedModel::PackedModel(const ModelParams<float>& p, Isa isa) : isa_(isa) {
     net_.dec_input.out_padded = rows;
     std::vector<float> weight = PackRows(p.dec.w_ih, rows, lanes, row_of);
     ScaleGateRows(weight, p.dec.in(), lanes);
-    net_.dec_input.weight = Store(std::move(weight));
+    weights(net_.dec_input, std::move(weight), 1);
     std::vector<float> bias(rows);
     for (int r = 0; r < rows; ++r) {
       bias[r] = (p.dec.b_ih(row_of(r)) + p.dec.b_hh(row_of(r))) * GateScale(r, lanes);
@@ -171,13 +230,18 @@ PackedModel::PackedModel(const ModelParams<float>& p, Isa isa) : isa_(isa) {
     net_.dec_input.bias = Store(std::move(bias));
     net_.dec.in = hidden;
     net_.dec.hidden = hidden;
-    net_.dec.weight = Store(PackLstm(p.dec.w_hh, hidden, lanes));
+    weights(net_.dec, PackLstm(p.dec.w_hh, hidden, lanes), 4);
   }
 }
 
 float* PackedModel::Store(std::vector<float> packed) {
   storage_.push_back(std::move(packed));
   return storage_.back().data();
+}
+
+uint16_t* PackedModel::StoreBf16(std::vector<uint16_t> packed) {
+  storage_bf16_.push_back(std::move(packed));
+  return storage_bf16_.back().data();
 }
 
 void PackedModel::Forward(const float* scenes, const SlotMask* masks, int n, float* futures) const {

@@ -6,6 +6,7 @@
 #define TRAJPRED_MODEL_KERNELS_PACKED_MODEL_H_
 
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include "model/core/model_params.h"
@@ -18,12 +19,15 @@ class PackedModel {
  public:
   // `params` must be of a neural architecture (not constant_velocity), with the shapes of the
   // layer table (as ParamsFromTensors and InitParams give), and `isa` supported by this CPU.
-  PackedModel(const ModelParams<float>& params, Isa isa);
+  // Precision::kBf16 (which must be PrecisionSupported) takes the bf16 kernel whatever `isa`
+  // says, and holds the weights of every layer but the embedding in bf16 alone.
+  PackedModel(const ModelParams<float>& params, Isa isa, Precision precision = Precision::kFp32);
 
   PackedModel(const PackedModel&) = delete;
   PackedModel& operator=(const PackedModel&) = delete;
 
-  Isa isa() const { return isa_; }
+  Isa isa() const { return isa_; }  // kAvx512 for Precision::kBf16
+  Precision precision() const { return precision_; }
 
   // n ≥ 1 scenes (scene_layout.h) → n futures; masks is null (every slot present) or holds
   // n masks that passed CheckSlotMasks (predictor.h).
@@ -36,11 +40,14 @@ class PackedModel {
 
   // Packed copies of the weights, which net_ points into.
   float* Store(std::vector<float> packed);
+  std::uint16_t* StoreBf16(std::vector<std::uint16_t> packed);
 
   Isa isa_;
+  Precision precision_;
   ScratchFn scratch_floats_;
   ForwardFn forward_;
   std::vector<std::vector<float>> storage_;
+  std::vector<std::vector<std::uint16_t>> storage_bf16_;
   kernels::PackedNet net_;
 };
 

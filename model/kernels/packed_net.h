@@ -15,10 +15,17 @@
 //                 is [x_t, h_{t−1}] (W_ih and W_hh side by side, one product per step); the
 //                 decoder's is h_{t−1} alone, its constant input projection being a
 //                 PackedLinear whose rows are in the same gate-interleaved order.
+//   bf16          (weight_bf16, for the bf16 kernel) the same layouts with the inputs taken two
+//                 at a time: where fp32 holds one vector of lanes weights for input k, bf16
+//                 holds one vector of 2·lanes for inputs 2j and 2j + 1, lane l's pair side by
+//                 side (element 2l for input 2j, 2l + 1 for 2j + 1), an odd count of inputs
+//                 padded with a zero weight. Each weight is rounded to the nearest bf16 (even
+//                 on a tie); such a layer has no fp32 weights (weight is null).
 #ifndef TRAJPRED_MODEL_KERNELS_PACKED_NET_H_
 #define TRAJPRED_MODEL_KERNELS_PACKED_NET_H_
 
 #include <cstddef>
+#include <cstdint>
 
 #include "model/core/scene_layout.h"
 
@@ -26,6 +33,7 @@ namespace trajpred::kernels {
 
 struct PackedLinear {
   const float* weight = nullptr;
+  const std::uint16_t* weight_bf16 = nullptr;  // bf16 bits
   const float* bias = nullptr;
   int in = 0;
   int out = 0;         // rows of the layer
@@ -34,9 +42,13 @@ struct PackedLinear {
 
 struct PackedLstm {
   const float* weight = nullptr;
+  const std::uint16_t* weight_bf16 = nullptr;  // bf16 bits
   const float* bias = nullptr;  // null for the decoder (its input projection holds the biases)
   int in = 0;                   // columns of weight: input (+ hidden for the encoder)
   int hidden = 0;
+  // With weight_bf16: its first fp32_in inputs are in `weight` (the layout above for fp32_in
+  // inputs), the others in weight_bf16 (for in − fp32_in inputs). Zero otherwise.
+  int fp32_in = 0;
 };
 
 struct PackedNet {
@@ -78,6 +90,15 @@ std::size_t ScratchFloats(const PackedNet& net, int n);
 void Forward(const PackedNet& net, const float* scenes, const SlotMask* masks, int n,
              float* futures, float* scratch);
 }  // namespace avx512
+
+// AVX-512F with AVX512_BF16: every layer but the embedding in bf16 (forward_kernel.inc), over a
+// net whose other layers hold weight_bf16 alone.
+namespace avx512bf16 {
+extern const int kLanes;
+std::size_t ScratchFloats(const PackedNet& net, int n);
+void Forward(const PackedNet& net, const float* scenes, const SlotMask* masks, int n,
+             float* futures, float* scratch);
+}  // namespace avx512bf16
 
 }  // namespace trajpred::kernels
 

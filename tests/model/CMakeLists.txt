@@ -1,6 +1,6 @@
 trajpred_test(model_tests
   SOURCES layers_test.cc layer_table_test.cc predictor_test.cc safetensors_test.cc
-    packed_kernels_test.cc
+    packed_kernels_test.cc bf16_kernels_test.cc
     model_file_test.cc
   LIBS trajpred_model
   LABELS "asan;tsan")

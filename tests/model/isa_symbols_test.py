@@ -1,12 +1,13 @@
 #!/usr/bin/env python3
 """The portable build's proof that only the run-time-selected kernels use AVX.
 
-The AVX2 and AVX-512 kernels are compiled with -mavx2/-mavx512f in their own translation units.
+The AVX2, AVX-512 and AVX-512 bf16 kernels are compiled with -mavx2/-mavx512f/-mavx512bf16 in
+their own translation units.
 Were any inline or template function compiled there also used by the baseline path, the linker
 could keep that copy for both, and a CPU without AVX would die of SIGILL. So:
 
   1. the kernel objects in the model library define no global or weak symbol outside their own
-     namespace (trajpred::kernels::avx2 / ::avx512), and
+     namespace (trajpred::kernels::avx2 / ::avx512 / ::avx512bf16), and
   2. in every binary given, every function that contains a VEX- or EVEX-encoded instruction
      belongs to one of those namespaces.
 
@@ -16,9 +17,11 @@ import re
 import subprocess
 import sys
 
-KERNEL_NAMESPACES = ("trajpred::kernels::avx2::", "trajpred::kernels::avx512::")
+KERNEL_NAMESPACES = ("trajpred::kernels::avx2::", "trajpred::kernels::avx512::",
+                     "trajpred::kernels::avx512bf16::")
 KERNEL_OBJECTS = {"forward_avx2.cc.o": "trajpred::kernels::avx2::",
-                  "forward_avx512.cc.o": "trajpred::kernels::avx512::"}
+                  "forward_avx512.cc.o": "trajpred::kernels::avx512::",
+                  "forward_avx512bf16.cc.o": "trajpred::kernels::avx512bf16::"}
 # Mnemonics beginning with "v" that are not vector instructions (virtualisation, segment checks).
 NOT_VEX = re.compile(r"^(verr|verw|vmcall|vmlaunch|vmresume|vmxoff|vmxon|vmread|vmwrite|vmptrld|"
                      r"vmptrst|vmclear|vmfunc|vmrun|vmload|vmsave|vmmcall)$")
@@ -26,7 +29,7 @@ NM_LINE = re.compile(r"^.*:([^:/]+\.o):[0-9a-f]* \S (.*)$")
 FUNCTION = re.compile(r"^[0-9a-f]+ <(.*)>:$")
 INSTRUCTION = re.compile(r"^\s+[0-9a-f]+:\s+(\S+)")
 # A kernel function's qualified name, after an optional return type (templates print one).
-IN_KERNELS = re.compile(r"(^|\s)trajpred::kernels::(avx2|avx512)::")
+IN_KERNELS = re.compile(r"(^|\s)trajpred::kernels::(avx2|avx512|avx512bf16)::")
 
 
 def in_kernels(function):
