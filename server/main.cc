@@ -5,16 +5,19 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "absl/container/flat_hash_set.h"
 #include "absl/flags/flag.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
+#include "model/kernels/isa.h"
 #include "server/event_log.h"
 #include "server/server.h"
 #include "util/flags.h"
@@ -35,6 +38,10 @@ ABSL_FLAG(std::vector<std::string>, model,
                                     "cnn_lstm=models/cnn_lstm_improved_us101.safetensors"}),
           "NAME=PATH,...: serve the safetensors weights at PATH as model NAME, in this order (a "
           "symlink is followed and watched)");
+ABSL_FLAG(std::vector<std::string>, model_precision, {},
+          "NAME=PRECISION,...: serve --model NAME in PRECISION, fp32 (the default) or bf16 "
+          "(weights and products' inputs in bfloat16, sums in fp32; needs a CPU with "
+          "AVX512_BF16, else the server does not start)");
 ABSL_FLAG(std::string, default_model, "",
           "the model a request without a model name gets (empty: the first of --model)");
 ABSL_FLAG(std::string, address, Defaults().address,
@@ -136,6 +143,30 @@ absl::StatusOr<Server::Options> OptionsFromFlags() {
           absl::StrCat("--model entry '", spec, "' is not NAME=PATH"));
     }
     o.models.push_back({spec.substr(0, eq), spec.substr(eq + 1)});
+  }
+  absl::flat_hash_set<std::string> given;
+  for (const std::string& spec : absl::GetFlag(FLAGS_model_precision)) {
+    const size_t eq = spec.find('=');
+    if (eq == std::string::npos) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--model_precision entry '", spec, "' is not NAME=PRECISION"));
+    }
+    const std::string name = spec.substr(0, eq);
+    absl::StatusOr<Precision> precision = ParsePrecision(spec.substr(eq + 1));
+    if (!precision.ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--model_precision entry '", spec, "': ", precision.status().message()));
+    }
+    if (!given.insert(name).second) {
+      return absl::InvalidArgumentError(absl::StrCat("--model_precision names '", name, "' twice"));
+    }
+    auto it = std::find_if(o.models.begin(), o.models.end(),
+                           [&](const Server::Model& m) { return m.name == name; });
+    if (it == o.models.end()) {
+      return absl::InvalidArgumentError(absl::StrCat("--model_precision names '", name,
+                                                     "', which is not one of the --model names"));
+    }
+    it->precision = *precision;
   }
   o.default_model = absl::GetFlag(FLAGS_default_model);
   o.address = absl::GetFlag(FLAGS_address);

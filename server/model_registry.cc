@@ -37,10 +37,16 @@ std::shared_ptr<const ServedModel> BuiltInConstantVelocity() {
 ModelRegistry::ModelRegistry(Options options, ReloadListener* listener)
     : options_(options), listener_(listener), constant_velocity_(BuiltInConstantVelocity()) {}
 
-absl::Status ModelRegistry::Add(absl::string_view name, absl::string_view path) {
+absl::Status ModelRegistry::Add(absl::string_view name, absl::string_view path,
+                                Precision precision) {
   if (name.empty()) return absl::InvalidArgumentError("a model needs a name (NAME=PATH)");
   if (path.empty())
     return absl::InvalidArgumentError(absl::StrCat("model '", name, "' has no path"));
+  if (!PrecisionSupported(precision)) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "model '", name, "' asks for ", PrecisionName(precision),
+        ", which needs a CPU with AVX-512F, AVX512BW and AVX512_BF16; this one lacks them"));
+  }
   std::lock_guard<std::mutex> lock(mu_);
   if (entries_.count(name) > 0) {
     return absl::InvalidArgumentError(absl::StrCat("model '", name, "' is given twice"));
@@ -48,6 +54,7 @@ absl::Status ModelRegistry::Add(absl::string_view name, absl::string_view path) 
   auto entry = std::make_unique<Entry>();
   entry->name = std::string(name);
   entry->path = std::string(path);
+  entry->precision = precision;
   entries_.emplace(entry->name, std::move(entry));
   if (default_name_.empty()) default_name_ = std::string(name);
   return absl::OkStatus();
@@ -173,7 +180,7 @@ bool ModelRegistry::PollEntry(Entry& entry, bool ignore_settle) {
   }
   if (previous != nullptr && previous->model.version == hash) return false;
 
-  absl::StatusOr<LoadedModel> loaded = LoadModelFromBytes(*std::move(bytes));
+  absl::StatusOr<LoadedModel> loaded = LoadModelFromBytes(*std::move(bytes), entry.precision);
   if (!loaded.ok()) {
     Refuse(entry, absl::Status(loaded.status().code(),
                                absl::StrCat(entry.path, ": ", loaded.status().message())));

@@ -75,9 +75,12 @@ class ModelRegistry {
   ModelRegistry(const ModelRegistry&) = delete;
   ModelRegistry& operator=(const ModelRegistry&) = delete;
 
-  // Adds an entry (nothing is read until Poll). The first entry added is the default until
-  // SetDefault. InvalidArgument for an empty or duplicate name.
-  absl::Status Add(absl::string_view name, absl::string_view path);
+  // Adds an entry (nothing is read until Poll) whose every version is served in `precision`
+  // (model/kernels/isa.h). The first entry added is the default until SetDefault.
+  // InvalidArgument for an empty or duplicate name; FailedPrecondition if this CPU cannot run
+  // `precision`.
+  absl::Status Add(absl::string_view name, absl::string_view path,
+                   Precision precision = Precision::kFp32);
   absl::Status SetDefault(absl::string_view name);
   std::string default_name() const;
 
@@ -111,6 +114,7 @@ class ModelRegistry {
   struct Entry {
     std::string name;
     std::string path;
+    Precision precision = Precision::kFp32;
     std::shared_ptr<const ServedModel> current;  // guarded by mu_
     // Poll-thread state (guarded by poll_mu_).
     bool seen = false;

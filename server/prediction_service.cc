@@ -430,6 +430,7 @@ void FillModelInfo(const ModelStatus& status, v1::ModelInfo* info) {
     const ServedModel& m = *status.current;
     info->set_loaded(true);
     info->set_architecture(std::string(ArchitectureName(m.model.architecture)));
+    info->set_precision(std::string(PrecisionName(m.model.precision)));
     info->set_version(m.model.version);
     info->set_loaded_at_unix_ms(absl::ToUnixMillis(m.loaded_at));
     for (const auto& [k, v] : m.model.metadata) (*info->mutable_metadata())[k] = v;

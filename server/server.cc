@@ -240,6 +240,7 @@ class Server::HealthAndLog : public ReloadListener {
               {"path", model.source_path},
               {"architecture", std::string(ArchitectureName(model.model.architecture))},
               {"version", model.model.version},
+              {"precision", std::string(PrecisionName(model.model.precision))},
               {"previous_version", previous ? previous->model.version : ""}});
     metrics_->RecordReload(model.name, true);
     metrics_->SetModelVersion(model.name, model.model.version,
@@ -296,7 +297,10 @@ absl::Status Server::Serve() {
   registry_options.max_file_bytes = options_.max_weights_bytes;
   registry_ = std::make_unique<ModelRegistry>(registry_options, health_.get());
   for (const Model& m : options_.models) {
-    if (absl::Status s = registry_->Add(m.name, m.path); !s.ok()) {
+    if (absl::Status s = registry_->Add(m.name, m.path, m.precision); !s.ok()) {
+      if (absl::IsFailedPrecondition(s)) {
+        return absl::FailedPreconditionError(absl::StrCat("--model_precision: ", s.message()));
+      }
       return absl::InvalidArgumentError(absl::StrCat("--model: ", s.message()));
     }
   }

@@ -25,6 +25,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
+#include "model/kernels/isa.h"
 
 namespace grpc {
 class Server;
@@ -50,6 +51,10 @@ class Server {
     std::string name;
     // A safetensors weights file (docs/MODEL.md). A symlink is followed, and its target watched.
     std::string path;
+    // The arithmetic every version of it is served in (--model_precision; model/kernels/isa.h).
+    // bf16 needs a CPU with AVX512_BF16: elsewhere Start fails, naming the model, rather than
+    // serving other answers than asked for.
+    Precision precision = Precision::kFp32;
   };
 
   // Every field is named after the trajpred-server flag that sets it (bearer_token, which no flag

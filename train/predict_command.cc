@@ -90,14 +90,19 @@ int Run(const std::vector<std::string>& args) {
     return CommandUsageError(kName,
                              absl::StrCat("--weights takes one file here, got ", weights.size()));
   }
+  absl::StatusOr<Precision> precision = ParsePrecision(absl::GetFlag(FLAGS_precision));
+  if (!precision.ok()) {
+    return CommandUsageError(kName, absl::StrCat("--precision: ", precision.status().message()));
+  }
   std::shared_ptr<const Predictor> predictor;
   std::string model_name = "constant_velocity (baseline)";
   if (!weights.empty()) {
-    absl::StatusOr<LoadedModel> model = LoadModelFile(weights[0]);
+    absl::StatusOr<LoadedModel> model = LoadModelFile(weights[0], *precision);
     if (!model.ok()) return CommandFailure(kName, model.status().ToString());
     predictor = model->predictor;
     model_name =
-        absl::StrCat(ArchitectureName(model->architecture), " ", model->version.substr(0, 12));
+        absl::StrCat(ArchitectureName(model->architecture), " ", model->version.substr(0, 12),
+                     model->precision == Precision::kBf16 ? " in bf16" : "");
   } else {
     predictor = MakeConstantVelocityPredictor();
   }
@@ -145,10 +150,10 @@ int Run(const std::vector<std::string>& args) {
 Command PredictCommand() {
   return {kName,
           "predict one scene (a JSON file or a built-in example) with a weights file",
-          "usage: trajpred predict [--weights=FILE] [--scene=FILE]\n"
+          "usage: trajpred predict [--weights=FILE] [--scene=FILE] [--precision=fp32|bf16]\n"
           "Predicts the ego's next 5 s (10 points at 0.5 s) from one scene; a scene the server "
           "would refuse is refused with the same message.",
-          {"weights", "scene"},
+          {"weights", "scene", "precision"},
           Run};
 }
 

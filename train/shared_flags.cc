@@ -21,6 +21,10 @@ ABSL_FLAG(uint64_t, seed, 1,
 ABSL_FLAG(std::vector<std::string>, datasets, {},
           "dataset files as a comma list (a.tpds,b.tpds): the inputs (merge), the files to "
           "describe (dataset-stats)");
+ABSL_FLAG(std::string, precision, "fp32",
+          "arithmetic of the weights files' forward pass: fp32, or bf16 (bfloat16 weights and "
+          "products' inputs, fp32 sums; needs a CPU with AVX512_BF16); evaluate in bf16 also "
+          "gives each file's difference from fp32 over every piece of the dataset");
 ABSL_FLAG(std::string, json, "", "write the JSON here instead of after the Markdown on stdout");
 
 namespace trajpred {

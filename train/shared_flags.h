@@ -17,6 +17,7 @@ ABSL_DECLARE_FLAG(std::string, out);                    // dataset, merge, train
 ABSL_DECLARE_FLAG(uint64_t, seed);                      // dataset, train
 ABSL_DECLARE_FLAG(std::vector<std::string>, datasets);  // merge, dataset-stats
 ABSL_DECLARE_FLAG(std::string, json);                   // evaluate, dataset-stats
+ABSL_DECLARE_FLAG(std::string, precision);              // predict, evaluate
 
 namespace trajpred {
 

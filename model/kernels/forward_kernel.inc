@@ -338,13 +338,13 @@ void LstmOver(const PackedLstm& l, const W* w, int k_end, const float* x, std::p
     int b = 0;
     for (; b + 2 <= blocks; b += 2) {
       LstmTile<W, 2, 1>(l, w, b, k_end, x + c * xs, xs, x32 + c * xs32, xs32,
-                        gin == nullptr ? nullptr : gin + c * gs, gs, cell + c * cs, cs,
-                        h + c * hs, hs);
+                        gin == nullptr ? nullptr : gin + c * gs, gs, cell + c * cs, cs, h + c * hs,
+                        hs);
     }
     for (; b < blocks; ++b) {
       LstmTile<W, 1, 1>(l, w, b, k_end, x + c * xs, xs, x32 + c * xs32, xs32,
-                        gin == nullptr ? nullptr : gin + c * gs, gs, cell + c * cs, cs,
-                        h + c * hs, hs);
+                        gin == nullptr ? nullptr : gin + c * gs, gs, cell + c * cs, cs, h + c * hs,
+                        hs);
     }
   }
 }
@@ -446,8 +446,9 @@ void ForEachBuffer(const PackedNet& net, int n, Visit&& visit) {
 
 Buffers Carve(const PackedNet& net, int n, float* scratch) {
   Buffers b{};
-  float** order[] = {&b.x[0], &b.x[1], &b.cell,     &b.grid,     &b.patches,  &b.conv1, &b.hidden,
-                     &b.z,    &b.gin,  &b.dec_h[0], &b.dec_h[1], &b.dec_cell, &b.point, &b.history, &b.pairs};
+  float** order[] = {&b.x[0],     &b.x[1],     &b.cell,  &b.grid,    &b.patches,
+                     &b.conv1,    &b.hidden,   &b.z,     &b.gin,     &b.dec_h[0],
+                     &b.dec_h[1], &b.dec_cell, &b.point, &b.history, &b.pairs};
   int next = 0;
   ForEachBuffer(net, n, [&](std::size_t floats) {
     *order[next++] = scratch;
@@ -554,7 +555,8 @@ void Interaction(const PackedNet& net, const float* enc, const SlotMask* masks, 
     }
     Linear(net.conv1, b.patches, patch, b.conv1, net.conv1.out_padded, 4 * n, true, b.pairs);
     // A 2×2 grid is its own patch: a scene's four cells are consecutive.
-    Linear(net.conv2, b.conv1, 4 * net.conv1.out_padded, b.hidden, net.conv2.out_padded, n, true, b.pairs);
+    Linear(net.conv2, b.conv1, 4 * net.conv1.out_padded, b.hidden, net.conv2.out_padded, n, true,
+           b.pairs);
     Linear(net.fc_n, hidden, net.conv2.out_padded, b.z, net.decoder_input, n, true, b.pairs);
   } else {
     Linear(net.fc_i, b.grid, grid_col, b.hidden, net.fc_i.out_padded, n, true, b.pairs);
@@ -570,7 +572,8 @@ void Decode(const PackedNet& net, int n, float* futures, const Buffers& b) {
   float* cur = b.dec_h[0];
   float* next = b.dec_h[1];
   for (int t = 0; t < kFuturePoints; ++t) {
-    LstmStep(net.dec, t == 0 ? 0 : hid, cur, hid, b.gin, gs, b.dec_cell, hid, next, hid, n, b.pairs);
+    LstmStep(net.dec, t == 0 ? 0 : hid, cur, hid, b.gin, gs, b.dec_cell, hid, next, hid, n,
+             b.pairs);
     Linear(net.out, next, hid, b.point, net.out.out_padded, n, false, b.pairs);
     for (int s = 0; s < n; ++s) {
       for (int k = 0; k < kCoords; ++k) {
@@ -608,7 +611,8 @@ void Forward(const PackedNet& net, const float* scenes, const SlotMask* masks, i
     const int ego = sequences.egos_first ? 0 : kEgoSlot;
     const int stride = sequences.egos_first ? 1 : kSlots;
     const int row = net.has_cnn || net.has_fc_interaction ? net.fc_n.out : 0;
-    Linear(net.fc_e, enc + ego * col + in, stride * col, b.z + row, net.decoder_input, n, true, b.pairs);
+    Linear(net.fc_e, enc + ego * col + in, stride * col, b.z + row, net.decoder_input, n, true,
+           b.pairs);
   }
   Decode(net, n, futures, b);
 }

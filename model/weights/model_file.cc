@@ -37,7 +37,8 @@ SlotUse SlotUseOf(Architecture architecture, const std::map<std::string, std::st
 
 namespace {
 
-absl::StatusOr<LoadedModel> LoadParsed(SafetensorsContents contents, std::string version) {
+absl::StatusOr<LoadedModel> LoadParsed(SafetensorsContents contents, std::string version,
+                                       Precision precision) {
   size_t metadata_bytes = 0;
   for (const auto& [key, value] : contents.metadata) metadata_bytes += key.size() + value.size();
   if (metadata_bytes > kMaxModelMetadataBytes) {
@@ -70,7 +71,9 @@ absl::StatusOr<LoadedModel> LoadParsed(SafetensorsContents contents, std::string
     return absl::InvalidArgumentError(absl::StrCat("model file: ", params.status().message()));
   }
   contents.tensors.clear();  // the parameters hold their own copy
-  std::shared_ptr<const Predictor> predictor = MakePredictor(*std::move(params));
+  absl::StatusOr<std::unique_ptr<Predictor>> made = MakePredictorIn(*std::move(params), precision);
+  if (!made.ok()) return made.status();
+  std::shared_ptr<const Predictor> predictor = *std::move(made);
 
   // Finite weights can still overflow; a model must answer a normal scene with finite numbers.
   const std::vector<float> canary = CanaryScene();
@@ -82,29 +85,31 @@ absl::StatusOr<LoadedModel> LoadParsed(SafetensorsContents contents, std::string
           "model file: the canary scene's prediction is not finite (weights overflow)");
     }
   }
-  return LoadedModel{*arch, std::move(predictor), std::move(contents.metadata), std::move(version)};
+  // constant_velocity has no weights: whatever was asked, nothing runs in bf16.
+  return LoadedModel{*arch, std::move(predictor), std::move(contents.metadata), std::move(version),
+                     TraitsOf(*arch).has_weights ? precision : Precision::kFp32};
 }
 
 }  // namespace
 
-absl::StatusOr<LoadedModel> LoadModelFromBytes(absl::string_view bytes) {
+absl::StatusOr<LoadedModel> LoadModelFromBytes(absl::string_view bytes, Precision precision) {
   absl::StatusOr<SafetensorsContents> contents = ParseSafetensors(bytes);
   if (!contents.ok()) return contents.status();
-  return LoadParsed(*std::move(contents), Sha256Hex(bytes));
+  return LoadParsed(*std::move(contents), Sha256Hex(bytes), precision);
 }
 
-absl::StatusOr<LoadedModel> LoadModelFromBytes(std::string&& bytes) {
+absl::StatusOr<LoadedModel> LoadModelFromBytes(std::string&& bytes, Precision precision) {
   absl::StatusOr<SafetensorsContents> contents = ParseSafetensors(bytes);
   if (!contents.ok()) return contents.status();
   std::string version = Sha256Hex(bytes);
   std::string().swap(bytes);
-  return LoadParsed(*std::move(contents), std::move(version));
+  return LoadParsed(*std::move(contents), std::move(version), precision);
 }
 
-absl::StatusOr<LoadedModel> LoadModelFile(const std::string& path) {
+absl::StatusOr<LoadedModel> LoadModelFile(const std::string& path, Precision precision) {
   absl::StatusOr<std::string> bytes = ReadFileBytes(path, kMaxModelFileBytes);
   if (!bytes.ok()) return bytes.status();
-  absl::StatusOr<LoadedModel> model = LoadModelFromBytes(*std::move(bytes));
+  absl::StatusOr<LoadedModel> model = LoadModelFromBytes(*std::move(bytes), precision);
   if (!model.ok()) {
     return absl::Status(model.status().code(), absl::StrCat(path, ": ", model.status().message()));
   }

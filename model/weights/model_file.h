@@ -15,6 +15,7 @@
 #include "model/core/architecture.h"
 #include "model/core/model_params.h"
 #include "model/core/predictor.h"
+#include "model/kernels/isa.h"
 
 namespace trajpred {
 
@@ -22,7 +23,8 @@ struct LoadedModel {
   Architecture architecture;
   std::shared_ptr<const Predictor> predictor;
   std::map<std::string, std::string> metadata;
-  std::string version;  // SHA-256 of the file's bytes, hex
+  std::string version;                     // SHA-256 of the file's bytes, hex
+  Precision precision = Precision::kFp32;  // of the predictor's forward pass
 };
 
 // Metadata beyond this many bytes (keys and values) is refused, so that a served model's info
@@ -55,12 +57,16 @@ inline SlotUse SlotUseOf(const LoadedModel& model) {
   return SlotUseOf(model.architecture, model.metadata);
 }
 
-// Parses and checks a model file's bytes. Errors: InvalidArgument naming the problem. The
+// Parses and checks a model file's bytes, and builds its predictor in `precision`
+// (model/kernels/isa.h; the canary check below runs in it too). Errors: InvalidArgument naming
+// the problem; FailedPrecondition if this CPU cannot run `precision` (MakePredictorIn). The
 // metadata must hold `architecture`, `units` if present must be "ft", and `empty_slots` if
 // present must be "trained".
-absl::StatusOr<LoadedModel> LoadModelFromBytes(absl::string_view bytes);
+absl::StatusOr<LoadedModel> LoadModelFromBytes(absl::string_view bytes,
+                                               Precision precision = Precision::kFp32);
 // The same, taking the bytes: they are freed once parsed, so a large file is not held twice.
-absl::StatusOr<LoadedModel> LoadModelFromBytes(std::string&& bytes);
+absl::StatusOr<LoadedModel> LoadModelFromBytes(std::string&& bytes,
+                                               Precision precision = Precision::kFp32);
 
 // The largest file LoadModelFile reads: the server's default --max_weights_bytes (the largest
 // shipped model is 397 KB).
@@ -68,7 +74,8 @@ inline constexpr int64_t kMaxModelFileBytes = int64_t{256} << 20;
 
 // ReadFileBytes (at most kMaxModelFileBytes) + LoadModelFromBytes; errors are prefixed with the
 // path.
-absl::StatusOr<LoadedModel> LoadModelFile(const std::string& path);
+absl::StatusOr<LoadedModel> LoadModelFile(const std::string& path,
+                                          Precision precision = Precision::kFp32);
 
 // Serialises parameters with architecture and units added to `metadata`.
 std::string SerializeModel(const ModelParams<float>& params,

@@ -3,10 +3,12 @@
 // status code and a message naming the field.
 #include <signal.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
 #include <thread>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "client/generated_scenes.h"
@@ -14,11 +16,13 @@
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "gtest/gtest.h"
 #include "model/core/scene_layout.h"
+#include "model/kernels/isa.h"
 #include "model/weights/model_file.h"
 #include "model/weights/sha256.h"
 #include "proto/codec/scene_codec.h"
 #include "tests/server/batch_load.h"
 #include "tests/server/server_process.h"
+#include "util/file_io.h"
 
 namespace trajpred::testing {
 namespace {
@@ -90,6 +94,61 @@ TEST_F(E2eTest, PredictEqualsTheInProcessModelInTheCallersFrame) {
       ExpectSameTrajectory(response.trajectory(), Expected(model, scene));
     }
   }
+}
+
+// --model_precision=cnn=bf16 serves cnn through the bf16 kernel, as LoadModelFromBytes in bf16
+// answers and not as fp32 does, while fc stays fp32; model info says which. The shipped cnn_lstm
+// (random weights answer within a few feet of the ego, where bf16 and fp32 differ too little
+// to tell apart).
+TEST_F(E2eTest, ServesAModelInBf16WhenAsked) {
+  if (!PrecisionSupported(Precision::kBf16)) {
+    GTEST_SKIP() << "this CPU lacks AVX512_BF16: the server refuses bf16 here (server_cli_test)";
+  }
+  absl::StatusOr<std::string> shipped =
+      ReadFileBytes(TRAJPRED_SOURCE_DIR "/models/cnn_lstm_us101.safetensors");
+  ASSERT_TRUE(shipped.ok()) << shipped.status();
+  WriteFile(dir_ + "/cnn.safetensors", *shipped);
+  const LoadedModel cnn_fp32 = *LoadModelFromBytes(*shipped);
+  const LoadedModel cnn_bf16 = *LoadModelFromBytes(*shipped, Precision::kBf16);
+  std::vector<std::string> args = ModelArgs();
+  args.push_back("--model_precision=cnn=bf16");
+  ServerProcess server(args);
+  auto stub = server.Stub();
+  std::mt19937_64 rng(7);
+  double largest_from_fp32 = 0;
+  for (int i = 0; i < 10; ++i) {
+    const v1::Scene scene = client::GenerateScene(rng, 1234.5 + i, 98765.4 + 50 * i);
+    for (const char* name : {"cnn", "fc"}) {
+      v1::PredictRequest request;
+      request.set_model(name);
+      *request.mutable_scene() = scene;
+      v1::PredictResponse response;
+      grpc::ClientContext ctx;
+      ASSERT_TRUE(stub->Predict(&ctx, request, &response).ok());
+      if (std::string(name) == "fc") {
+        ExpectSameTrajectory(response.trajectory(), Expected(fc_, scene));
+        continue;
+      }
+      ExpectSameTrajectory(response.trajectory(), Expected(cnn_bf16, scene));
+      const v1::Trajectory fp32 = Expected(cnn_fp32, scene);
+      for (int p = 0; p < kFuturePoints; ++p) {
+        largest_from_fp32 = std::max(
+            {largest_from_fp32, std::fabs(response.trajectory().points(p).x() - fp32.points(p).x()),
+             std::fabs(response.trajectory().points(p).y() - fp32.points(p).y())});
+      }
+    }
+  }
+  // Far more than ExpectSameTrajectory's rounding allowance: these answers are not fp32's.
+  EXPECT_GT(largest_from_fp32, 1e-3);
+  for (const auto& [name, precision] : {std::pair{"cnn", "bf16"}, std::pair{"fc", "fp32"}}) {
+    v1::GetModelInfoRequest request;
+    request.set_model(name);
+    v1::GetModelInfoResponse info;
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->GetModelInfo(&ctx, request, &info).ok());
+    EXPECT_EQ(info.info().precision(), precision) << name;
+  }
+  EXPECT_THAT(server.Log(), HasSubstr("precision=bf16"));
 }
 
 TEST_F(E2eTest, BatchPredictAnswersEverySceneAndNamesTheBadOne) {

@@ -10,6 +10,7 @@
 #include "absl/time/time.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "model/kernels/isa.h"
 #include "tests/harness/child_server.h"
 #include "tests/server/server_process.h"
 #include "tests/server/test_models.h"
@@ -34,7 +35,7 @@ class ServerCliTest : public ::testing::Test {
   // in *code (-1 when it did not exit by itself).
   std::string Run(const std::string& flags, int* code) const {
     std::vector<std::string> args = {"--address=127.0.0.1:0", "--metrics_address="};
-    if (flags.find("--model") == std::string::npos) args.push_back("--model=m=" + model_);
+    if (flags.find("--model=") == std::string::npos) args.push_back("--model=m=" + model_);
     for (absl::string_view word : absl::StrSplit(flags, ' ', absl::SkipEmpty())) {
       args.emplace_back(word);
     }
@@ -91,6 +92,13 @@ TEST_F(ServerCliTest, EveryBadFlagIsAUsageErrorNamingIt) {
       {"--model=a=x,a=y", "--model names 'a' twice"},
       {"--model=", "--model names no model"},
       {"--default_model=other", "--default_model 'other' is not one of the --model names (m)"},
+      {"--model_precision=m", "--model_precision entry 'm' is not NAME=PRECISION"},
+      {"--model_precision=m=fp16",
+       "--model_precision entry 'm=fp16': precision 'fp16' is not fp32 or bf16"},
+      {"--model_precision=m=BF16", "precision 'BF16' is not fp32 or bf16"},
+      {"--model_precision=other=bf16",
+       "--model_precision names 'other', which is not one of the --model names"},
+      {"--model_precision=m=bf16,m=fp32", "--model_precision names 'm' twice"},
       {"--log_format=xml", "--log_format is text or json, got 'xml'"},
       {"--inline_when_idle false", "takes no positional arguments, got 'false'"},
       {"--tls_key=" + dir_ + "/k.pem",
@@ -149,6 +157,14 @@ TEST_F(ServerCliTest, AServerThatCannotStartExitsOneSayingWhy) {
   out = Run("--auth_token_file=" + dir_ + "/token", &code);
   EXPECT_EQ(code, 1) << out;
   EXPECT_THAT(out, HasSubstr("--auth_token_file " + dir_ + "/token holds no token"));
+
+  // bf16 where the CPU cannot run it is an error, not fp32 answers under a bf16 configuration.
+  if (!PrecisionSupported(Precision::kBf16)) {
+    out = Run("--model_precision=m=bf16", &code);
+    EXPECT_EQ(code, 1) << out;
+    EXPECT_THAT(out, HasSubstr("--model_precision: model 'm' asks for bf16"));
+    EXPECT_THAT(out, HasSubstr("AVX512_BF16"));
+  }
 }
 
 // Abseil read flagfiles after the command line's checks: a --model given twice there (or there

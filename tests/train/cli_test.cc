@@ -133,6 +133,21 @@ TEST_F(CliTest, TrainEvaluatePlot) {
   EXPECT_THAT(Slurp(dir_ + "/out"),
               HasSubstr(absl::StrCat("| cnn_lstm (", dir_, "/m2.safetensors)")));
 
+  // In bf16 where the CPU has it (a failure naming the feature elsewhere), with each file's
+  // distance from its fp32 answers over every piece.
+  const int bf16 = Run(absl::StrCat("evaluate --dataset=", dir_, "/d.tpds --precision=bf16 ",
+                                    "--weights=", dir_, "/m.safetensors --json=", dir_, "/b.json"));
+  if (PrecisionSupported(Precision::kBf16)) {
+    ASSERT_EQ(bf16, 0) << Slurp(dir_ + "/err");
+    EXPECT_THAT(Slurp(dir_ + "/out"), HasSubstr("the weights files in bf16"));
+    EXPECT_THAT(Slurp(dir_ + "/out"), HasSubstr("bf16 against fp32, the distance"));
+    EXPECT_THAT(Slurp(dir_ + "/b.json"), HasSubstr("\"bf16_against_fp32\""));
+    EXPECT_THAT(Slurp(dir_ + "/b.json"), HasSubstr("\"precision\": \"bf16\""));
+  } else {
+    EXPECT_EQ(bf16, 1);
+    EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("AVX512_BF16"));
+  }
+
   // The figures' directory is created, parents included.
   const std::string figs = dir_ + "/figs/deeper";
   ASSERT_FALSE(std::filesystem::exists(dir_ + "/figs"));
@@ -241,6 +256,9 @@ TEST_F(CliTest, BadFlagsAreNamed) {
            {absl::StrCat("plot --dataset ", dir_, "/d.tpds --vehicle -3"), "--vehicle"},
            {"predict --weights a,b", "--weights"},
            {"predict --bogus 1", "--bogus"},
+           {"predict --precision fp16", "--precision: precision 'fp16' is not fp32 or bf16"},
+           {absl::StrCat("evaluate --dataset ", dir_, "/d.tpds --precision bf"),
+            "--precision: precision 'bf' is not fp32 or bf16"},
        }) {
     EXPECT_EQ(Run(args), 2) << args;
     EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr(named)) << args;
