@@ -72,7 +72,8 @@ std::vector<float> PackLstm(const MatrixT<float>& w, int hidden, int lanes) {
 }
 
 // The bf16 nearest to f (even on a tie), as its bits; a NaN stays a (quiet) NaN. This is what
-// the kernel's VCVTNE2PS2BF16 gives its inputs, so weights and inputs round alike.
+// the kernel's VCVTNE2PS2BF16 gives its inputs (which also flushes denormals to zero), so
+// weights and inputs round alike.
 uint16_t RoundToBf16(float f) {
   const uint32_t bits = std::bit_cast<uint32_t>(f);
   if ((bits & 0x7fffffffu) > 0x7f800000u) return static_cast<uint16_t>((bits >> 16) | 0x40u);

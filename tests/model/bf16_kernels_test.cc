@@ -4,10 +4,13 @@
 //
 // The tolerance comes from bf16's 8-bit significand, not from the results: rounding to the
 // nearest bf16 moves a value by at most u = 2⁻⁸ of itself, so each term of a product of a
-// rounded weight and a rounded input is off by at most 2u (+ u², fp32 summing adds nothing of
-// that size). Every layer's output feeds the next through bounded nonlinearities (σ, tanh) or
-// the answer itself, so the answers may be off by 2u of their own scale, the largest |answer|
-// of the batch, plus the fp32 kernels' own rounding (kFp32TolFeet).
+// rounded weight and a rounded input is off by at most 2u (+ u²; fp32 summing adds nothing of
+// that size). The test allows the answers that relative error, 2u of their own scale (the
+// largest |answer| of the batch), plus the fp32 kernels' own rounding (kFp32TolFeet). This is
+// not a proven bound through 40 recurrent steps (the σ/tanh gates and the forget gate keep
+// errors from growing there, but nothing here proves it): it says the network loses no more
+// than one product's rounding, and a kernel that rounded wrongly (a lost pair, a wrong lane)
+// misses it by far.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
