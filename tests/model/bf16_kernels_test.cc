@@ -8,9 +8,8 @@
 // that size). The test allows the answers that relative error, 2u of their own scale (the
 // largest |answer| of the batch), plus the fp32 kernels' own rounding (kFp32TolFeet). This is
 // not a proven bound through 40 recurrent steps (the σ/tanh gates and the forget gate keep
-// errors from growing there, but nothing here proves it): it says the network loses no more
-// than one product's rounding, and a kernel that rounded wrongly (a lost pair, a wrong lane)
-// misses it by far.
+// errors from growing there, but nothing here proves it): it says the network as a whole
+// loses no more than one product's rounding.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
