@@ -17,6 +17,7 @@
 #include "model/core/model_params.h"
 #include "model/core/predictor.h"
 #include "model/core/trained_range.h"
+#include "model/kernels/isa.h"
 
 namespace trajpred {
 
@@ -28,6 +29,8 @@ struct LoadedModel {
   // The metadata's kTrainedRangeKey (model/core/trained_range.h); nullopt for weights that do
   // not record it, whose scenes are never flagged.
   std::optional<TrainedRange> trained_range;
+  std::string version;                     // SHA-256 of the file's bytes, hex
+  Precision precision = Precision::kFp32;  // of the predictor's forward pass
 };
 
 // Metadata beyond this many bytes (keys and values) is refused, so that a served model's info
@@ -60,12 +63,16 @@ inline SlotUse SlotUseOf(const LoadedModel& model) {
   return SlotUseOf(model.architecture, model.metadata);
 }
 
-// Parses and checks a model file's bytes. Errors: InvalidArgument naming the problem. The
-// metadata must hold `architecture`, `units` if present must be "ft", `empty_slots` if
-// present must be "trained", and `trained_range` if present must parse (TrainedRangeOf).
-absl::StatusOr<LoadedModel> LoadModelFromBytes(absl::string_view bytes);
+// Parses and checks a model file's bytes, and builds its predictor in `precision`
+// (model/kernels/isa.h; the canary check below runs in it too). Errors: InvalidArgument naming
+// the problem; FailedPrecondition if this CPU cannot run `precision` (MakePredictorIn). The
+// metadata must hold `architecture`, `units` if present must be "ft", `empty_slots` if present
+// must be "trained", and `trained_range` if present must parse (TrainedRangeOf).
+absl::StatusOr<LoadedModel> LoadModelFromBytes(absl::string_view bytes,
+                                               Precision precision = Precision::kFp32);
 // The same, taking the bytes: they are freed once parsed, so a large file is not held twice.
-absl::StatusOr<LoadedModel> LoadModelFromBytes(std::string&& bytes);
+absl::StatusOr<LoadedModel> LoadModelFromBytes(std::string&& bytes,
+                                               Precision precision = Precision::kFp32);
 
 // The largest file LoadModelFile reads: the server's default --max_weights_bytes (the largest
 // shipped model is 397 KB).
@@ -73,7 +80,8 @@ inline constexpr int64_t kMaxModelFileBytes = int64_t{256} << 20;
 
 // ReadFileBytes (at most kMaxModelFileBytes) + LoadModelFromBytes; errors are prefixed with the
 // path.
-absl::StatusOr<LoadedModel> LoadModelFile(const std::string& path);
+absl::StatusOr<LoadedModel> LoadModelFile(const std::string& path,
+                                          Precision precision = Precision::kFp32);
 
 // Serialises parameters with architecture and units added to `metadata`.
 std::string SerializeModel(const ModelParams<float>& params,

@@ -60,7 +60,8 @@ class GatePredictor : public Predictor {
 
 std::shared_ptr<const ServedModel> Serve(std::shared_ptr<const Predictor> p, const char* name) {
   return std::make_shared<ServedModel>(ServedModel{
-      name, "", absl::Now(), LoadedModel{p->architecture(), std::move(p), {}, name, std::nullopt}});
+      name, "", absl::Now(),
+      LoadedModel{p->architecture(), std::move(p), {}, name, Precision::kFp32, std::nullopt}});
 }
 
 struct Slot {

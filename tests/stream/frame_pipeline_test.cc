@@ -125,6 +125,7 @@ class FramePipelineTest : public ::testing::Test {
                                         MakeConstantVelocityPredictor(),
                                         {},
                                         "builtin",
+                                        Precision::kFp32,
                                         std::nullopt});
   }
 
