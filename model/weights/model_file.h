@@ -25,12 +25,11 @@ struct LoadedModel {
   Architecture architecture;
   std::shared_ptr<const Predictor> predictor;
   std::map<std::string, std::string> metadata;
-  std::string version;  // SHA-256 of the file's bytes, hex
+  std::string version;                     // SHA-256 of the file's bytes, hex
+  Precision precision = Precision::kFp32;  // of the predictor's forward pass
   // The metadata's kTrainedRangeKey (model/core/trained_range.h); nullopt for weights that do
   // not record it, whose scenes are never flagged.
   std::optional<TrainedRange> trained_range;
-  std::string version;                     // SHA-256 of the file's bytes, hex
-  Precision precision = Precision::kFp32;  // of the predictor's forward pass
 };
 
 // Metadata beyond this many bytes (keys and values) is refused, so that a served model's info
