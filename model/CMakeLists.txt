@@ -27,6 +27,6 @@ set_source_files_properties(kernels/forward_avx512.cc PROPERTIES COMPILE_OPTIONS
   "-mavx512f;-mavx2;-mfma")
 
 # Further parts of the core (recorded tracks, scenes, datasets, training) live in their own folders.
-foreach(dir dataset scene tracks training)
+foreach(dir dataset scene tracks traffic training)
   add_subdirectory(${dir})
 endforeach()

@@ -18,7 +18,7 @@ function(trajpred_test name)
   gtest_discover_tests(${name} PROPERTIES LABELS "${label}" DISCOVERY_TIMEOUT 60)
 endfunction()
 
-foreach(dir harness util model reference tracks scene dataset training train codec server client
+foreach(dir harness util model reference tracks scene traffic dataset training train codec server client
     stream docs python_client deploy sumo soak image bench)
   add_subdirectory(${dir})
 endforeach()

@@ -21,6 +21,7 @@ Command TrainCommand();
 Command EvaluateCommand();
 Command CrossvalCommand();
 Command PlotCommand();
+Command TrafficStatsCommand();
 
 inline int CommandUsageError(absl::string_view command, absl::string_view message) {
   return UsageError(absl::StrCat("trajpred ", command), message);

@@ -19,18 +19,7 @@
 #include "train/shared_flags.h"
 #include "util/file_io.h"
 
-ABSL_FLAG(std::vector<std::string>, ngsim, {},
-          "NGSIM input files as a comma list (a.txt,b.csv): the original .txt, the .csv, the "
-          "combined .csv of every location; any of them gzipped");
-ABSL_FLAG(std::vector<std::string>, sumo_fcd, {},
-          "SUMO FCD files (sumo --fcd-output, .xml or .xml.gz) as a comma list, read into the same "
-          "tracks as NGSIM (docs/DATASET.md); with --ngsim or alone");
-ABSL_FLAG(double, sumo_median_y, 0,
-          "SUMO FCD: the y (m) of the corridor's median-side lane border; lanes lie below it");
-ABSL_FLAG(double, sumo_lane_width, 3.2, "SUMO FCD: the lane width (m) lanes are numbered by");
 ABSL_FLAG(std::string, report, "", "JSON report to write (counts, funnel, sources)");
-ABSL_FLAG(std::string, lanes, "1-4",
-          "lane set for egos, e.g. 1-4 (the paper's text) or 1-5 (the main lanes), or 1,2,5");
 ABSL_FLAG(std::string, frames, "",
           "bounds A-B on the current frame of a piece (either side may be empty: -540)");
 ABSL_FLAG(std::string, egos, "lane-change",
@@ -44,7 +33,6 @@ ABSL_FLAG(std::string, neighbours, "geometric",
 ABSL_FLAG(int32_t, min_neighbours, 8,
           "keep pieces with at least K of the 8 neighbour slots present (0 to 8); the others are "
           "empty slots in the piece's slot mask. 8, the paper's, needs all eight");
-ABSL_FLAG(std::string, location, "us-101", "for combined CSVs: the Location to keep");
 ABSL_FLAG(bool, strict, false,
           "stop at the first problem in the input instead of dropping the track");
 

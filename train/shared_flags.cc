@@ -21,6 +21,19 @@ ABSL_FLAG(uint64_t, seed, 1,
 ABSL_FLAG(std::vector<std::string>, datasets, {},
           "dataset files as a comma list (a.tpds,b.tpds): the inputs (merge), the files to "
           "describe (dataset-stats)");
+ABSL_FLAG(std::vector<std::string>, ngsim, {},
+          "NGSIM input files as a comma list (a.txt,b.csv): the original .txt, the .csv, the "
+          "combined .csv of every location; any of them gzipped");
+ABSL_FLAG(std::vector<std::string>, sumo_fcd, {},
+          "SUMO FCD files (sumo --fcd-output, .xml or .xml.gz) as a comma list, read into the same "
+          "tracks as NGSIM (docs/DATASET.md); with --ngsim or alone");
+ABSL_FLAG(double, sumo_median_y, 0,
+          "SUMO FCD: the y (m) of the corridor's median-side lane border; lanes lie below it");
+ABSL_FLAG(double, sumo_lane_width, 3.2, "SUMO FCD: the lane width (m) lanes are numbered by");
+ABSL_FLAG(std::string, lanes, "1-4",
+          "lane set for egos (dataset) or for the rows sampled (traffic-stats), e.g. 1-4 (the "
+          "paper's text) or 1-5 (the main lanes), or 1,2,5");
+ABSL_FLAG(std::string, location, "us-101", "for combined CSVs: the Location to keep");
 ABSL_FLAG(std::string, json, "", "write the JSON here instead of after the Markdown on stdout");
 
 namespace trajpred {

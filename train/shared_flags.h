@@ -17,6 +17,12 @@ ABSL_DECLARE_FLAG(std::string, out);                    // dataset, merge, train
 ABSL_DECLARE_FLAG(uint64_t, seed);                      // dataset, train
 ABSL_DECLARE_FLAG(std::vector<std::string>, datasets);  // merge, dataset-stats
 ABSL_DECLARE_FLAG(std::string, json);                   // evaluate, dataset-stats
+ABSL_DECLARE_FLAG(std::vector<std::string>, ngsim);     // dataset, traffic-stats
+ABSL_DECLARE_FLAG(std::vector<std::string>, sumo_fcd);  // dataset, traffic-stats
+ABSL_DECLARE_FLAG(double, sumo_median_y);               // dataset, traffic-stats
+ABSL_DECLARE_FLAG(double, sumo_lane_width);             // dataset, traffic-stats
+ABSL_DECLARE_FLAG(std::string, lanes);                  // dataset, traffic-stats
+ABSL_DECLARE_FLAG(std::string, location);               // dataset, traffic-stats
 
 namespace trajpred {
 
