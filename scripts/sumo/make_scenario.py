@@ -33,6 +33,7 @@ import gzip
 import json
 import math
 import os
+import random
 import shutil
 import subprocess
 import tempfile
@@ -53,10 +54,18 @@ PRESETS = {
     "small": {"length_m": 1500.0, "duration_s": 120.0},
     "large": {"length_m": 5000.0, "duration_s": 600.0},
     "xlarge": {"length_m": 8000.0, "duration_s": 1800.0},
+    # Calibrated against the shared NGSIM chunk (docs/SUMO.md, "Calibrating against the chunk"):
+    # demand above what the slower road after the off-ramp carries makes the queue, drivers
+    # differ, the sublane model lets them wander within their lane.
+    "us101": {"length_m": 2000.0, "duration_s": 240.0, "demand": "2200-2200",
+              "ramp_demand": "800-800", "downstream_speed_ms": 14.0, "driver_types": 24,
+              "lateral_resolution_m": 0.8, "lc_sigma": 0.8},
 }
 DEFAULTS = {"length_m": 3000.0, "duration_s": 300.0, "demand": "1500-2200",
             "ramp_demand": "600-1500", "exit_fraction": 0.1, "truck_fraction": 0.08,
-            "interval_s": 30.0, "lanechange_duration_s": 3.0}
+            "interval_s": 30.0, "lanechange_duration_s": 3.0, "drop_lanes": 0,
+            "driver_types": 0, "lateral_resolution_m": 0.0, "lc_sigma": 0.0,
+            "downstream_speed_ms": MAINLINE_SPEED_MS}
 
 
 def parse_range(text, what):
@@ -97,7 +106,7 @@ def write_xml(path, root):
     ET.ElementTree(root).write(path, encoding="UTF-8", xml_declaration=True)
 
 
-def write_network_sources(out, layout):
+def write_network_sources(out, layout, drop_lanes, downstream_speed_ms):
     aux_y = -MAINLINE_LANES * LANE_WIDTH_M  # the auxiliary lane's left border
     nodes = ET.Element("nodes")
     for node_id, x in (("start", 0.0), ("merge", layout.merge), ("aux_end", layout.aux_end),
@@ -125,7 +134,7 @@ def write_network_sources(out, layout):
     edge("main_aux", "merge", "aux_end", MAINLINE_LANES + 1, MAINLINE_SPEED_MS)
     edge("main_mid", "aux_end", "decel_start", MAINLINE_LANES, MAINLINE_SPEED_MS)
     edge("main_decel", "decel_start", "diverge", MAINLINE_LANES + 1, MAINLINE_SPEED_MS)
-    edge("main_out", "diverge", "end", MAINLINE_LANES, MAINLINE_SPEED_MS)
+    edge("main_out", "diverge", "end", MAINLINE_LANES - drop_lanes, downstream_speed_ms)
     # The ramps' shapes end on the auxiliary lane's left border rather than at the merge and
     # diverge nodes (y = 0), so that they join the corridor on its right, beside lane 6.
     edge("on_ramp", "on_start", "merge", 1, RAMP_SPEED_MS,
@@ -144,11 +153,14 @@ def write_network_sources(out, layout):
                           toLane=str(dst_lane))
         c.set("from", src)
 
+    # With drop_lanes, the rightmost mainline lanes end at the diverge: their through vehicles
+    # must merge left before it, the bottleneck that makes the queue.
     for i in range(MAINLINE_LANES):
         connect("main_in", "main_aux", i, i + 1)
         connect("main_aux", "main_mid", i + 1, i)
         connect("main_mid", "main_decel", i, i + 1)
-        connect("main_decel", "main_out", i + 1, i)
+        if i >= drop_lanes:
+            connect("main_decel", "main_out", i + 1, i - drop_lanes)
     connect("on_ramp", "main_aux", 0, 0)
     connect("main_decel", "off_ramp", 0, 0)
     write_xml(os.path.join(out, "corridor.con.xml"), cons)
@@ -237,17 +249,51 @@ def check_contract(out, layout):
                          + "\n  ".join(problems[:10]))
 
 
+CAR = {"vClass": "passenger", "length": "4.8", "accel": "2.6", "decel": "4.5", "sigma": "0.5",
+       "maxSpeed": "38", "lcStrategic": "1.0"}
+TRUCK = {"vClass": "truck", "length": "12.0", "accel": "1.2", "decel": "4.0", "sigma": "0.5",
+         "maxSpeed": "27", "lcStrategic": "1.0"}
+
+
+def write_vtypes(root, args):
+    """The vehicle types, in one vTypeDistribution "mix" that SUMO draws each vehicle's type
+    from. Without --driver_types, one car and one truck type. With N, N driver types (one in
+    eight a truck), each with its own desired-speed factor, imperfection (sigma), reaction time
+    (tau) and lane-change eagerness, drawn here from --seed; SUMO's speedDev spreads the speed
+    factor further per vehicle."""
+    types = []
+    if args.driver_types == 0:
+        types = [("car", CAR, 1 - args.truck_fraction), ("truck", TRUCK, args.truck_fraction)]
+    else:
+        rng = random.Random(args.seed)
+        trucks = max(1, args.driver_types // 8)
+        cars = args.driver_types - trucks
+        for k in range(args.driver_types):
+            base, p = (CAR, (1 - args.truck_fraction) / cars) if k < cars \
+                else (TRUCK, args.truck_fraction / trucks)
+            attrs = dict(base)
+            attrs.update({"speedFactor": f"{rng.uniform(0.9, 1.1):.3f}", "speedDev": "0.1",
+                          "sigma": f"{rng.uniform(0.2, 0.8):.3f}",
+                          "tau": f"{rng.uniform(0.7, 1.5):.3f}",
+                          "lcAssertive": f"{rng.uniform(0.8, 2.0):.3f}",
+                          "lcSpeedGain": f"{rng.uniform(0.5, 2.0):.3f}",
+                          "lcCooperative": f"{rng.uniform(0.6, 1.0):.3f}"})
+            types.append((f"{'car' if k < cars else 'truck'}{k}", attrs, p))
+    for type_id, attrs, _ in types:
+        if args.lateral_resolution_m > 0:
+            # The sublane model: lcSigma is the driver's lateral imperfection within the lane.
+            attrs = dict(attrs, lcSigma=f"{args.lc_sigma:g}", maxSpeedLat="1.0")
+        ET.SubElement(root, "vType", id=type_id, **attrs)
+    mix = ET.SubElement(root, "vTypeDistribution", id="mix")
+    mix.set("vTypes", " ".join(t for t, _, _ in types))
+    mix.set("probabilities", " ".join(f"{p:.4f}" for _, _, p in types))
+
+
 def write_demand(out, args):
     lo, hi = parse_range(args.demand, "demand")
     ramp_lo, ramp_hi = parse_range(args.ramp_demand, "ramp_demand")
     root = ET.Element("routes")
-    ET.SubElement(root, "vType", id="car", vClass="passenger", length="4.8", accel="2.6",
-                  decel="4.5", sigma="0.5", maxSpeed="38", lcStrategic="1.0")
-    ET.SubElement(root, "vType", id="truck", vClass="truck", length="12.0", accel="1.2",
-                  decel="4.0", sigma="0.5", maxSpeed="27", lcStrategic="1.0")
-    mix = ET.SubElement(root, "vTypeDistribution", id="mix")
-    mix.set("vTypes", "car truck")
-    mix.set("probabilities", f"{1 - args.truck_fraction:.4f} {args.truck_fraction:.4f}")
+    write_vtypes(root, args)
     main = "main_in main_aux main_mid main_decel"
     routes = {"through": f"{main} main_out", "exit": f"{main} off_ramp",
               "ramp_through": "on_ramp main_aux main_mid main_decel main_out",
@@ -296,7 +342,11 @@ def write_config(out, args):
     ET.SubElement(t, "end", value=f"{args.duration_s:g}")
     ET.SubElement(t, "step-length", value="0.1")
     proc = ET.SubElement(root, "processing")
-    ET.SubElement(proc, "lanechange.duration", value=f"{args.lanechange_duration_s:g}")
+    if args.lateral_resolution_m > 0:
+        # Lane changes are then lateral motion at up to maxSpeedLat, not a fixed duration.
+        ET.SubElement(proc, "lateral-resolution", value=f"{args.lateral_resolution_m:g}")
+    else:
+        ET.SubElement(proc, "lanechange.duration", value=f"{args.lanechange_duration_s:g}")
     # A vehicle stuck at the end of the auxiliary lane waits for a gap instead of jumping
     # ahead (a teleport would be a jump in its track).
     ET.SubElement(proc, "time-to-teleport", value="-1")
@@ -341,7 +391,8 @@ def main():
     p.add_argument("--out", required=True, help="directory to write the scenario into")
     p.add_argument("--seed", type=int, default=1, help="SUMO's --seed (default 1)")
     p.add_argument("--preset", choices=sorted(PRESETS),
-                   help="small: 1.5 km, 120 s; large: 5 km, 600 s; xlarge: 8 km, 1800 s "
+                   help="small: 1.5 km, 120 s; large: 5 km, 600 s; xlarge: 8 km, 1800 s; "
+                        "us101: 2 km, 240 s, calibrated against the NGSIM chunk "
                         "(flags given override it)")
     p.add_argument("--length_m", type=float, help=f"corridor length (default "
                                                   f"{DEFAULTS['length_m']:g})")
@@ -360,6 +411,20 @@ def main():
     p.add_argument("--lanechange_duration_s", type=float,
                    help=f"SUMO's --lanechange.duration (default "
                         f"{DEFAULTS['lanechange_duration_s']:g})")
+    p.add_argument("--drop_lanes", type=int,
+                   help="mainline lanes (from the right) that end at the off-ramp's diverge: "
+                        "a lane-drop bottleneck (default 0)")
+    p.add_argument("--downstream_speed_ms", type=float,
+                   help="speed limit after the off-ramp's diverge: below the mainline's "
+                        f"{MAINLINE_SPEED_MS:g} m/s, a bottleneck whose queue runs at about "
+                        "that speed (default the mainline's)")
+    p.add_argument("--driver_types", type=int,
+                   help="number of driver types drawn from --seed (speed factor, sigma, tau, "
+                        "lane-change eagerness); 0 = one car and one truck type (default 0)")
+    p.add_argument("--lateral_resolution_m", type=float,
+                   help="SUMO's sublane model at this resolution (0 = off, the default)")
+    p.add_argument("--lc_sigma", type=float,
+                   help="with the sublane model: lateral imperfection within the lane (default 0)")
     p.add_argument("--fcd", nargs="?", const="xml", choices=("xml", "gz"),
                    help="also run SUMO and write OUT/fcd.xml (or fcd.xml.gz with --fcd gz)")
     args = p.parse_args()
@@ -369,16 +434,19 @@ def main():
             setattr(args, key, preset.get(key, value))
     if not (0 < args.duration_s <= 86400 and 0 <= args.exit_fraction <= 1
             and 0 <= args.truck_fraction <= 1 and args.interval_s > 0
-            and args.lanechange_duration_s > 0):
+            and args.lanechange_duration_s > 0 and 0 <= args.drop_lanes < MAINLINE_LANES
+            and 0 <= args.driver_types <= 1000 and 0 <= args.lateral_resolution_m < LANE_WIDTH_M
+            and args.lc_sigma >= 0 and 1 <= args.downstream_speed_ms <= MAINLINE_SPEED_MS):
         raise SystemExit("make_scenario.py: --duration_s, --exit_fraction, --truck_fraction, "
-                         "--interval_s or --lanechange_duration_s is out of range")
+                         "--interval_s, --lanechange_duration_s, --drop_lanes, --driver_types, "
+                         "--lateral_resolution_m or --lc_sigma is out of range")
     layout = Layout(args.length_m)
     # netconvert and sumo run inside the scenario directory, so every path given to them must
     # hold from there: a relative --out would not.
     args.out = os.path.abspath(args.out)
     os.makedirs(args.out, exist_ok=True)
     started = time.monotonic()
-    write_network_sources(args.out, layout)
+    write_network_sources(args.out, layout, args.drop_lanes, args.downstream_speed_ms)
     build_net(args.out)
     check_contract(args.out, layout)
     expected = write_demand(args.out, args)
@@ -388,7 +456,10 @@ def main():
                    "mainline_lanes": MAINLINE_LANES, "demand_veh_h_lane": args.demand,
                    "ramp_demand_veh_h": args.ramp_demand, "exit_fraction": args.exit_fraction,
                    "truck_fraction": args.truck_fraction,
-                   "lanechange_duration_s": args.lanechange_duration_s, **layout.as_dict()}
+                   "lanechange_duration_s": args.lanechange_duration_s,
+                   "drop_lanes": args.drop_lanes, "downstream_speed_ms": args.downstream_speed_ms, "driver_types": args.driver_types,
+                   "lateral_resolution_m": args.lateral_resolution_m, "lc_sigma": args.lc_sigma,
+                   **layout.as_dict()}
     with open(os.path.join(args.out, "scenario.json"), "w") as f:
         json.dump(description, f, indent=2)
         f.write("\n")

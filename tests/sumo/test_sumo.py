@@ -77,6 +77,39 @@ def test_the_same_seed_gives_the_same_files(tmp_path):
     assert b"generated on" not in (a / "fcd.xml").read_bytes()[:4096]
 
 
+def test_the_us101_preset_is_deterministic_per_seed(tmp_path):
+    """Its driver types are drawn by the script from --seed, SUMO's draws by SUMO from it."""
+    def us101(name, seed):
+        out = tmp_path / name
+        subprocess.run([sys.executable, os.path.join(SCRIPTS, "make_scenario.py"), "--out",
+                        str(out), "--seed", str(seed), "--preset", "us101", "--duration_s", "20",
+                        "--fcd"], check=True, capture_output=True, text=True, timeout=120)
+        return out
+    a, b, c = us101("a", 3), us101("b", 3), us101("c", 4)
+    for name in ("corridor.net.xml", "corridor.rou.xml", "scenario.sumocfg", "fcd.xml"):
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+    assert (a / "corridor.rou.xml").read_bytes() != (c / "corridor.rou.xml").read_bytes()
+    assert (a / "fcd.xml").read_bytes() != (c / "fcd.xml").read_bytes()
+    routes = ElementTree.parse(a / "corridor.rou.xml").getroot()
+    taus = {t.get("tau") for t in routes.iter("vType")}
+    assert len(taus) == 24, "each driver type its own reaction time"
+    # The bottleneck: the road after the off-ramp is slower; the sublane model is on.
+    net = ElementTree.parse(a / "corridor.net.xml").getroot()
+    speed = {e.get("id"): float(e.find("lane").get("speed")) for e in net.iter("edge")
+             if e.get("function") != "internal"}
+    assert speed["main_out"] < speed["main_mid"]
+    config = (a / "scenario.sumocfg").read_text()
+    assert "lateral-resolution" in config and "lanechange.duration" not in config
+
+
+def test_a_lane_drop_keeps_the_coordinate_contract(tmp_path):
+    # make_scenario.py checks the contract on the net it writes; the dropped lane is the right one.
+    out = make_scenario(tmp_path / "d", 1, "--drop_lanes", "1")
+    net = ElementTree.parse(out / "corridor.net.xml").getroot()
+    lanes = {e.get("id"): len(e.findall("lane")) for e in net.iter("edge")}
+    assert lanes["main_out"] == 4 and lanes["main_mid"] == 5
+
+
 def test_a_relative_out_directory_works(tmp_path):
     # netconvert and sumo run inside the scenario directory: a relative --out once broke them.
     subprocess.run([sys.executable, os.path.join(SCRIPTS, "make_scenario.py"), "--out", "rel",
