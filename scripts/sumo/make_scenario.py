@@ -457,7 +457,8 @@ def main():
                    "ramp_demand_veh_h": args.ramp_demand, "exit_fraction": args.exit_fraction,
                    "truck_fraction": args.truck_fraction,
                    "lanechange_duration_s": args.lanechange_duration_s,
-                   "drop_lanes": args.drop_lanes, "downstream_speed_ms": args.downstream_speed_ms, "driver_types": args.driver_types,
+                   "drop_lanes": args.drop_lanes, "downstream_speed_ms": args.downstream_speed_ms,
+                   "driver_types": args.driver_types,
                    "lateral_resolution_m": args.lateral_resolution_m, "lc_sigma": args.lc_sigma,
                    **layout.as_dict()}
     with open(os.path.join(args.out, "scenario.json"), "w") as f:

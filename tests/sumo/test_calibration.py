@@ -25,7 +25,8 @@ if not os.path.exists(CHUNK):
 def test_the_us101_preset_is_congested_like_the_chunk(tmp_path):
     out = tmp_path / "us101"
     subprocess.run([sys.executable, os.path.join(SCRIPTS, "make_scenario.py"), "--out",
-                    str(out), "--seed", "1", "--preset", "us101", "--fcd"], check=True, capture_output=True, text=True, timeout=900)
+                    str(out), "--seed", "1", "--preset", "us101", "--fcd"],
+                   check=True, capture_output=True, text=True, timeout=900)
     stats = tmp_path / "stats.json"
     subprocess.run([os.environ["TRAJPRED_CLI"], "traffic-stats", f"--ngsim={CHUNK}",
                     f"--sumo_fcd={out / 'fcd.xml'}", "--lanes=1-5", "--real_frames=-540",
