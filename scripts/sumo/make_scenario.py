@@ -24,8 +24,9 @@ checked on every net this script writes):
   the off-ramp); the ramps join and leave beyond it, at more negative y.
 - FCD positions are SUMO's vehicle position: the middle of the front bumper.
 
-Randomness: none in this script; SUMO's draws (arrivals, vehicle types, speed factors, driver
-imperfection) come from --seed alone, so the same flags give byte-identical files. SUMO's own
+Randomness: from --seed alone. SUMO's draws (arrivals, vehicle types, speed factors, driver
+imperfection) use it, and so do the --driver_types this script draws (random.Random(seed)), so
+the same flags give byte-identical files. SUMO's own
 "generated on" header comment (a date and the command line) is left out of the files written.
 """
 import argparse
