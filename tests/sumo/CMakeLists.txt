@@ -11,7 +11,7 @@ if(Python3_EXECUTABLE)
     TIMEOUT 300
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;TRAJPRED_SERVER=$<TARGET_FILE:trajpred-server>;TRAJPRED_CLIENT=$<TARGET_FILE:trajpred-client>;TRAJPRED_CLI=$<TARGET_FILE:trajpred>;TRAJPRED_SOURCE_DIR=${PROJECT_SOURCE_DIR};TRAJPRED_SHARED_DATA_DIR=${TRAJPRED_SHARED_DATA_DIR}")
   # The calibrated preset against the real chunk: minutes of SUMO, so label "slow", which the
-  # release and native test presets leave out (`ctest --preset release -L slow` runs it).
+  # release and native test presets leave out (`ctest -L slow` in build/release runs it).
   add_test(NAME sumo_calibration_slow
     COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
       ${CMAKE_CURRENT_SOURCE_DIR}/test_calibration.py)
