@@ -37,7 +37,9 @@ SlotUse SlotUseOf(Architecture architecture, const std::map<std::string, std::st
 
 namespace {
 
-absl::StatusOr<LoadedModel> LoadParsed(SafetensorsContents contents, std::string version) {
+// `params`, when not null, receives a copy of the parameters.
+absl::StatusOr<LoadedModel> LoadParsed(SafetensorsContents contents, std::string version,
+                                       ModelParams<float>* params_out = nullptr) {
   size_t metadata_bytes = 0;
   for (const auto& [key, value] : contents.metadata) metadata_bytes += key.size() + value.size();
   if (metadata_bytes > kMaxModelMetadataBytes) {
@@ -70,6 +72,7 @@ absl::StatusOr<LoadedModel> LoadParsed(SafetensorsContents contents, std::string
     return absl::InvalidArgumentError(absl::StrCat("model file: ", params.status().message()));
   }
   contents.tensors.clear();  // the parameters hold their own copy
+  if (params_out != nullptr) *params_out = *params;
   std::shared_ptr<const Predictor> predictor = MakePredictor(*std::move(params));
 
   // Finite weights can still overflow; a model must answer a normal scene with finite numbers.
@@ -109,6 +112,22 @@ absl::StatusOr<LoadedModel> LoadModelFile(const std::string& path) {
     return absl::Status(model.status().code(), absl::StrCat(path, ": ", model.status().message()));
   }
   return model;
+}
+
+absl::StatusOr<ModelParamsFile> LoadModelParamsFile(const std::string& path) {
+  absl::StatusOr<std::string> bytes = ReadFileBytes(path, kMaxModelFileBytes);
+  if (!bytes.ok()) return bytes.status();
+  ModelParamsFile out;
+  absl::StatusOr<SafetensorsContents> contents = ParseSafetensors(*bytes);
+  absl::StatusOr<LoadedModel> model =
+      contents.ok() ? LoadParsed(*std::move(contents), Sha256Hex(*bytes), &out.params)
+                    : absl::StatusOr<LoadedModel>(contents.status());
+  if (!model.ok()) {
+    return absl::Status(model.status().code(), absl::StrCat(path, ": ", model.status().message()));
+  }
+  out.metadata = std::move(model->metadata);
+  out.version = std::move(model->version);
+  return out;
 }
 
 std::string SerializeModel(const ModelParams<float>& params,

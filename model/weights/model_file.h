@@ -70,6 +70,15 @@ inline constexpr int64_t kMaxModelFileBytes = int64_t{256} << 20;
 // path.
 absl::StatusOr<LoadedModel> LoadModelFile(const std::string& path);
 
+// A model file's parameters themselves, for training to start from them, checked as
+// LoadModelFile checks them.
+struct ModelParamsFile {
+  ModelParams<float> params;
+  std::map<std::string, std::string> metadata;
+  std::string version;  // SHA-256 of the file's bytes, hex
+};
+absl::StatusOr<ModelParamsFile> LoadModelParamsFile(const std::string& path);
+
 // Serialises parameters with architecture and units added to `metadata`.
 std::string SerializeModel(const ModelParams<float>& params,
                            std::map<std::string, std::string> metadata);
