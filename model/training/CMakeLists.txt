@@ -4,6 +4,7 @@ add_library(trajpred_training
   augmentation.cc
   checkpoint.cc
   evaluation.cc
+  layer_groups.cc
   model_gradients.cc
   synthetic_dataset.cc
   trainer.cc

@@ -6,6 +6,7 @@
 #define TRAJPRED_MODEL_TRAINING_ADAM_H_
 
 #include <cstdint>
+#include <vector>
 
 #include "model/core/model_params.h"
 
@@ -21,8 +22,12 @@ struct AdamOptions {
 
 class Adam {
  public:
-  // Moments start at zero, shaped like `params`.
-  Adam(const ModelParams<float>& params, AdamOptions options);
+  // Moments start at zero, shaped like `params`. `tensor_lr_scale` is empty (every tensor at
+  // lr) or holds one factor per tensor in ParamTensorsOf's order, multiplying lr (and so the
+  // decay, as a PyTorch parameter group with that lr would); a tensor of factor 0 is frozen:
+  // neither it nor its moments change.
+  Adam(const ModelParams<float>& params, AdamOptions options,
+       std::vector<double> tensor_lr_scale = {});
 
   // One update of `params` with `grads` (same architecture and shapes).
   void Step(ModelParams<float>& params, const ModelParams<float>& grads);
@@ -35,6 +40,7 @@ class Adam {
 
  private:
   AdamOptions options_;
+  std::vector<double> tensor_lr_scale_;
   int64_t steps_ = 0;
   ModelParams<float> m_;
   ModelParams<float> v_;

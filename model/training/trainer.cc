@@ -12,10 +12,12 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "model/core/predictor.h"
 #include "model/training/adam.h"
 #include "model/training/augmentation.h"
 #include "model/training/evaluation.h"
+#include "model/training/layer_groups.h"
 #include "model/training/model_gradients.h"
 #include "model/training/param_tensors.h"
 #include "model/training/vehicle_folds.h"
@@ -52,6 +54,19 @@ std::map<std::string, std::string> RunKeys(const Dataset& data, absl::Span<const
   if (o.mirror) keys.emplace("mirror", "true");
   if (o.neighbour_noise_ft != 0) {
     keys["neighbour_noise_ft"] = absl::StrFormat("%.17g", o.neighbour_noise_ft);
+  }
+  if (!o.init_sha256.empty()) keys["init_sha256"] = o.init_sha256;
+  if (!o.lr_scale.empty()) {
+    keys["lr_scale"] = absl::StrJoin(o.lr_scale, ",", [](std::string* out, const auto& g) {
+      absl::StrAppendFormat(out, "%s=%.17g", g.first, g.second);
+    });
+  }
+  if (!o.mix_weights.empty()) {
+    keys["mix_weights"] = absl::StrJoin(o.mix_weights, ",", [](std::string* out, double w) {
+      absl::StrAppendFormat(out, "%.17g", w);
+    });
+    keys["mix_input_sha256"] = Sha256Hex(absl::string_view(
+        reinterpret_cast<const char*>(o.mix_input.data()), o.mix_input.size() * sizeof(uint32_t)));
   }
   if (HasEmptySlot(masks)) {
     keys["slot_masks_sha256"] = Sha256Hex(absl::string_view(
@@ -92,7 +107,31 @@ absl::Status CheckOptions(const TrainOptions& o) {
     return absl::InvalidArgumentError(
         absl::StrCat("neighbour noise must be ≥ 0 feet, got ", o.neighbour_noise_ft));
   }
+  if (o.init && o.init->arch != o.arch) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("the initial weights are ", ArchitectureName(o.init->arch),
+                     ", the architecture trained is ", ArchitectureName(o.arch)));
+  }
+  if (!o.mix_weights.empty()) {
+    double sum = 0;
+    for (double w : o.mix_weights) {
+      if (!(w >= 0) || !std::isfinite(w)) {
+        return absl::InvalidArgumentError(absl::StrCat("mix weights must be ≥ 0, got ", w));
+      }
+      sum += w;
+    }
+    if (!(sum > 0)) return absl::InvalidArgumentError("mix weights must not all be 0");
+  }
   return absl::OkStatus();
+}
+
+// Fisher–Yates with a plain modulo: the same permutation with every standard library.
+std::vector<size_t> Permutation(size_t count, std::seed_seq& seq) {
+  std::mt19937_64 rng(seq);
+  std::vector<size_t> order(count);
+  std::iota(order.begin(), order.end(), size_t{0});
+  for (size_t i = count; i > 1; --i) std::swap(order[i - 1], order[rng() % i]);
+  return order;
 }
 
 absl::Status CheckData(const Dataset& data, absl::Span<const SlotMask> masks) {
@@ -140,11 +179,51 @@ std::string DatasetChecksum(const Dataset& data) {
 std::vector<size_t> EpochOrder(size_t count, uint64_t seed, int epoch) {
   std::seed_seq seq{static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32),
                     static_cast<uint32_t>(epoch)};
-  std::mt19937_64 rng(seq);
-  std::vector<size_t> order(count);
-  std::iota(order.begin(), order.end(), size_t{0});
-  // Fisher–Yates with a plain modulo: the same permutation with every standard library.
-  for (size_t i = count; i > 1; --i) std::swap(order[i - 1], order[rng() % i]);
+  return Permutation(count, seq);
+}
+
+std::vector<size_t> MixedEpochOrder(const std::vector<uint32_t>& input_of,
+                                    const std::vector<double>& weights, uint64_t seed, int epoch) {
+  const size_t count = input_of.size();
+  std::vector<std::vector<size_t>> members(weights.size());
+  for (size_t i = 0; i < count; ++i) members[input_of[i]].push_back(i);
+  double total = 0;
+  for (double w : weights) total += w;
+  std::vector<size_t> share(weights.size(), 0);
+  std::vector<std::pair<double, size_t>> remainders;  // of the inputs with a positive weight
+  size_t given = 0;
+  for (size_t k = 0; k < weights.size(); ++k) {
+    if (weights[k] <= 0) continue;
+    const double exact = weights[k] / total * static_cast<double>(count);
+    share[k] = static_cast<size_t>(std::floor(exact));
+    given += share[k];
+    remainders.push_back({exact - std::floor(exact), k});
+  }
+  std::stable_sort(remainders.begin(), remainders.end(),
+                   [](const auto& a, const auto& b) { return a.first > b.first; });
+  for (size_t j = 0; given < count && !remainders.empty(); ++j, ++given) {
+    ++share[remainders[j % remainders.size()].second];
+  }
+  std::vector<size_t> drawn;
+  drawn.reserve(count);
+  for (size_t k = 0; k < weights.size(); ++k) {
+    for (uint32_t round = 0; share[k] > 0 && !members[k].empty(); ++round) {
+      std::seed_seq seq{static_cast<uint32_t>(seed),
+                        static_cast<uint32_t>(seed >> 32),
+                        static_cast<uint32_t>(epoch),
+                        static_cast<uint32_t>(k),
+                        round,
+                        0x6d697875u};
+      for (size_t j : Permutation(members[k].size(), seq)) {
+        if (share[k] == 0) break;
+        drawn.push_back(members[k][j]);
+        --share[k];
+      }
+    }
+  }
+  std::vector<size_t> order(drawn.size());
+  const std::vector<size_t> shuffle = EpochOrder(drawn.size(), seed, epoch);
+  for (size_t i = 0; i < drawn.size(); ++i) order[i] = drawn[shuffle[i]];
   return order;
 }
 
@@ -174,12 +253,39 @@ absl::StatusOr<TrainResult> Train(const Dataset& data, absl::Span<const SlotMask
     result.validation_pieces = std::move(h->held_out);
   }
   const std::vector<size_t>& train = result.fit_pieces;
+  std::vector<uint32_t> train_input;  // of the pieces of `train`, with mixing
+  if (!o.mix_weights.empty()) {
+    if (o.mix_input.size() != data.size()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(o.mix_input.size(), " mix inputs for ", data.size(), " pieces"));
+    }
+    std::vector<size_t> per_input(o.mix_weights.size(), 0);
+    for (size_t piece : train) {
+      if (o.mix_input[piece] >= o.mix_weights.size()) {
+        return absl::InvalidArgumentError(absl::StrCat("piece ", piece, " is of mix input ",
+                                                       o.mix_input[piece], ", there are ",
+                                                       o.mix_weights.size()));
+      }
+      train_input.push_back(o.mix_input[piece]);
+      ++per_input[o.mix_input[piece]];
+    }
+    for (size_t k = 0; k < per_input.size(); ++k) {
+      if (o.mix_weights[k] > 0 && per_input[k] == 0) {
+        return absl::InvalidArgumentError(absl::StrCat("mix input ", k + 1, " has weight ",
+                                                       o.mix_weights[k],
+                                                       " but no training pieces to fit on"));
+      }
+    }
+  }
+  absl::StatusOr<std::vector<double>> lr_scale = TensorLrScales(o.arch, o.lr_scale);
+  if (!lr_scale.ok()) return lr_scale.status();
   result.trained_with_empty_slots =
       !masks.empty() && std::any_of(train.begin(), train.end(),
                                     [&](size_t piece) { return masks[piece] != kAllSlots; });
 
-  result.params = InitParams(o.arch, o.seed);
-  Adam adam(result.params, AdamOptions{.lr = o.lr, .weight_decay = o.weight_decay});
+  result.params = o.init ? *o.init : InitParams(o.arch, o.seed);
+  Adam adam(result.params, AdamOptions{.lr = o.lr, .weight_decay = o.weight_decay},
+            *std::move(lr_scale));
   std::optional<ModelParams<float>> best;  // with early stopping
   const std::map<std::string, std::string> run = RunKeys(data, masks, o);
   if (!o.checkpoint_path.empty() && std::filesystem::exists(o.checkpoint_path)) {
@@ -244,7 +350,9 @@ absl::StatusOr<TrainResult> Train(const Dataset& data, absl::Span<const SlotMask
   int64_t batches_done = 0;
   for (int epoch = result.resumed_epochs + 1; epoch <= o.epochs && !stop_early(); ++epoch) {
     const Clock::time_point epoch_start = Clock::now();
-    const std::vector<size_t> order = EpochOrder(train.size(), o.seed, epoch);
+    const std::vector<size_t> order =
+        o.mix_weights.empty() ? EpochOrder(train.size(), o.seed, epoch)
+                              : MixedEpochOrder(train_input, o.mix_weights, o.seed, epoch);
     std::mt19937_64 augment = AugmentationRng(o.seed, epoch);
     double loss_sum = 0;
     for (int64_t b = 0; b < batches; ++b) {

@@ -10,11 +10,18 @@
 // epoch; early stopping on it, which returns the weights of the epoch with the lowest
 // validation RMSE averaged over the five horizons; AdamW's decoupled weight decay; and two
 // augmentations drawn per piece and epoch from the seed (model/training/augmentation.h).
+//
+// For fine-tuning: starting weights in place of the initialisation (a pre-trained model of the
+// same architecture; Adam's moments and step count still start at zero), per-layer-group
+// learning-rate factors that can freeze a group (model/training/layer_groups.h), and mixed
+// training, where each epoch draws its pieces from several inputs in proportion to weights.
 #ifndef TRAJPRED_MODEL_TRAINING_TRAINER_H_
 #define TRAJPRED_MODEL_TRAINING_TRAINER_H_
 
 #include <cstdint>
 #include <functional>
+#include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -45,6 +52,18 @@ struct TrainOptions {
   double weight_decay = 0;        // AdamW; 0 is the paper's Adam
   bool mirror = false;            // each piece mirrored (MirrorPiece) with probability 1/2
   double neighbour_noise_ft = 0;  // sigma of AddNeighbourNoise, feet; 0: none
+  // The weights training starts from instead of InitParams(arch, seed); their architecture must
+  // be `arch`. init_sha256 names them in the checkpoint's run (the weights file's SHA-256).
+  std::optional<ModelParams<float>> init;
+  std::string init_sha256;
+  // Learning-rate factor per layer group (layer_groups.h); 0 freezes the group: its tensors
+  // stay bit for bit those it started with. A group not listed trains at lr.
+  std::map<std::string, double> lr_scale;
+  // Mixed training: mix_input[i] is the input (0 … mix_weights.size() − 1) that piece i of the
+  // dataset came from, and each epoch draws its pieces from the inputs' training pieces in
+  // proportion to mix_weights (MixedEpochOrder). Both empty: each training piece once per epoch.
+  std::vector<double> mix_weights;
+  std::vector<uint32_t> mix_input;
 };
 
 struct TrainProgress {
@@ -95,6 +114,15 @@ std::string DatasetChecksum(const Dataset& data);
 
 // The permutation of `count` indices used for `epoch` (1-based) under `seed`.
 std::vector<size_t> EpochOrder(size_t count, uint64_t seed, int epoch);
+
+// The order of one epoch of mixed training over pieces whose inputs are `input_of` (one per
+// piece, each < weights.size()): as many positions as pieces, indices into `input_of`. Input k
+// gets the share weights[k] / Σ weights of them (largest remainder, so the shares sum to the
+// count), drawn from its own pieces as successive seeded permutations (each piece once before
+// any twice); the whole is then shuffled. An input of weight 0 gets none. The weights must be
+// ≥ 0 with a positive sum, and an input of positive weight must have a piece.
+std::vector<size_t> MixedEpochOrder(const std::vector<uint32_t>& input_of,
+                                    const std::vector<double>& weights, uint64_t seed, int epoch);
 
 }  // namespace trajpred
 
