@@ -1,5 +1,7 @@
-// `trajpred crossval`: vehicle k-fold cross-validation. The dataset's egos are split into K
-// folds (model/training/vehicle_folds.h; the dataset's own split is ignored); each
+// `trajpred crossval`: k-fold cross-validation, by vehicle or by time block. The dataset's egos
+// are split into K folds (model/training/vehicle_folds.h), or its timeline into K blocks with the
+// pieces near a block or sharing its vehicles dropped from training
+// (model/training/time_blocked_folds.h); the dataset's own split is ignored. Each
 // architecture is trained with the given recipe on K−1 folds and tested on the held-out one,
 // and the constant-velocity baseline is tested on every fold. The table gives per horizon the
 // mean ± sample standard deviation over folds, the 5 s range, and the RMSE pooled over every
@@ -21,10 +23,12 @@
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "model/core/predictor.h"
 #include "model/dataset/dataset_file.h"
 #include "model/dataset/provenance.h"
 #include "model/training/evaluation.h"
+#include "model/training/time_blocked_folds.h"
 #include "model/training/trainer.h"
 #include "model/training/vehicle_folds.h"
 #include "train/commands.h"
@@ -32,7 +36,11 @@
 #include "train/training_flags.h"
 #include "util/file_io.h"
 
-ABSL_FLAG(int32_t, folds, 5, "number of vehicle folds K (2 to 100)");
+ABSL_FLAG(int32_t, folds, 5, "number of folds K (2 to 100)");
+ABSL_FLAG(std::string, protocol, "vehicle",
+          "vehicle (folds of whole egos) or time_blocked (contiguous time blocks; training "
+          "drops the pieces within 8 s of a block's windows and those with a block's ego as ego "
+          "or neighbour)");
 ABSL_FLAG(std::vector<std::string>, archs,
           std::vector<std::string>({"cnn_lstm", "vanilla_lstm", "fc_lstm", "interaction_only"}),
           "architectures to train, as a comma list (constant velocity is always a row)");
@@ -141,7 +149,12 @@ int Run(const std::vector<std::string>& args) {
   }
   absl::StatusOr<TrainOptions> parsed = TrainOptionsFromFlags();
   if (!parsed.ok()) return CommandUsageError(kName, parsed.status().message());
-  const TrainOptions options = *parsed;
+  TrainOptions options = *parsed;
+  const std::string protocol = absl::GetFlag(FLAGS_protocol);
+  if (protocol != "vehicle" && protocol != "time_blocked") {
+    return CommandUsageError(
+        kName, absl::StrCat("--protocol must be vehicle or time_blocked, got '", protocol, "'"));
+  }
   std::vector<std::string> models;
   for (const std::string& name : absl::GetFlag(FLAGS_archs)) {
     absl::StatusOr<Architecture> arch = ParseArchitecture(name);
@@ -156,27 +169,74 @@ int Run(const std::vector<std::string>& args) {
     }
     models.push_back(name);
   }
-  models.push_back(kBaseline);
   auto fail = [](const absl::Status& s) { return CommandFailure(kName, s.message()); };
+  // Every fold of every architecture starts from the same --init, so it must be theirs.
+  std::map<std::string, std::string> init_record;
+  for (const std::string& m : models) {
+    TrainOptions o = options;
+    o.arch = *ParseArchitecture(m);
+    absl::StatusOr<std::map<std::string, std::string>> r = LoadInitFromFlags(&o);
+    if (!r.ok()) return fail(r.status());
+    init_record = *std::move(r);
+    options.init = std::move(o.init);
+    options.init_sha256 = o.init_sha256;
+  }
+  models.push_back(kBaseline);
 
   absl::StatusOr<Dataset> data = ReadDatasetFile(dataset_path);
   if (!data.ok()) return fail(data.status());
   const std::vector<SlotMask> masks = SlotMasksOf(*data);
   std::vector<size_t> all(data->size());
   for (size_t i = 0; i < all.size(); ++i) all[i] = i;
-  absl::StatusOr<std::vector<int>> fold_of = VehicleFolds(*data, all, folds, options.seed);
-  if (!fold_of.ok()) return fail(fold_of.status());
+  // Per fold: the test pieces and those that may be trained on (with the time blocks, fewer
+  // than the rest).
+  std::vector<TimeBlockedFold> split(folds);
+  if (protocol == "vehicle") {
+    absl::StatusOr<std::vector<int>> fold_of = VehicleFolds(*data, all, folds, options.seed);
+    if (!fold_of.ok()) return fail(fold_of.status());
+    for (size_t i = 0; i < all.size(); ++i) {
+      for (int f = 0; f < folds; ++f)
+        ((*fold_of)[i] == f ? split[f].test : split[f].train).push_back(i);
+    }
+  } else {
+    absl::StatusOr<std::vector<TimeBlockedFold>> blocks =
+        TimeBlockedFolds(*data, all, TimeBlockOptions{.folds = folds});
+    if (!blocks.ok()) return fail(blocks.status());
+    split = *std::move(blocks);
+  }
   std::vector<std::vector<size_t>> test_of(folds);
-  for (size_t i = 0; i < all.size(); ++i) test_of[(*fold_of)[i]].push_back(i);
+  for (int f = 0; f < folds; ++f) test_of[f] = split[f].test;
 
   std::vector<Task> tasks;
   for (const std::string& m : models) {
     for (int f = 0; f < folds; ++f) tasks.push_back({m, f, {}});
   }
   std::fprintf(stderr,
-               "trajpred crossval: %zu pieces in %d vehicle folds, %zu architectures, recipe %s, "
+               "trajpred crossval: %zu pieces in %d %s folds, %zu architectures, recipe %s, "
                "%d job(s)\n",
-               data->size(), folds, models.size() - 1, options.recipe.c_str(), jobs);
+               data->size(), folds, protocol == "vehicle" ? "vehicle" : "time-blocked",
+               models.size() - 1, options.recipe.c_str(), jobs);
+  if (options.init) {
+    std::fprintf(stderr, "every fold starts from %s; Adam's moments start from zero\n",
+                 options.init_sha256.c_str());
+  }
+  if (protocol == "time_blocked") {
+    for (int f = 0; f < folds; ++f) {
+      std::fprintf(stderr,
+                   "time block %d/%d: %zu test pieces, %zu to train on, %zu dropped by the gap, "
+                   "%zu by the block's vehicles\n",
+                   f + 1, folds, split[f].test.size(), split[f].train.size(),
+                   split[f].dropped_by_gap, split[f].dropped_by_vehicle);
+    }
+  }
+  for (int f = 0; f < folds; ++f) {
+    if (split[f].train.empty()) {
+      return fail(absl::FailedPreconditionError(absl::StrCat(
+          "fold ", f + 1, " leaves no piece to train on (", split[f].dropped_by_gap,
+          " dropped by the gap, ", split[f].dropped_by_vehicle,
+          " by the block's vehicles): the timeline is too short for ", folds, " blocks")));
+    }
+  }
   const auto start = std::chrono::steady_clock::now();
   std::atomic<size_t> next{0};
   std::mutex mu;  // guards first_error and stderr
@@ -192,10 +252,11 @@ int Run(const std::vector<std::string>& args) {
         status = e.status();
         if (e.ok()) task.result.eval = *e;
       } else {
+        // Train fits the kTrain pieces alone; the dropped ones are marked kTest, but only the
+        // fold's own test pieces are evaluated.
         Dataset fold_data = *data;
-        for (size_t i = 0; i < all.size(); ++i) {
-          fold_data.pieces[i].split = (*fold_of)[i] == task.fold ? Split::kTest : Split::kTrain;
-        }
+        for (PieceInfo& p : fold_data.pieces) p.split = Split::kTest;
+        for (size_t i : split[task.fold].train) fold_data.pieces[i].split = Split::kTrain;
         TrainOptions o = options;
         o.arch = *ParseArchitecture(task.model);
         absl::StatusOr<TrainResult> trained = Train(fold_data, masks, o);
@@ -245,15 +306,38 @@ int Run(const std::vector<std::string>& args) {
 
   nlohmann::json recipe = nlohmann::json::object();
   for (const auto& [k, v] : RecipeMetadata(options)) recipe[k] = v;
-  nlohmann::json json = {
-      {"dataset", dataset_path},          {"dataset_sha256", DatasetSha256(*data)},
-      {"pieces", data->size()},           {"folds", folds},
-      {"fold_seed", options.seed},        {"recipe", recipe},
-      {"horizons_s", {1, 2, 3, 4, 5}},    {"wall_seconds", std::round(wall * 10) / 10},
-      {"models", nlohmann::json::array()}};
+  nlohmann::json json = {{"dataset", dataset_path},
+                         {"dataset_sha256", DatasetSha256(*data)},
+                         {"pieces", data->size()},
+                         {"folds", folds},
+                         {"protocol", protocol},
+                         {"fold_seed", options.seed},
+                         {"recipe", recipe},
+                         {"horizons_s", {1, 2, 3, 4, 5}},
+                         {"wall_seconds", std::round(wall * 10) / 10},
+                         {"models", nlohmann::json::array()}};
+  for (const auto& [k, v] : init_record) json["init"][k] = v;
+  std::string dropped;
+  if (protocol == "time_blocked") {
+    json["gap_s"] = 8;
+    std::vector<std::string> per_fold;
+    for (int f = 0; f < folds; ++f) {
+      json["fold_splits"].push_back({{"fold", f + 1},
+                                     {"test_pieces", split[f].test.size()},
+                                     {"train_pieces", split[f].train.size()},
+                                     {"dropped_by_gap", split[f].dropped_by_gap},
+                                     {"dropped_by_vehicle", split[f].dropped_by_vehicle}});
+      per_fold.push_back(absl::StrCat(split[f].dropped_by_gap, "+", split[f].dropped_by_vehicle));
+    }
+    dropped = absl::StrCat(
+        "; training pieces dropped per fold by the 8 s gap + by the block's vehicles: ",
+        absl::StrJoin(per_fold, ", "));
+  }
   std::string md = absl::StrCat(
-      "RMSE (m) on held-out vehicles, ", folds, "-fold vehicle cross-validation of ", dataset_path,
-      " (", data->size(), " pieces, recipe ", options.recipe,
+      "RMSE (m) on held-out ", protocol == "vehicle" ? "vehicles, " : "time blocks, ", folds,
+      protocol == "vehicle" ? "-fold vehicle cross-validation of "
+                            : "-fold time-blocked cross-validation of ",
+      dataset_path, " (", data->size(), " pieces, recipe ", options.recipe, dropped,
       "): mean ± sd over folds, the 5 s range over folds, and pooled over every piece\n\n",
       "| model | 1 s | 2 s | 3 s | 4 s | 5 s | 5 s min–max | pooled 5 s |\n",
       "|---|---|---|---|---|---|---|---|\n");
@@ -331,16 +415,21 @@ int Run(const std::vector<std::string>& args) {
 }  // namespace
 
 Command CrossvalCommand() {
-  std::vector<std::string> flags = {"dataset", "folds", "archs", "jobs", "crossval_json"};
+  std::vector<std::string> flags = {"dataset", "folds", "protocol",
+                                    "archs",   "jobs",  "crossval_json"};
   for (std::string& f : TrainingFlagNames()) flags.push_back(std::move(f));
-  return {kName, "vehicle k-fold cross-validation of the architectures and the baseline",
-          "usage: trajpred crossval --dataset=FILE [--folds=5] [--archs=cnn_lstm,vanilla_lstm] "
-          "[training flags]\n"
+  return {kName, "k-fold cross-validation (by vehicle or time block) of the architectures",
+          "usage: trajpred crossval --dataset=FILE [--folds=5] [--protocol=vehicle] "
+          "[--archs=cnn_lstm,vanilla_lstm] [training flags]\n"
           "Splits the dataset's egos (the split it was written with is ignored) into K folds of "
           "whole vehicles, trains each architecture with the recipe on K-1 folds and tests it on "
           "the held-out fold, and reports per horizon the RMSE's mean and spread over the folds "
           "beside the constant-velocity baseline, as Markdown and JSON. --seed picks the folds "
-          "and seeds the training.",
+          "and seeds the training. --protocol=time_blocked instead cuts each recording's "
+          "timeline into K contiguous blocks and drops from training the pieces whose 8 s "
+          "window comes within 8 s of a block's windows and those with a block's ego as ego or "
+          "neighbour, so no test vehicle or second is seen in training; the counts dropped are "
+          "reported. --init starts every fold from the same weights.",
           flags, Run};
 }
 

@@ -8,10 +8,13 @@
 #include <vector>
 
 #include "absl/flags/flag.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "model/core/predictor.h"
 #include "model/dataset/dataset_file.h"
+#include "model/dataset/merge.h"
 #include "model/dataset/provenance.h"
 #include "model/training/evaluation.h"
 #include "model/training/trainer.h"
@@ -33,6 +36,10 @@ ABSL_FLAG(bool, validate, false,
           "evaluate on the test pieces after every epoch (monitoring only: nothing is chosen by "
           "it)");
 ABSL_FLAG(bool, quiet, false, "no progress line");
+ABSL_FLAG(std::vector<std::string>, mix, {},
+          "FILE:WEIGHT,...: train on these dataset files instead of --dataset, merged as "
+          "`trajpred merge` does, each epoch's pieces drawn from their training pieces in "
+          "proportion to the weights");
 
 namespace trajpred {
 namespace {
@@ -47,17 +54,72 @@ std::string Duration(double seconds) {
 int Fail(const absl::Status& s) { return CommandFailure(kName, s.message()); }
 
 std::vector<std::string> TrainFlags() {
-  std::vector<std::string> flags = {"dataset", "arch", "out"};
+  std::vector<std::string> flags = {"dataset", "mix", "arch", "out"};
   for (std::string& f : TrainingFlagNames()) flags.push_back(std::move(f));
   for (const char* f : {"csv", "checkpoint", "validate", "quiet"}) flags.push_back(f);
   return flags;
+}
+
+struct MixInput {
+  std::string path;
+  double weight;
+};
+
+absl::StatusOr<std::vector<MixInput>> ParseMix(const std::vector<std::string>& items) {
+  std::vector<MixInput> out;
+  for (const std::string& item : items) {
+    const size_t colon = item.rfind(':');
+    double weight = 0;
+    if (colon == std::string::npos || colon == 0 ||
+        !absl::SimpleAtod(item.substr(colon + 1), &weight) || !std::isfinite(weight) ||
+        weight < 0) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--mix wants FILE:WEIGHT with WEIGHT ≥ 0, got '", item, "'"));
+    }
+    out.push_back({item.substr(0, colon), weight});
+  }
+  double sum = 0;
+  for (const MixInput& m : out) sum += m.weight;
+  if (!out.empty() && !(sum > 0))
+    return absl::InvalidArgumentError("--mix: the weights must not all be 0");
+  return out;
+}
+
+// The mix's inputs merged into one dataset (MergeDatasets keeps their order, so the pieces of
+// input k follow those of input k − 1), with the input of every piece in options->mix_input.
+absl::StatusOr<Dataset> ReadMix(const std::vector<MixInput>& mix, TrainOptions* options,
+                                nlohmann::json* record) {
+  std::vector<Dataset> datasets;
+  datasets.reserve(mix.size());
+  for (const MixInput& m : mix) {
+    absl::StatusOr<Dataset> d = ReadDatasetFile(m.path);
+    if (!d.ok()) return d.status();
+    datasets.push_back(*std::move(d));
+  }
+  std::vector<MergeInput> inputs;
+  *record = nlohmann::json::array();
+  for (size_t k = 0; k < mix.size(); ++k) {
+    inputs.push_back({RecordedPath(mix[k].path), &datasets[k]});
+    options->mix_weights.push_back(mix[k].weight);
+    options->mix_input.insert(options->mix_input.end(), datasets[k].size(),
+                              static_cast<uint32_t>(k));
+    record->push_back({{"path", RecordedPath(mix[k].path)},
+                       {"pieces_sha256", DatasetSha256(datasets[k])},
+                       {"weight", mix[k].weight},
+                       {"train_pieces", PiecesOf(datasets[k], Split::kTrain).size()}});
+  }
+  return MergeDatasets(inputs, {});
 }
 
 int Run(const std::vector<std::string>& args) {
   if (int code; StrayArgument(kName, args, &code)) return code;
   const std::string dataset_path = absl::GetFlag(FLAGS_dataset);
   const std::string out_path = absl::GetFlag(FLAGS_out);
-  if (dataset_path.empty()) return CommandUsageError(kName, "--dataset is required");
+  absl::StatusOr<std::vector<MixInput>> mix = ParseMix(absl::GetFlag(FLAGS_mix));
+  if (!mix.ok()) return CommandUsageError(kName, mix.status().message());
+  if (dataset_path.empty() == mix->empty()) {
+    return CommandUsageError(kName, "give either --dataset or --mix (and not both)");
+  }
   if (out_path.empty()) return CommandUsageError(kName, "--out is required");
   if (absl::GetFlag(FLAGS_arch).empty()) return CommandUsageError(kName, "--arch is required");
   absl::StatusOr<TrainOptions> parsed = TrainOptionsFromFlags();
@@ -69,9 +131,17 @@ int Run(const std::vector<std::string>& args) {
   options.arch = *arch;
   options.checkpoint_path = absl::GetFlag(FLAGS_checkpoint);
   options.validate = absl::GetFlag(FLAGS_validate);
+  absl::StatusOr<std::map<std::string, std::string>> init_record = LoadInitFromFlags(&options);
+  if (!init_record.ok()) return Fail(init_record.status());
 
-  absl::StatusOr<Dataset> data = ReadDatasetFile(dataset_path);
+  nlohmann::json mix_record;
+  absl::StatusOr<Dataset> data =
+      mix->empty() ? ReadDatasetFile(dataset_path) : ReadMix(*mix, &options, &mix_record);
   if (!data.ok()) return Fail(data.status());
+  std::vector<std::string> mix_paths;
+  for (const MixInput& m : *mix) mix_paths.push_back(RecordedPath(m.path));
+  const std::string dataset_record =
+      mix->empty() ? RecordedPath(dataset_path) : absl::StrJoin(mix_paths, ",");
   const size_t train_pieces = PiecesOf(*data, Split::kTrain).size();
   const size_t test_pieces = PiecesOf(*data, Split::kTest).size();
 
@@ -100,6 +170,17 @@ int Run(const std::vector<std::string>& args) {
           ? absl::StrCat(" at most (early stopping, patience ", options.early_stopping, ")").c_str()
           : "",
       options.batch, options.lr, static_cast<unsigned long long>(options.seed));
+  if (options.init) {
+    std::fprintf(stderr,
+                 "starting from the --init weights (SHA-256 %s); Adam's moments start "
+                 "from zero\n",
+                 options.init_sha256.c_str());
+  }
+  for (size_t k = 0; k < mix->size(); ++k) {
+    std::fprintf(stderr, "mix input %zu: %s, weight %g, %zu training pieces\n", k + 1,
+                 (*mix)[k].path.c_str(), (*mix)[k].weight,
+                 mix_record[k]["train_pieces"].get<size_t>());
+  }
   double last_print = -1;
   TrainCallbacks callbacks;
   callbacks.on_batch = [&](const TrainProgress& p) {
@@ -142,7 +223,7 @@ int Run(const std::vector<std::string>& args) {
       {"trainer", "trajpred train (C++, the serving layers)"},
       {"trainer_version", std::string(ProjectVersion())},
       {"trainer_commit", std::string(GitCommit())},
-      {"dataset", RecordedPath(dataset_path)},
+      {"dataset", dataset_record},
       {"dataset_sha256", DatasetSha256(*data)},
       {"dataset_options", nlohmann::json(data->options).dump()},
       {"split", data->options.count("split") ? data->options.at("split") : "unknown"},
@@ -155,6 +236,8 @@ int Run(const std::vector<std::string>& args) {
       {kTrainingEgosKey, TrainingEgosRecord(*data, PiecesOf(*data, Split::kTrain))},
   };
   metadata.merge(RecipeMetadata(options));
+  metadata.merge(*init_record);
+  if (!mix->empty()) metadata["mix"] = mix_record.dump();
   // What the server reads to know that the model has learnt empty slots.
   if (result->trained_with_empty_slots) metadata[kEmptySlotsKey] = kEmptySlotsTrained;
   if (!result->validation_pieces.empty()) {
@@ -199,13 +282,19 @@ int Run(const std::vector<std::string>& args) {
 
 Command TrainCommand() {
   return {kName, "train one architecture on a dataset file and write its weights",
-          "usage: trajpred train --dataset=FILE --arch=ARCH --out=FILE [flags]\n"
+          "usage: trajpred train (--dataset=FILE | --mix=FILE:W,...) --arch=ARCH --out=FILE "
+          "[flags]\n"
           "Trains on the dataset's training pieces (Adam, loss 20 dx^2 + 0.5 dy^2 in feet) and "
           "writes a servable weights file whose metadata records the dataset (path, SHA-256 of "
           "its pieces, options, sources), the options, the trainer's version and commit, and the "
           "test RMSE. --recipe=paper (the default) is the paper's protocol; --recipe=improved "
           "adds early stopping on validation vehicles, AdamW, mirror and neighbour noise; the "
-          "recipe and every value it set are recorded too, with the epoch the weights are from.",
+          "recipe and every value it set are recorded too, with the epoch the weights are from. "
+          "For fine-tuning, "
+          "--init starts from a pre-trained weights file of the same architecture, --freeze and "
+          "--lr_scale hold or slow the layer groups encoder (emb, enc), ego (fc_e), interaction "
+          "(conv1, conv2, fc_i, fc_n) and decoder (dec, out); --mix trains on a weighted mix of "
+          "dataset files instead. All are recorded.",
           TrainFlags(), Run};
 }
 

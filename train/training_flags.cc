@@ -1,12 +1,20 @@
 #include "train/training_flags.h"
 
+#include <algorithm>
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <optional>
 
 #include "absl/flags/flag.h"
 #include "absl/status/status.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
+#include "model/dataset/provenance.h"
+#include "model/training/layer_groups.h"
+#include "model/weights/model_file.h"
 #include "train/shared_flags.h"
 
 ABSL_FLAG(std::string, recipe, "paper",
@@ -34,6 +42,15 @@ ABSL_FLAG(std::optional<bool>, mirror, std::nullopt,
 ABSL_FLAG(std::optional<double>, neighbour_noise, std::nullopt,
           "sigma in feet of Gaussian noise added to the neighbours' history points (recipe "
           "paper: 0; improved: 1)");
+
+ABSL_FLAG(std::string, init, "",
+          "weights file to start from instead of the random initialisation (same architecture; "
+          "Adam's state starts fresh); its SHA-256 and provenance are recorded");
+ABSL_FLAG(std::vector<std::string>, freeze, {},
+          "layer groups left as they start (comma list of encoder, ego, interaction, decoder)");
+ABSL_FLAG(std::vector<std::string>, lr_scale, {},
+          "GROUP=FACTOR,...: the learning rate of a layer group times FACTOR, in (0, 1e6] "
+          "(groups as --freeze)");
 
 namespace trajpred {
 namespace {
@@ -93,26 +110,95 @@ absl::StatusOr<TrainOptions> TrainOptionsFromFlags() {
     return FlagError("neighbour_noise",
                      absl::StrCat("must be ≥ 0 feet and finite, got ", o.neighbour_noise_ft));
   }
+  const std::vector<std::string> groups = AllLayerGroups();
+  auto check_group = [&](absl::string_view flag, const std::string& g) -> absl::Status {
+    if (std::find(groups.begin(), groups.end(), g) == groups.end()) {
+      return FlagError(flag, absl::StrCat("names no layer group: '", g, "' (the groups are ",
+                                          absl::StrJoin(groups, ", "), ")"));
+    }
+    if (o.lr_scale.count(g)) return FlagError(flag, absl::StrCat("names '", g, "' twice"));
+    return absl::OkStatus();
+  };
+  for (const std::string& g : absl::GetFlag(FLAGS_freeze)) {
+    if (absl::Status s = check_group("freeze", g); !s.ok()) return s;
+    o.lr_scale[g] = 0;
+  }
+  for (const std::string& item : absl::GetFlag(FLAGS_lr_scale)) {
+    std::pair<std::string, std::string> kv = absl::StrSplit(item, absl::MaxSplits('=', 1));
+    double factor = 0;
+    if (!absl::SimpleAtod(kv.second, &factor) || !std::isfinite(factor) || factor <= 0 ||
+        factor > 1e6) {
+      return FlagError("lr_scale", absl::StrCat("wants GROUP=FACTOR with FACTOR in (0, 1e6], got '",
+                                                item, "' (freeze a group with --freeze)"));
+    }
+    if (absl::Status s = check_group("lr_scale", kv.first); !s.ok()) {
+      return o.lr_scale.count(kv.first)
+                 ? FlagError("lr_scale", absl::StrCat("'", kv.first,
+                                                      "' is also frozen or listed "
+                                                      "twice"))
+                 : s;
+    }
+    o.lr_scale[kv.first] = factor;
+  }
   return o;
+}
+
+absl::StatusOr<std::map<std::string, std::string>> LoadInitFromFlags(TrainOptions* options) {
+  const std::string path = absl::GetFlag(FLAGS_init);
+  if (path.empty()) return std::map<std::string, std::string>{};
+  absl::StatusOr<ModelParamsFile> init = LoadModelParamsFile(path);
+  if (!init.ok())
+    return absl::Status(init.status().code(), absl::StrCat("--init: ", init.status().message()));
+  if (init->params.arch != options->arch) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--init: '", path, "' holds ", ArchitectureName(init->params.arch),
+                     " weights, the architecture trained is ", ArchitectureName(options->arch)));
+  }
+  // What the new weights say of their start: enough to find the pre-training's own record,
+  // and, through its init_sha256, the chain of starts before it.
+  nlohmann::json summary = {{"path", RecordedPath(path)}, {"sha256", init->version}};
+  for (const char* key :
+       {"architecture", "dataset", "dataset_sha256", "recipe", "epochs_run", "weights_epoch",
+        "trainer_commit", "init_sha256", "frozen", "lr_scale", "mix"}) {
+    if (auto it = init->metadata.find(key); it != init->metadata.end()) summary[key] = it->second;
+  }
+  options->init = std::move(init->params);
+  options->init_sha256 = init->version;
+  return std::map<std::string, std::string>{{"init", summary.dump()},
+                                            {"init_sha256", options->init_sha256},
+                                            {"optimizer_state", "fresh (Adam moments from zero)"}};
 }
 
 std::vector<std::string> TrainingFlagNames() {
   return {"recipe",     "epochs",         "batch",        "lr",     "seed",
-          "validation", "early_stopping", "weight_decay", "mirror", "neighbour_noise"};
+          "validation", "early_stopping", "weight_decay", "mirror", "neighbour_noise",
+          "init",       "freeze",         "lr_scale"};
 }
 
 std::map<std::string, std::string> RecipeMetadata(const TrainOptions& o) {
-  return {{"recipe", o.recipe},
-          {"epochs", absl::StrCat(o.epochs)},
-          {"batch", absl::StrCat(o.batch)},
-          {"lr", absl::StrFormat("%g", o.lr)},
-          {"seed", absl::StrCat(o.seed)},
-          {"validation_fraction", absl::StrFormat("%g", o.validation_fraction)},
-          {"early_stopping", absl::StrCat(o.early_stopping)},
-          {"optimizer", o.weight_decay > 0 ? "AdamW" : "Adam"},
-          {"weight_decay", absl::StrFormat("%g", o.weight_decay)},
-          {"mirror", o.mirror ? "true" : "false"},
-          {"neighbour_noise_ft", absl::StrFormat("%g", o.neighbour_noise_ft)}};
+  std::map<std::string, std::string> m = {
+      {"recipe", o.recipe},
+      {"epochs", absl::StrCat(o.epochs)},
+      {"batch", absl::StrCat(o.batch)},
+      {"lr", absl::StrFormat("%g", o.lr)},
+      {"seed", absl::StrCat(o.seed)},
+      {"validation_fraction", absl::StrFormat("%g", o.validation_fraction)},
+      {"early_stopping", absl::StrCat(o.early_stopping)},
+      {"optimizer", o.weight_decay > 0 ? "AdamW" : "Adam"},
+      {"weight_decay", absl::StrFormat("%g", o.weight_decay)},
+      {"mirror", o.mirror ? "true" : "false"},
+      {"neighbour_noise_ft", absl::StrFormat("%g", o.neighbour_noise_ft)}};
+  std::vector<std::string> frozen, scaled;
+  for (const auto& [group, factor] : o.lr_scale) {
+    if (factor == 0) {
+      frozen.push_back(group);
+    } else {
+      scaled.push_back(absl::StrFormat("%s=%g", group, factor));
+    }
+  }
+  if (!frozen.empty()) m["frozen"] = absl::StrJoin(frozen, ",");
+  if (!scaled.empty()) m["lr_scale"] = absl::StrJoin(scaled, ",");
+  return m;
 }
 
 }  // namespace trajpred

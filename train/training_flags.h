@@ -6,6 +6,8 @@
 //   improved: for small data — 30 epochs at most with early stopping (patience 4) on 20 % of
 //             the training vehicles, AdamW weight decay 0.01, lateral mirror, 1 ft neighbour
 //             noise.
+// Beside the recipe, for fine-tuning: --init (the weights to start from), --freeze and --lr_scale
+// (per layer group, model/training/layer_groups.h).
 #ifndef TRAJPRED_TRAIN_TRAINING_FLAGS_H_
 #define TRAJPRED_TRAIN_TRAINING_FLAGS_H_
 
@@ -22,10 +24,17 @@ namespace trajpred {
 // InvalidArgument naming the flag when a value is out of range.
 absl::StatusOr<TrainOptions> TrainOptionsFromFlags();
 
+// With --init, reads that weights file into options->init and init_sha256 (InvalidArgument naming
+// both architectures when its is not options->arch) and returns what the new weights' metadata
+// records of it: "init" (JSON: its path and SHA-256, and its own record of architecture, dataset,
+// recipe and init), "init_sha256", and that the optimizer state started fresh. Without, nothing.
+absl::StatusOr<std::map<std::string, std::string>> LoadInitFromFlags(TrainOptions* options);
+
 // The names of those flags, for a command's flag list.
 std::vector<std::string> TrainingFlagNames();
 
-// What a weights file's metadata records of the options: recipe and every value it set.
+// What a weights file's metadata records of the options: recipe and every value it set, and
+// the frozen and scaled layer groups when there are any ("frozen", "lr_scale").
 std::map<std::string, std::string> RecipeMetadata(const TrainOptions& options);
 
 }  // namespace trajpred

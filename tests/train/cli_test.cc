@@ -3,6 +3,7 @@
 // and the errors a user gets for bad flags or unusable results.
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -229,12 +230,21 @@ TEST_F(CliTest, BadFlagsAreNamed) {
            {absl::StrCat("train", io, " --arch cnn_lstm --weight_decay -1"), "--weight_decay"},
            {absl::StrCat("train", io, " --arch cnn_lstm --neighbour_noise inf"),
             "--neighbour_noise"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --freeze ego,social"),
+            "encoder, ego, interaction, decoder"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --lr_scale decoder=0"), "--lr_scale"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --freeze ego --lr_scale ego=0.1"),
+            "--lr_scale"},
+           {absl::StrCat("train", io, " --arch cnn_lstm --mix ", dir_, "/d.tpds:1"), "--mix"},
+           {absl::StrCat("train --out ", dir_, "/x --arch cnn_lstm --mix ", dir_, "/d.tpds"),
+            "--mix"},
            {absl::StrCat("crossval --dataset ", dir_, "/d.tpds --folds 1"), "--folds"},
            {absl::StrCat("crossval --dataset ", dir_, "/d.tpds --archs cnn_lstm,cnn_lstm"),
             "--archs"},
            {absl::StrCat("crossval --dataset ", dir_, "/d.tpds --archs constant_velocity"),
             "--archs"},
            {absl::StrCat("crossval --dataset ", dir_, "/d.tpds --jobs 0"), "--jobs"},
+           {absl::StrCat("crossval --dataset ", dir_, "/d.tpds --protocol time"), "--protocol"},
            {absl::StrCat("evaluate --dataset ", dir_, "/d.tpds --subset all"), "--subset"},
            {absl::StrCat("evaluate --dataset ", dir_, "/d.tpds --weights a b"), "'b'"},
            {"evaluate", "--dataset"},
@@ -298,6 +308,69 @@ TEST_F(CliTest, ImprovedRecipeValidatesStopsEarlyAndRecordsItself) {
   EXPECT_EQ(paper->metadata["optimizer"], "Adam");
   EXPECT_EQ(paper->metadata["weights_epoch"], "1");
   EXPECT_FALSE(paper->metadata.count("validation_pieces"));
+}
+
+// Pre-training and fine-tuning: the fine-tuned weights start from the init file, keep a frozen
+// group bit for bit, and record the init (its SHA-256 and its own provenance) and the groups.
+TEST_F(CliTest, FineTuningFromInitRecordsTheInitAndFreezes) {
+  ASSERT_TRUE(WriteDatasetFile(dir_ + "/sim.tpds", SyntheticDataset(90, 8, 0.3, 9)).ok());
+  ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/sim.tpds --arch cnn_lstm --epochs 1 ",
+                             "--quiet --out ", dir_, "/pre.safetensors")),
+            0)
+      << Slurp(dir_ + "/err");
+  ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch cnn_lstm --epochs 1 ",
+                             "--quiet --init ", dir_, "/pre.safetensors --freeze encoder ",
+                             "--lr_scale decoder=0.1 --out ", dir_, "/fine.safetensors")),
+            0)
+      << Slurp(dir_ + "/err");
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("Adam's moments start from zero"));
+  absl::StatusOr<ModelParamsFile> pre = LoadModelParamsFile(dir_ + "/pre.safetensors");
+  absl::StatusOr<ModelParamsFile> fine = LoadModelParamsFile(dir_ + "/fine.safetensors");
+  ASSERT_TRUE(pre.ok() && fine.ok());
+  std::map<std::string, std::string>& m = fine->metadata;
+  EXPECT_EQ(m["init_sha256"], pre->version);
+  EXPECT_EQ(m["frozen"], "encoder");
+  EXPECT_EQ(m["lr_scale"], "decoder=0.1");
+  const nlohmann::json init = nlohmann::json::parse(m["init"]);
+  EXPECT_EQ(init["sha256"], pre->version);
+  EXPECT_EQ(init["architecture"], "cnn_lstm");
+  EXPECT_EQ(init["dataset_sha256"], pre->metadata["dataset_sha256"]);
+  EXPECT_EQ(init["recipe"], "paper");
+  const TensorMap a = TensorsFromParams(pre->params), b = TensorsFromParams(fine->params);
+  for (const char* frozen : {"emb.weight", "emb.bias", "enc.weight_ih_l0", "enc.bias_hh_l0"}) {
+    EXPECT_EQ(a.at(frozen).data, b.at(frozen).data) << frozen;
+  }
+  EXPECT_NE(a.at("dec.weight_ih_l0").data, b.at("dec.weight_ih_l0").data);
+  // The init's architecture must be the one trained; both are named.
+  EXPECT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch fc_lstm --epochs 1 ",
+                             "--quiet --init ", dir_, "/pre.safetensors --out ", dir_, "/x")),
+            1);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("holds cnn_lstm weights"));
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("fc_lstm"));
+  // vanilla_lstm has no interaction group.
+  EXPECT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch vanilla_lstm --epochs 1 ",
+                             "--quiet --freeze interaction --out ", dir_, "/x")),
+            1);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("encoder, ego, decoder"));
+}
+
+TEST_F(CliTest, MixedTrainingRecordsItsInputsAndWeights) {
+  ASSERT_TRUE(WriteDatasetFile(dir_ + "/sim.tpds", SyntheticDataset(90, 8, 0.3, 9)).ok());
+  ASSERT_EQ(
+      Run(absl::StrCat("train --mix ", dir_, "/sim.tpds:0.25,", dir_, "/d.tpds:0.75 ",
+                       "--arch vanilla_lstm --epochs 1 --quiet --out ", dir_, "/mix.safetensors")),
+      0)
+      << Slurp(dir_ + "/err");
+  absl::StatusOr<LoadedModel> model = LoadModelFile(dir_ + "/mix.safetensors");
+  ASSERT_TRUE(model.ok()) << model.status();
+  const nlohmann::json mix = nlohmann::json::parse(model->metadata["mix"]);
+  ASSERT_EQ(mix.size(), 2u);
+  EXPECT_EQ(mix[0]["weight"].get<double>(), 0.25);
+  EXPECT_EQ(mix[1]["weight"].get<double>(), 0.75);
+  EXPECT_EQ(mix[0]["train_pieces"].get<int>(), 63);
+  EXPECT_EQ(mix[1]["train_pieces"].get<int>(), 84);
+  EXPECT_EQ(mix[1]["pieces_sha256"], DatasetSha256(*ReadDatasetFile(dir_ + "/d.tpds")));
+  EXPECT_EQ(model->metadata["train_pieces"], "147");
 }
 
 TEST_F(CliTest, CrossvalHoldsEveryPieceOutOnce) {
@@ -371,6 +444,62 @@ TEST_F(CliTest, CrossvalPoolsItsFoldsByNeighboursAndLane) {
             0);
   EXPECT_THAT(Slurp(dir_ + "/out"), Not(HasSubstr("present neighbours")));
   EXPECT_THAT(Slurp(dir_ + "/out"), HasSubstr("By lane: none"));
+}
+
+// Time blocks: one timeline of 30 egos, each with 10 pieces 3 frames apart, in 3 blocks.
+TEST_F(CliTest, CrossvalByTimeBlocksReportsWhatTheGapDrops) {
+  Dataset d = SyntheticDataset(300, 4, 0, 30);
+  for (size_t i = 0; i < d.size(); ++i) {
+    d.pieces[i].vehicle_id = 1 + static_cast<int32_t>(i / 10);
+    d.pieces[i].frame = 100 + 3 * static_cast<int32_t>(i);
+    // Neighbours that are never egos (the scenes are complete, so every slot has an id).
+    for (int s = 0; s < kSlots; ++s) {
+      d.pieces[i].neighbour_ids[s] =
+          s == kEgoSlot ? d.pieces[i].vehicle_id : 1000 + static_cast<int32_t>(9 * i) + s;
+    }
+  }
+  ASSERT_TRUE(WriteDatasetFile(dir_ + "/t.tpds", d).ok());
+  ASSERT_EQ(Run(absl::StrCat("crossval --dataset ", dir_, "/t.tpds --folds 3 --protocol ",
+                             "time_blocked --archs vanilla_lstm --epochs 1 --crossval_json ", dir_,
+                             "/t.json")),
+            0)
+      << Slurp(dir_ + "/err");
+  EXPECT_THAT(Slurp(dir_ + "/out"), HasSubstr("3-fold time-blocked cross-validation"));
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("dropped by the gap"));
+  const nlohmann::json json = nlohmann::json::parse(Slurp(dir_ + "/t.json"));
+  EXPECT_EQ(json["protocol"], "time_blocked");
+  ASSERT_EQ(json["fold_splits"].size(), 3u);
+  int64_t tested = 0;
+  for (const nlohmann::json& f : json["fold_splits"]) {
+    tested += f["test_pieces"].get<int64_t>();
+    // A window is 80 frames and the gap 80: 53 pieces, 3 frames apart, on each side of a block.
+    EXPECT_GE(f["dropped_by_gap"].get<int64_t>(), 53);
+  }
+  EXPECT_EQ(tested, 300);
+  EXPECT_EQ(json["models"][0]["folds"][1]["train_pieces"], json["fold_splits"][1]["train_pieces"]);
+  // Every ego of d.tpds is at every time: nothing is left to train on, and the error says so.
+  EXPECT_EQ(Run(absl::StrCat("crossval --dataset ", dir_, "/d.tpds --folds 3 --protocol ",
+                             "time_blocked --archs vanilla_lstm --epochs 1")),
+            1);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("leaves no piece to train on"));
+}
+
+TEST_F(CliTest, CrossvalStartsEveryFoldFromTheInit) {
+  ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch vanilla_lstm --epochs 1 ",
+                             "--quiet --out ", dir_, "/pre.safetensors")),
+            0);
+  ASSERT_EQ(Run(absl::StrCat("crossval --dataset ", dir_, "/d.tpds --folds 2 --archs ",
+                             "vanilla_lstm --epochs 1 --freeze encoder --init ", dir_,
+                             "/pre.safetensors --crossval_json ", dir_, "/k.json")),
+            0)
+      << Slurp(dir_ + "/err");
+  const nlohmann::json json = nlohmann::json::parse(Slurp(dir_ + "/k.json"));
+  EXPECT_EQ(json["init"]["init_sha256"], LoadModelFile(dir_ + "/pre.safetensors")->version);
+  EXPECT_EQ(json["recipe"]["frozen"], "encoder");
+  EXPECT_EQ(Run(absl::StrCat("crossval --dataset ", dir_, "/d.tpds --folds 2 --archs ",
+                             "vanilla_lstm,cnn_lstm --epochs 1 --init ", dir_, "/pre.safetensors")),
+            1);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("holds vanilla_lstm weights"));
 }
 
 TEST_F(CliTest, InSampleEvaluationIsWarnedWithItsCount) {
