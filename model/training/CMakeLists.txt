@@ -4,8 +4,10 @@ add_library(trajpred_training
   augmentation.cc
   checkpoint.cc
   evaluation.cc
+  layer_groups.cc
   model_gradients.cc
   synthetic_dataset.cc
+  time_blocked_folds.cc
   trainer.cc
   vehicle_folds.cc
 )

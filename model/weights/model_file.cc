@@ -37,8 +37,10 @@ SlotUse SlotUseOf(Architecture architecture, const std::map<std::string, std::st
 
 namespace {
 
+// `params_out`, when not null, receives a copy of the parameters.
 absl::StatusOr<LoadedModel> LoadParsed(SafetensorsContents contents, std::string version,
-                                       Precision precision) {
+                                       Precision precision,
+                                       ModelParams<float>* params_out = nullptr) {
   size_t metadata_bytes = 0;
   for (const auto& [key, value] : contents.metadata) metadata_bytes += key.size() + value.size();
   if (metadata_bytes > kMaxModelMetadataBytes) {
@@ -75,6 +77,7 @@ absl::StatusOr<LoadedModel> LoadParsed(SafetensorsContents contents, std::string
     return absl::InvalidArgumentError(absl::StrCat("model file: ", params.status().message()));
   }
   contents.tensors.clear();  // the parameters hold their own copy
+  if (params_out != nullptr) *params_out = *params;
   absl::StatusOr<std::unique_ptr<Predictor>> made = MakePredictorIn(*std::move(params), precision);
   if (!made.ok()) return made.status();
   std::shared_ptr<const Predictor> predictor = *std::move(made);
@@ -122,6 +125,23 @@ absl::StatusOr<LoadedModel> LoadModelFile(const std::string& path, Precision pre
     return absl::Status(model.status().code(), absl::StrCat(path, ": ", model.status().message()));
   }
   return model;
+}
+
+absl::StatusOr<ModelParamsFile> LoadModelParamsFile(const std::string& path) {
+  absl::StatusOr<std::string> bytes = ReadFileBytes(path, kMaxModelFileBytes);
+  if (!bytes.ok()) return bytes.status();
+  ModelParamsFile out;
+  absl::StatusOr<SafetensorsContents> contents = ParseSafetensors(*bytes);
+  absl::StatusOr<LoadedModel> model =
+      contents.ok()
+          ? LoadParsed(*std::move(contents), Sha256Hex(*bytes), Precision::kFp32, &out.params)
+          : absl::StatusOr<LoadedModel>(contents.status());
+  if (!model.ok()) {
+    return absl::Status(model.status().code(), absl::StrCat(path, ": ", model.status().message()));
+  }
+  out.metadata = std::move(model->metadata);
+  out.version = std::move(model->version);
+  return out;
 }
 
 std::string SerializeModel(const ModelParams<float>& params,
