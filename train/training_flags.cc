@@ -8,6 +8,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "train/shared_flags.h"
+#include "util/decimal.h"
 
 ABSL_FLAG(std::string, recipe, "paper",
           "paper (the paper's protocol) or improved (early stopping on validation vehicles, "
@@ -105,14 +106,14 @@ std::map<std::string, std::string> RecipeMetadata(const TrainOptions& o) {
   return {{"recipe", o.recipe},
           {"epochs", absl::StrCat(o.epochs)},
           {"batch", absl::StrCat(o.batch)},
-          {"lr", absl::StrFormat("%g", o.lr)},
+          {"lr", ExactDecimal(o.lr)},
           {"seed", absl::StrCat(o.seed)},
-          {"validation_fraction", absl::StrFormat("%g", o.validation_fraction)},
+          {"validation_fraction", ExactDecimal(o.validation_fraction)},
           {"early_stopping", absl::StrCat(o.early_stopping)},
           {"optimizer", o.weight_decay > 0 ? "AdamW" : "Adam"},
-          {"weight_decay", absl::StrFormat("%g", o.weight_decay)},
+          {"weight_decay", ExactDecimal(o.weight_decay)},
           {"mirror", o.mirror ? "true" : "false"},
-          {"neighbour_noise_ft", absl::StrFormat("%g", o.neighbour_noise_ft)}};
+          {"neighbour_noise_ft", ExactDecimal(o.neighbour_noise_ft)}};
 }
 
 }  // namespace trajpred

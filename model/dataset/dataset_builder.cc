@@ -10,6 +10,7 @@
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "model/dataset/provenance.h"
+#include "util/decimal.h"
 
 namespace trajpred {
 namespace {
@@ -18,7 +19,10 @@ double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-std::map<std::string, std::string> DescribeOptions(const DatasetBuildOptions& o, bool sumo) {
+// The options a dataset records: enough, with its sources, to rebuild it by `trajpred dataset`.
+std::map<std::string, std::string> DescribeOptions(const DatasetBuildOptions& o,
+                                                   const std::vector<TrackInput>& inputs,
+                                                   bool sumo) {
   std::map<std::string, std::string> d;
   d["builder"] = "trajpred dataset";
   d["lanes"] = FormatIntSet(o.egos.lanes);
@@ -32,12 +36,16 @@ std::map<std::string, std::string> DescribeOptions(const DatasetBuildOptions& o,
   d["neighbours"] = o.pieces.neighbours == NeighbourMode::kGeometric ? "geometric" : "columns";
   d["split"] = o.split == SplitMode::kRandom ? "random" : "vehicle";
   d["seed"] = absl::StrCat(o.seed);
-  d["test_fraction"] = absl::StrCat(o.test_fraction);
+  d["test_fraction"] = ExactDecimal(o.test_fraction);
   d["strict"] = o.read.ngsim.strict ? "true" : "false";
   d["location"] = o.read.ngsim.location;
   if (sumo) {
-    d["sumo_median_y_m"] = absl::StrCat(o.read.sumo.median_y_m);
-    d["sumo_lane_width_m"] = absl::StrCat(o.read.sumo.lane_width_m);
+    d["sumo_median_y_m"] = ExactDecimal(o.read.sumo.median_y_m);
+    d["sumo_lane_width_m"] = ExactDecimal(o.read.sumo.lane_width_m);
+    // The format of each source, in the sources' order: a file's name does not tell it.
+    d["source_formats"] = absl::StrJoin(inputs, ",", [](std::string* out, const TrackInput& in) {
+      out->append(in.format == TrackFormat::kSumoFcd ? "sumo_fcd" : "ngsim");
+    });
   }
   d["units"] = "ft";
   return d;
@@ -99,7 +107,7 @@ absl::StatusOr<DatasetBuild> BuildDataset(const std::vector<TrackInput>& inputs,
   DatasetBuild build;
   Dataset& dataset = build.dataset;
   DatasetBuildReport& report = build.report;
-  dataset.options = DescribeOptions(options, sumo);
+  dataset.options = DescribeOptions(options, inputs, sumo);
 
   for (size_t s = 0; s < inputs.size(); ++s) {
     const std::string& path = inputs[s].path;

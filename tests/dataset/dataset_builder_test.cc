@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <string>
 
 #include "absl/strings/str_cat.h"
 #include "model/dataset/dataset_file.h"
@@ -102,8 +103,17 @@ TEST(DatasetBuilderTest, SumoFcdBuildsTheSameDatasetAsNgsimAndGzipChangesNothing
   EXPECT_EQ(b.sources[0].sha256, Sha256Hex(xml_text));
   EXPECT_EQ(b.sources[1].sha256, Sha256Hex(gz_text));
   EXPECT_EQ(from_sumo->report.sources[1].read.shape, TrackFileShape::kSumoFcd);
-  EXPECT_EQ(b.options.at("sumo_lane_width_m"), absl::StrCat(SyntheticSumoLanes().lane_width_m));
+  // 12 ft in metres is 3.6576000000000004: recorded as "3.6576", a rebuild would take another
+  // lane width.
+  EXPECT_EQ(b.options.at("sumo_lane_width_m"), "3.6576000000000004");
+  EXPECT_EQ(std::stod(b.options.at("sumo_lane_width_m")), SyntheticSumoLanes().lane_width_m);
+  EXPECT_EQ(b.options.at("source_formats"), "sumo_fcd,sumo_fcd");
   EXPECT_EQ(a.options.count("sumo_lane_width_m"), 0u);
+  EXPECT_EQ(a.options.count("source_formats"), 0u);  // NGSIM-only records stay as they were
+  absl::StatusOr<DatasetBuild> mixed =
+      BuildDataset({{csv}, {xml, TrackFormat::kSumoFcd}}, o, nullptr);
+  ASSERT_TRUE(mixed.ok()) << mixed.status();
+  EXPECT_EQ(mixed->dataset.options.at("source_formats"), "ngsim,sumo_fcd");
 
   o.pieces.neighbours = NeighbourMode::kColumns;
   absl::StatusOr<DatasetBuild> columns = BuildDataset({{xml, TrackFormat::kSumoFcd}}, o, nullptr);

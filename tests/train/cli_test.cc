@@ -288,13 +288,15 @@ TEST_F(CliTest, ImprovedRecipeValidatesStopsEarlyAndRecordsItself) {
             0)
       << Slurp(dir_ + "/err");
   EXPECT_EQ(LoadModelFile(dir_ + "/n.safetensors")->metadata["mirror"], "false");
-  // The paper's protocol stays the default and records itself as such.
+  // The paper's protocol stays the default and records itself as such; a value that %g would
+  // round is recorded as given, so that the record rebuilds the run.
   ASSERT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch vanilla_lstm --epochs 1 ",
-                             "--quiet --out ", dir_, "/p.safetensors")),
+                             "--lr 0.0012345678 --quiet --out ", dir_, "/p.safetensors")),
             0);
   absl::StatusOr<LoadedModel> paper = LoadModelFile(dir_ + "/p.safetensors");
   ASSERT_TRUE(paper.ok());
   EXPECT_EQ(paper->metadata["recipe"], "paper");
+  EXPECT_EQ(paper->metadata["lr"], "0.0012345678");
   EXPECT_EQ(paper->metadata["optimizer"], "Adam");
   EXPECT_EQ(paper->metadata["weights_epoch"], "1");
   EXPECT_FALSE(paper->metadata.count("validation_pieces"));

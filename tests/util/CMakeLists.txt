@@ -5,7 +5,7 @@ target_link_libraries(trajpred_gzip_testing PUBLIC GTest::gtest PRIVATE ZLIB::ZL
 trajpred_apply_warnings(trajpred_gzip_testing)
 
 trajpred_test(util_tests
-  SOURCES cpu_limit_test.cc flags_test.cc gzip_test.cc random_test.cc read_flag_file_test.cc
-          version_test.cc
+  SOURCES cpu_limit_test.cc decimal_test.cc flags_test.cc gzip_test.cc random_test.cc
+          read_flag_file_test.cc version_test.cc
   LIBS trajpred_util trajpred_gzip_testing absl::flags
   LABELS "asan")
