@@ -11,3 +11,19 @@ trajpred_test(train_cli_tests
        trajpred_util nlohmann_json::nlohmann_json
   LABELS "asan")
 add_dependencies(train_cli_tests trajpred)
+
+# The shipped weights against a retrain by this tree from their own record
+# (scripts/check_shipped_weights.py). The default suite checks the cheapest model, vanilla_lstm
+# (about 20 s of training); every shipped model, about 5 minutes, is label "provenance", left out
+# of the release test preset and run by `ctest --preset provenance`. Both skip without the
+# shared NGSIM chunk.
+if(Python3_EXECUTABLE)
+  set(check_weights ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_shipped_weights.py
+    --trajpred=$<TARGET_FILE:trajpred> --data=${TRAJPRED_SHARED_DATA_DIR}/ngsim --skip_code=77)
+  add_test(NAME shipped_weights_vanilla_lstm
+    COMMAND ${check_weights} ${PROJECT_SOURCE_DIR}/models/vanilla_lstm_us101.safetensors)
+  set_tests_properties(shipped_weights_vanilla_lstm PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
+  add_test(NAME shipped_weights_all COMMAND ${check_weights} --all_differences)
+  set_tests_properties(shipped_weights_all PROPERTIES
+    LABELS "provenance" TIMEOUT 3600 SKIP_RETURN_CODE 77)
+endif()
