@@ -21,6 +21,8 @@ from the same binary, dataset and options. Two things make bytes depend on more 
 the compiler flags of Eigen's training code (the release preset; `native` builds train with
 other rounding), and the forward kernel chosen at run time for the validation and test RMSE
 (TRAJPRED_ISA), which decides early stopping's epoch when two epochs' scores are that close.
+The improved-recipe cnn_lstm shipped on 2026-12-21 is not reproduced even by its own commit on
+the current machine (docs/results/2026-12-22-kfold-rerun.md).
 """
 import argparse
 import glob
