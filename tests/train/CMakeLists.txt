@@ -14,9 +14,10 @@ add_dependencies(train_cli_tests trajpred)
 
 # The shipped weights against a retrain by this tree from their own record
 # (scripts/check_shipped_weights.py). The default suite checks the cheapest model, vanilla_lstm
-# (about 20 s of training); every shipped model, about 5 minutes, is label "provenance", left out
-# of the release test preset and run by `ctest --preset provenance`. Both skip without the
-# shared NGSIM chunk.
+# (13 s of training CPU); every shipped model, about 10 minutes of training on a quiet machine
+# (their recorded training_seconds add up to 550 s), is label "provenance", left out of the
+# release test preset and run by `ctest --preset provenance`. Both skip without the shared NGSIM
+# chunk.
 if(Python3_EXECUTABLE)
   set(check_weights ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_shipped_weights.py
     --trajpred=$<TARGET_FILE:trajpred> --data=${TRAJPRED_SHARED_DATA_DIR}/ngsim --skip_code=77)
