@@ -16,6 +16,7 @@
 #include "model/training/layer_groups.h"
 #include "model/weights/model_file.h"
 #include "train/shared_flags.h"
+#include "util/decimal.h"
 
 ABSL_FLAG(std::string, recipe, "paper",
           "paper (the paper's protocol) or improved (early stopping on validation vehicles, "
@@ -180,20 +181,20 @@ std::map<std::string, std::string> RecipeMetadata(const TrainOptions& o) {
       {"recipe", o.recipe},
       {"epochs", absl::StrCat(o.epochs)},
       {"batch", absl::StrCat(o.batch)},
-      {"lr", absl::StrFormat("%g", o.lr)},
+      {"lr", ExactDecimal(o.lr)},
       {"seed", absl::StrCat(o.seed)},
-      {"validation_fraction", absl::StrFormat("%g", o.validation_fraction)},
+      {"validation_fraction", ExactDecimal(o.validation_fraction)},
       {"early_stopping", absl::StrCat(o.early_stopping)},
       {"optimizer", o.weight_decay > 0 ? "AdamW" : "Adam"},
-      {"weight_decay", absl::StrFormat("%g", o.weight_decay)},
+      {"weight_decay", ExactDecimal(o.weight_decay)},
       {"mirror", o.mirror ? "true" : "false"},
-      {"neighbour_noise_ft", absl::StrFormat("%g", o.neighbour_noise_ft)}};
+      {"neighbour_noise_ft", ExactDecimal(o.neighbour_noise_ft)}};
   std::vector<std::string> frozen, scaled;
   for (const auto& [group, factor] : o.lr_scale) {
     if (factor == 0) {
       frozen.push_back(group);
     } else {
-      scaled.push_back(absl::StrFormat("%s=%g", group, factor));
+      scaled.push_back(absl::StrCat(group, "=", ExactDecimal(factor)));
     }
   }
   if (!frozen.empty()) m["frozen"] = absl::StrJoin(frozen, ",");
