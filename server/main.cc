@@ -32,10 +32,11 @@ const trajpred::server::Server::Options& Defaults() {
 }  // namespace
 
 // The default model is the one with the lowest held-out 5 s RMSE in the vehicle k-fold
-// cross-validation of docs/RESULTS.md; the CNN-LSTM under the improved recipe is served beside it.
+// cross-validation of every vehicle in docs/RESULTS.md; beside it the CNN-LSTM trained with empty
+// slots, so that every vehicle with its own history gets an interaction-aware answer too.
 ABSL_FLAG(std::vector<std::string>, model,
-          std::vector<std::string>({"vanilla_lstm=models/vanilla_lstm_us101.safetensors",
-                                    "cnn_lstm=models/cnn_lstm_improved_us101.safetensors"}),
+          std::vector<std::string>({"vanilla_lstm=models/vanilla_lstm_empty_slots_us101.safetensors",
+                                    "cnn_lstm=models/cnn_lstm_empty_slots_us101.safetensors"}),
           "NAME=PATH,...: serve the safetensors weights at PATH as model NAME, in this order (a "
           "symlink is followed and watched)");
 ABSL_FLAG(std::vector<std::string>, model_precision, {},
