@@ -266,9 +266,11 @@ absl::StatusOr<Dataset> ParseDataset(absl::string_view file) {
       }
       info.slots = static_cast<SlotMask>(mask);
       info.lane = ints[kPieceIntsV1 + 1];
-      if (const std::string problem = SlotMaskProblem(info); !problem.empty()) {
-        return Invalid(absl::StrCat("piece ", i, ": ", problem));
-      }
+    }
+    // Version 1's pieces are complete scenes: a slot without a vehicle is as wrong there as a
+    // mask that does not fit in version 2, and the writer refuses both.
+    if (const std::string problem = SlotMaskProblem(info); !problem.empty()) {
+      return Invalid(absl::StrCat("piece ", i, ": ", problem));
     }
   }
   if (train_seen != *train) {

@@ -321,6 +321,18 @@ std::string VersionOneFile(const Dataset& d) {
   return out + Sha256Hex(out);
 }
 
+// Version 1 knew complete scenes alone: a piece with a slot without a vehicle is refused on
+// reading, as the writer refuses it, rather than read as a complete scene it cannot write.
+TEST(DatasetFileTest, RefusesAVersionOnePieceWithAnEmptySlot) {
+  Dataset d = MakeDataset(3);
+  d.pieces[1].neighbour_ids[7] = kNoNeighbourId;
+  absl::StatusOr<Dataset> back = ParseDataset(VersionOneFile(d));
+  ASSERT_FALSE(back.ok());
+  EXPECT_EQ(back.status().code(), absl::StatusCode::kDataLoss);  // as every malformed record
+  EXPECT_NE(back.status().message().find("piece 1: slot 8 has no vehicle"), std::string::npos)
+      << back.status();
+}
+
 TEST(DatasetFileTest, ReadsVersionOneFilesAsCompleteScenesWithUnknownLanes) {
   const Dataset d = MakeDataset(4);
   const std::string old = VersionOneFile(d);
