@@ -16,6 +16,7 @@
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -26,19 +27,23 @@
 #include "absl/strings/str_join.h"
 #include "model/core/predictor.h"
 #include "model/dataset/dataset_file.h"
+#include "model/dataset/merge.h"
 #include "model/dataset/provenance.h"
 #include "model/training/evaluation.h"
+#include "model/training/test_vehicle_masking.h"
 #include "model/training/time_blocked_folds.h"
 #include "model/training/trainer.h"
 #include "model/training/vehicle_folds.h"
 #include "train/commands.h"
+#include "train/mix_inputs.h"
 #include "train/shared_flags.h"
 #include "train/training_flags.h"
 #include "util/file_io.h"
 
 ABSL_FLAG(int32_t, folds, 5, "number of folds K (2 to 100)");
 ABSL_FLAG(std::string, protocol, "vehicle",
-          "vehicle (folds of whole egos) or time_blocked (contiguous time blocks; training "
+          "vehicle (folds of whole egos), vehicle_masked (the same folds, every training slot "
+          "that holds a test ego emptied) or time_blocked (contiguous time blocks; training "
           "drops the pieces within 8 s of a block's windows and those with a block's ego as ego "
           "or neighbour)");
 ABSL_FLAG(std::vector<std::string>, archs,
@@ -51,6 +56,14 @@ ABSL_FLAG(int32_t, train_min_neighbours, 0,
           "neighbours (0 to 8; 8: complete scenes only); the test folds keep every piece, so that "
           "models trained without empty slots are compared on the same pieces");
 
+ABSL_FLAG(double, dataset_weight, 1, "with --mix: the weight of the --dataset's training folds");
+ABSL_FLAG(std::string, extra_test, "",
+          "a dataset file whose test pieces every fold's models (and constant velocity) are also "
+          "tested on, e.g. held-out simulated vehicles at speeds the dataset lacks");
+ABSL_FLAG(bool, also_bf16, false,
+          "also test every fold's trained model with the bf16 forward pass (rows NAME/bf16; "
+          "needs a CPU with AVX512_BF16)");
+
 namespace trajpred {
 namespace {
 
@@ -59,6 +72,9 @@ constexpr char kBaseline[] = "constant_velocity";
 
 struct FoldResult {
   Evaluation eval;
+  std::optional<Evaluation> bf16;  // with --also_bf16
+  std::optional<Rmse> extra;       // with --extra_test
+  MaskedTestVehicles masked;       // with --protocol=vehicle_masked
   size_t train_pieces = 0;
   size_t validation_pieces = 0;
   int epochs_run = 0;
@@ -160,9 +176,22 @@ int Run(const std::vector<std::string>& args) {
   if (!parsed.ok()) return CommandUsageError(kName, parsed.status().message());
   TrainOptions options = *parsed;
   const std::string protocol = absl::GetFlag(FLAGS_protocol);
-  if (protocol != "vehicle" && protocol != "time_blocked") {
+  if (protocol != "vehicle" && protocol != "vehicle_masked" && protocol != "time_blocked") {
+    return CommandUsageError(kName, absl::StrCat("--protocol must be vehicle, vehicle_masked or "
+                                                 "time_blocked, got '",
+                                                 protocol, "'"));
+  }
+  const bool by_vehicle = protocol != "time_blocked";
+  absl::StatusOr<std::vector<MixInput>> mix = MixFromFlag();
+  if (!mix.ok()) return CommandUsageError(kName, mix.status().message());
+  const double dataset_weight = absl::GetFlag(FLAGS_dataset_weight);
+  if (!std::isfinite(dataset_weight) || dataset_weight < 0) {
     return CommandUsageError(
-        kName, absl::StrCat("--protocol must be vehicle or time_blocked, got '", protocol, "'"));
+        kName, absl::StrCat("--dataset_weight must be finite and ≥ 0, got ", dataset_weight));
+  }
+  const bool also_bf16 = absl::GetFlag(FLAGS_also_bf16);
+  if (also_bf16 && !PrecisionSupported(Precision::kBf16)) {
+    return CommandUsageError(kName, "--also_bf16: this CPU has no AVX512_BF16");
   }
   std::vector<std::string> models;
   for (const std::string& name : absl::GetFlag(FLAGS_archs)) {
@@ -194,13 +223,51 @@ int Run(const std::vector<std::string>& args) {
 
   absl::StatusOr<Dataset> data = ReadDatasetFile(dataset_path);
   if (!data.ok()) return fail(data.status());
+  const size_t own_pieces = data->size();
+  const std::string own_sha256 = DatasetSha256(*data);
+  // With --mix the files' pieces follow the dataset's own (MergeDatasets keeps the order), so
+  // the folds, which are of the first own_pieces alone, keep their indices.
+  nlohmann::json mix_record;
+  std::vector<size_t> mix_train;  // the mix files' training pieces, in every fold's training
+  if (!mix->empty()) {
+    absl::StatusOr<ReadMixResult> read = ReadMixFiles(*mix);
+    if (!read.ok()) return fail(read.status());
+    std::vector<MergeInput> inputs = {{RecordedPath(dataset_path), &*data}};
+    options.mix_weights = {dataset_weight};
+    options.mix_input.assign(own_pieces, 0);
+    for (size_t k = 0; k < mix->size(); ++k) {
+      inputs.push_back({RecordedPath((*mix)[k].path), &read->datasets[k]});
+      options.mix_weights.push_back((*mix)[k].weight);
+      options.mix_input.insert(options.mix_input.end(), read->datasets[k].size(),
+                               static_cast<uint32_t>(k + 1));
+    }
+    Dataset merged = MergeDatasets(inputs, {});
+    for (size_t i = own_pieces; i < merged.size(); ++i) {
+      if (merged.pieces[i].split == Split::kTrain) mix_train.push_back(i);
+    }
+    data = std::move(merged);
+    mix_record = std::move(read->record);
+  }
+  absl::StatusOr<Dataset> extra;
+  std::vector<size_t> extra_test;
+  if (const std::string path = absl::GetFlag(FLAGS_extra_test); !path.empty()) {
+    extra = ReadDatasetFile(path);
+    if (!extra.ok()) return fail(extra.status());
+    extra_test = PiecesOf(*extra, Split::kTest);
+    if (extra_test.empty()) {
+      return fail(absl::InvalidArgumentError(
+          absl::StrCat("--extra_test: '", path, "' has no test pieces")));
+    }
+  }
+  const std::vector<SlotMask> extra_masks =
+      extra.ok() ? SlotMasksOf(*extra) : std::vector<SlotMask>();
   const std::vector<SlotMask> masks = SlotMasksOf(*data);
-  std::vector<size_t> all(data->size());
+  std::vector<size_t> all(own_pieces);
   for (size_t i = 0; i < all.size(); ++i) all[i] = i;
   // Per fold: the test pieces and those that may be trained on (with the time blocks, fewer
   // than the rest).
   std::vector<TimeBlockedFold> split(folds);
-  if (protocol == "vehicle") {
+  if (by_vehicle) {
     absl::StatusOr<std::vector<int>> fold_of = VehicleFolds(*data, all, folds, options.seed);
     if (!fold_of.ok()) return fail(fold_of.status());
     for (size_t i = 0; i < all.size(); ++i) {
@@ -221,7 +288,10 @@ int Run(const std::vector<std::string>& args) {
     }
   }
   std::vector<std::vector<size_t>> test_of(folds);
-  for (int f = 0; f < folds; ++f) test_of[f] = split[f].test;
+  for (int f = 0; f < folds; ++f) {
+    test_of[f] = split[f].test;
+    split[f].train.insert(split[f].train.end(), mix_train.begin(), mix_train.end());
+  }
 
   std::vector<Task> tasks;
   for (const std::string& m : models) {
@@ -234,8 +304,16 @@ int Run(const std::vector<std::string>& args) {
   std::fprintf(stderr,
                "trajpred crossval: %zu pieces in %d %s folds, %zu architectures, recipe %s%s, "
                "%d job(s)\n",
-               data->size(), folds, protocol == "vehicle" ? "vehicle" : "time-blocked",
+               own_pieces, folds,
+               protocol == "vehicle"          ? "vehicle"
+               : protocol == "vehicle_masked" ? "vehicle (test egos masked in training)"
+                                              : "time-blocked",
                models.size() - 1, options.recipe.c_str(), trained_on.c_str(), jobs);
+  for (size_t k = 0; k < mix->size(); ++k) {
+    std::fprintf(stderr, "mix input %zu: %s, weight %g (the folds' %g), %zu training pieces\n",
+                 k + 1, (*mix)[k].path.c_str(), (*mix)[k].weight, dataset_weight,
+                 mix_record[k]["train_pieces"].get<size_t>());
+  }
   if (options.init) {
     std::fprintf(stderr, "every fold starts from %s; Adam's moments start from zero\n",
                  options.init_sha256.c_str());
@@ -266,32 +344,53 @@ int Run(const std::vector<std::string>& args) {
       Task& task = tasks[t];
       const auto task_start = std::chrono::steady_clock::now();
       absl::Status status;
-      if (task.model == kBaseline) {
+      // The fold's test pieces, and --extra_test's, by `predictor`.
+      auto test = [&](const Predictor& predictor) -> absl::Status {
         absl::StatusOr<Evaluation> e =
-            EvaluateBreakdown(*MakeConstantVelocityPredictor(), *data, test_of[task.fold], masks);
-        status = e.status();
-        if (e.ok()) task.result.eval = *e;
+            EvaluateBreakdown(predictor, *data, test_of[task.fold], masks);
+        if (!e.ok()) return e.status();
+        task.result.eval = *std::move(e);
+        if (extra.ok()) {
+          absl::StatusOr<Rmse> x = EvaluatePieces(predictor, *extra, extra_test, extra_masks);
+          if (!x.ok()) return x.status();
+          task.result.extra = *x;
+        }
+        return absl::OkStatus();
+      };
+      if (task.model == kBaseline) {
+        status = test(*MakeConstantVelocityPredictor());
       } else {
         // Train fits the kTrain pieces alone; the dropped ones are marked kTest, but only the
         // fold's own test pieces are evaluated.
         Dataset fold_data = *data;
+        std::vector<SlotMask> fold_masks = masks;
         for (PieceInfo& p : fold_data.pieces) p.split = Split::kTest;
         for (size_t i : split[task.fold].train) fold_data.pieces[i].split = Split::kTrain;
+        if (protocol == "vehicle_masked") {
+          task.result.masked = EmptyTestVehicleSlots(fold_data, fold_masks, split[task.fold].train,
+                                                     test_of[task.fold]);
+        }
         TrainOptions o = options;
         o.arch = *ParseArchitecture(task.model);
-        absl::StatusOr<TrainResult> trained = Train(fold_data, masks, o);
+        absl::StatusOr<TrainResult> trained = Train(fold_data, fold_masks, o);
         status = trained.status();
-        if (trained.ok()) {
-          absl::StatusOr<Evaluation> e = EvaluateBreakdown(*MakePredictor(trained->params),
-                                                           fold_data, test_of[task.fold], masks);
-          status = e.status();
-          if (e.ok()) {
-            task.result.eval = *e;
-            task.result.train_pieces = trained->fit_pieces.size();
-            task.result.validation_pieces = trained->validation_pieces.size();
-            task.result.epochs_run = static_cast<int>(trained->history.size());
-            task.result.weights_epoch = trained->best_epoch;
+        if (trained.ok()) status = test(*MakePredictor(trained->params));
+        if (status.ok() && also_bf16) {
+          absl::StatusOr<std::unique_ptr<Predictor>> bf16 =
+              MakePredictorIn(trained->params, Precision::kBf16);
+          status = bf16.status();
+          if (bf16.ok()) {
+            absl::StatusOr<Evaluation> e =
+                EvaluateBreakdown(**bf16, *data, test_of[task.fold], masks);
+            status = e.status();
+            if (e.ok()) task.result.bf16 = *std::move(e);
           }
+        }
+        if (status.ok()) {
+          task.result.train_pieces = trained->fit_pieces.size();
+          task.result.validation_pieces = trained->validation_pieces.size();
+          task.result.epochs_run = static_cast<int>(trained->history.size());
+          task.result.weights_epoch = trained->best_epoch;
         }
       }
       task.result.seconds =
@@ -324,11 +423,30 @@ int Run(const std::vector<std::string>& args) {
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
+  // The bf16 evaluations become rows of their own, before the baseline (which stays last).
+  if (also_bf16) {
+    std::vector<std::string> with_bf16;
+    const size_t trained_tasks = tasks.size();
+    for (const std::string& m : models) {
+      with_bf16.push_back(m);
+      if (m == kBaseline) continue;
+      with_bf16.push_back(m + "/bf16");
+      for (size_t t = 0; t < trained_tasks; ++t) {
+        if (tasks[t].model != m) continue;
+        Task row = tasks[t];
+        row.model = m + "/bf16";
+        row.result.eval = *row.result.bf16;
+        row.result.extra.reset();
+        tasks.push_back(std::move(row));
+      }
+    }
+    models = std::move(with_bf16);
+  }
   nlohmann::json recipe = nlohmann::json::object();
   for (const auto& [k, v] : RecipeMetadata(options)) recipe[k] = v;
   nlohmann::json json = {{"dataset", dataset_path},
-                         {"dataset_sha256", DatasetSha256(*data)},
-                         {"pieces", data->size()},
+                         {"dataset_sha256", own_sha256},
+                         {"pieces", own_pieces},
                          {"folds", folds},
                          {"protocol", protocol},
                          {"fold_seed", options.seed},
@@ -338,7 +456,25 @@ int Run(const std::vector<std::string>& args) {
                          {"wall_seconds", std::round(wall * 10) / 10},
                          {"models", nlohmann::json::array()}};
   for (const auto& [k, v] : init_record) json["init"][k] = v;
+  if (!mix->empty()) {
+    json["mix"] = mix_record;
+    json["dataset_weight"] = dataset_weight;
+  }
   std::string dropped;
+  if (protocol == "vehicle_masked") {
+    // Every architecture of a fold empties the same slots; the first's counts stand for all.
+    std::vector<std::string> per_fold;
+    for (int f = 0; f < folds; ++f) {
+      const MaskedTestVehicles& m = tasks[f].result.masked;
+      json["fold_masking"].push_back({{"fold", f + 1},
+                                      {"slots_emptied", m.slots_emptied},
+                                      {"training_pieces_touched", m.pieces_touched},
+                                      {"train_pieces", split[f].train.size()}});
+      per_fold.push_back(absl::StrCat(m.slots_emptied, " in ", m.pieces_touched));
+    }
+    dropped = absl::StrCat("; slots of the test egos emptied in the training pieces, per fold: ",
+                           absl::StrJoin(per_fold, ", "));
+  }
   if (protocol == "time_blocked") {
     json["gap_s"] = 8;
     std::vector<std::string> per_fold;
@@ -355,10 +491,12 @@ int Run(const std::vector<std::string>& args) {
         absl::StrJoin(per_fold, ", "));
   }
   std::string md = absl::StrCat(
-      "RMSE (m) on held-out ", protocol == "vehicle" ? "vehicles, " : "time blocks, ", folds,
-      protocol == "vehicle" ? "-fold vehicle cross-validation of "
-                            : "-fold time-blocked cross-validation of ",
-      dataset_path, " (", data->size(), " pieces, recipe ", options.recipe, trained_on, dropped,
+      "RMSE (m) on held-out ", by_vehicle ? "vehicles, " : "time blocks, ", folds,
+      by_vehicle ? "-fold vehicle cross-validation of " : "-fold time-blocked cross-validation of ",
+      dataset_path, " (", own_pieces, " pieces, recipe ", options.recipe, trained_on, dropped,
+      mix->empty()
+          ? ""
+          : absl::StrCat("; trained with --mix, ", mix_train.size(), " more training pieces"),
       "): mean ± sd over folds, the 5 s range over folds, and pooled over every piece\n\n",
       "| model | 1 s | 2 s | 3 s | 4 s | 5 s | 5 s min–max | pooled 5 s |\n",
       "|---|---|---|---|---|---|---|---|\n");
@@ -417,6 +555,31 @@ int Run(const std::vector<std::string>& args) {
                               {"pooled_by_neighbours", by_neighbours},
                               {"pooled_by_lane", by_lane}});
   }
+  if (extra.ok()) {
+    absl::StrAppend(&md, "\nOn the ", extra_test.size(), " test pieces of ",
+                    absl::GetFlag(FLAGS_extra_test), ": mean ± sd over the folds' models\n\n",
+                    "| model | 1 s | 2 s | 3 s | 4 s | 5 s |\n|---|---|---|---|---|---|\n");
+    json["extra_test"] = {{"dataset", absl::GetFlag(FLAGS_extra_test)},
+                          {"dataset_sha256", DatasetSha256(*extra)},
+                          {"test_pieces", extra_test.size()}};
+    for (const std::string& m : models) {
+      std::array<std::vector<double>, kHorizons> by_horizon;
+      for (const Task& t : tasks) {
+        if (t.model != m || !t.result.extra) continue;
+        for (int h = 0; h < kHorizons; ++h) by_horizon[h].push_back(t.result.extra->metres[h]);
+      }
+      if (by_horizon[0].empty()) continue;
+      nlohmann::json mean = nlohmann::json::array(), sd = nlohmann::json::array();
+      absl::StrAppend(&md, "| ", m);
+      for (int h = 0; h < kHorizons; ++h) {
+        mean.push_back(Mean(by_horizon[h]));
+        sd.push_back(SampleSd(by_horizon[h]));
+        absl::StrAppendFormat(&md, " | %.2f ± %.2f", Mean(by_horizon[h]), SampleSd(by_horizon[h]));
+      }
+      absl::StrAppend(&md, " |\n");
+      json["extra_test"]["models"].push_back({{"model", m}, {"mean_m", mean}, {"sd_m", sd}});
+    }
+  }
   // As `trajpred evaluate` prints them: by neighbours only when the dataset has empty slots.
   if (!masks.empty()) {
     GroupTable(md, tasks, models, "present neighbours", &Pooled::by_neighbours,
@@ -436,8 +599,17 @@ int Run(const std::vector<std::string>& args) {
 }  // namespace
 
 Command CrossvalCommand() {
-  std::vector<std::string> flags = {
-      "dataset", "folds", "protocol", "archs", "jobs", "crossval_json", "train_min_neighbours"};
+  std::vector<std::string> flags = {"dataset",
+                                    "folds",
+                                    "protocol",
+                                    "archs",
+                                    "jobs",
+                                    "crossval_json",
+                                    "train_min_neighbours",
+                                    "mix",
+                                    "dataset_weight",
+                                    "extra_test",
+                                    "also_bf16"};
   for (std::string& f : TrainingFlagNames()) flags.push_back(std::move(f));
   return {kName, "k-fold cross-validation (by vehicle or time block) of the architectures",
           "usage: trajpred crossval --dataset=FILE [--folds=5] [--protocol=vehicle] "
@@ -450,7 +622,12 @@ Command CrossvalCommand() {
           "timeline into K contiguous blocks and drops from training the pieces whose 8 s "
           "window comes within 8 s of a block's windows and those with a block's ego as ego or "
           "neighbour, so no test vehicle or second is seen in training; the counts dropped are "
-          "reported. --init starts every fold from the same weights.",
+          "reported. --protocol=vehicle_masked keeps the vehicle folds but empties every slot "
+          "of a training piece that holds a test ego, so that no test vehicle's track is a "
+          "training input. --init starts every fold from the same weights (--epochs=0 tests them "
+          "as they are); --mix adds training data from other files to every fold; --extra_test "
+          "also tests every fold's models on another file's test pieces; --also_bf16 adds the "
+          "bf16 forward pass's rows.",
           flags, Run};
 }
 

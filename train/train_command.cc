@@ -8,7 +8,6 @@
 #include <vector>
 
 #include "absl/flags/flag.h"
-#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
@@ -22,6 +21,7 @@
 #include "model/weights/model_file.h"
 #include "train/commands.h"
 #include "train/in_sample.h"
+#include "train/mix_inputs.h"
 #include "train/shared_flags.h"
 #include "train/training_flags.h"
 #include "util/version.h"
@@ -37,10 +37,6 @@ ABSL_FLAG(bool, validate, false,
           "evaluate on the test pieces after every epoch (monitoring only: nothing is chosen by "
           "it)");
 ABSL_FLAG(bool, quiet, false, "no progress line");
-ABSL_FLAG(std::vector<std::string>, mix, {},
-          "FILE:WEIGHT,...: train on these dataset files instead of --dataset, merged as "
-          "`trajpred merge` does, each epoch's pieces drawn from their training pieces in "
-          "proportion to the weights");
 
 namespace trajpred {
 namespace {
@@ -61,54 +57,20 @@ std::vector<std::string> TrainFlags() {
   return flags;
 }
 
-struct MixInput {
-  std::string path;
-  double weight;
-};
-
-absl::StatusOr<std::vector<MixInput>> ParseMix(const std::vector<std::string>& items) {
-  std::vector<MixInput> out;
-  for (const std::string& item : items) {
-    const size_t colon = item.rfind(':');
-    double weight = 0;
-    if (colon == std::string::npos || colon == 0 ||
-        !absl::SimpleAtod(item.substr(colon + 1), &weight) || !std::isfinite(weight) ||
-        weight < 0) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("--mix wants FILE:WEIGHT with WEIGHT ≥ 0, got '", item, "'"));
-    }
-    out.push_back({item.substr(0, colon), weight});
-  }
-  double sum = 0;
-  for (const MixInput& m : out) sum += m.weight;
-  if (!out.empty() && !(sum > 0))
-    return absl::InvalidArgumentError("--mix: the weights must not all be 0");
-  return out;
-}
-
 // The mix's inputs merged into one dataset (MergeDatasets keeps their order, so the pieces of
 // input k follow those of input k − 1), with the input of every piece in options->mix_input.
 absl::StatusOr<Dataset> ReadMix(const std::vector<MixInput>& mix, TrainOptions* options,
                                 nlohmann::json* record) {
-  std::vector<Dataset> datasets;
-  datasets.reserve(mix.size());
-  for (const MixInput& m : mix) {
-    absl::StatusOr<Dataset> d = ReadDatasetFile(m.path);
-    if (!d.ok()) return d.status();
-    datasets.push_back(*std::move(d));
-  }
+  absl::StatusOr<ReadMixResult> read = ReadMixFiles(mix);
+  if (!read.ok()) return read.status();
   std::vector<MergeInput> inputs;
-  *record = nlohmann::json::array();
   for (size_t k = 0; k < mix.size(); ++k) {
-    inputs.push_back({RecordedPath(mix[k].path), &datasets[k]});
+    inputs.push_back({RecordedPath(mix[k].path), &read->datasets[k]});
     options->mix_weights.push_back(mix[k].weight);
-    options->mix_input.insert(options->mix_input.end(), datasets[k].size(),
+    options->mix_input.insert(options->mix_input.end(), read->datasets[k].size(),
                               static_cast<uint32_t>(k));
-    record->push_back({{"path", RecordedPath(mix[k].path)},
-                       {"pieces_sha256", DatasetSha256(datasets[k])},
-                       {"weight", mix[k].weight},
-                       {"train_pieces", PiecesOf(datasets[k], Split::kTrain).size()}});
   }
+  *record = std::move(read->record);
   return MergeDatasets(inputs, {});
 }
 
@@ -116,7 +78,7 @@ int Run(const std::vector<std::string>& args) {
   if (int code; StrayArgument(kName, args, &code)) return code;
   const std::string dataset_path = absl::GetFlag(FLAGS_dataset);
   const std::string out_path = absl::GetFlag(FLAGS_out);
-  absl::StatusOr<std::vector<MixInput>> mix = ParseMix(absl::GetFlag(FLAGS_mix));
+  absl::StatusOr<std::vector<MixInput>> mix = MixFromFlag();
   if (!mix.ok()) return CommandUsageError(kName, mix.status().message());
   if (dataset_path.empty() == mix->empty()) {
     return CommandUsageError(kName, "give either --dataset or --mix (and not both)");

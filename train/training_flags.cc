@@ -24,7 +24,7 @@ ABSL_FLAG(std::string, recipe, "paper",
 // The flags a recipe sets are optional: unset, they take the recipe's value.
 ABSL_FLAG(std::optional<int32_t>, epochs, std::nullopt,
           "passes over the training pieces, 1 to 100000 (recipe paper: 20; improved: 30, at "
-          "most)");
+          "most); 0 with --init: the init's weights as they are, evaluated like trained ones");
 ABSL_FLAG(int32_t, batch, 8, "pieces per Adam step (1 to 65536)");
 ABSL_FLAG(double, lr, 0.001, "Adam learning rate (positive, finite)");
 ABSL_FLAG(std::optional<double>, validation, std::nullopt,
@@ -84,8 +84,11 @@ absl::StatusOr<TrainOptions> TrainOptionsFromFlags() {
   o.weight_decay = Value(FLAGS_weight_decay, improved ? 0.01 : 0.0);
   o.mirror = Value(FLAGS_mirror, improved);
   o.neighbour_noise_ft = Value(FLAGS_neighbour_noise, improved ? 1.0 : 0.0);
-  if (o.epochs < 1 || o.epochs > 100000) {
-    return FlagError("epochs", absl::StrCat("must be between 1 and 100000, got ", o.epochs));
+  if (o.epochs == 0 && absl::GetFlag(FLAGS_init).empty()) {
+    return FlagError("epochs", "0 needs --init (the weights to keep as they are)");
+  }
+  if (o.epochs < 0 || o.epochs > 100000) {
+    return FlagError("epochs", absl::StrCat("must be between 0 and 100000, got ", o.epochs));
   }
   if (o.batch < 1 || o.batch > 65536) {
     return FlagError("batch", absl::StrCat("must be between 1 and 65536, got ", o.batch));

@@ -7,6 +7,7 @@ add_library(trajpred_training
   layer_groups.cc
   model_gradients.cc
   synthetic_dataset.cc
+  test_vehicle_masking.cc
   time_blocked_folds.cc
   trainer.cc
   vehicle_folds.cc

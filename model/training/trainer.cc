@@ -83,7 +83,10 @@ std::mt19937_64 AugmentationRng(uint64_t seed, int epoch) {
 }
 
 absl::Status CheckOptions(const TrainOptions& o) {
-  if (o.epochs < 1) return absl::InvalidArgumentError("epochs must be at least 1");
+  if (o.epochs < (o.init ? 0 : 1)) {
+    return absl::InvalidArgumentError(
+        "epochs must be at least 1 (0 only with starting weights, which are then kept)");
+  }
   if (o.batch < 1) return absl::InvalidArgumentError("batch must be at least 1");
   if (!(o.lr > 0) || !std::isfinite(o.lr)) {
     return absl::InvalidArgumentError("learning rate must be positive");

@@ -38,7 +38,7 @@ namespace trajpred {
 struct TrainOptions {
   std::string recipe = "paper";  // the name of the preset these options came from (a record)
   Architecture arch = Architecture::kCnnLstm;
-  int epochs = 20;
+  int epochs = 20;  // 0 only with `init`: its weights are returned as they are
   int batch = 8;
   double lr = 1e-3;
   uint64_t seed = 1;
