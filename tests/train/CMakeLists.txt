@@ -7,7 +7,7 @@ trajpred_apply_warnings(trajpred_cli_testing)
 
 trajpred_test(train_cli_tests
   SOURCES cli_test.cc dataset_command_test.cc merge_command_test.cc dataset_stats_command_test.cc
-    traffic_stats_command_test.cc
+    traffic_stats_command_test.cc crossval_command_test.cc
   LIBS trajpred_cli_testing trajpred_tracks_testing trajpred_training trajpred_dataset
        trajpred_util nlohmann_json::nlohmann_json
   LABELS "asan")

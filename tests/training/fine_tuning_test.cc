@@ -9,6 +9,8 @@
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "model/core/predictor.h"
+#include "model/training/evaluation.h"
 #include "model/training/layer_groups.h"
 #include "model/training/param_tensors.h"
 #include "model/training/synthetic_dataset.h"
@@ -110,6 +112,30 @@ TEST(FineTuningTest, StartsFromTheInitialWeights) {
   ASSERT_FALSE(wrong.ok());
   EXPECT_THAT(wrong.status().message(), HasSubstr("fc_lstm"));
   EXPECT_THAT(wrong.status().message(), HasSubstr("cnn_lstm"));
+}
+
+// Zero epochs from an init: the init's weights, bit for bit, and the same predictions; without
+// an init zero epochs are refused.
+TEST(FineTuningTest, ZeroEpochsKeepTheInitAndEvaluateAsIt) {
+  const Dataset data = SyntheticDataset(40, 2);
+  TrainOptions o = Options(Architecture::kCnnLstm, 0);
+  o.validation_fraction = 0.25;
+  o.early_stopping = 2;
+  absl::StatusOr<TrainResult> refused = Train(data, o);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_THAT(refused.status().message(), HasSubstr("at least 1"));
+  o.init = InitParams(Architecture::kCnnLstm, 7);
+  absl::StatusOr<TrainResult> kept = Train(data, o);
+  ASSERT_TRUE(kept.ok()) << kept.status();
+  EXPECT_TRUE(kept->history.empty());
+  EXPECT_EQ(kept->best_epoch, 0);
+  for (const auto& [group, m] : MovedByGroup(*o.init, kept->params)) {
+    EXPECT_FALSE(m.changed) << group;
+  }
+  const absl::StatusOr<Evaluation> a = Evaluate(*MakePredictor(*o.init), data, Split::kTest);
+  const absl::StatusOr<Evaluation> b = Evaluate(*MakePredictor(kept->params), data, Split::kTest);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->all.metres, b->all.metres);
 }
 
 TEST(FineTuningTest, AFrozenGroupStaysBitIdenticalAndTheOthersTrain) {
