@@ -44,6 +44,10 @@ ABSL_FLAG(std::optional<double>, neighbour_noise, std::nullopt,
           "sigma in feet of Gaussian noise added to the neighbours' history points (recipe "
           "paper: 0; improved: 1)");
 
+ABSL_FLAG(std::string, output_base, "origin",
+          "what the network's outputs are relative to: origin (the paper's: the future "
+          "positions) or constant_velocity (the positions minus the ego's constant-velocity "
+          "extrapolation, added back when serving; recorded in the weights)");
 ABSL_FLAG(std::string, init, "",
           "weights file to start from instead of the random initialisation (same architecture; "
           "Adam's state starts fresh); its SHA-256 and provenance are recorded");
@@ -114,6 +118,9 @@ absl::StatusOr<TrainOptions> TrainOptionsFromFlags() {
     return FlagError("neighbour_noise",
                      absl::StrCat("must be ≥ 0 feet and finite, got ", o.neighbour_noise_ft));
   }
+  absl::StatusOr<OutputBase> base = ParseOutputBase(absl::GetFlag(FLAGS_output_base));
+  if (!base.ok()) return FlagError("output_base", base.status().message());
+  o.output_base = *base;
   const std::vector<std::string> groups = AllLayerGroups();
   auto check_group = [&](absl::string_view flag, const std::string& g) -> absl::Status {
     if (std::find(groups.begin(), groups.end(), g) == groups.end()) {
@@ -158,6 +165,11 @@ absl::StatusOr<std::map<std::string, std::string>> LoadInitFromFlags(TrainOption
         absl::StrCat("--init: '", path, "' holds ", ArchitectureName(init->params.arch),
                      " weights, the architecture trained is ", ArchitectureName(options->arch)));
   }
+  if (init->params.base != options->output_base) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--init: '", path, "' has outputs relative to ", OutputBaseName(init->params.base),
+        ", the run's --output_base is ", OutputBaseName(options->output_base)));
+  }
   // What the new weights say of their start: enough to find the pre-training's own record,
   // and, through its init_sha256, the chain of starts before it.
   nlohmann::json summary = {{"path", RecordedPath(path)}, {"sha256", init->version}};
@@ -174,9 +186,9 @@ absl::StatusOr<std::map<std::string, std::string>> LoadInitFromFlags(TrainOption
 }
 
 std::vector<std::string> TrainingFlagNames() {
-  return {"recipe",     "epochs",         "batch",        "lr",     "seed",
-          "validation", "early_stopping", "weight_decay", "mirror", "neighbour_noise",
-          "init",       "freeze",         "lr_scale"};
+  return {"recipe",     "epochs",         "batch",        "lr",         "seed",
+          "validation", "early_stopping", "weight_decay", "mirror",     "neighbour_noise",
+          "init",       "freeze",         "lr_scale",     "output_base"};
 }
 
 std::map<std::string, std::string> RecipeMetadata(const TrainOptions& o) {

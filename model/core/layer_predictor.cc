@@ -85,6 +85,7 @@ class LayerPredictor final : public Predictor {
                    masks == nullptr ? nullptr : masks + start, count,
                    futures + static_cast<size_t>(start) * kFutureFloats);
     }
+    if (p_.base == OutputBase::kConstantVelocity) ShiftByConstantVelocity(scenes, n, 1, futures);
   }
 
  private:

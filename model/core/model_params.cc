@@ -10,6 +10,17 @@
 #include "model/core/layer_table.h"
 
 namespace trajpred {
+
+absl::string_view OutputBaseName(OutputBase base) {
+  return base == OutputBase::kConstantVelocity ? "constant_velocity" : "origin";
+}
+
+absl::StatusOr<OutputBase> ParseOutputBase(absl::string_view name) {
+  if (name == "origin") return OutputBase::kOrigin;
+  if (name == "constant_velocity") return OutputBase::kConstantVelocity;
+  return absl::InvalidArgumentError(
+      absl::StrCat("output base '", name, "' is neither origin nor constant_velocity"));
+}
 namespace {
 
 std::string ShapeString(const std::vector<int64_t>& shape) {

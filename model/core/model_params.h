@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "model/core/architecture.h"
 #include "model/layers/conv2x2.h"
 #include "model/layers/linear.h"
@@ -23,12 +24,25 @@ struct Tensor {
 };
 using TensorMap = std::map<std::string, Tensor>;
 
+// What a network's outputs are relative to. kOrigin, the paper's: the future positions
+// themselves (ego-centred feet). kConstantVelocity: the positions minus the ego's
+// constant-velocity extrapolation (MakeConstantVelocityPredictor), which the predictor adds back.
+// The output layer maps the decoder's tanh-bounded state linearly, so the displacements it can
+// reach are bounded by its weights: trained on the chunk's speeds, at most ~100–140 m in 5 s.
+// Relative to constant velocity, it carries corrections, whatever the speed.
+enum class OutputBase : uint8_t { kOrigin, kConstantVelocity };
+
+absl::string_view OutputBaseName(OutputBase base);  // "origin", "constant_velocity"
+// InvalidArgument naming the accepted names.
+absl::StatusOr<OutputBase> ParseOutputBase(absl::string_view name);
+
 // One member per row of the layer table (layer_table.h), which is how code that is not about
 // one particular layer reaches them: ForEachLayer(p.arch, visit, p). Members an architecture
 // does not have stay empty.
 template <typename T>
 struct ModelParams {
   Architecture arch = Architecture::kCnnLstm;
+  OutputBase base = OutputBase::kOrigin;  // not a tensor: model files record it in metadata
   LinearParams<T> emb;
   LstmParams<T> enc;
   LinearParams<T> fc_e;

@@ -14,7 +14,7 @@ namespace {
 class NeuralPredictor final : public Predictor {
  public:
   NeuralPredictor(const ModelParams<float>& params, Isa isa, Precision precision)
-      : arch_(params.arch), model_(params, isa, precision) {}
+      : arch_(params.arch), base_(params.base), model_(params, isa, precision) {}
 
   Architecture architecture() const override { return arch_; }
 
@@ -22,10 +22,12 @@ class NeuralPredictor final : public Predictor {
   void PredictBatch(const float* scenes, const SlotMask* masks, int n,
                     float* futures) const override {
     model_.Forward(scenes, masks, n, futures);
+    if (base_ == OutputBase::kConstantVelocity) ShiftByConstantVelocity(scenes, n, 1, futures);
   }
 
  private:
   Architecture arch_;
+  OutputBase base_;
   PackedModel model_;
 };
 

@@ -72,6 +72,11 @@ std::unique_ptr<Predictor> MakeLayerPredictor(ModelParams<float> params);
 // The ego's last velocity from its last two history points, held for 5 s.
 std::unique_ptr<Predictor> MakeConstantVelocityPredictor();
 
+// Adds `sign` (+1 or −1) times that extrapolation of each of the n scenes to its future: how a
+// network whose outputs are relative to constant velocity (OutputBase) is served (+1) and
+// trained (its targets, −1).
+void ShiftByConstantVelocity(const float* scenes, int n, float sign, float* futures);
+
 }  // namespace trajpred
 
 #endif  // TRAJPRED_MODEL_CORE_PREDICTOR_H_

@@ -56,6 +56,9 @@ std::map<std::string, std::string> RunKeys(const Dataset& data, absl::Span<const
     keys["neighbour_noise_ft"] = absl::StrFormat("%.17g", o.neighbour_noise_ft);
   }
   if (!o.init_sha256.empty()) keys["init_sha256"] = o.init_sha256;
+  if (o.output_base != OutputBase::kOrigin) {
+    keys["output_base"] = std::string(OutputBaseName(o.output_base));
+  }
   if (!o.lr_scale.empty()) {
     keys["lr_scale"] = absl::StrJoin(o.lr_scale, ",", [](std::string* out, const auto& g) {
       absl::StrAppendFormat(out, "%s=%.17g", g.first, g.second);
@@ -109,6 +112,11 @@ absl::Status CheckOptions(const TrainOptions& o) {
   if (!(o.neighbour_noise_ft >= 0) || !std::isfinite(o.neighbour_noise_ft)) {
     return absl::InvalidArgumentError(
         absl::StrCat("neighbour noise must be ≥ 0 feet, got ", o.neighbour_noise_ft));
+  }
+  if (o.init && o.init->base != o.output_base) {
+    return absl::InvalidArgumentError(absl::StrCat("the starting weights' outputs are relative to ",
+                                                   OutputBaseName(o.init->base), ", this run's to ",
+                                                   OutputBaseName(o.output_base)));
   }
   if (o.init && o.init->arch != o.arch) {
     return absl::InvalidArgumentError(
@@ -288,6 +296,7 @@ absl::StatusOr<TrainResult> Train(const Dataset& data, absl::Span<const SlotMask
   result.trained_range = MeasureTrainedRange(data.scenes.data(), train);
 
   result.params = o.init ? *o.init : InitParams(o.arch, o.seed);
+  result.params.base = o.output_base;
   Adam adam(result.params, AdamOptions{.lr = o.lr, .weight_decay = o.weight_decay},
             *std::move(lr_scale));
   std::optional<ModelParams<float>> best;  // with early stopping
@@ -374,6 +383,9 @@ absl::StatusOr<TrainResult> Train(const Dataset& data, absl::Span<const SlotMask
           if (!masks.empty()) batch_masks[k] = MirrorSlotMask(batch_masks[k]);
         }
         if (o.neighbour_noise_ft > 0) AddNeighbourNoise(scene, o.neighbour_noise_ft, augment);
+      }
+      if (o.output_base == OutputBase::kConstantVelocity) {
+        ShiftByConstantVelocity(scenes.data(), n, -1, futures.data());
       }
       const float loss = LossAndGradients<float>(result.params, scenes.data(),
                                                  masks.empty() ? nullptr : batch_masks.data(),

@@ -56,6 +56,11 @@ struct TrainOptions {
   // The weights training starts from instead of InitParams(arch, seed); their architecture must
   // be `arch`. init_sha256 names them in the checkpoint's run (the weights file's SHA-256).
   std::optional<ModelParams<float>> init;
+  // What the network's outputs are relative to (model_params.h): with kConstantVelocity the
+  // targets are the futures minus the ego's constant-velocity extrapolation (after augmentation)
+  // and the returned parameters carry the base, so their predictor adds it back. An init must
+  // have the same base.
+  OutputBase output_base = OutputBase::kOrigin;
   std::string init_sha256;
   // Learning-rate factor per layer group (layer_groups.h); 0 freezes the group: its tensors
   // stay bit for bit those it started with. A group not listed trains at lr.

@@ -72,10 +72,20 @@ absl::StatusOr<LoadedModel> LoadParsed(SafetensorsContents contents, std::string
   if (!range.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("model file: ", range.status().message()));
   }
+  OutputBase base = OutputBase::kOrigin;
+  if (auto it = contents.metadata.find(kOutputBaseKey); it != contents.metadata.end()) {
+    absl::StatusOr<OutputBase> parsed = ParseOutputBase(it->second);
+    if (!parsed.ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("model file: ", kOutputBaseKey, ": ", parsed.status().message()));
+    }
+    base = *parsed;
+  }
   absl::StatusOr<ModelParams<float>> params = ParamsFromTensors(*arch, contents.tensors);
   if (!params.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("model file: ", params.status().message()));
   }
+  params->base = base;
   contents.tensors.clear();  // the parameters hold their own copy
   if (params_out != nullptr) *params_out = *params;
   absl::StatusOr<std::unique_ptr<Predictor>> made = MakePredictorIn(*std::move(params), precision);
@@ -148,6 +158,10 @@ std::string SerializeModel(const ModelParams<float>& params,
                            std::map<std::string, std::string> metadata) {
   metadata["architecture"] = std::string(ArchitectureName(params.arch));
   metadata["units"] = "ft";
+  metadata.erase(kOutputBaseKey);
+  if (params.base != OutputBase::kOrigin) {
+    metadata[kOutputBaseKey] = std::string(OutputBaseName(params.base));
+  }
   return SerializeSafetensors({TensorsFromParams(params), std::move(metadata)});
 }
 

@@ -42,6 +42,10 @@ inline constexpr size_t kMaxModelMetadataBytes = 64 << 10;
 inline constexpr char kEmptySlotsKey[] = "empty_slots";
 inline constexpr char kEmptySlotsTrained[] = "trained";
 
+// What the network's outputs are relative to (OutputBase, model_params.h): "constant_velocity",
+// or absent for the paper's positions. SerializeModel writes it from the parameters.
+inline constexpr char kOutputBaseKey[] = "output_base";
+
 // Whether a loaded model's metadata says it was trained with empty slots.
 bool TrainedWithEmptySlots(const std::map<std::string, std::string>& metadata);
 
