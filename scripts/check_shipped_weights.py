@@ -55,7 +55,8 @@ DATASET_FLAGS = {"lanes", "frames", "egos", "stride", "split", "test_fraction", 
 TRAIN_FLAG_OF = {"recipe": "recipe", "epochs": "epochs", "batch": "batch", "lr": "lr",
                  "seed": "seed", "validation_fraction": "validation",
                  "early_stopping": "early_stopping", "weight_decay": "weight_decay",
-                 "mirror": "mirror", "neighbour_noise_ft": "neighbour_noise"}
+                 "mirror": "mirror", "neighbour_noise_ft": "neighbour_noise",
+                 "output_base": "output_base"}
 
 
 class CannotCheck(Exception):

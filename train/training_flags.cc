@@ -212,6 +212,8 @@ std::map<std::string, std::string> RecipeMetadata(const TrainOptions& o) {
       scaled.push_back(absl::StrCat(group, "=", ExactDecimal(factor)));
     }
   }
+  if (o.output_base != OutputBase::kOrigin)
+    m["output_base"] = std::string(OutputBaseName(o.output_base));
   if (!frozen.empty()) m["frozen"] = absl::StrJoin(frozen, ",");
   if (!scaled.empty()) m["lr_scale"] = absl::StrJoin(scaled, ",");
   return m;

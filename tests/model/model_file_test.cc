@@ -136,6 +136,32 @@ TEST(ModelFileTest, SaysWhetherTheModelWasTrainedWithEmptySlots) {
                 "empty_slots is 'yes', expected 'trained' or no entry");
 }
 
+// The output base is not a tensor: the file's metadata carries it, written from the parameters.
+TEST(ModelFileTest, TheOutputBaseRoundTripsThroughTheMetadata) {
+  ModelParams<float> params = InitParams(Architecture::kCnnLstm, 1);
+  absl::StatusOr<ModelParamsFile> origin = [&] {
+    const std::string path = ::testing::TempDir() + "/base_" + std::to_string(getpid());
+    EXPECT_TRUE(SaveModelFile(path, params, {{kOutputBaseKey, "constant_velocity"}}).ok());
+    return LoadModelParamsFile(path);
+  }();
+  ASSERT_TRUE(origin.ok()) << origin.status();
+  // The parameters decide: a stale key in the metadata given is not written.
+  EXPECT_EQ(origin->params.base, OutputBase::kOrigin);
+  EXPECT_FALSE(origin->metadata.count(kOutputBaseKey));
+  params.base = OutputBase::kConstantVelocity;
+  absl::StatusOr<LoadedModel> based = LoadModelFromBytes(SerializeModel(params, {}));
+  ASSERT_TRUE(based.ok()) << based.status();
+  EXPECT_EQ(based->metadata.at(kOutputBaseKey), "constant_velocity");
+  const std::vector<float> scenes = testing::RandomScenes(2, 3);
+  std::vector<float> a(2 * kFutureFloats), b(2 * kFutureFloats);
+  ASSERT_TRUE(MakePredictor(params)->Predict(scenes, absl::MakeSpan(a)).ok());
+  ASSERT_TRUE(based->predictor->Predict(scenes, absl::MakeSpan(b)).ok());
+  EXPECT_EQ(a, b);
+  TensorMap tensors = TensorsFromParams(params);
+  ExpectRefused(CnnLstmBytes(tensors, {{"architecture", "cnn_lstm"}, {kOutputBaseKey, "cv"}}),
+                "output_base: output base 'cv' is neither origin nor constant_velocity");
+}
+
 TEST(ModelFileTest, RefusesMetadataTooLargeForAReply) {
   const TensorMap tensors = TensorsFromParams(InitParams(Architecture::kCnnLstm, 1));
   std::map<std::string, std::string> metadata = {{"architecture", "cnn_lstm"}};

@@ -326,6 +326,46 @@ TEST(PredictorTest, ConstantVelocityHoldsTheLastStep) {
   }
 }
 
+// Outputs relative to constant velocity: every predictor of the weights (packed kernels, the
+// layer code, bf16 where the CPU has it) answers the network's outputs plus the extrapolation.
+TEST(PredictorTest, AConstantVelocityBaseAddsTheExtrapolationToTheOutputs) {
+  const std::vector<float> scenes = RandomScenes(5, 4);
+  const std::vector<SlotMask> masks = RandomMasks(5, 6);
+  std::vector<float> cv(5 * kFutureFloats);
+  ASSERT_TRUE(MakeConstantVelocityPredictor()->Predict(scenes, absl::MakeSpan(cv)).ok());
+  for (Architecture arch : {Architecture::kCnnLstm, Architecture::kVanillaLstm}) {
+    ModelParams<float> origin = InitParams(arch, 8);
+    ModelParams<float> based = origin;
+    based.base = OutputBase::kConstantVelocity;
+    std::vector<std::unique_ptr<Predictor>> plain, shifted;
+    plain.push_back(MakePredictor(origin));
+    shifted.push_back(MakePredictor(based));
+    plain.push_back(MakeLayerPredictor(origin));
+    shifted.push_back(MakeLayerPredictor(based));
+    if (PrecisionSupported(Precision::kBf16)) {
+      plain.push_back(*MakePredictorIn(origin, Precision::kBf16));
+      shifted.push_back(*MakePredictorIn(based, Precision::kBf16));
+    }
+    for (size_t p = 0; p < plain.size(); ++p) {
+      std::vector<float> a(5 * kFutureFloats), b(5 * kFutureFloats);
+      ASSERT_TRUE(plain[p]->Predict(scenes, masks, absl::MakeSpan(a)).ok());
+      ASSERT_TRUE(shifted[p]->Predict(scenes, masks, absl::MakeSpan(b)).ok());
+      for (size_t i = 0; i < a.size(); ++i) {
+        EXPECT_FLOAT_EQ(b[i], a[i] + cv[i]) << ArchitectureName(arch) << " predictor " << p;
+      }
+    }
+  }
+  // The shift the trainer subtracts is the one served.
+  std::vector<float> zero(5 * kFutureFloats, 0.0f);
+  ShiftByConstantVelocity(scenes.data(), 5, 1, zero.data());
+  EXPECT_EQ(zero, cv);
+  ShiftByConstantVelocity(scenes.data(), 5, -1, zero.data());
+  EXPECT_EQ(zero, std::vector<float>(5 * kFutureFloats, 0.0f));
+  EXPECT_EQ(*ParseOutputBase("constant_velocity"), OutputBase::kConstantVelocity);
+  EXPECT_EQ(OutputBaseName(OutputBase::kOrigin), "origin");
+  EXPECT_THAT(ParseOutputBase("cv").status().message(), HasSubstr("origin nor constant_velocity"));
+}
+
 TEST(PredictorTest, RejectsMismatchedSizes) {
   std::unique_ptr<Predictor> predictor = MakePredictor(InitParams(Architecture::kCnnLstm, 1));
   std::vector<float> scenes(kSceneFloats * 2), futures(kFutureFloats);

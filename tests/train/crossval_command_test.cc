@@ -157,6 +157,31 @@ TEST_F(CrossvalCommandTest, ZeroEpochsFromAnInitTestTheInitAsItIs) {
   EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("needs --init"));
 }
 
+// --output_base: recorded in the weights; a wrong name and an init of the other base are refused
+// naming what is wrong.
+TEST_F(CrossvalCommandTest, TheOutputBaseIsAFlagRecordedInTheWeights) {
+  ASSERT_EQ(
+      Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch vanilla_lstm --epochs 1 ",
+                       "--quiet --output_base constant_velocity --out ", dir_, "/cv.safetensors")),
+      0)
+      << Slurp(dir_ + "/err");
+  absl::StatusOr<LoadedModel> cv = LoadModelFile(dir_ + "/cv.safetensors");
+  ASSERT_TRUE(cv.ok()) << cv.status();
+  EXPECT_EQ(cv->metadata.at(kOutputBaseKey), "constant_velocity");
+  EXPECT_EQ(Run(absl::StrCat("train --dataset ", dir_, "/d.tpds --arch vanilla_lstm --quiet ",
+                             "--output_base speed --out ", dir_, "/x.safetensors")),
+            2);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("--output_base"));
+  EXPECT_EQ(Run(absl::StrCat("crossval --dataset ", dir_, "/d.tpds --archs vanilla_lstm ",
+                             "--epochs 1 --init ", dir_, "/cv.safetensors")),
+            1);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("relative to constant_velocity"));
+  const nlohmann::json json = Crossval(absl::StrCat(
+      "--archs vanilla_lstm --output_base constant_velocity --init ", dir_, "/cv.safetensors"));
+  ASSERT_TRUE(json.is_object());
+  EXPECT_EQ(json["recipe"]["output_base"], "constant_velocity");
+}
+
 TEST_F(CrossvalCommandTest, Bf16RowsBesideTheFp32Ones) {
   if (!PrecisionSupported(Precision::kBf16)) {
     EXPECT_EQ(Run(absl::StrCat("crossval --dataset ", dir_, "/d.tpds --also_bf16")), 2);

@@ -138,6 +138,41 @@ TEST(FineTuningTest, ZeroEpochsKeepTheInitAndEvaluateAsIt) {
   EXPECT_EQ(a->all.metres, b->all.metres);
 }
 
+// Trained relative to constant velocity: the weights carry the base, the fitted targets are the
+// futures minus the extrapolation (on futures that are exactly the extrapolation, the network is
+// pushed towards zero outputs), and an init of the other base is refused.
+TEST(FineTuningTest, AConstantVelocityBaseIsCarriedAndFitsTheResidual) {
+  Dataset data = SyntheticDataset(48, 5);
+  std::vector<float> cv(data.futures.size());
+  ASSERT_TRUE(MakeConstantVelocityPredictor()->Predict(data.scenes, absl::MakeSpan(cv)).ok());
+  data.futures = cv;
+  TrainOptions o = Options(Architecture::kVanillaLstm, 20);
+  o.lr = 3e-3;
+  o.output_base = OutputBase::kConstantVelocity;
+  absl::StatusOr<TrainResult> r = Train(data, o);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->params.base, OutputBase::kConstantVelocity);
+  // The network alone (base origin) should now answer close to zero, and the served predictor
+  // close to the extrapolation; from its initialisation it was far from both.
+  ModelParams<float> network = r->params;
+  network.base = OutputBase::kOrigin;
+  auto rms = [&](const Predictor& p, const std::vector<float>& target) {
+    std::vector<float> out(data.futures.size());
+    EXPECT_TRUE(p.Predict(data.scenes, absl::MakeSpan(out)).ok());
+    double s = 0;
+    for (size_t i = 0; i < out.size(); ++i) s += (out[i] - target[i]) * (out[i] - target[i]);
+    return std::sqrt(s / static_cast<double>(out.size()));
+  };
+  const std::vector<float> zeros(data.futures.size(), 0.0f);
+  ModelParams<float> init = InitParams(o.arch, o.seed);
+  EXPECT_LT(rms(*MakePredictor(network), zeros), 0.5 * rms(*MakePredictor(init), zeros));
+  EXPECT_LT(rms(*MakePredictor(r->params), cv), 0.5 * rms(*MakePredictor(init), zeros));
+  o.init = InitParams(o.arch, 2);  // base origin
+  absl::StatusOr<TrainResult> refused = Train(data, o);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_THAT(refused.status().message(), HasSubstr("relative to origin"));
+}
+
 TEST(FineTuningTest, AFrozenGroupStaysBitIdenticalAndTheOthersTrain) {
   const Dataset data = SyntheticDataset(48, 4);
   TrainOptions o = Options(Architecture::kCnnLstm, 2);
