@@ -37,7 +37,7 @@ WORKDIR /opt/trajpred
 USER 10001:10001
 EXPOSE 50051 9464
 STOPSIGNAL SIGTERM
-# The server's default models (models/, relative to the working directory: vanilla_lstm the
-# default, cnn_lstm beside it), on every interface of the container.
+# The server's default models (models/, relative to the working directory: cnn_lstm the
+# default, vanilla_lstm beside it), on every interface of the container.
 ENTRYPOINT ["trajpred-server"]
 CMD ["--address=0.0.0.0:50051", "--metrics_address=0.0.0.0:9464"]

@@ -14,7 +14,10 @@ and every metadata key, both ways, except the keys of UNREPRODUCIBLE.
 Prints one line per file, "identical" or its first difference (and, with --all_differences,
 every one), and exits 1 when a file differs, 2 when a file cannot be checked (no record to
 rebuild it from, a source missing or not the recorded one) or the tools fail. Datasets built by
-`trajpred merge` are not rebuilt (their record names input datasets, not tracks).
+`trajpred merge` are not rebuilt (their record names input datasets, not tracks): so the
+pre-trained weights under models/pretrained/ (merged SUMO corridors; docs/RESULTS.md says how
+they were made) are not among the defaults. A fine-tuned file is retrained from its init, found
+by the recorded SHA-256 among the weights files beside it or under their subfolders.
 
 Training is deterministic (model/training/trainer.h): single-threaded, seeded, the same bytes
 from the same binary, dataset and options. Two things make bytes depend on more than the tree:
@@ -56,7 +59,7 @@ TRAIN_FLAG_OF = {"recipe": "recipe", "epochs": "epochs", "batch": "batch", "lr":
                  "seed": "seed", "validation_fraction": "validation",
                  "early_stopping": "early_stopping", "weight_decay": "weight_decay",
                  "mirror": "mirror", "neighbour_noise_ft": "neighbour_noise",
-                 "output_base": "output_base"}
+                 "output_base": "output_base", "frozen": "freeze", "lr_scale": "lr_scale"}
 
 
 class CannotCheck(Exception):
@@ -151,6 +154,24 @@ def train_command(trajpred, metadata, dataset, out):
     return command
 
 
+def place_init(metadata, models_dir, work):
+    """A fine-tuned file's starting weights, found by their SHA-256 among the weights files
+    under models_dir (subfolders included) and copied into `work` under the path its record
+    names, so that the retrain records the same init; returns that path."""
+    want = metadata["init_sha256"]
+    recorded = json.loads(metadata.get("init", "{}")).get("path", "init.safetensors")
+    if os.path.isabs(recorded) or ".." in recorded.split("/"):
+        recorded = os.path.basename(recorded)
+    for candidate in sorted(glob.glob(os.path.join(models_dir, "**", "*.safetensors"),
+                                      recursive=True)):
+        if sha256_of(candidate) == want:
+            target = os.path.join(work, recorded)
+            os.makedirs(os.path.dirname(target) or work, exist_ok=True)
+            shutil.copyfile(candidate, target)
+            return recorded
+    raise CannotCheck(f"the init (SHA-256 {want}) is not among the weights under {models_dir}")
+
+
 def differences(shipped, retrained):
     """Every difference between two read files, tensors first, as lines."""
     out = []
@@ -223,8 +244,10 @@ def check(path, args, work):
         return [f"dataset_sha256: {metadata.get('dataset_sha256')!r} recorded, the rebuilt "
                 f"dataset's is {built!r}"]
     out = os.path.join(work, "retrained.safetensors")
-    run(train_command(args.trajpred, metadata, recorded, out), work,
-        os.path.join(work, "train.log"))
+    command = train_command(args.trajpred, metadata, recorded, out)
+    if "init_sha256" in metadata:
+        command.append("--init=" + place_init(metadata, os.path.dirname(path), work))
+    run(command, work, os.path.join(work, "train.log"))
     return differences(shipped, read_safetensors(out))
 
 

@@ -54,7 +54,12 @@ def main():
             m = by_name[name]
             cells = [cell(m["mean_m"][h], m["sd_m"][h]) for h in range(5)]
             fitted = [f.get("train_pieces") for f in m["folds"]]
-            fitted = (f"{min(fitted)}–{max(fitted)}" if fitted[0] is not None else "–")
+            if fitted[0] is None:
+                fitted = "–"
+            elif all(f.get("epochs_run") == 0 for f in m["folds"]):
+                fitted = "none (--epochs 0)"
+            else:
+                fitted = f"{min(fitted)}–{max(fitted)}"
             x = extra.get(name)
             x = cell(x["mean_m"][4], x["sd_m"][4]) if x else "–"
             out.append(f"| {label} | {name} | {run['protocol']} | " + " | ".join(cells) +

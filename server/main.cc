@@ -32,11 +32,11 @@ const trajpred::server::Server::Options& Defaults() {
 }  // namespace
 
 // The default model is the one with the lowest held-out 5 s RMSE in the vehicle k-fold
-// cross-validation of every vehicle in docs/RESULTS.md; beside it the CNN-LSTM trained with empty
-// slots, so that every vehicle with its own history gets an interaction-aware answer too.
+// cross-validation of every vehicle in docs/RESULTS.md: the CNN-LSTM pre-trained on simulated
+// corridors and fine-tuned on the chunk; beside it the best ego-only LSTM.
 ABSL_FLAG(std::vector<std::string>, model,
-          std::vector<std::string>({"vanilla_lstm=models/vanilla_lstm_empty_slots_us101.safetensors",
-                                    "cnn_lstm=models/cnn_lstm_empty_slots_us101.safetensors"}),
+          std::vector<std::string>({"cnn_lstm=models/cnn_lstm_sumo_finetuned_us101.safetensors",
+                                    "vanilla_lstm=models/vanilla_lstm_empty_slots_us101.safetensors"}),
           "NAME=PATH,...: serve the safetensors weights at PATH as model NAME, in this order (a "
           "symlink is followed and watched)");
 ABSL_FLAG(std::vector<std::string>, model_precision, {},

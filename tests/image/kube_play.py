@@ -39,7 +39,7 @@ HOST_CLIENT = os.environ["TRAJPRED_CLIENT"]
 BASE = os.path.join(SOURCE_DIR, "deploy", "kubernetes")
 SCENE = os.path.join(SOURCE_DIR, "examples", "scene.json")
 # The weights docs/DEPLOY.md puts in the ConfigMap.
-WEIGHTS = os.path.join(SOURCE_DIR, "models", "vanilla_lstm_empty_slots_us101.safetensors")
+WEIGHTS = os.path.join(SOURCE_DIR, "models", "cnn_lstm_sumo_finetuned_us101.safetensors")
 TAG = os.environ["TRAJPRED_TEST_IMAGE"]
 PODMAN = ["podman"] + shlex.split(
     os.environ.get("PODMAN_OPTS", "--storage-driver vfs --runtime runc"))
@@ -196,7 +196,7 @@ def check_pod(docs):
     in_pod = client("predict", f"--scene={SCENE}")
     with tempfile.TemporaryDirectory() as host_dir:
         host = trajpred_server(HOST_SERVER, host_dir, "--metrics_address=",
-                               f"--model=vanilla_lstm={WEIGHTS}")
+                               f"--model=cnn_lstm={WEIGHTS}")
         try:
             on_host = client("predict", f"--scene={SCENE}", to=host.target)
         finally:

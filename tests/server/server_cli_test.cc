@@ -125,8 +125,8 @@ TEST_F(ServerCliTest, VersionAndHelp) {
   EXPECT_EQ(code, 0);
   for (const char* line : {"usage: trajpred-server [flags]",
                            "--model (default: "
-                           "vanilla_lstm=models/vanilla_lstm_empty_slots_us101.safetensors,cnn_lstm="
-                           "models/cnn_lstm_empty_slots_us101.safetensors)",
+                           "cnn_lstm=models/cnn_lstm_sumo_finetuned_us101.safetensors,vanilla_lstm="
+                           "models/vanilla_lstm_empty_slots_us101.safetensors)",
                            "--reload_interval (default: 1s)", "--reload_settle (default: 100ms)",
                            "--max_delay (default: 0)", "--grace_period (default: 10s)",
                            "--stream_forget_after (default: 1s)", "--max_batch (default: 64)"}) {
