@@ -8,7 +8,7 @@ spec:
       containers:
         - name: server
           args:
-            - --model=vanilla_lstm=/models/model.safetensors
+            - --model=cnn_lstm=/models/model.safetensors
             - --address=0.0.0.0:50051
             - --metrics_address=0.0.0.0:9464
             - --log_format=json
