@@ -20,12 +20,12 @@ trajpred_apply_warnings(trajpred_client_connection)
 # input, the stream replayer, its progress, tally and report, the predictions file, and the RMSE
 # of the stream and of the offline pipeline on the same frames.
 add_library(trajpred_replay_lib replay_frames.cc replay_input.cc replay_options.cc
-  replay_stream.cc replay_progress.cc replay_tally.cc replay_report.cc replay_predictions.cc
+  replay_stream.cc replay_sections.cc replay_progress.cc replay_tally.cc replay_report.cc replay_predictions.cc
   replay_rmse.cc replay_offline.cc)
 target_include_directories(trajpred_replay_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(trajpred_replay_lib
   PUBLIC trajpred_dataset_builder trajpred_proto trajpred_api trajpred_model trajpred_client_connection
-         absl::status absl::statusor absl::strings absl::str_format absl::span
+         trajpred_scene absl::flat_hash_map absl::status absl::statusor absl::strings absl::str_format absl::span
   PRIVATE trajpred_util nlohmann_json::nlohmann_json)
 trajpred_apply_warnings(trajpred_replay_lib)
 

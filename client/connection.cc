@@ -8,6 +8,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
 #include "util/flags.h"
 
 ABSL_FLAG(std::string, target, "127.0.0.1:50051",
@@ -79,10 +80,45 @@ std::string ServiceConfigJson(absl::string_view lb_policy, bool health_checked) 
                          lb_policy, health, kRetryPolicy);
 }
 
-absl::StatusOr<Connection> Connection::FromFlags() {
+std::vector<std::string> ListedTargets(absl::string_view target) {
+  std::vector<std::string> out;
+  absl::string_view scheme;
+  if (absl::StartsWith(target, "ipv4:") || absl::StartsWith(target, "ipv6:")) {
+    scheme = target.substr(0, 5);
+    target.remove_prefix(5);
+  } else if (absl::StrContains(target, ":/") || !absl::StrContains(target, ',')) {
+    return {std::string(target)};  // a URI of another scheme, or one HOST:PORT
+  }
+  for (absl::string_view address : absl::StrSplit(target, ',', absl::SkipEmpty())) {
+    out.push_back(absl::StrCat(scheme, address));
+  }
+  return out;
+}
+
+std::vector<std::string> ShuffledTargets(std::vector<std::string> targets, uint64_t seed) {
+  uint64_t state = seed;
+  auto next = [&state] {  // SplitMix64
+    uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  };
+  for (size_t i = targets.size(); i > 1; --i) {
+    std::swap(targets[i - 1], targets[next() % i]);
+  }
+  return targets;
+}
+
+absl::StatusOr<Connection> Connection::FromFlags(bool address_list) {
   Connection c;
   c.target_ = absl::GetFlag(FLAGS_target);
   if (c.target_.empty()) return absl::InvalidArgumentError("--target must not be empty");
+  if (!address_list && ListedTargets(c.target_).size() > 1 && ListedAddresses(c.target_) == 0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--target '", c.target_,
+        "': a HOST:PORT,HOST:PORT list is for replay; list addresses as ipv4:A:P,B:Q or use a "
+        "dns: name"));
+  }
   c.lb_policy_ = absl::GetFlag(FLAGS_lb_policy);
   if (c.lb_policy_ == "auto") {
     c.lb_policy_ = AutoLbPolicy(c.target_);
@@ -133,6 +169,17 @@ absl::StatusOr<Connection> Connection::FromFlags() {
 }
 
 std::shared_ptr<grpc::Channel> Connection::NewChannel() const {
+  return ChannelTo(target_, lb_policy_, health_checked_);
+}
+
+std::shared_ptr<grpc::Channel> Connection::NewChannelTo(const std::string& target) const {
+  // pick_first does not watch health; a draining replica refuses new streams instead.
+  return ChannelTo(target, "pick_first", /*health_checked=*/false);
+}
+
+std::shared_ptr<grpc::Channel> Connection::ChannelTo(const std::string& target,
+                                                     absl::string_view lb_policy,
+                                                     bool health_checked) const {
   grpc::ChannelArguments channel_args;
   channel_args.SetInt("grpc.use_local_subchannel_pool", 1);
   channel_args.SetMaxReceiveMessageSize(64 << 20);
@@ -141,9 +188,9 @@ std::shared_ptr<grpc::Channel> Connection::NewChannel() const {
   // A call can be retried only while its request is still buffered: as large as a request may be.
   channel_args.SetInt(GRPC_ARG_PER_RPC_RETRY_BUFFER_SIZE, 64 << 20);
   channel_args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, kMaxReconnectBackoffMs);
-  channel_args.SetServiceConfigJSON(ServiceConfigJson(lb_policy_, health_checked_));
+  channel_args.SetServiceConfigJSON(ServiceConfigJson(lb_policy, health_checked));
   if (!server_name_.empty()) channel_args.SetSslTargetNameOverride(server_name_);
-  return grpc::CreateCustomChannel(target_, credentials_, channel_args);
+  return grpc::CreateCustomChannel(target, credentials_, channel_args);
 }
 
 void Connection::Prepare(grpc::ClientContext* ctx) const {

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <memory>
 #include <optional>
+#include <random>
 #include <string>
 #include <utility>
 #include <vector>
@@ -13,6 +14,7 @@
 #include "absl/flags/declare.h"
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "client/connection.h"
 #include "client/replay_input.h"
 #include "client/replay_offline.h"
@@ -20,6 +22,7 @@
 #include "client/replay_predictions.h"
 #include "client/replay_progress.h"
 #include "client/replay_report.h"
+#include "client/replay_sections.h"
 #include "client/replay_stream.h"
 #include "client/replay_tally.h"
 #include "client/shared_flags.h"
@@ -59,6 +62,18 @@ ABSL_FLAG(int32_t, reconnects, 5,
           "times a stream that ends UNAVAILABLE (its replica stopped or the connection broke) is "
           "reopened, on any replica of --target, going on from the next frame (0 to 1000; 0: fail "
           "instead)");
+ABSL_FLAG(int32_t, sections, 1,
+          "cut the corridor (the replayed frames' extent along the road) into N sections, each "
+          "streamed on its own SceneStream with --halo_m metres of traffic beyond either end; each "
+          "vehicle's answer is the owning section's (1 to 64; 1: one stream)");
+ABSL_FLAG(double, halo_m, trajpred::client::kDefaultHaloMetres,
+          "with --sections: metres of traffic each section's stream carries beyond its own range "
+          "(200: the eight neighbours' reach in dense traffic plus 3.5 s at 130 km/h); the report "
+          "counts the answers whose neighbours or histories fell outside");
+ABSL_FLAG(int64_t, shuffle_seed, -1,
+          "with a list of replicas in --target (ipv4:A:P,B:Q or HOST:PORT,HOST:PORT): the seed of "
+          "the order they are taken in, section k starting on the k-th (-1: a random seed, "
+          "printed in the report), so that separate clients' streams spread over them");
 ABSL_FLAG(std::string, predictions, "", "the CSV or JSON Lines file `replay --out` wrote");
 
 namespace trajpred::client {
@@ -114,6 +129,9 @@ absl::StatusOr<ReplayOptions> ReplayOptionsFromFlags() {
     o.out_format = *format;
   }
   o.reconnects = absl::GetFlag(FLAGS_reconnects);
+  o.sections = absl::GetFlag(FLAGS_sections);
+  o.halo_m = absl::GetFlag(FLAGS_halo_m);
+  o.shuffle_seed = absl::GetFlag(FLAGS_shuffle_seed);
   o.model = absl::GetFlag(FLAGS_model);
   o.fallback_model = absl::GetFlag(FLAGS_fallback_model);
   o.offline_model = absl::GetFlag(FLAGS_offline_model);
@@ -148,10 +166,38 @@ absl::Status PrintOfflineRow(const std::string& path, const Recording& rec,
   return absl::OkStatus();
 }
 
+// Each section's target: with a list of replicas, one channel to each, in the order the seed
+// shuffles them, rotated by the section; otherwise the connection's one channel for all.
+std::vector<StreamTarget> SectionTargets(const Connection& connection, int sections, uint64_t seed,
+                                         std::string* order) {
+  const auto prepare = [&connection](grpc::ClientContext* ctx) { connection.Prepare(ctx); };
+  const std::vector<std::string> listed = ListedTargets(connection.target());
+  if (listed.size() <= 1) {
+    return std::vector<StreamTarget>(
+        sections, StreamTarget{{connection.NewChannel()}, {}, prepare, connection.target()});
+  }
+  const std::vector<std::string> shuffled = ShuffledTargets(listed, seed);
+  *order = absl::StrCat("replicas in the order of --shuffle_seed=", seed, ": ",
+                        absl::StrJoin(shuffled, ", "), "\n");
+  std::vector<std::shared_ptr<grpc::Channel>> channels;
+  for (const std::string& t : shuffled) channels.push_back(connection.NewChannelTo(t));
+  std::vector<StreamTarget> targets;
+  for (int k = 0; k < sections; ++k) {
+    StreamTarget t{{}, {}, prepare, connection.target()};
+    for (size_t i = 0; i < shuffled.size(); ++i) {
+      const size_t c = (k + i) % shuffled.size();
+      t.channels.push_back(channels[c]);
+      t.names.push_back(shuffled[c]);
+    }
+    targets.push_back(std::move(t));
+  }
+  return targets;
+}
+
 int Replay(const std::vector<std::string>&) {
   const absl::StatusOr<ReplayOptions> options = ReplayOptionsFromFlags();
   if (!options.ok()) return UsageError(kWho, options.status().message());
-  absl::StatusOr<Connection> connection = Connection::FromFlags();
+  absl::StatusOr<Connection> connection = Connection::FromFlags(/*address_list=*/true);
   if (!connection.ok()) return UsageError(kWho, connection.status().message());
 
   // Before the file is read, so that a bad path fails at once.
@@ -169,9 +215,18 @@ int Replay(const std::vector<std::string>&) {
   if (!range.ok()) return Fail(kWho, range.status().message());
   const FrameIndex frames(rec);
 
-  const StreamTarget target{connection->NewChannel(),
-                            [&](grpc::ClientContext* ctx) { connection->Prepare(ctx); },
-                            connection->target()};
+  std::optional<SectionPlan> plan;
+  if (options->sections > 1) {
+    absl::StatusOr<SectionPlan> p =
+        SectionPlan::ForFrames(frames, *range, options->sections, options->halo_m);
+    if (!p.ok()) return Fail(kWho, p.status().message());
+    plan = *p;
+  }
+  const uint64_t seed = options->shuffle_seed >= 0 ? static_cast<uint64_t>(options->shuffle_seed)
+                                                   : std::random_device()() >> 1;
+  std::string replica_order;
+  const std::vector<StreamTarget> targets =
+      SectionTargets(*connection, options->sections, seed, &replica_order);
   StreamReplayOptions stream_options;
   stream_options.frames = *range;
   stream_options.rate = options->rate;
@@ -187,8 +242,20 @@ int Replay(const std::vector<std::string>&) {
                           options->rate.speedup());
   ReplayTally tally(rec);
   const auto start = std::chrono::steady_clock::now();
-  const absl::StatusOr<StreamEnd> end =
-      ReplayStream(target, frames, stream_options, &progress, &tally, out.get());
+  absl::StatusOr<StreamEnd> end;
+  std::optional<SectionsEnd> sections;
+  if (plan) {
+    absl::StatusOr<SectionsEnd> s =
+        ReplaySections(targets, frames, *plan, stream_options, &progress, &tally, out.get());
+    if (s.ok()) {
+      end = s->end;
+      sections = *std::move(s);
+    } else {
+      end = s.status();
+    }
+  } else {
+    end = ReplayStream(targets[0], frames, stream_options, &progress, &tally, out.get());
+  }
   if (!end.ok()) {
     // The first stream refused outright: the status is the call's.
     const std::string hint = connection->Hint(grpc::Status(
@@ -216,6 +283,8 @@ int Replay(const std::vector<std::string>&) {
     run.out_rows = out->rows();
   }
   std::fputs(ReplayReport(run, tally).c_str(), stdout);
+  std::fputs(replica_order.c_str(), stdout);
+  if (sections) std::fputs(SectionsReport(*plan, *sections).c_str(), stdout);
   if (!options->offline_model.empty()) {
     if (absl::Status s = PrintOfflineRow(options->offline_model, rec, frames, *range); !s.ok()) {
       return Fail(kWho, s.message());
@@ -257,10 +326,10 @@ int Score(const std::vector<std::string>&) {
 
 Command ReplayCommand() {
   std::vector<std::string> flags = {
-      "ngsim",      "sumo_fcd",       "sumo_median_y", "sumo_lane_width",
-      "rate",       "frames",         "period",        "location",
-      "model",      "fallback_model", "offline_model", "out",
-      "out_format", "progress",       "reconnects",    "wire"};
+      "ngsim",         "sumo_fcd", "sumo_median_y", "sumo_lane_width", "rate",
+      "frames",        "period",   "location",      "model",           "fallback_model",
+      "offline_model", "out",      "out_format",    "progress",        "reconnects",
+      "wire",          "sections", "halo_m",        "shuffle_seed"};
   for (std::string& name : ConnectionFlagNames()) {
     if (name != "timeout") flags.push_back(std::move(name));
   }
@@ -279,7 +348,12 @@ Command ReplayCommand() {
           "and \"neighbours\": [9 ids] instead of the numbered columns); `trajpred-client score`\n"
           "computes the same RMSE from that file. A stream that ends UNAVAILABLE (its replica\n"
           "stopped) is reopened on a replica of --target and goes on from the next frame; the\n"
-          "report counts the frames lost and when predictions resumed (--reconnects).",
+          "report counts the frames lost and when predictions resumed (--reconnects).\n"
+          "--sections=N cuts the corridor into N sections along the road, each its own stream\n"
+          "with --halo_m metres of traffic beyond its ends; each vehicle's answer is its own\n"
+          "section's, and the report counts those whose neighbours or histories fell outside\n"
+          "the halo. --target may list replicas (ipv4:A:P,B:Q or HOST:PORT,HOST:PORT): they are\n"
+          "taken in a shuffled order (--shuffle_seed), section k starting on the k-th.",
           std::move(flags), Replay};
 }
 

@@ -17,6 +17,10 @@ inline constexpr int64_t kNgsimFrameUs = 100'000;
 // packed_vehicles instead of vehicles (the same values).
 trajpred::v1::SceneFrame NgsimSceneFrame(const FrameIndex& frames, int32_t frame,
                                          bool packed = false);
+// The same frame with only the vehicles whose y, in metres, lies in [y_from, y_to]: a section's
+// (client/replay_sections.h).
+trajpred::v1::SceneFrame NgsimSceneFrame(const FrameIndex& frames, int32_t frame, bool packed,
+                                         double y_from, double y_to);
 
 }  // namespace trajpred::client
 

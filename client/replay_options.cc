@@ -53,6 +53,18 @@ absl::Status ReplayOptions::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("--reconnects must be between 0 and 1000, got ", reconnects));
   }
+  if (sections < 1 || sections > 64) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--sections must be between 1 and 64, got ", sections));
+  }
+  if (!(halo_m >= 0 && halo_m <= 1e6)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--halo_m must be between 0 and 1000000 metres, got ", halo_m));
+  }
+  if (shuffle_seed < -1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--shuffle_seed must be -1 (random) or >= 0, got ", shuffle_seed));
+  }
   return absl::OkStatus();
 }
 

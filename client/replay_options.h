@@ -64,6 +64,12 @@ struct ReplayOptions {
   PredictionsFormat out_format = PredictionsFormat::kCsv;
   // Times a stream that ends UNAVAILABLE is reopened, 0–1000.
   int32_t reconnects = 5;
+  // Sections of the corridor, 1–64, each on its own stream with a halo of halo_m ≥ 0 metres
+  // (client/replay_sections.h).
+  int32_t sections = 1;
+  double halo_m = 200;
+  // The order a list of replicas is tried in: from this seed, ≥ 0; -1: a random one.
+  int64_t shuffle_seed = -1;
 
   // InvalidArgument naming the first flag out of range.
   absl::Status Validate() const;

@@ -43,10 +43,11 @@ void AppendBreaks(const std::vector<StreamBreak>& breaks, std::string* out) {
   absl::StrAppendFormat(out, "reconnects %d, frames lost %d (sent, never answered)\n",
                         breaks.size(), lost);
   for (const StreamBreak& b : breaks) {
+    const std::string whose = b.section < 0 ? "" : absl::StrCat("section ", b.section, "'s ");
     absl::StrAppendFormat(out,
-                          "  stream ended after frame %d (%s): %d frames lost; tracks restart on "
+                          "  %sstream ended after frame %d (%s): %d frames lost; tracks restart on "
                           "the next replica (3 s of history before predictions resume): ",
-                          b.after_frame, b.why, b.lost);
+                          whose, b.after_frame, b.why, b.lost);
     if (b.resumed_at < 0) {
       absl::StrAppend(out, "no prediction since\n");
     } else {

@@ -6,6 +6,7 @@
 #include <condition_variable>
 #include <mutex>
 #include <thread>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "client/connection.h"
@@ -21,6 +22,8 @@ using Clock = std::chrono::steady_clock;
 
 // How long a reconnect waits for a replica of the target to be ready.
 constexpr auto kReconnectWait = std::chrono::seconds(10);
+// How long one replica of several is given to connect before the next one is tried.
+constexpr auto kPickWait = std::chrono::milliseconds(200);
 
 // What one stream did.
 struct Pass {
@@ -33,16 +36,12 @@ struct Pass {
 
 class StreamReplayer {
  public:
-  StreamReplayer(const StreamTarget& target, const FrameIndex& frames,
-                 const StreamReplayOptions& options, ReplayProgress* progress, ReplayTally* tally,
-                 PredictionsWriter* out)
+  StreamReplayer(const StreamTarget& target, const std::function<v1::SceneFrame(int32_t)>& frame,
+                 const StreamReplayOptions& options, StreamSink* sink)
       : target_(target),
-        frames_(frames),
+        frame_(frame),
         options_(options),
-        progress_(progress),
-        tally_(tally),
-        out_(out),
-        stub_(v1::SceneStream::NewStub(target.channel)),
+        sink_(sink),
         start_(Clock::now()),
         newest_answered_(int64_t{options.frames.first} - 1) {}
 
@@ -51,6 +50,9 @@ class StreamReplayer {
  private:
   using Stream = grpc::ClientReaderWriter<v1::StreamRequest, v1::FrameResult>;
 
+  // The first channel of target_.channels from `from` on (cyclically) that is ready within 10 s,
+  // into channel_; false when none is.
+  bool PickChannel(size_t from);
   // One stream, from frame `next` on.
   Pass StreamFrom(int32_t next);
   // The writer thread: frames `next` … last, at the rate; `sent_upto` follows what was written.
@@ -59,16 +61,15 @@ class StreamReplayer {
   void ReadResults(Stream* stream, grpc::ClientContext* ctx, Pass* pass);
 
   const StreamTarget& target_;
-  const FrameIndex& frames_;
+  const std::function<v1::SceneFrame(int32_t)>& frame_;
   const StreamReplayOptions& options_;
-  ReplayProgress* const progress_;
-  ReplayTally* const tally_;
-  PredictionsWriter* const out_;
-  const std::unique_ptr<v1::SceneStream::Stub> stub_;
+  StreamSink* const sink_;
   const Clock::time_point start_;
 
+  size_t channel_ = 0;  // the index in target_.channels of the current stream's
   int64_t newest_answered_;
   absl::Status results_status_;
+  std::vector<std::string> replicas_;
 
   // Lockstep: the writer waits for the result of the frame before the one it sends.
   std::mutex step_mu_;
@@ -77,11 +78,34 @@ class StreamReplayer {
   bool reader_done_ = false;
 };
 
+bool StreamReplayer::PickChannel(size_t from) {
+  const size_t n = target_.channels.size();
+  const auto until = std::chrono::system_clock::now() + kReconnectWait;
+  do {
+    for (size_t i = 0; i < n; ++i) {
+      const size_t c = (from + i) % n;
+      // A short wait each: a replica that is down fails its connect within it.
+      const auto deadline = std::min(until, std::chrono::system_clock::now() + kPickWait);
+      if (target_.channels[c]->WaitForConnected(deadline)) {
+        channel_ = c;
+        return true;
+      }
+    }
+  } while (std::chrono::system_clock::now() < until);
+  return false;
+}
+
 absl::StatusOr<StreamEnd> StreamReplayer::Run() {
   const int32_t last = options_.frames.last;
+  const bool several = target_.channels.size() > 1;
+  if (several && !PickChannel(0)) {
+    return absl::UnavailableError(
+        absl::StrCat("no replica of ", target_.name, " was ready within 10 s"));
+  }
   int32_t breaks = 0;
   grpc::Status status;
   for (int32_t next = options_.frames.first;;) {
+    if (channel_ < target_.names.size()) replicas_.push_back(target_.names[channel_]);
     const Pass pass = StreamFrom(next);
     status = pass.status;
     // The first stream refused outright: a wrong target or no server, nothing to report.
@@ -95,13 +119,16 @@ absl::StatusOr<StreamEnd> StreamReplayer::Run() {
                            breaks < options_.reconnects;
     if (!reconnect) break;
     ++breaks;
-    tally_->AddBreak(pass.answered, pass.sent_upto - pass.answered, Describe(status));
+    sink_->Break(pass.answered, pass.sent_upto, Describe(status));
     next = static_cast<int32_t>(pass.sent_upto + 1);
     if (next > last) {
       status = grpc::Status::OK;  // every frame was sent: nothing to go on with
       break;
     }
-    if (!target_.channel->WaitForConnected(std::chrono::system_clock::now() + kReconnectWait)) {
+    const bool ready = several ? PickChannel(channel_ + 1)
+                               : target_.channels[0]->WaitForConnected(
+                                     std::chrono::system_clock::now() + kReconnectWait);
+    if (!ready) {
       status = grpc::Status(
           grpc::StatusCode::UNAVAILABLE,
           absl::StrCat("the stream broke (", Describe(pass.status), ") and no replica of ",
@@ -109,14 +136,16 @@ absl::StatusOr<StreamEnd> StreamReplayer::Run() {
       break;
     }
   }
-  return StreamEnd{status, results_status_, newest_answered_};
+  return StreamEnd{status, results_status_, newest_answered_, replicas_};
 }
 
 Pass StreamReplayer::StreamFrom(int32_t next) {
   grpc::ClientContext ctx;
   target_.prepare(&ctx);
   ctx.set_deadline(std::chrono::system_clock::time_point::max());  // as long as the file lasts
-  std::unique_ptr<Stream> stream = stub_->StreamScene(&ctx);
+  const std::unique_ptr<v1::SceneStream::Stub> stub =
+      v1::SceneStream::NewStub(target_.channels[channel_]);
+  std::unique_ptr<Stream> stream = stub->StreamScene(&ctx);
   v1::StreamRequest config;
   config.mutable_config()->set_model(options_.model);
   config.mutable_config()->set_fallback_model(options_.fallback_model);
@@ -149,19 +178,26 @@ Pass StreamReplayer::StreamFrom(int32_t next) {
 
 void StreamReplayer::WriteFrames(Stream* stream, int32_t next, std::atomic<int64_t>* sent_upto) {
   const ReplayRate& rate = options_.rate;
+  v1::StreamRequest r;
   for (int32_t f = next; f <= options_.frames.last; ++f) {
     if (rate.lockstep()) {
-      std::unique_lock<std::mutex> lock(step_mu_);
-      step_cv_.wait(lock, [&] { return answered_upto_ >= f - 1 || reader_done_; });
-      if (reader_done_) break;
+      {
+        std::unique_lock<std::mutex> lock(step_mu_);
+        step_cv_.wait(lock, [&] { return answered_upto_ >= f - 1 || reader_done_; });
+        if (reader_done_) break;
+      }
+      const bool turn = sink_->AwaitTurn(f, [&] {
+        std::lock_guard<std::mutex> lock(step_mu_);
+        return reader_done_;
+      });
+      if (!turn) break;
     } else if (rate.speedup() > 0) {
       std::this_thread::sleep_until(
           start_ + std::chrono::microseconds(static_cast<int64_t>((f - options_.frames.first) *
                                                                   kNgsimFrameUs / rate.speedup())));
     }
-    v1::StreamRequest r;
-    *r.mutable_frame() = NgsimSceneFrame(frames_, f, options_.packed);
-    progress_->Sent(f);
+    *r.mutable_frame() = frame_(f);
+    sink_->Sent(f);
     if (!stream->Write(r)) break;
     *sent_upto = f;
   }
@@ -179,30 +215,62 @@ void StreamReplayer::ReadResults(Stream* stream, grpc::ClientContext* ctx, Pass*
       ctx->TryCancel();
       break;
     }
-    progress_->Read(r);
+    const int64_t frame_id = r.frame_id();
     pass->got_result = true;
-    pass->answered = std::max(pass->answered, r.frame_id());
+    pass->answered = std::max(pass->answered, frame_id);
     newest_answered_ = std::max(newest_answered_, pass->answered);
-    tally_->Add(r, bytes);
-    if (out_ != nullptr && results_status_.ok()) {
-      results_status_ = out_->Add(r);
+    if (results_status_.ok()) {
+      results_status_ = sink_->Take(std::move(r), bytes);
       // Predictions that cannot be saved are not worth computing.
       if (!results_status_.ok()) ctx->TryCancel();
     }
+    r.Clear();
     if (options_.rate.lockstep()) {
       std::lock_guard<std::mutex> lock(step_mu_);
-      answered_upto_ = std::max(answered_upto_, r.frame_id());
+      answered_upto_ = std::max(answered_upto_, frame_id);
       step_cv_.notify_all();
     }
   }
 }
+
+// One stream's frames and results straight to the progress, the tally and the file.
+class DirectSink final : public StreamSink {
+ public:
+  DirectSink(ReplayProgress* progress, ReplayTally* tally, PredictionsWriter* out)
+      : progress_(progress), tally_(tally), out_(out) {}
+
+  void Sent(int64_t frame_id) override { progress_->Sent(frame_id); }
+  absl::Status Take(v1::FrameResult result, const AnswerBytes& wire_bytes) override {
+    progress_->Read(result);
+    tally_->Add(result, wire_bytes);
+    return out_ != nullptr ? out_->Add(result) : absl::OkStatus();
+  }
+  void Break(int64_t after_frame, int64_t sent_upto, std::string why) override {
+    tally_->AddBreak(after_frame, sent_upto - after_frame, std::move(why));
+  }
+
+ private:
+  ReplayProgress* const progress_;
+  ReplayTally* const tally_;
+  PredictionsWriter* const out_;
+};
 
 }  // namespace
 
 absl::StatusOr<StreamEnd> ReplayStream(const StreamTarget& target, const FrameIndex& frames,
                                        const StreamReplayOptions& options, ReplayProgress* progress,
                                        ReplayTally* tally, PredictionsWriter* out) {
-  return StreamReplayer(target, frames, options, progress, tally, out).Run();
+  DirectSink sink(progress, tally, out);
+  const std::function<v1::SceneFrame(int32_t)> frame = [&](int32_t f) {
+    return NgsimSceneFrame(frames, f, options.packed);
+  };
+  return ReplayStreamTo(target, frame, options, &sink);
+}
+
+absl::StatusOr<StreamEnd> ReplayStreamTo(const StreamTarget& target,
+                                         const std::function<v1::SceneFrame(int32_t)>& frame,
+                                         const StreamReplayOptions& options, StreamSink* sink) {
+  return StreamReplayer(target, frame, options, sink).Run();
 }
 
 }  // namespace trajpred::client

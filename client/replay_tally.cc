@@ -98,7 +98,8 @@ void ReplayTally::Add(const v1::FrameResult& result, const AnswerBytes& wire_byt
     }
   }
   counts.incomplete = result.incomplete_size();
-  if (counts.model > 0 && !breaks_.empty() && breaks_.back().resumed_at < 0) {
+  if (counts.model > 0 && !breaks_.empty() && breaks_.back().section < 0 &&
+      breaks_.back().resumed_at < 0) {
     breaks_.back().resumed_at = result.frame_id();
   }
   ++models_[absl::StrCat(result.model().name(), " ", result.model().architecture(), " ",
@@ -113,8 +114,8 @@ LaneCoverage ReplayTally::coverage() const {
   return all;
 }
 
-void ReplayTally::AddBreak(int64_t after_frame, int64_t lost, std::string why) {
-  breaks_.push_back(StreamBreak{after_frame, lost, std::move(why), -1});
+void ReplayTally::AddBreak(int64_t after_frame, int64_t lost, std::string why, int section) {
+  breaks_.push_back(StreamBreak{after_frame, lost, std::move(why), -1, section});
 }
 
 }  // namespace trajpred::client

@@ -39,11 +39,15 @@ AnswerBytes AnswerBytesOf(const trajpred::v1::FrameResult& result);
 // never answered, why, and the first frame a later stream predicted with the model (-1: none
 // yet). The next replica starts with no tracks, so predictions resume only once vehicles have 3 s
 // of history again.
+// With sections (client/replay_sections.h), `section` is the one whose stream broke and
+// `resumed_at` the first frame that section's own vehicles were predicted by the model again;
+// -1 for the replay's one stream.
 struct StreamBreak {
   int64_t after_frame = 0;
   int64_t lost = 0;
   std::string why;
   int64_t resumed_at = -1;
+  int section = -1;
 };
 
 // One answered frame (a result without a frame error).
@@ -75,8 +79,11 @@ class ReplayTally {
   // the wire before unpacking.
   void Add(const trajpred::v1::FrameResult& result, const AnswerBytes& wire_bytes);
   // A stream ended after frame `after_frame` with `lost` frames sent and never answered, because
-  // of `why`; results added from now on are the next stream's.
-  void AddBreak(int64_t after_frame, int64_t lost, std::string why);
+  // of `why`; results added from now on are the next stream's. With `section` ≥ 0 the results
+  // are merged from several streams, and the caller says when that section resumed (Resumed).
+  void AddBreak(int64_t after_frame, int64_t lost, std::string why, int section = -1);
+  // Break `index` (of breaks()) resumed at `frame`.
+  void Resumed(size_t index, int64_t frame) { breaks_.at(index).resumed_at = frame; }
 
   int64_t results() const { return results_; }
   int64_t skipped() const { return skipped_; }

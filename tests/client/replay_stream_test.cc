@@ -147,7 +147,7 @@ class ReplayStreamTest : public ::testing::Test {
     server_ = builder.BuildAndStart();
     ASSERT_NE(server_, nullptr);
     target_.name = "127.0.0.1:" + std::to_string(port);
-    target_.channel = grpc::CreateChannel(target_.name, grpc::InsecureChannelCredentials());
+    target_.channels = {grpc::CreateChannel(target_.name, grpc::InsecureChannelCredentials())};
     target_.prepare = [](grpc::ClientContext*) {};
   }
 
