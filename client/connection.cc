@@ -86,8 +86,10 @@ std::vector<std::string> ListedTargets(absl::string_view target) {
   if (absl::StartsWith(target, "ipv4:") || absl::StartsWith(target, "ipv6:")) {
     scheme = target.substr(0, 5);
     target.remove_prefix(5);
-  } else if (absl::StrContains(target, ":/") || !absl::StrContains(target, ',')) {
-    return {std::string(target)};  // a URI of another scheme, or one HOST:PORT
+  } else if (!absl::StrContains(target, ',') || absl::StrContains(target, '/') ||
+             absl::StartsWith(target, "unix") || absl::StartsWith(target, "dns:") ||
+             absl::StartsWith(target, "vsock:")) {
+    return {std::string(target)};  // one HOST:PORT, or a URI of another scheme
   }
   for (absl::string_view address : absl::StrSplit(target, ',', absl::SkipEmpty())) {
     out.push_back(absl::StrCat(scheme, address));

@@ -85,6 +85,8 @@ Metrics::Metrics()
                         "is not draining), else 0")),
       streams_open_(
           AddGauge(*registry_, "trajpred_stream_open_streams", "SceneStream calls open now")),
+      streams_opened_(AddCounter(*registry_, "trajpred_stream_streams_total",
+                                 "SceneStream calls admitted (opened past the stream limit)")),
       frames_received_(AddCounter(*registry_, "trajpred_stream_frames_received_total",
                                   "SceneStream frames read")),
       frames_predicted_(AddCounter(*registry_, "trajpred_stream_frames_predicted_total",
@@ -178,7 +180,10 @@ void Metrics::SetQueueCapacity(double scenes) { capacity_->Set(scenes); }
 
 void Metrics::SetServing(bool serving) { serving_->Set(serving ? 1 : 0); }
 
-void Metrics::StreamOpened() { streams_open_->Increment(); }
+void Metrics::StreamOpened() {
+  streams_open_->Increment();
+  streams_opened_->Increment();
+}
 
 void Metrics::StreamClosed() { streams_open_->Decrement(); }
 

@@ -93,6 +93,7 @@ class Metrics {
   prometheus::Gauge* capacity_;
   prometheus::Gauge* serving_;
   prometheus::Gauge* streams_open_;
+  prometheus::Counter* streams_opened_;
   prometheus::Counter* frames_received_;
   prometheus::Counter* frames_predicted_;
   prometheus::Counter* frames_refused_;

@@ -44,7 +44,7 @@ add_dependencies(replay_cli_tests trajpred-server trajpred-client)
 # SceneStream service on 127.0.0.1.
 trajpred_test(replay_tests
   SOURCES replay_options_test.cc replay_input_test.cc replay_frames_test.cc
-          replay_stream_test.cc replay_progress_test.cc replay_tally_test.cc
+          replay_stream_test.cc replay_sections_test.cc replay_progress_test.cc replay_tally_test.cc
           replay_report_test.cc replay_rmse_test.cc replay_predictions_test.cc
           replay_offline_test.cc replay_traffic.cc
   LIBS trajpred_replay_lib trajpred_tracks_testing trajpred_gzip_testing trajpred_model
