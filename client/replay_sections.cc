@@ -41,6 +41,7 @@ class SectionMerger {
         bytes_(range.size()),
         done_through_(n_, int64_t{range.first} - 1),
         pending_break_(n_, -1),
+        resume_from_(n_, 0),
         next_(range.first),
         halo_(plan) {}
 
@@ -75,6 +76,7 @@ class SectionMerger {
     done_through_[k] = std::max(done_through_[k], sent_upto);
     tally_->AddBreak(after_frame, sent_upto - after_frame, std::move(why), k);
     pending_break_[k] = static_cast<int64_t>(tally_->breaks().size()) - 1;
+    resume_from_[k] = sent_upto + 1;
     status_.Update(Emit());
   }
 
@@ -192,7 +194,8 @@ class SectionMerger {
       if (part.has_error() && !merged_.has_error()) *merged_.mutable_error() = part.error();
       if (!merged_.has_model() && part.has_model()) *merged_.mutable_model() = part.model();
       merged_.set_tracked_vehicles(merged_.tracked_vehicles() + part.tracked_vehicles());
-      if (pending_break_[k] >= 0) {
+      // Frames before the break may still be merging: only the next stream's answers resume.
+      if (pending_break_[k] >= 0 && f >= resume_from_[k]) {
         for (const v1::VehiclePrediction& p : part.predictions()) {
           if (!p.fallback()) {
             tally_->Resumed(static_cast<size_t>(pending_break_[k]), f);

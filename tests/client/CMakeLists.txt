@@ -29,6 +29,15 @@ target_compile_definitions(replicas_tests PRIVATE
   TRAJPRED_LOAD_BINARY="$<TARGET_FILE:trajpred-load>")
 add_dependencies(replicas_tests trajpred-server trajpred-client trajpred-load)
 
+# A 5,000-vehicle corridor in 3 sections over 3 replicas on 127.0.0.1-3: the answers of one
+# stream, a section's replica killed mid-run, separate clients spread over the replicas.
+trajpred_test(sections_tests
+  SOURCES sections_test.cc
+  LIBS trajpred_server_testing trajpred_replay_lib trajpred_tracks_testing trajpred_util)
+target_compile_definitions(sections_tests PRIVATE
+  TRAJPRED_CLIENT_BINARY="$<TARGET_FILE:trajpred-client>")
+add_dependencies(sections_tests trajpred-server trajpred-client)
+
 # trajpred-client replay and score against the real server: the report on the shared chunk, the
 # progress line, the predictions file read back by Python and against the offline pieces, flag
 # and file errors, a draining server.

@@ -17,6 +17,7 @@ from kubernetes.client import models
 # has the same fields as v2beta2's, which the manifests are checked against.
 KINDS = {
     ("apps/v1", "Deployment"): "V1Deployment",
+    ("apps/v1", "StatefulSet"): "V1StatefulSet",
     ("v1", "Service"): "V1Service",
     ("v1", "ConfigMap"): "V1ConfigMap",
     ("v1", "Secret"): "V1Secret",

@@ -2,7 +2,8 @@
 types (k8s_schema), names and ports that must agree do, the container's arguments start the
 real server, its probes (the image's own client) pass against it and tell a missing model from
 a dead process, a ConfigMap update (the kubelet's symlink swap) reaches the served model, and
-the offline kubectl commands docs/DEPLOY.md gives work."""
+the offline kubectl commands docs/DEPLOY.md gives work, and the StatefulSet variant
+(deploy/kubernetes-sections) renders as the base with its replicas as a StatefulSet."""
 import base64
 import json
 import os
@@ -18,6 +19,7 @@ import trajpred_client as tc
 from server_fixtures import MODELS, SOURCE_DIR
 
 BASE = os.path.join(SOURCE_DIR, "deploy", "kubernetes")
+SECTIONS = os.path.join(SOURCE_DIR, "deploy", "kubernetes-sections")
 
 
 def documents(directory=BASE):
@@ -280,3 +282,32 @@ def test_the_documented_offline_kubectl_commands_work():
         deploy_md = f.read()
     assert "| kubectl apply -f -" not in deploy_md
     assert "kubectl apply --server-side --force-conflicts -f -" in deploy_md
+
+
+@pytest.mark.skipif(shutil.which("kubectl") is None, reason="no kubectl")
+def test_the_statefulset_variant_is_the_base_with_stable_pods():
+    base = [d for d in yaml.safe_load_all(kubectl("kustomize", BASE)) if d]
+    variant = [d for d in yaml.safe_load_all(kubectl("kustomize", SECTIONS)) if d]
+    kinds = lambda docs: sorted((d["kind"], d["metadata"]["name"]) for d in docs)
+    # The Deployment becomes a StatefulSet; the autoscaler goes (the sections set the replicas).
+    assert kinds(variant) == sorted(
+        [k for k in kinds(base) if k[0] not in ("Deployment", "HorizontalPodAutoscaler")] +
+        [("StatefulSet", "trajpred")])
+    for doc in variant:
+        assert k8s_schema.check(doc, doc["kind"]) == []
+    (deployment_doc,) = [d for d in base if d["kind"] == "Deployment"]
+    (stateful,) = [d for d in variant if d["kind"] == "StatefulSet"]
+    # The same pod, so that both variants run the same container, probes and weights.
+    assert stateful["spec"]["template"] == deployment_doc["spec"]["template"]
+    assert stateful["spec"]["replicas"] == deployment_doc["spec"]["replicas"]
+    labels = stateful["spec"]["template"]["metadata"]["labels"]
+    assert stateful["spec"]["selector"]["matchLabels"].items() <= labels.items()
+    # Pod N is trajpred-N.<serviceName>: the governing Service is the headless one, and selects
+    # the pods.
+    services = {d["metadata"]["name"]: d for d in variant if d["kind"] == "Service"}
+    governing = services[stateful["spec"]["serviceName"]]
+    assert governing["spec"]["clusterIP"] == "None"
+    assert governing["spec"]["selector"].items() <= labels.items()
+    for doc in variant:
+        if doc["kind"] in ("PodDisruptionBudget",):
+            assert doc["spec"]["selector"]["matchLabels"].items() <= labels.items()
