@@ -239,9 +239,9 @@ class SectionMerger {
   std::vector<State> state_;
   std::vector<AnswerBytes> bytes_;  // per frame, over the sections
   std::vector<int64_t> done_through_;
-  std::vector<int64_t>
-      pending_break_;  // per section: its break awaiting its vehicles' model answer
-  int64_t next_;       // the next frame to merge
+  std::vector<int64_t> pending_break_;  // per section: its break awaiting a model answer
+  std::vector<int64_t> resume_from_;    // per section: the first frame of its stream after it
+  int64_t next_;                        // the next frame to merge
   int64_t newest_sent_ = std::numeric_limits<int64_t>::min();
   std::vector<int64_t> skipped_;  // since the last merged frame, answered by no section
   int64_t partial_ = 0;
