@@ -199,6 +199,8 @@ StreamBatch BuildStreamBatch(const StreamSnapshot& snap, SlotUse use) {
   };
   const FrameNeighbours search(frame);
   batch.vehicles.reserve(n);
+  std::vector<std::array<int, kSlots>> neighbours;  // each vehicle's slots' frame indices
+  neighbours.reserve(n);
   for (int i = 0; i < n; ++i) {
     const VehicleState& ego = frame[i];
     const Neighbours nb = search.At(i, NeighbourMode::kGeometric);
@@ -246,21 +248,30 @@ StreamBatch BuildStreamBatch(const StreamSnapshot& snap, SlotUse use) {
     v.model_scene = v.reason.empty();
     const int at = static_cast<int>(batch.vehicles.size());
     if (v.model_scene) {
-      // Empty slots stay zero: their values are never read, and zeros keep the batch defined.
-      const size_t base = batch.scenes.size();
-      batch.scenes.resize(base + kSceneFloats, 0.0f);
-      for (int s = 0; s < kSlots; ++s) {
-        if (SlotPresent(v.slot_mask, s)) write(s, nb.index[s], ego, batch.scenes.data() + base);
-      }
       batch.masks.push_back(v.slot_mask);
       batch.scene_of.push_back(at);
     } else if (v.ego_history) {
-      const size_t base = batch.ego_scenes.size();
-      batch.ego_scenes.resize(base + kSceneFloats, 0.0f);
-      write(kEgoSlot, i, ego, batch.ego_scenes.data() + base);
       batch.ego_scene_of.push_back(at);
     }
+    neighbours.push_back(nb.index);
     batch.vehicles.push_back(std::move(v));
+  }
+  // The scenes are written once their count is known: a large frame's scenes (1,152 bytes each)
+  // grown one at a time would be copied and their pages faulted in again at every doubling.
+  // Empty slots stay zero: their values are never read, and zeros keep the batch defined.
+  batch.scenes.assign(batch.scene_of.size() * kSceneFloats, 0.0f);
+  for (size_t k = 0; k < batch.scene_of.size(); ++k) {
+    const int i = batch.scene_of[k];
+    for (int s = 0; s < kSlots; ++s) {
+      if (SlotPresent(batch.masks[k], s)) {
+        write(s, neighbours[i][s], frame[i], batch.scenes.data() + k * kSceneFloats);
+      }
+    }
+  }
+  batch.ego_scenes.assign(batch.ego_scene_of.size() * kSceneFloats, 0.0f);
+  for (size_t k = 0; k < batch.ego_scene_of.size(); ++k) {
+    const int i = batch.ego_scene_of[k];
+    write(kEgoSlot, i, frame[i], batch.ego_scenes.data() + k * kSceneFloats);
   }
   return batch;
 }
