@@ -7,10 +7,12 @@
 //   stream_bench [--ngsim=FILE] [--frames=A-B] [--model=PATH] [--workers=N] [--repeat=N]
 //                [--write_model=PATH]   (keeps the InitParams weights file used when no --model)
 //                [--empty_slots]        (those weights say they were trained with empty slots)
-// With --scale=N,N,...: instead, synthetic frames of N vehicles (8 lanes, every vehicle complete
-// once its 3 s history exists) in lockstep through a server with 1 and with --workers inference
-// workers: frame latency p50/p99 against vehicles per frame, the speedup, and which sizes keep up
-// with 10 Hz; the anchor is each frame's scenes through the predictor directly (one thread).
+// With --scale=N,N,...: instead, a synthetic 10 Hz feed of N vehicles a frame (8 lanes, every
+// vehicle answered once its 3 s history exists), paced at --scale_hz, through servers with 1 and
+// with --workers inference workers, in each precision of --scale_precision: frame latency p50/p99
+// against vehicles per frame, how many of the vehicles sent were answered, and which sizes keep
+// up with 10 Hz. Anchors, same run and precision: the same frames through StreamTracks (one
+// thread) and the predictor directly, on one thread and split over --workers threads.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -27,14 +29,18 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "client/replay_frames.h"
 #include "grpcpp/grpcpp.h"
+#include "model/core/architecture.h"
 #include "model/core/model_params.h"
+#include "model/kernels/isa.h"
 #include "model/tracks/frame_index.h"
 #include "model/tracks/ngsim_reader.h"
 #include "model/weights/model_file.h"
 #include "model/weights/safetensors.h"
+#include "proto/codec/stream_codec.h"
 #include "server/server.h"
 #include "server/stream/stream_tracks.h"
 #include "trajpred/v1/stream.grpc.pb.h"
@@ -57,6 +63,15 @@ ABSL_FLAG(std::vector<std::string>, scale, {},
           "vehicles per synthetic frame, comma-separated (e.g. 100,500,1000,2000,5000): measures "
           "frame latency against frame size instead of replaying --ngsim");
 ABSL_FLAG(int32_t, scale_frames, 30, "with --scale: frames measured per size, 1-100000");
+ABSL_FLAG(std::vector<std::string>, scale_precision, {"fp32"},
+          "with --scale: the precisions served side by side, fp32 and/or bf16 (bf16 needs "
+          "AVX512_BF16)");
+ABSL_FLAG(double, scale_hz, 10,
+          "with --scale: the feed's rate, 0-1000 frames/s (0: each frame sent as soon as the "
+          "previous answer came)");
+ABSL_FLAG(std::string, scale_wire, "packed",
+          "with --scale: typed or packed (frames as packed_vehicles, answers as packed_results "
+          "and packed_incomplete)");
 
 namespace trajpred {
 namespace {
@@ -78,20 +93,40 @@ int Fail(const std::string& what) {
   return 1;
 }
 
-// `vehicles` on 8 lanes, 20 m apart, at 25 m/s with a little lateral sway; frame k at k · 0.2 s.
-v1::StreamRequest SyntheticFrame(int64_t frame_id, int vehicles) {
+// The synthetic frames of --scale: a 10 Hz feed (frame k at k · 0.1 s) of `vehicles` on 8 lanes,
+// 20 m apart, at 25 m/s with a little lateral sway.
+constexpr int64_t kScaleFrameUs = 100'000;
+
+v1::StreamRequest SyntheticFrame(int64_t frame_id, int vehicles, bool packed) {
   v1::StreamRequest r;
   v1::SceneFrame* f = r.mutable_frame();
   f->set_frame_id(frame_id);
-  f->set_time_us(frame_id * 200'000);
-  const double t = static_cast<double>(frame_id) * 0.2;
+  f->set_time_us(frame_id * kScaleFrameUs);
+  const double t = static_cast<double>(frame_id * kScaleFrameUs) * 1e-6;
+  std::vector<int32_t> id_lane;
+  std::vector<double> xy;
   for (int i = 0; i < vehicles; ++i) {
     const int lane = 1 + i % 8;
+    const double x = 3.7 * lane + 0.3 * std::sin(0.7 * t + i);
+    const double y = 20.0 * (i / 8) + 1.5 * lane + (25.0 + 0.01 * (i % 97)) * t;
+    if (packed) {
+      id_lane.insert(id_lane.end(), {1 + i, lane});
+      xy.insert(xy.end(), {x, y});
+      continue;
+    }
     v1::VehicleObservation* v = f->add_vehicles();
     v->set_id(1 + i);
     v->set_lane(lane);
-    v->set_x(3.7 * lane + 0.3 * std::sin(0.7 * t + i));
-    v->set_y(20.0 * (i / 8) + 1.5 * lane + (25.0 + 0.01 * (i % 97)) * t);
+    v->set_x(x);
+    v->set_y(y);
+  }
+  if (packed) {
+    // Little-endian on every platform this builds for (x86-64, AArch64).
+    v1::PackedVehicles* p = f->mutable_packed_vehicles();
+    p->set_count(vehicles);
+    p->set_id_lane(std::string(reinterpret_cast<const char*>(id_lane.data()),
+                               id_lane.size() * sizeof(int32_t)));
+    p->set_xy(std::string(reinterpret_cast<const char*>(xy.data()), xy.size() * sizeof(double)));
   }
   return r;
 }
@@ -99,34 +134,77 @@ v1::StreamRequest SyntheticFrame(int64_t frame_id, int vehicles) {
 struct Latency {
   double p50 = 0;
   double p99 = 0;
-  double predicted = 0;  // vehicles per frame
 };
 
-// Frames 0..15 build the histories; the next `frames` are measured.
-constexpr int kHistoryFrames = 16;
+Latency Of(const std::vector<double>& ms) { return {Pct(ms, .5), Pct(ms, .99)}; }
 
-absl::StatusOr<Latency> StreamLatency(v1::SceneStream::Stub& stub, int vehicles, int frames) {
+// How many of the vehicles sent were answered by the model, over the measured frames.
+struct Answered {
+  int64_t answered = 0;
+  int64_t sent = 0;
+  int frames = 0;
+  int complete_frames = 0;  // frames whose every vehicle was answered
+
+  void Add(int64_t a, int64_t s) {
+    answered += a;
+    sent += s;
+    ++frames;
+    if (a == s) ++complete_frames;
+  }
+};
+
+struct StreamRun {
+  Latency latency;
+  Answered answered;
+};
+
+// Frames 0..kHistoryFrames−1 build the 3 s histories (the first frame whose vehicles all have
+// one is frame 30, at 3.0 s); the next `frames` are measured.
+constexpr int kHistoryFrames = 30;
+
+// With hz > 0 the measured frames are paced: frame i is due at its tick (start + i / hz), sent
+// then or, when the previous answer came later, as soon as it came, and its latency runs from
+// the tick, so a server that falls behind a live feed shows it in the latency. hz = 0: each
+// frame is sent when the previous answer came (back to back) and timed from its sending.
+absl::StatusOr<StreamRun> StreamLatency(v1::SceneStream::Stub& stub, int vehicles, int frames,
+                                        bool packed, double hz) {
   grpc::ClientContext ctx;
   auto stream = stub.StreamScene(&ctx);
+  if (packed) {
+    v1::StreamRequest config;
+    config.mutable_config()->set_packed_results(true);
+    config.mutable_config()->set_packed_incomplete(true);
+    if (!stream->Write(config)) return absl::UnavailableError("scale: the stream broke");
+  }
   std::vector<double> lat;
-  int64_t predicted = 0;
+  StreamRun run;
+  Clock::time_point start;
   for (int f = 0; f < kHistoryFrames + frames; ++f) {
-    const v1::StreamRequest r = SyntheticFrame(f, vehicles);
-    const Clock::time_point t0 = Clock::now();
+    const v1::StreamRequest r = SyntheticFrame(f, vehicles, packed);
+    const int measured = f - kHistoryFrames;
+    if (measured == 0) start = Clock::now();
+    Clock::time_point t0 = Clock::now();
+    if (hz > 0 && measured >= 0) {
+      const Clock::time_point due = start + std::chrono::duration_cast<Clock::duration>(
+                                                std::chrono::duration<double>(measured / hz));
+      std::this_thread::sleep_until(due);
+      t0 = due;
+    }
     v1::FrameResult res;
     if (!stream->Write(r) || !stream->Read(&res)) {
       return absl::UnavailableError("scale: the stream broke");
     }
     if (res.has_error()) return absl::InternalError(res.error().message());
-    if (f < kHistoryFrames) continue;
+    if (measured < 0) continue;
     lat.push_back(Ms(Clock::now() - t0));
-    predicted += res.predictions_size();
+    run.answered.Add(packed ? res.packed_predictions().count() : res.predictions_size(), vehicles);
   }
   stream->WritesDone();
   if (grpc::Status s = stream->Finish(); !s.ok()) {
     return absl::UnavailableError(absl::StrCat("scale: ", s.error_message()));
   }
-  return Latency{Pct(lat, .5), Pct(lat, .99), static_cast<double>(predicted) / frames};
+  run.latency = Of(lat);
+  return run;
 }
 
 // The metadata of the InitParams weights file (--empty_slots).
@@ -136,78 +214,181 @@ std::map<std::string, std::string> InitMetadata() {
   return metadata;
 }
 
-Latency AnchorLatency(const LoadedModel& model, int vehicles, int frames) {
+struct AnchorRun {
+  // The server's stages of a frame, in-process and one after the other, p50 ms: the frame
+  // decoded and ingested, the tracks' snapshot, the scenes (neighbour search), the predictor
+  // on one thread, the answers added and the result serialised as gRPC would.
+  double ingest = 0, snapshot = 0, scenes = 0, predictor = 0, answers = 0;
+  double predictor_all = 0;  // the predictor with the scenes split evenly over `threads` threads
+  Latency total;             // the stages with the predictor split, per frame
+  Answered answered;
+};
+
+// A frame's way through the server without gRPC, the queue or the worker hand-offs: what the
+// streamed frame would take if the only cost were the stages' own.
+AnchorRun AnchorLatency(const LoadedModel& model, int vehicles, int frames, int threads,
+                        bool packed) {
   server::StreamTracksOptions options;
   options.max_vehicles = vehicles;
-  options.max_tracked = vehicles;
+  options.max_tracked = vehicles * 4;  // as the server sets it
   server::StreamTracks tracks(options);
-  std::vector<double> lat;
+  std::vector<double> ingest, snapshot, scenes, one, all, answers, total;
   std::vector<float> futures;
-  int64_t predicted = 0;
+  v1::ModelRef ref;
+  ref.set_name(std::string(ArchitectureName(model.architecture)));
+  ref.set_version(model.version);
+  const api::ResultForm form{packed, packed};
+  AnchorRun run;
   for (int f = 0; f < kHistoryFrames + frames; ++f) {
-    const v1::StreamRequest r = SyntheticFrame(f, vehicles);
-    server::StreamFrameIn in;
-    in.frame_id = r.frame().frame_id();
-    in.time_us = r.frame().time_us();
-    for (const v1::VehicleObservation& v : r.frame().vehicles()) {
-      in.vehicles.push_back({v.id(), v.lane(), v.x(), v.y()});
-    }
-    if (!tracks.Ingest(in).ok()) std::abort();
-    if (f < kHistoryFrames) continue;
-    const server::StreamBatch b = tracks.Build(SlotUseOf(model));
-    futures.resize(b.scene_of.size() * kFutureFloats);
+    const v1::StreamRequest r = SyntheticFrame(f, vehicles, packed);
     const Clock::time_point t0 = Clock::now();
+    server::StreamFrameIn in;
+    if (!api::DecodeFrame(r.frame(), vehicles, &in).ok() || !tracks.Ingest(in).ok()) std::abort();
+    if (f < kHistoryFrames) continue;
+    const Clock::time_point t1 = Clock::now();
+    const server::StreamSnapshot snap = tracks.Snapshot();
+    const Clock::time_point t2 = Clock::now();
+    const server::StreamBatch b = server::BuildStreamBatch(snap, SlotUseOf(model));
+    const Clock::time_point t3 = Clock::now();
+    const int n = static_cast<int>(b.scene_of.size());
+    futures.resize(static_cast<size_t>(n) * kFutureFloats);
     if (!model.predictor->Predict(b.scenes, b.masks, absl::MakeSpan(futures)).ok()) std::abort();
-    lat.push_back(Ms(Clock::now() - t0));
-    predicted += static_cast<int64_t>(b.scene_of.size());
+    const Clock::time_point t4 = Clock::now();
+    // Contiguous shares, the last one on this thread.
+    auto share = [&](int k) {
+      const size_t lo = static_cast<size_t>(n) * k / threads;
+      const size_t hi = static_cast<size_t>(n) * (k + 1) / threads;
+      absl::Span<const SlotMask> masks;
+      if (!b.masks.empty()) masks = absl::MakeConstSpan(b.masks).subspan(lo, hi - lo);
+      if (!model.predictor
+               ->Predict(
+                   absl::MakeConstSpan(b.scenes).subspan(lo * kSceneFloats,
+                                                         (hi - lo) * kSceneFloats),
+                   masks,
+                   absl::MakeSpan(futures).subspan(lo * kFutureFloats, (hi - lo) * kFutureFloats))
+               .ok()) {
+        std::abort();
+      }
+    };
+    const Clock::time_point t5 = Clock::now();
+    std::vector<std::thread> others;
+    for (int k = 0; k + 1 < threads; ++k) others.emplace_back(share, k);
+    share(threads - 1);
+    for (std::thread& t : others) t.join();
+    const Clock::time_point t6 = Clock::now();
+    v1::FrameResult result;
+    api::AddFrameAnswers({&b,
+                          futures,
+                          &ref,
+                          {},
+                          nullptr,
+                          model.trained_range ? &*model.trained_range : nullptr,
+                          nullptr},
+                         form, &result);
+    const std::string bytes = result.SerializeAsString();
+    const Clock::time_point t7 = Clock::now();
+    ingest.push_back(Ms(t1 - t0));
+    snapshot.push_back(Ms(t2 - t1));
+    scenes.push_back(Ms(t3 - t2));
+    one.push_back(Ms(t4 - t3));
+    all.push_back(Ms(t6 - t5));
+    answers.push_back(Ms(t7 - t6));
+    total.push_back(Ms((t3 - t0) + (t7 - t5)));
+    run.answered.Add(n, vehicles);
   }
-  return Latency{Pct(lat, .5), Pct(lat, .99), static_cast<double>(predicted) / frames};
+  run.ingest = Pct(ingest, .5);
+  run.snapshot = Pct(snapshot, .5);
+  run.scenes = Pct(scenes, .5);
+  run.predictor = Pct(one, .5);
+  run.predictor_all = Pct(all, .5);
+  run.answers = Pct(answers, .5);
+  run.total = Of(total);
+  return run;
 }
 
-// The --scale table: one row per frame size.
-int RunScale(const std::string& model_path, const std::vector<int>& sizes, int workers, int frames,
-             int repeat) {
-  absl::StatusOr<LoadedModel> model = LoadModelFile(model_path);
-  if (!model.ok()) return Fail(std::string(model.status().message()));
+std::string Cell(const Latency& l) { return absl::StrFormat("%.1f / %.1f", l.p50, l.p99); }
+
+// "answered / sent per frame (frames with every vehicle answered of those measured)".
+std::string Cell(const Answered& a) {
+  return absl::StrFormat(
+      "%.0f / %.0f (%d of %d)", static_cast<double>(a.answered) / std::max(a.frames, 1),
+      static_cast<double>(a.sent) / std::max(a.frames, 1), a.complete_frames, a.frames);
+}
+
+// The --scale table: per frame size and precision, the anchors and the streams side by side.
+int RunScale(const std::string& model_path, const std::vector<int>& sizes,
+             const std::vector<Precision>& precisions, int workers, int frames, int repeat,
+             bool packed, double hz) {
   const int largest = *std::max_element(sizes.begin(), sizes.end());
-  std::vector<std::unique_ptr<server::Server>> servers;
-  std::vector<std::unique_ptr<v1::SceneStream::Stub>> stubs;
-  for (int w : {1, workers}) {
-    server::Server::Options options;
-    options.models = {{"cnn_lstm", model_path}};
-    options.address = "127.0.0.1:0";
-    options.metrics_address = "";
-    options.workers = w;
-    options.reload_interval = absl::ZeroDuration();
-    options.stream_max_vehicles = largest;
-    options.max_message_bytes = 64 << 20;
-    absl::StatusOr<std::unique_ptr<server::Server>> s = server::Server::Start(options);
-    if (!s.ok()) return Fail(std::string(s.status().message()));
-    stubs.push_back(v1::SceneStream::NewStub(grpc::CreateChannel(
-        absl::StrCat("127.0.0.1:", (*s)->port()), grpc::InsecureChannelCredentials())));
-    servers.push_back(*std::move(s));
-  }
-  std::printf("synthetic frames, 8 lanes, %d measured frames per size, model %s, lockstep\n",
-              frames, model_path.c_str());
-  std::printf(
-      "| vehicles/frame | predicted/frame | anchor: predictor only, 1 thread, p50 / p99 ms | "
-      "stream, 1 worker, p50 / p99 ms | stream, %d workers, p50 / p99 ms | speedup (p50) | "
-      "keeps up with 10 Hz (p99 < 100 ms, %d workers) |\n|---|---|---|---|---|---|---|\n",
-      workers, workers);
-  for (int rep = 0; rep < repeat; ++rep) {
-    for (int n : sizes) {
-      const Latency anchor = AnchorLatency(*model, n, frames);
-      absl::StatusOr<Latency> one = StreamLatency(*stubs[0], n, frames);
-      if (!one.ok()) return Fail(std::string(one.status().message()));
-      absl::StatusOr<Latency> many = StreamLatency(*stubs[1], n, frames);
-      if (!many.ok()) return Fail(std::string(many.status().message()));
-      std::printf("| %d | %.0f | %.2f / %.2f | %.2f / %.2f | %.2f / %.2f | %.2f× | %s |\n", n,
-                  many->predicted, anchor.p50, anchor.p99, one->p50, one->p99, many->p50, many->p99,
-                  one->p50 / many->p50, many->p99 < 100 ? "yes" : "no");
-      std::fflush(stdout);
+  std::vector<int> worker_counts = {1};
+  if (workers > 1) worker_counts.push_back(workers);
+  struct Served {
+    LoadedModel model;  // the anchor's, in the same precision
+    std::vector<std::unique_ptr<server::Server>> servers;
+    std::vector<std::unique_ptr<v1::SceneStream::Stub>> stubs;  // per worker count
+  };
+  std::vector<Served> served(precisions.size());
+  for (size_t i = 0; i < precisions.size(); ++i) {
+    absl::StatusOr<LoadedModel> model = LoadModelFile(model_path, precisions[i]);
+    if (!model.ok()) return Fail(std::string(model.status().message()));
+    served[i].model = *std::move(model);
+    for (int w : worker_counts) {
+      server::Server::Options options;
+      options.models = {
+          {std::string(ArchitectureName(served[i].model.architecture)), model_path, precisions[i]}};
+      options.address = "127.0.0.1:0";
+      options.metrics_address = "";
+      options.workers = w;
+      options.reload_interval = absl::ZeroDuration();
+      options.stream_max_vehicles = largest;
+      options.max_message_bytes = 64 << 20;
+      absl::StatusOr<std::unique_ptr<server::Server>> s = server::Server::Start(options);
+      if (!s.ok()) return Fail(std::string(s.status().message()));
+      served[i].stubs.push_back(v1::SceneStream::NewStub(grpc::CreateChannel(
+          absl::StrCat("127.0.0.1:", (*s)->port()), grpc::InsecureChannelCredentials())));
+      served[i].servers.push_back(*std::move(s));
     }
   }
-  for (auto& s : servers) s->Shutdown();
+  const std::string pace =
+      hz > 0 ? absl::StrFormat("paced at %g Hz, latency from each frame's tick", hz)
+             : std::string("lockstep back to back, latency from each frame's sending");
+  std::printf(
+      "synthetic frames, 8 lanes, %d measured frames per size, model %s (%s), %s wire, %s\n",
+      frames, model_path.c_str(),
+      std::string(ArchitectureName(served[0].model.architecture)).c_str(),
+      packed ? "packed" : "typed", pace.c_str());
+  std::printf(
+      "| vehicles/frame | precision | answered / sent per frame (frames all answered) | "
+      "anchor, in-process p50 ms: ingest · snapshot · scenes · predictor 1 thread (%d threads) "
+      "· answers | anchor total, %d threads, p50 / p99 ms | stream, 1 worker | stream, %d workers "
+      "| p99 < 100 ms, every vehicle (%d workers) |\n|---|---|---|---|---|---|---|---|\n",
+      workers, workers, workers, workers);
+  for (int rep = 0; rep < repeat; ++rep) {
+    for (int n : sizes) {
+      for (size_t i = 0; i < precisions.size(); ++i) {
+        const AnchorRun anchor = AnchorLatency(served[i].model, n, frames, workers, packed);
+        std::vector<StreamRun> streams;
+        for (auto& stub : served[i].stubs) {
+          absl::StatusOr<StreamRun> run = StreamLatency(*stub, n, frames, packed, hz);
+          if (!run.ok()) return Fail(std::string(run.status().message()));
+          streams.push_back(*run);
+        }
+        const StreamRun& many = streams.back();
+        const bool goal =
+            many.latency.p99 < 100 && many.answered.complete_frames == many.answered.frames;
+        std::printf(
+            "| %d | %s | %s | %.1f · %.1f · %.1f · %.1f (%.1f) · %.1f | %s | %s | %s | %s |\n", n,
+            std::string(PrecisionName(precisions[i])).c_str(), Cell(many.answered).c_str(),
+            anchor.ingest, anchor.snapshot, anchor.scenes, anchor.predictor, anchor.predictor_all,
+            anchor.answers, Cell(anchor.total).c_str(), Cell(streams.front().latency).c_str(),
+            workers > 1 ? Cell(many.latency).c_str() : "–", goal ? "yes" : "no");
+        std::fflush(stdout);
+      }
+    }
+  }
+  for (Served& s : served) {
+    for (auto& server : s.servers) server->Shutdown();
+  }
   return 0;
 }
 
@@ -248,6 +429,24 @@ int Run(int argc, char** argv) {
     return UsageError(
         kProgram, absl::StrCat("--scale_frames must be between 1 and 100000, got ", scale_frames));
   }
+  std::vector<Precision> precisions;
+  for (const std::string& v : absl::GetFlag(FLAGS_scale_precision)) {
+    absl::StatusOr<Precision> p = ParsePrecision(v);
+    if (!p.ok())
+      return UsageError(kProgram, absl::StrCat("--scale_precision: ", p.status().message()));
+    precisions.push_back(*p);
+  }
+  if (precisions.empty()) return UsageError(kProgram, "--scale_precision names no precision");
+  const double scale_hz = absl::GetFlag(FLAGS_scale_hz);
+  if (!(scale_hz >= 0 && scale_hz <= 1000)) {
+    return UsageError(kProgram,
+                      absl::StrCat("--scale_hz must be between 0 and 1000, got ", scale_hz));
+  }
+  const std::string scale_wire = absl::GetFlag(FLAGS_scale_wire);
+  if (scale_wire != "typed" && scale_wire != "packed") {
+    return UsageError(kProgram,
+                      absl::StrCat("--scale_wire is typed or packed, got '", scale_wire, "'"));
+  }
   if (!sizes.empty()) {
     if (model_path.empty()) {
       model_path =
@@ -260,7 +459,8 @@ int Run(int argc, char** argv) {
         return Fail(std::string(s.message()));
       }
     }
-    return RunScale(model_path, sizes, workers, scale_frames, repeat);
+    return RunScale(model_path, sizes, precisions, workers, scale_frames, repeat,
+                    scale_wire == "packed", scale_hz);
   }
   absl::StatusOr<std::string> bytes = ReadFileBytes(ngsim);
   if (!bytes.ok()) return Fail(std::string(bytes.status().message()));
