@@ -374,6 +374,11 @@ int RunScale(const std::string& model_path, const std::vector<int>& sizes,
           streams.push_back(*run);
         }
         const StreamRun& many = streams.back();
+        // The anchor answers the same scenes; a difference would be the server's to explain.
+        std::string answered = Cell(many.answered);
+        if (anchor.answered.answered != many.answered.answered) {
+          absl::StrAppend(&answered, ", in-process ", anchor.answered.answered / frames);
+        }
         const bool goal =
             many.latency.p99 < 100 && many.answered.complete_frames == many.answered.frames;
         std::printf(
