@@ -11,8 +11,10 @@
 // vehicle answered once its 3 s history exists), paced at --scale_hz, through servers with 1 and
 // with --workers inference workers, in each precision of --scale_precision: frame latency p50/p99
 // against vehicles per frame, how many of the vehicles sent were answered, and which sizes keep
-// up with 10 Hz. Anchors, same run and precision: the same frames through StreamTracks (one
-// thread) and the predictor directly, on one thread and split over --workers threads.
+// up with 10 Hz; packed frames and answers unless --scale_wire=typed. Anchors, same run and
+// precision: the server's stages on the same frames in-process, one after the other (decode and
+// StreamTracks, the scenes, the predictor on one thread and split over --workers threads, the
+// answers).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -50,8 +52,10 @@
 ABSL_FLAG(std::string, ngsim, TRAJPRED_SHARED_DATA_DIR "/ngsim/us101-0750am-0805am-first65535.csv",
           "the NGSIM CSV whose first recording is replayed");
 ABSL_FLAG(std::string, frames, "8-540", "A-B: the frames replayed");
-ABSL_FLAG(std::string, model, "",
-          "cnn_lstm weights to serve (default: InitParams weights, written to --write_model)");
+ABSL_FLAG(
+    std::string, model, "",
+    "the weights to serve, any architecture (default: InitParams cnn_lstm weights, written to "
+    "--write_model)");
 ABSL_FLAG(std::string, write_model, "",
           "where the InitParams weights go when no --model (default: a temporary file)");
 ABSL_FLAG(bool, empty_slots, false,
