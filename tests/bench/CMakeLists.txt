@@ -36,3 +36,17 @@ if(EXISTS /usr/bin/python3 AND TARGET model_bench)
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/model_bench_driver_test.py
       --source ${PROJECT_SOURCE_DIR} --bench $<TARGET_FILE:model_bench>)
 endif()
+
+# stream_bench --scale answers every vehicle of its synthetic frames (InitParams weights that say
+# they were trained with empty slots), packed and typed; the counts are checked, not the times.
+if(TARGET stream_bench)
+  foreach(wire packed typed)
+    add_test(NAME stream_bench_scale_${wire}
+      COMMAND stream_bench --scale=40 --scale_frames=3 --repeat=1 --scale_hz=0 --empty_slots
+        --scale_wire=${wire}
+        --write_model=${CMAKE_CURRENT_BINARY_DIR}/stream_bench_scale_${wire}.safetensors)
+    set_tests_properties(stream_bench_scale_${wire} PROPERTIES
+      PASS_REGULAR_EXPRESSION "\\| 40 \\| fp32 \\| 40 / 40 \\(3 of 3\\) \\|"
+      FAIL_REGULAR_EXPRESSION "stream_bench: ")
+  endforeach()
+endif()
