@@ -4,11 +4,15 @@ everything in one run: trajpred-server and bench/floor_server (a bare gRPC serve
 fixed trajectory) each on TCP loopback and on a Unix domain socket, driven by trajpred-load,
 beside trajpred-load --inprocess (the model and conversion alone) as the anchor, and a third
 floor_server that keeps each Predict busy --busy_us microseconds (a server whose only work is a
-model of that duration). Prints a Markdown table per run, then the TCP trajpred-server's own
-per-Predict times from its metrics (the forward pass, and the whole handler); the raw JSON lines
-go to --out.
+model of that duration). Each run measures every case once, the BatchPredict cases in the
+opposite order from the run before (the machine's speed drifts within minutes), and prints a
+Markdown table: throughput; served BatchPredict against the fastest in-process path of that run;
+CPU per scene of trajpred-load itself (the client, which shares the cores), of the TCP
+trajpred-server process (/proc/PID/stat, user + system, over the case; every scene it forwarded,
+from its metrics) and of the forward pass inside it (its `compute` stage, wall). Then the TCP
+server's own per-Predict means from its metrics. The raw JSON lines go to --out.
 
-  /usr/bin/python3 bench/wire_server_bench.py [--build build/release] [--duration 5] [--runs 2]
+  /usr/bin/python3 bench/wire_server_bench.py [--build build/release] [--duration 5] [--runs 3]
       [--weights models/cnn_lstm_us101.safetensors] [--busy_us 25]
       [--out /tmp/wire_server_bench.jsonl]
 """
@@ -40,7 +44,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--build", default=os.path.join(ROOT, "build", "release"))
     ap.add_argument("--duration", type=float, default=5)
-    ap.add_argument("--runs", type=int, default=2)
+    ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--weights", default=os.path.join(ROOT, "models", "cnn_lstm_us101.safetensors"))
     ap.add_argument("--busy_us", type=int, default=25)
     ap.add_argument("--out", default="/tmp/wire_server_bench.jsonl")
@@ -68,40 +72,53 @@ def main():
             wait_for(lambda: proc.stdout.readline(), proc, "floor_server " + address)
 
         common = ["--json", "--warmup=1s", f"--duration={args.duration}s"]
-        cases = []
+        batch_cases, call_cases = [], []
         for wire in ("packed", "typed"):
-            cases.append((f"BatchPredict(256) c=2 in-process, {wire}",
-                          ["--inprocess", args.weights, "--mode=batch", "--batch=256",
-                           "--concurrency=2", f"--wire={wire}"]))
-            cases.append((f"BatchPredict(256) c=2 trajpred-server TCP, {wire}",
-                          ["--target", tcp, "--mode=batch", "--batch=256", "--concurrency=2",
-                           f"--wire={wire}"]))
+            batch_cases.append((f"BatchPredict(256) c=2 in-process, {wire}",
+                                ["--inprocess", args.weights, "--mode=batch", "--batch=256",
+                                 "--concurrency=2", f"--wire={wire}"]))
+            batch_cases.append((f"BatchPredict(256) c=2 trajpred-server TCP, {wire}",
+                                ["--target", tcp, "--mode=batch", "--batch=256",
+                                 "--concurrency=2", f"--wire={wire}"]))
         for name, target in (("TCP", tcp), ("unix", uds)):
-            cases.append((f"Predict c=1 floor_server {name}",
-                          ["--target", floor_tcp if name == "TCP" else floor_uds,
-                           "--concurrency=1"]))
+            call_cases.append((f"Predict c=1 floor_server {name}",
+                               ["--target", floor_tcp if name == "TCP" else floor_uds,
+                                "--concurrency=1"]))
             if name == "TCP":
-                cases.append((f"Predict c=1 floor_server TCP, {args.busy_us} µs busy per call",
-                              ["--target", floor_busy, "--concurrency=1"]))
+                busy = f"Predict c=1 floor_server TCP, {args.busy_us} µs busy per call"
+                call_cases.append((busy, ["--target", floor_busy, "--concurrency=1"]))
             for wire in ("typed", "packed"):
-                cases.append((f"Predict c=1 trajpred-server {name}, {wire}",
-                              ["--target", target, "--concurrency=1", f"--wire={wire}"]))
+                call_cases.append((f"Predict c=1 trajpred-server {name}, {wire}",
+                                   ["--target", target, "--concurrency=1", f"--wire={wire}"]))
+        tcp_server = servers[0]
         with open(args.out, "a") as out:
             for run in range(1, args.runs + 1):
                 print(f"\nrun {run}: {time.strftime('%H:%M:%S', time.gmtime())} UTC, "
                       f"load average {os.getloadavg()[0]:.2f}")
-                print("| what | scenes/s | calls/s | p50 µs | p90 µs | p99 µs |")
-                print("|---|---:|---:|---:|---:|---:|")
-                for what, flags in cases:
+                print("| what | scenes/s | of the fastest in-process | calls/s | p50 µs | p99 µs "
+                      "| client CPU µs/scene | server CPU µs/scene | forward pass µs/scene |")
+                print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+                ordered = batch_cases if run % 2 else batch_cases[::-1]
+                results = {}
+                for what, flags in ordered + call_cases:
+                    served = tcp in flags
+                    before = server_usage(tcp_server) if served else None
                     r = subprocess.run([load] + common + flags, capture_output=True, text=True)
                     if r.returncode != 0:
                         sys.exit(f"{what}: trajpred-load failed:\n{r.stdout}{r.stderr}")
                     j = json.loads(r.stdout.strip().splitlines()[-1])
+                    if served:
+                        after = server_usage(tcp_server)
+                        scenes = after["scenes"] - before["scenes"]
+                        j["server_cpu_us_per_scene"] = (
+                            1e6 * (after["cpu_s"] - before["cpu_s"]) / max(scenes, 1))
+                        j["server_forward_us_per_scene"] = (
+                            1e6 * (after["compute_s"] - before["compute_s"]) / max(scenes, 1))
                     j["what"], j["run"] = what, run
+                    j["load_average"] = os.getloadavg()[0]
                     out.write(json.dumps(j) + "\n")
-                    lat = j["latency_us"]
-                    print(f"| {what} | {j['scenes_per_s']:.0f} | {j['calls_per_s']:.1f} | "
-                          f"{lat['p50']:.0f} | {lat['p90']:.0f} | {lat['p99']:.0f} |", flush=True)
+                    results[what] = j
+                    print(row(what, j, results), flush=True)
                 compute, handler = predict_stage_means(metrics_port)
                 print(f"\ntrajpred-server TCP, its own means per Predict so far: forward pass "
                       f"{compute:.1f} µs, whole handler {handler:.1f} µs", flush=True)
@@ -112,6 +129,39 @@ def main():
             p.wait()
         for s in servers:
             s.stop()
+
+
+def fastest_inprocess(results):
+    """The higher in-process BatchPredict throughput of this run so far (either wire form)."""
+    return max((j["scenes_per_s"] for what, j in results.items() if "in-process" in what),
+               default=0)
+
+
+def row(what, j, results):
+    lat = j["latency_us"]
+    share = ""
+    if "trajpred-server" in what and j["mode"] == "batch" and fastest_inprocess(results) > 0:
+        share = f"{100 * j['scenes_per_s'] / fastest_inprocess(results):.0f} %"
+    server = (f"{j['server_cpu_us_per_scene']:.1f}" if "server_cpu_us_per_scene" in j else "")
+    forward = (f"{j['server_forward_us_per_scene']:.1f}"
+               if "server_forward_us_per_scene" in j and j["mode"] == "batch" else "")
+    return (f"| {what} | {j['scenes_per_s']:.0f} | {share} | {j['calls_per_s']:.1f} | "
+            f"{lat['p50']:.0f} | {lat['p99']:.0f} | {j['client_cpu_us_per_scene']:.1f} | "
+            f"{server} | {forward} |")
+
+
+def server_usage(server):
+    """The server process's CPU seconds (user + system, every thread) from /proc/PID/stat, the
+    scenes it has forwarded and the seconds its forward passes of BatchPredict took (metrics)."""
+    with open(f"/proc/{server.pid}/stat") as f:
+        # The fields after the command name (which may hold spaces) in parentheses; utime and
+        # stime are fields 14 and 15 of the whole line, in clock ticks.
+        fields = f.read().rsplit(")", 1)[1].split()
+    cpu_s = (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    m = server.metrics()
+    return {"cpu_s": cpu_s, "scenes": m.get("trajpred_batch_scenes_sum", 0.0),
+            "compute_s": m.get('trajpred_request_latency_seconds_sum{method="BatchPredict",'
+                               'stage="compute"}', 0.0)}
 
 
 def predict_stage_means(metrics_port):

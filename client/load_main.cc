@@ -6,6 +6,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <functional>
 #include <map>
 #include <mutex>
@@ -251,6 +252,34 @@ Window MakeWindow(const Options& o) {
   return w;
 }
 
+// This process's CPU time (every thread, user and system) from a window's measure_from to its
+// end, read by a thread of its own that sleeps meanwhile: the client's own cost beside the
+// answers it measured, so that a client sharing the server's cores is seen, not hidden.
+class ProcessCpu {
+ public:
+  explicit ProcessCpu(const Window& window)
+      : thread_([this, window] {
+          std::this_thread::sleep_until(window.measure_from);
+          const double from = Now();
+          std::this_thread::sleep_until(window.end);
+          seconds_ = Now() - from;
+        }) {}
+  // Waits for the window's end.
+  double Seconds() {
+    if (thread_.joinable()) thread_.join();
+    return seconds_;
+  }
+
+ private:
+  static double Now() {
+    timespec t{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return static_cast<double>(t.tv_sec) + t.tv_nsec * 1e-9;
+  }
+  double seconds_ = 0;
+  std::thread thread_;
+};
+
 // Closed loop: `callers` threads, each making call(thread, i) for its i = thread, thread +
 // callers, … until the window ends; call returns the status code.
 void RunCallers(int callers, const Window& window,
@@ -372,7 +401,8 @@ int64_t RunOpenLoop(double rate, const Plan& plan, const Connection& connection,
 }
 
 // Prints the results (one JSON object with --json); the exit code: 0 if any call succeeded.
-int Report(const Options& o, const std::string& target, const Results& results, int64_t skipped) {
+int Report(const Options& o, const std::string& target, const Results& results, int64_t skipped,
+           double cpu_s) {
   std::vector<int64_t> lat = results.latencies();
   std::sort(lat.begin(), lat.end());
   auto pct = [&](double p) -> double {
@@ -403,6 +433,10 @@ int Report(const Options& o, const std::string& target, const Results& results, 
   j["ok"] = ok;
   j["calls_per_s"] = calls_per_s;
   j["scenes_per_s"] = calls_per_s * o.batch_size;
+  // Over the measured window: the calls that ended after it add a little CPU and no answers.
+  j["client_cpu_s"] = cpu_s;
+  j["client_cpu_us_per_scene"] =
+      ok > 0 ? 1e6 * cpu_s / (static_cast<double>(ok) * o.batch_size) : 0.0;
   j["latency_us"] = {{"p50", pct(50)},
                      {"p90", pct(90)},
                      {"p99", pct(99)},
@@ -433,6 +467,8 @@ int Report(const Options& o, const std::string& target, const Results& results, 
               static_cast<long long>(ok), calls_per_s, calls_per_s * o.batch_size);
   std::printf("latency µs: p50 %.1f  p90 %.1f  p99 %.1f  p99.9 %.1f  max %.1f\n", pct(50), pct(90),
               pct(99), pct(99.9), lat.empty() ? 0.0 : lat.back() / 1e3);
+  std::printf("this client's CPU: %.2f s over the window, %.1f µs a scene answered\n", cpu_s,
+              j["client_cpu_us_per_scene"].get<double>());
   for (const auto& [c, n] : codes) {
     if (c != 0) {
       std::printf("errors %s: %lld\n", StatusCodeName(c).c_str(), static_cast<long long>(n));
@@ -470,10 +506,12 @@ int Run(int argc, char** argv) {
     if (!model.ok())
       return UsageError(kProgram, absl::StrCat("--inprocess: ", model.status().message()));
     const Predictor& predictor = *model->predictor;
+    const Window window = MakeWindow(o);
+    ProcessCpu cpu(window);
     RunCallers(
-        o.callers, MakeWindow(o),
-        [&](int, int64_t i) { return PredictInProcess(plan, predictor, i); }, &results);
-    return Report(o, "inprocess", results, skipped);
+        o.callers, window, [&](int, int64_t i) { return PredictInProcess(plan, predictor, i); },
+        &results);
+    return Report(o, "inprocess", results, skipped, cpu.Seconds());
   }
   const absl::StatusOr<Connection> connection = Connection::FromFlags();
   if (!connection.ok()) return UsageError(kProgram, connection.status().message());
@@ -482,6 +520,7 @@ int Run(int argc, char** argv) {
     stubs.push_back(v1::TrajectoryPredictor::NewStub(connection->NewChannel()));
   }
   const Window window = MakeWindow(o);
+  ProcessCpu cpu(window);
   if (o.rate > 0) {
     skipped = RunOpenLoop(o.rate, plan, *connection, stubs, window, &results);
   } else {
@@ -492,7 +531,7 @@ int Run(int argc, char** argv) {
         },
         &results);
   }
-  return Report(o, connection->target(), results, skipped);
+  return Report(o, connection->target(), results, skipped, cpu.Seconds());
 }
 
 }  // namespace
