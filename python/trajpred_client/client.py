@@ -467,12 +467,17 @@ def _flag_excess(flags):
                  if flags & (1 << k))
 
 
+# _flag_excess of every flags byte, built once: the tuples are immutable, so every answer with
+# the same flags shares one.
+_FLAG_EXCESS = tuple(_flag_excess(f) for f in range(256))
+
+
 def _packed_outside(flags, n):
     """{scene index: RangeExcess tuple} of a packed answer's range flags; a server older than
     them sends none."""
     if len(flags) != n:
         return {}
-    return {i: _flag_excess(f) for i, f in enumerate(flags) if f}
+    return {i: _FLAG_EXCESS[f] for i, f in enumerate(flags) if f}
 
 
 def _warn_outside(what, excess):
@@ -543,26 +548,30 @@ def _incomplete(r):
 
 
 def _packed_predictions(r):
-    """FrameResult.packed_predictions (StreamConfig.packed_results) by vehicle id."""
+    """FrameResult.packed_predictions (StreamConfig.packed_results) by vehicle id. Each array
+    is read from the message once and turned into Python values in one call: a field read
+    inside the per-vehicle loop would copy the whole field per vehicle."""
     packed = r.packed_predictions
     n = packed.count
+    vehicle_ids, slot_masks = packed.vehicle_ids, packed.slot_masks
+    futures_xy, neighbour_ids, fallback = packed.futures, packed.neighbour_ids, packed.fallback
     _check_packed(r, "packed_predictions", n, {
-        "vehicle_ids": (packed.vehicle_ids, 4), "futures": (packed.futures, 10 * 2 * 8),
-        "neighbour_ids": (packed.neighbour_ids, 9 * 4), "fallback": (packed.fallback, 1),
-        "slot_masks": (packed.slot_masks, 4)})
-    ids = np.frombuffer(packed.vehicle_ids, dtype="<i4")
-    masks = np.frombuffer(packed.slot_masks, dtype="<u4")
-    futures = np.frombuffer(packed.futures, dtype=_LE_F64).reshape((n,) + FUTURE_SHAPE).copy()
+        "vehicle_ids": (vehicle_ids, 4), "futures": (futures_xy, 10 * 2 * 8),
+        "neighbour_ids": (neighbour_ids, 9 * 4), "fallback": (fallback, 1),
+        "slot_masks": (slot_masks, 4)})
+    ids = np.frombuffer(vehicle_ids, dtype="<i4").tolist()
+    masks = np.frombuffer(slot_masks, dtype="<u4").tolist()
+    futures = np.frombuffer(futures_xy, dtype=_LE_F64).reshape((n,) + FUTURE_SHAPE).copy()
     # A server older than the range flags sends none.
-    flags = packed.outside_trained_range if len(packed.outside_trained_range) else bytes(n)
+    flags = packed.outside_trained_range
+    flags = flags if len(flags) else bytes(n)
     _check_packed(r, "packed_predictions", n, {"outside_trained_range": (flags, 1)})
-    neighbours = np.frombuffer(packed.neighbour_ids, dtype="<i4").reshape(n, 9)
-    main, fallback = _model_ref(r.model), _model_ref(packed.fallback_model)
-    return _by_vehicle(r, "packed_predictions", ids.tolist(), [
-        VehiclePrediction(futures[i], tuple(int(v) for v in neighbours[i]),
-                          fallback if packed.fallback[i] else main, bool(packed.fallback[i]),
-                          int(masks[i]), _flag_excess(flags[i]))
-        for i in range(n)])
+    neighbours = np.frombuffer(neighbour_ids, dtype="<i4").reshape(n, 9).tolist()
+    main, fallback_model = _model_ref(r.model), _model_ref(packed.fallback_model)
+    return _by_vehicle(r, "packed_predictions", ids, [
+        VehiclePrediction(future, tuple(nb), fallback_model if fb else main, bool(fb), mask,
+                          _FLAG_EXCESS[f])
+        for future, nb, fb, mask, f in zip(futures, neighbours, fallback, masks, flags)])
 
 
 def _packed_incomplete(r):
