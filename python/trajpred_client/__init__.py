@@ -9,8 +9,10 @@ from .client import (FUTURE_SHAPE, SCENE_SHAPE, BatchResult, Client, FrameResult
                      VehiclePrediction)
 from .errors import (Cancelled, DeadlineExceeded, InvalidArgument, NotFound, ResourceExhausted,
                      TrajpredError, Unauthenticated, Unavailable)
+from .sections import DEFAULT_HALO_M, SectionedClient, SectionPlan
 
 __all__ = ["Client", "TlsConfig", "ModelRef", "ModelInfo", "BatchResult", "FrameResult",
-           "VehiclePrediction", "RangeExcess", "OutsideTrainedRangeWarning", "SCENE_SHAPE", "FUTURE_SHAPE", "TrajpredError",
+           "VehiclePrediction", "RangeExcess", "OutsideTrainedRangeWarning", "SCENE_SHAPE",
+           "FUTURE_SHAPE", "SectionPlan", "SectionedClient", "DEFAULT_HALO_M", "TrajpredError",
            "InvalidArgument", "NotFound", "Unavailable", "ResourceExhausted",
            "DeadlineExceeded", "Cancelled", "Unauthenticated"]
