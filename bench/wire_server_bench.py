@@ -101,6 +101,10 @@ def main():
                 ordered = batch_cases if run % 2 else batch_cases[::-1]
                 results = {}
                 for what, flags in ordered + call_cases:
+                    if what == call_cases[0][0]:
+                        # The BatchPredict rows once the run's fastest in-process path is known.
+                        for batch_what, _ in batch_cases:
+                            print(row(batch_what, results[batch_what], results), flush=True)
                     served = tcp in flags
                     before = server_usage(tcp_server) if served else None
                     r = subprocess.run([load] + common + flags, capture_output=True, text=True)
@@ -118,7 +122,8 @@ def main():
                     j["load_average"] = os.getloadavg()[0]
                     out.write(json.dumps(j) + "\n")
                     results[what] = j
-                    print(row(what, j, results), flush=True)
+                    if j["mode"] != "batch":
+                        print(row(what, j, results), flush=True)
                 compute, handler = predict_stage_means(metrics_port)
                 print(f"\ntrajpred-server TCP, its own means per Predict so far: forward pass "
                       f"{compute:.1f} µs, whole handler {handler:.1f} µs", flush=True)
@@ -132,7 +137,7 @@ def main():
 
 
 def fastest_inprocess(results):
-    """The higher in-process BatchPredict throughput of this run so far (either wire form)."""
+    """The higher in-process BatchPredict throughput of this run (either wire form)."""
     return max((j["scenes_per_s"] for what, j in results.items() if "in-process" in what),
                default=0)
 
