@@ -128,6 +128,9 @@ TEST_F(HardeningTest, CallsBeyondTheInFlightBoundAreRefusedAndCounted) {
   o.workers = 1;
   o.inline_when_idle = false;
   o.max_concurrent_calls = 16;
+  // Only the in-flight bound is under test: a client thread starved by a loaded machine leaves
+  // answers unread, and the bound on undelivered answers (its own test) would refuse first.
+  o.max_undelivered_per_connection = 1000;
   std::unique_ptr<Server> server = Start(o);
   ASSERT_NE(server, nullptr);
   std::vector<std::unique_ptr<v1::TrajectoryPredictor::Stub>> stubs;
