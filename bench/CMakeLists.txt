@@ -16,7 +16,7 @@ target_link_libraries(train_bench PRIVATE trajpred_training)
 trajpred_apply_warnings(train_bench)
 
 # SceneStream throughput and latency on the shared chunk, against an in-process Server.
-add_executable(stream_bench stream_bench.cc)
+add_executable(stream_bench stream_bench.cc synthetic_frames.cc)
 target_link_libraries(stream_bench PRIVATE trajpred_server trajpred_replay_lib trajpred_util)
 target_compile_definitions(stream_bench PRIVATE TRAJPRED_SHARED_DATA_DIR="${TRAJPRED_SHARED_DATA_DIR}")
 trajpred_apply_warnings(stream_bench)
