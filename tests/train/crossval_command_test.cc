@@ -105,6 +105,13 @@ TEST_F(CrossvalCommandTest, MixedDataJoinsEveryFoldsTraining) {
   EXPECT_THAT(Slurp(dir_ + "/out"), HasSubstr("trained with --mix"));
   EXPECT_EQ(Run(absl::StrCat("crossval --dataset ", dir_, "/d.tpds --mix ", dir_, "/sim.tpds")), 2);
   EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("FILE:WEIGHT"));
+  EXPECT_EQ(Run(absl::StrCat("crossval --dataset ", dir_, "/d.tpds --mix ", dir_,
+                             "/sim.tpds:1 --dataset_weight -1")),
+            2);
+  EXPECT_THAT(Slurp(dir_ + "/err"), HasSubstr("--dataset_weight must be finite and ≥ 0, got -1"));
+  EXPECT_EQ(Run(absl::StrCat("crossval --dataset ", dir_, "/d.tpds --protocol masked")), 2);
+  EXPECT_THAT(Slurp(dir_ + "/err"),
+              HasSubstr("vehicle, vehicle_masked or time_blocked, got 'masked'"));
 }
 
 // --extra_test: every fold's models on another file's test pieces; the baseline's figure is that
